@@ -1,0 +1,30 @@
+//! # rig — the hanging-tether test rig
+//!
+//! The library behind the `rig` binary. A run plays a stored wave profile through the 3-PSR
+//! platform's inverse kinematics, reads every sensor, runs the reel controller from the [`reel`]
+//! crate and logs everything on one clock, against the simulated plant or the real hardware.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`config`] | `profiles/rig.toml`: geometry, limits, tether, spool, site, plant parameters |
+//! | [`psr`] | 3-PSR geometry, inverse and forward kinematics, workspace and rate checks |
+//! | [`profile`] | wave profile files, validation, generators and playback |
+//! | [`link`] | device links and wire codecs: UDP, serial, CAN |
+//! | [`plant`] | the simulated plant: mechanism, reel and motor, tether, sensors, faults |
+//! | [`experiment`] | experiment and campaign specs, the runner, logging, results folders |
+//! | [`report`] | summaries, tables and plots |
+//!
+//! ## Frames, signs and units
+//!
+//! SI units and radians inside; degrees only in human-facing files, with `_deg` in the name. World
+//! frame: z up, origin on the floor at the centre of the mechanism's rail circle, x towards rail 1.
+//! Platform attitude R = Rz(yaw)·Ry(pitch)·Rx(roll). Relative position Δ = UAV attachment − reel
+//! tether exit.
+
+pub mod config;
+pub mod experiment;
+pub mod link;
+pub mod plant;
+pub mod profile;
+pub mod psr;
+pub mod report;

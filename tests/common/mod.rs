@@ -1,0 +1,32 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root (where `profiles/` lives).
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_owned()
+}
+
+/// The shared fixtures folder (`../shared/fixtures` beside the repository).
+pub fn fixtures() -> PathBuf {
+    repo_root().join("../shared/fixtures")
+}
+
+/// Runs the `rig` binary from the repository root and waits for it.
+pub fn rig(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rig"))
+        .args(args)
+        .current_dir(repo_root())
+        .output()
+        .expect("rig runs")
+}
+
+/// A fresh scratch folder under the target directory, removed and recreated.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
