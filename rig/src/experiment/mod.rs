@@ -1,1 +1,36 @@
-//! (module under construction)
+//! Experiments: experiment and campaign files, the lock-step runner, logging, results folders.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`spec`] | experiment files (TOML): controller, feedback, duration, seed, limits, faults, overrides |
+//! | [`campaign`] | campaign files: a list or a product of experiments, with repeats |
+//! | [`seams`] | the traits between the tick and what it drives (backend, kinematics, filter, controller) |
+//! | [`runner`] | the tick loop |
+//! | [`feedback`] | readings → feedback and filter inputs |
+//! | [`supervisor`] | safety limits and stop reasons |
+//! | [`clock`] | simulated and monotonic clocks |
+//! | [`sample`] | the `samples.csv` row and its formatting |
+//! | [`logger`] | the logger thread (`samples.csv`, `events.csv`) |
+//! | [`results`] | results folders, provenance |
+//!
+//! Units: SI and radians inside; the `_deg` columns of `samples.csv` are degrees. World frame z
+//! up; Δ = UAV attachment − reel tether exit (Δz up, Δr horizontal ≥ 0). Positive spool
+//! voltage/torque pays out. See docs/experiments.md for the file formats and the CLI.
+
+pub mod campaign;
+pub mod clock;
+pub mod feedback;
+pub mod logger;
+pub mod results;
+pub mod runner;
+pub mod sample;
+pub mod seams;
+pub mod spec;
+pub mod supervisor;
+
+pub use campaign::{CampaignFile, PlannedRun};
+pub use spec::{ControllerKind, ExperimentFile, FeedbackKind};
+pub use supervisor::StopReason;
+
+#[cfg(test)]
+mod runner_tests;

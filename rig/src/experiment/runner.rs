@@ -1,0 +1,532 @@
+//! The tick loop: lock step on a [`Clock`], one tick per `1/tick_rate_hz` (100 Hz by default).
+//!
+//! Tick `k` starts at `t_s = k·dt` (the row's `t_s`). In order:
+//! 1. wait for the clock (lateness logged), start any injected fault due at `t_s`;
+//! 2. the commanded pose: the initial ramp from neutral (cosine, `ramp_in_s`), then the profile at
+//!    `t_s − ramp_in_s`; while stopping a cosine ramp from the last commanded pose to neutral;
+//! 3. inverse kinematics → slider setpoints; the spool command decided in the previous tick;
+//! 4. `backend.advance(dt)`: readings and truth are those at the END of the tick (`t_s + dt`);
+//! 5. feedback (see [`super::feedback`]) → Kalman filter (every tick), first-order hold;
+//! 6. the reel controller every `tick_rate_hz / controller_rate_hz` ticks (50 Hz), in run mode;
+//! 7. the safety supervisor; in a controlled stop the reel holds its length (a PD on the encoder
+//!    length → voltage) unless the tension limit makes it pay out;
+//! 8. theory columns, the row to the logger, the stop flag (SIGINT/SIGTERM), progress.
+//!
+//! A completed profile also ends through the stop sequence (ramp to neutral if the platform is
+//! not there already, then `stopped_hold_s` at rest), so every run ends at rest with the reel
+//! holding. A backend error (plant divergence) ends the run at once: the plant cannot be stepped.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use super::clock::Clock;
+use super::feedback::{FeedbackProcessor, FeedbackSetup, TickFeedback};
+use super::logger::{EventDetail, EventKind, Logger};
+use super::sample::{Mode, SampleRow};
+use super::seams::{
+    Actuation, AltitudeFilter, Backend, ControlInputs, DgpsGateCheck, HoldEstimate, IkGeometry,
+    Kinematics, PoseCommand, Readings, SpoolController, SpoolDemand, TheoryModel,
+};
+use super::spec::{FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
+use super::supervisor::{LimitKind, SafetyInputs, StopReason, Supervisor};
+use crate::profile::Profile;
+
+/// Reel hold in a controlled stop: proportional gain (V per m of length error).
+pub const HOLD_KP_V_PER_M: f64 = 60.0;
+/// Reel hold: damping (V per m/s of line speed).
+pub const HOLD_KD_V_PER_MPS: f64 = 4.0;
+/// Reel hold: voltage saturation (V).
+pub const HOLD_MAX_V: f64 = 12.0;
+
+/// The parts the tick drives.
+pub struct LoopParts<'a> {
+    /// The rig.
+    pub backend: &'a mut dyn Backend,
+    /// The clock.
+    pub clock: &'a mut dyn Clock,
+    /// Inverse kinematics.
+    pub kinematics: &'a mut dyn Kinematics,
+    /// The reel controller.
+    pub controller: &'a mut dyn SpoolController,
+    /// The Kalman filter.
+    pub filter: &'a mut dyn AltitudeFilter,
+    /// The dGPS gate.
+    pub gate: &'a mut dyn DgpsGateCheck,
+    /// The first-order hold.
+    pub hold: &'a mut dyn HoldEstimate,
+    /// Theory for the comparison columns.
+    pub theory: &'a mut dyn TheoryModel,
+}
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct LoopPlan<'a> {
+    /// The wave profile.
+    pub profile: &'a Profile,
+    /// The ramp from neutral to the profile's first pose (s; 0 when it starts at neutral).
+    pub ramp_in_s: f64,
+    /// How much of the profile to play (s).
+    pub profile_s: f64,
+    /// Loop rates.
+    pub rates: RatesConfig,
+    /// Limits.
+    pub safety: SafetyConfig,
+    /// Injected faults.
+    pub faults: &'a [FaultSpec],
+    /// The controller's feedback.
+    pub feedback: FeedbackKind,
+    /// Whether the controller uses the relative position (the watchdog applies).
+    pub uses_relative_position: bool,
+    /// Gravity used to turn specific force into acceleration (m/s²).
+    pub gravity_mps2: f64,
+}
+
+/// How the loop ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopResult {
+    /// Why it stopped.
+    pub stop: StopReason,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Run time covered (s).
+    pub run_time_s: f64,
+    /// Wall time of the loop (s).
+    pub wall_time_s: f64,
+    /// Ticks that started more than one period late.
+    pub deadline_misses: u64,
+    /// The largest lateness (s).
+    pub max_tick_lateness_s: f64,
+    /// dGPS messages dropped by the gate (stale, duplicate, jump, invalid).
+    pub dgps_dropped: u64,
+}
+
+struct StopState {
+    reason: StopReason,
+    start_t_s: f64,
+    from: PoseCommand,
+    ramp_s: f64,
+    hold_length_m: f64,
+}
+
+/// Runs the loop to its end. `progress` gets the fraction done now and then.
+pub fn run_loop(
+    parts: LoopParts<'_>,
+    plan: &LoopPlan<'_>,
+    logger: &mut Logger,
+    stop_flag: &AtomicBool,
+    progress: &mut dyn FnMut(f64),
+) -> LoopResult {
+    let wall = Instant::now();
+    let dt = plan.rates.tick_period_s();
+    let divider = plan.rates.controller_divider();
+    let run_s = plan.ramp_in_s + plan.profile_s;
+    let first = plan.profile.samples.first().copied();
+    let profile_t0 = first.map_or(0.0, |s| s.t_s);
+    let first_pose = first.map_or(PoseCommand::default(), |s| PoseCommand {
+        heave_m: s.heave_m,
+        pitch_rad: s.pitch_rad,
+        roll_rad: s.roll_rad,
+    });
+    let total_ticks_estimate = ((run_s + plan.safety.stopped_hold_s) / dt).ceil().max(1.0);
+
+    let mut faults: Vec<FaultSpec> = plan.faults.to_vec();
+    faults.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+    let mut next_fault = 0;
+
+    let mut readings = Readings {
+        dgps: Vec::with_capacity(16),
+        ..Readings::default()
+    };
+    let mut feedback = FeedbackProcessor::new(&FeedbackSetup {
+        kind: plan.feedback,
+        derated_rate_hz: plan.rates.derated_mocap_rate_hz,
+        gravity_mps2: plan.gravity_mps2,
+    });
+    let mut supervisor = Supervisor::new(&plan.safety);
+    let mut demand = SpoolDemand::default();
+    let mut report = None;
+    let mut geometry = IkGeometry::default();
+    let mut have_geometry = false;
+    let mut stop: Option<StopState> = None;
+    let mut mode = Mode::Run;
+    let mut pose;
+    let mut max_late = 0.0_f64;
+    let mut misses = 0;
+    let mut tick: u64 = 0;
+    let mut diverged: Option<String> = None;
+
+    logger.event(0.0, EventKind::Mode, EventDetail::Mode(Mode::Run));
+    loop {
+        let t_s = tick as f64 * dt;
+        let t_end = t_s + dt;
+        let lateness = parts.clock.wait_for_tick(tick, dt);
+        max_late = max_late.max(lateness);
+        if lateness > dt {
+            misses += 1;
+        }
+        while next_fault < faults.len() && faults[next_fault].at_s <= t_s + 1e-9 {
+            let f = faults[next_fault];
+            next_fault += 1;
+            match parts.backend.inject(&f) {
+                Ok(()) => logger.event(t_s, EventKind::Fault, EventDetail::Fault(f)),
+                Err(why) => logger.event(
+                    t_s,
+                    EventKind::Info,
+                    EventDetail::Text(format!("fault not injected: {why}")),
+                ),
+            }
+        }
+
+        // The commanded pose.
+        pose = match &stop {
+            None if t_s < plan.ramp_in_s => blend(
+                &PoseCommand::default(),
+                &first_pose,
+                cosine(t_s / plan.ramp_in_s),
+            ),
+            None => profile_pose(plan.profile, profile_t0 + t_s - plan.ramp_in_s),
+            Some(s) => {
+                let u = if s.ramp_s > 0.0 {
+                    cosine((t_s - s.start_t_s) / s.ramp_s)
+                } else {
+                    1.0
+                };
+                blend(&s.from, &PoseCommand::default(), u)
+            }
+        };
+        match parts.kinematics.inverse(&pose) {
+            Ok(g) => {
+                geometry = g;
+                have_geometry = true;
+            }
+            Err(reason) => {
+                if stop.is_none() {
+                    let reason = StopReason::Unreachable { reason };
+                    stop = Some(begin_stop(logger, t_s, reason, &pose, 0.0, plan));
+                }
+            }
+        }
+        if !have_geometry {
+            // Not even the first pose is reachable: nothing moves.
+            break;
+        }
+
+        let command = Actuation {
+            slider_setpoints_m: geometry.sliders_m,
+            spool: demand,
+        };
+        readings.clear();
+        if let Err(reason) = parts.backend.advance(dt, &command, &mut readings) {
+            diverged = Some(reason);
+            break;
+        }
+        let truth = parts.backend.truth();
+        let fb: TickFeedback =
+            feedback.process(t_end, &readings, &geometry, &mut *parts.gate, logger);
+        let est = match fb.filter_sample_dz_m {
+            Some(dz) if !feedback.filter_started => match parts.filter.start(dz) {
+                Ok(()) => {
+                    feedback.filter_started = true;
+                    Some(parts.filter.step(
+                        Some(dz),
+                        fb.acc1_mps2.unwrap_or(0.0),
+                        fb.acc2_mps2.unwrap_or(0.0),
+                    ))
+                }
+                Err(_) => None,
+            },
+            _ if feedback.filter_started => Some(parts.filter.step(
+                fb.filter_sample_dz_m,
+                fb.acc1_mps2.unwrap_or(0.0),
+                fb.acc2_mps2.unwrap_or(0.0),
+            )),
+            _ => None,
+        };
+        if let Some(dz) = fb.filter_sample_dz_m {
+            parts.hold.update(t_end, dz);
+        }
+        let foh = parts.hold.estimate(t_end);
+        let control_in = feedback.control_inputs(&fb, est.as_ref(), &readings);
+
+        // The controller at its rate, in run mode.
+        if stop.is_none() && tick % divider == 0 {
+            let input = control_in.unwrap_or(ControlInputs {
+                length_m: readings.reel.length_m,
+                spool_speed_mps: readings.reel.spool_speed_mps,
+                ..ControlInputs::default()
+            });
+            if control_in.is_some() || !plan.uses_relative_position {
+                let r = parts.controller.step(&input);
+                demand = r.demand;
+                report = Some(r);
+            }
+        }
+
+        // Safety.
+        let tension_n = fb.tension_n;
+        let verdict = supervisor.check(&SafetyInputs {
+            tension_n,
+            length_m: readings.reel.length_m,
+            spool_speed_mps: readings.reel.spool_speed_mps,
+            relative_position_age_s: plan
+                .uses_relative_position
+                .then_some(fb.relative_position_age_s),
+            drive_fault: readings.reel.drive_fault,
+        });
+        if let Some((active, value)) = verdict.pay_out_changed {
+            logger.event(
+                t_s,
+                EventKind::Limit,
+                EventDetail::Limit(LimitKind::TensionPayOut, active, value),
+            );
+        }
+        if stop.is_none() {
+            let reason = if stop_flag.load(Ordering::Relaxed) {
+                Some(StopReason::Interrupted)
+            } else if let Some(r) = verdict.stop {
+                Some(r)
+            } else if t_end >= run_s - 1e-9 {
+                Some(StopReason::Completed)
+            } else {
+                None
+            };
+            if let Some(reason) = reason {
+                stop = Some(begin_stop(
+                    logger,
+                    t_s,
+                    reason,
+                    &pose,
+                    readings.reel.length_m,
+                    plan,
+                ));
+                report = None;
+            }
+        }
+        if let Some(s) = &stop {
+            demand = hold_length(s.hold_length_m, &readings);
+        }
+        if verdict.pay_out {
+            demand = SpoolDemand::Voltage(plan.safety.payout_voltage_v);
+        }
+
+        let row = build_row(RowInputs {
+            t_s,
+            pose: &pose,
+            geometry: &geometry,
+            readings: &readings,
+            truth: truth.as_ref(),
+            fb: &fb,
+            est: est.as_ref(),
+            foh,
+            control_in: control_in.as_ref(),
+            report: report.as_ref(),
+            theory: &mut *parts.theory,
+            mode,
+            lateness,
+        });
+        logger.sample(&row);
+
+        // Mode changes take effect from the next row.
+        if let Some(s) = &stop {
+            let elapsed = t_end - s.start_t_s;
+            if mode == Mode::Run {
+                mode = Mode::Stopping;
+                logger.event(t_s, EventKind::Mode, EventDetail::Mode(mode));
+            }
+            if mode == Mode::Stopping && elapsed >= s.ramp_s - 1e-9 {
+                mode = Mode::Stopped;
+                logger.event(t_end, EventKind::Mode, EventDetail::Mode(mode));
+            }
+            if mode == Mode::Stopped && elapsed >= s.ramp_s + plan.safety.stopped_hold_s - 1e-9 {
+                tick += 1;
+                break;
+            }
+        }
+        tick += 1;
+        if tick % 256 == 0 {
+            progress((tick as f64 / total_ticks_estimate).min(1.0));
+        }
+    }
+    progress(1.0);
+    let stop_reason = match (diverged, stop) {
+        (Some(reason), _) => StopReason::PlantDiverged { reason },
+        (None, Some(s)) => s.reason,
+        (None, None) => StopReason::Unreachable {
+            reason: "the first pose is unreachable".into(),
+        },
+    };
+    let t_final = tick as f64 * dt;
+    if let StopReason::PlantDiverged { .. } = &stop_reason {
+        logger.event(
+            t_final,
+            EventKind::Fault,
+            EventDetail::Stop(stop_reason.clone()),
+        );
+    }
+    logger.event(
+        t_final,
+        EventKind::Stop,
+        EventDetail::Stop(stop_reason.clone()),
+    );
+    LoopResult {
+        stop: stop_reason,
+        ticks: tick,
+        run_time_s: t_final,
+        wall_time_s: wall.elapsed().as_secs_f64(),
+        deadline_misses: misses,
+        max_tick_lateness_s: max_late,
+        dgps_dropped: feedback.dgps_dropped,
+    }
+}
+
+fn begin_stop(
+    logger: &mut Logger,
+    t_s: f64,
+    reason: StopReason,
+    pose: &PoseCommand,
+    length_m: f64,
+    plan: &LoopPlan<'_>,
+) -> StopState {
+    let kind = match &reason {
+        StopReason::Completed => None,
+        StopReason::Interrupted => Some(EventKind::Signal),
+        StopReason::StaleRelativePosition { .. } => Some(EventKind::Watchdog),
+        StopReason::TensionLimit { .. }
+        | StopReason::LengthOutOfRange { .. }
+        | StopReason::SpoolOverSpeed { .. } => Some(EventKind::Limit),
+        _ => Some(EventKind::Fault),
+    };
+    if let Some(kind) = kind {
+        let detail = match kind {
+            EventKind::Signal => EventDetail::Signal,
+            _ => EventDetail::Stop(reason.clone()),
+        };
+        logger.event(t_s, kind, detail);
+    }
+    let at_neutral =
+        pose.heave_m.abs() < 0.005 && pose.pitch_rad.abs() < 0.002 && pose.roll_rad.abs() < 0.002;
+    StopState {
+        reason,
+        start_t_s: t_s,
+        from: *pose,
+        ramp_s: if at_neutral {
+            0.0
+        } else {
+            plan.safety.stop_ramp_s
+        },
+        hold_length_m: length_m,
+    }
+}
+
+/// The reel holds its length: PD on the encoder length → voltage.
+fn hold_length(hold_m: f64, r: &Readings) -> SpoolDemand {
+    let v =
+        HOLD_KP_V_PER_M * (hold_m - r.reel.length_m) - HOLD_KD_V_PER_MPS * r.reel.spool_speed_mps;
+    SpoolDemand::Voltage(v.clamp(-HOLD_MAX_V, HOLD_MAX_V))
+}
+
+/// 0 → 1 with zero slope at both ends, for u in [0, 1].
+fn cosine(u: f64) -> f64 {
+    let u = u.clamp(0.0, 1.0);
+    0.5 * (1.0 - (std::f64::consts::PI * u).cos())
+}
+
+fn blend(a: &PoseCommand, b: &PoseCommand, w: f64) -> PoseCommand {
+    PoseCommand {
+        heave_m: a.heave_m + w * (b.heave_m - a.heave_m),
+        pitch_rad: a.pitch_rad + w * (b.pitch_rad - a.pitch_rad),
+        roll_rad: a.roll_rad + w * (b.roll_rad - a.roll_rad),
+    }
+}
+
+fn profile_pose(profile: &Profile, t_s: f64) -> PoseCommand {
+    profile
+        .at(t_s)
+        .map_or(PoseCommand::default(), |s| PoseCommand {
+            heave_m: s.heave_m,
+            pitch_rad: s.pitch_rad,
+            roll_rad: s.roll_rad,
+        })
+}
+
+struct RowInputs<'a> {
+    t_s: f64,
+    pose: &'a PoseCommand,
+    geometry: &'a IkGeometry,
+    readings: &'a Readings,
+    truth: Option<&'a super::seams::Truth>,
+    fb: &'a TickFeedback,
+    est: Option<&'a super::seams::AltitudeState>,
+    foh: Option<f64>,
+    control_in: Option<&'a ControlInputs>,
+    report: Option<&'a super::seams::ControlReport>,
+    theory: &'a mut dyn TheoryModel,
+    mode: Mode,
+    lateness: f64,
+}
+
+fn build_row(i: RowInputs<'_>) -> SampleRow {
+    let deg = f64::to_degrees;
+    let r = i.readings;
+    let nan = f64::NAN;
+    let (true_dz, true_dr) = i.truth.map_or((nan, nan), |t| (t.dz_m, t.dr_m));
+    let model_length_m = i
+        .truth
+        .and_then(|t| i.theory.reference_length_m(t.dr_m, t.dz_m));
+    let theory = i
+        .truth
+        .and_then(|t| i.theory.catenary_at_uav(t.dr_m, t.dz_m, r.reel.length_m));
+    let report = i.report;
+    SampleRow {
+        t_s: i.t_s,
+        cmd_heave_m: i.pose.heave_m,
+        cmd_pitch_deg: deg(i.pose.pitch_rad),
+        cmd_roll_deg: deg(i.pose.roll_rad),
+        slider_set_m: i.geometry.sliders_m,
+        slider_m: r.sliders_m,
+        true_dz_m: true_dz,
+        true_dr_m: true_dr,
+        true_dz_dot_mps: i.truth.map_or(nan, |t| t.dz_dot_mps),
+        length_m: r.reel.length_m,
+        spool_speed_mps: r.reel.spool_speed_mps,
+        motor_voltage_v: i.truth.map_or(nan, |t| t.motor_voltage_v),
+        motor_torque_nm: i.truth.map_or(nan, |t| t.motor_torque_nm),
+        motor_current_a: r.reel.motor_current_a,
+        load_n: r.surrogate.map(|s| s.load_n),
+        arrival_angle_deg: r.surrogate.map(|s| deg(s.arrival_angle_rad)),
+        tension_n: i.fb.tension_sample_n,
+        true_tension_top_n: i.truth.map_or(nan, |t| t.tension_top_n),
+        true_tension_bottom_n: i.truth.map_or(nan, |t| t.tension_bottom_n),
+        true_arrival_angle_deg: i.truth.map_or(nan, |t| deg(t.arrival_angle_rad)),
+        true_departure_angle_deg: i.truth.map_or(nan, |t| deg(t.departure_angle_rad)),
+        mocap_dz_m: i.fb.mocap_dz_m,
+        mocap_dr_m: i.fb.mocap_dr_m,
+        dgps_raw_dz_m: i.fb.dgps_raw_dz_m,
+        dgps_gate: i.fb.dgps_gate,
+        dgps_dz_m: i.fb.filter_sample_dz_m,
+        acc1_mps2: i.fb.acc1_mps2,
+        acc2_mps2: i.fb.acc2_mps2,
+        est_dz_m: i.est.map(|e| e.dz_m),
+        est_dz_dot_mps: i.est.map(|e| e.dz_dot_mps),
+        est_dz_ddot_mps2: i.est.map(|e| e.dz_ddot_mps2),
+        est_mu1_mps2: i.est.map(|e| e.mu1_mps2),
+        est_mu2_mps2: i.est.map(|e| e.mu2_mps2),
+        foh_dz_m: i.foh,
+        feedback_dz_m: i.control_in.map(|c| c.dz_m),
+        feedback_dz_dot_mps: i.control_in.map(|c| c.dz_dot_mps),
+        feedback_dr_m: i.control_in.map(|c| c.dr_m),
+        ref_length_m: report.and_then(|c| c.reference_length_m),
+        cmd_length_m: report.and_then(|c| c.commanded_length_m),
+        length_error_m: report.and_then(|c| c.length_error_m),
+        alpha: report.and_then(|c| c.alpha),
+        low_pass_active: report.and_then(|c| c.low_pass_active),
+        kp: report.and_then(|c| c.kp),
+        kd: report.and_then(|c| c.kd),
+        model_length_m,
+        theory_tension_n: theory.map(|t| t.0),
+        theory_arrival_angle_deg: theory.map(|t| deg(t.1)),
+        geometric_angle_deg: deg(true_dz.atan2(true_dr)),
+        mode: i.mode,
+        tick_lateness_s: i.lateness,
+    }
+}

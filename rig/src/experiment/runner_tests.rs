@@ -1,0 +1,430 @@
+//! The tick loop against a small fake rig (the real plant is tested end to end in
+//! tests/cli_run.rs): mode sequence, stop reasons, faults, signals, the row count and no NaN.
+
+use std::sync::atomic::AtomicBool;
+
+use super::clock::SimClock;
+use super::logger::Logger;
+use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
+use super::sample::GateLabel;
+use super::seams::*;
+use super::spec::{FaultKind, FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
+use crate::profile::{Profile, ProfileSample};
+
+const G: f64 = 9.81;
+
+/// Reel exit at z = 1 + heave, UAV fixed at (2.3, 0, 6); length follows voltage.
+struct FakeRig {
+    t_s: f64,
+    heave_m: f64,
+    length_m: f64,
+    speed_mps: f64,
+    fault: bool,
+    tick: u64,
+}
+
+impl FakeRig {
+    fn delta(&self) -> (f64, f64) {
+        (6.0 - (1.0 + self.heave_m), 2.3)
+    }
+    fn tension(&self) -> f64 {
+        let (dz, dr) = self.delta();
+        let straight = dz.hypot(dr);
+        2.4 + 200.0 * (straight - self.length_m).max(0.0)
+    }
+}
+
+impl Backend for FakeRig {
+    fn advance(&mut self, dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
+        self.heave_m = c.slider_setpoints_m[0] - 1.0;
+        self.speed_mps = if self.fault {
+            0.0
+        } else {
+            match c.spool {
+                SpoolDemand::Voltage(v) => 0.2 * v,
+                SpoolDemand::Torque(t) => 0.5 * t,
+            }
+        };
+        self.length_m += self.speed_mps * dt_s;
+        self.t_s += dt_s;
+        self.tick += 1;
+        let (dz, dr) = self.delta();
+        let beta = dz.atan2(dr);
+        out.surrogate = Some(SurrogateReading {
+            load_n: self.tension() * beta.sin(),
+            arrival_angle_rad: beta,
+        });
+        out.mocap = Some(MocapReading {
+            capture_time_s: self.t_s - 0.005,
+            uav_m: [2.3, 0.0, 6.0],
+            reel_exit_m: [0.0, 0.0, 1.0 + self.heave_m],
+        });
+        if self.tick % 25 == 0 {
+            // UAV − mast, with the mast 0.5 m along x and 1 m above the reel exit.
+            out.dgps.push(DgpsReading {
+                arrival_time_s: self.t_s,
+                itow_ms: (self.tick * 10) as u32,
+                rel_ned_m: [2.3 - 0.5, 0.0, -(dz - 1.0)],
+                valid: true,
+            });
+        }
+        out.imu1 = Some([0.0, 0.0, G]);
+        out.imu2 = Some([0.0, 0.0, G]);
+        out.reel = ReelState {
+            length_m: self.length_m,
+            spool_speed_mps: self.speed_mps,
+            motor_current_a: 0.0,
+            departure_angle_rad: 0.0,
+            drive_fault: self.fault,
+        };
+        out.sliders_m = c.slider_setpoints_m;
+        if !self.length_m.is_finite() {
+            return Err("length is not finite".into());
+        }
+        Ok(())
+    }
+    fn truth(&self) -> Option<Truth> {
+        let (dz, dr) = self.delta();
+        Some(Truth {
+            dz_m: dz,
+            dr_m: dr,
+            tension_top_n: self.tension(),
+            tension_bottom_n: self.tension(),
+            arrival_angle_rad: dz.atan2(dr),
+            ..Truth::default()
+        })
+    }
+    fn inject(&mut self, fault: &FaultSpec) -> Result<(), String> {
+        match fault.kind {
+            FaultKind::SpoolDrive => {
+                self.fault = true;
+                Ok(())
+            }
+            _ => Err("not simulated".into()),
+        }
+    }
+}
+
+struct FakeIk;
+impl Kinematics for FakeIk {
+    fn inverse(&mut self, p: &PoseCommand) -> Result<IkGeometry, String> {
+        if p.heave_m > 1.5 {
+            return Err(format!("heave {} m above 1.5 m", p.heave_m));
+        }
+        Ok(IkGeometry {
+            sliders_m: [1.0 + p.heave_m; 3],
+            mast_minus_reel_exit_m: [0.5, 0.0, 1.0],
+            world_z_in_platform: [0.0, 0.0, 1.0],
+        })
+    }
+}
+
+/// L_ref = 1.05 × straight distance; P on the length error.
+struct FakeController;
+impl SpoolController for FakeController {
+    fn step(&mut self, i: &ControlInputs) -> ControlReport {
+        let reference = 1.05 * i.dz_m.hypot(i.dr_m);
+        let e = reference - i.length_m;
+        ControlReport {
+            demand: SpoolDemand::Voltage((100.0 * e).clamp(-6.0, 6.0)),
+            reference_length_m: Some(reference),
+            commanded_length_m: Some(reference),
+            length_error_m: Some(e),
+            alpha: Some(1.0),
+            low_pass_active: Some(false),
+            kp: Some(100.0),
+            kd: Some(0.0),
+        }
+    }
+}
+
+#[derive(Default)]
+struct FakeFilter(f64);
+impl AltitudeFilter for FakeFilter {
+    fn start(&mut self, dz: f64) -> Result<(), String> {
+        self.0 = dz;
+        Ok(())
+    }
+    fn step(&mut self, dz: Option<f64>, _a1: f64, _a2: f64) -> AltitudeState {
+        if let Some(dz) = dz {
+            self.0 = dz;
+        }
+        AltitudeState {
+            dz_m: self.0,
+            ..AltitudeState::default()
+        }
+    }
+}
+
+struct AcceptAll;
+impl DgpsGateCheck for AcceptAll {
+    fn check(&mut self, _t: f64, _itow: u32, _dz: f64) -> GateLabel {
+        GateLabel::Accepted
+    }
+}
+
+#[derive(Default)]
+struct LastSample(Option<f64>);
+impl HoldEstimate for LastSample {
+    fn update(&mut self, _t: f64, dz: f64) {
+        self.0 = Some(dz);
+    }
+    fn estimate(&self, _t: f64) -> Option<f64> {
+        self.0
+    }
+}
+
+struct StraightTheory;
+impl TheoryModel for StraightTheory {
+    fn reference_length_m(&self, dr: f64, dz: f64) -> Option<f64> {
+        Some(1.05 * dz.hypot(dr))
+    }
+    fn catenary_at_uav(&mut self, dr: f64, dz: f64, _l: f64) -> Option<(f64, f64)> {
+        Some((2.4, dz.atan2(dr)))
+    }
+}
+
+fn heave_profile(amplitude_m: f64) -> Profile {
+    let samples = (0..=1000)
+        .map(|i| {
+            let t = i as f64 * 0.01;
+            ProfileSample {
+                t_s: t,
+                heave_m: amplitude_m * (std::f64::consts::TAU * t / 5.0).sin(),
+                pitch_rad: 0.0,
+                roll_rad: 0.0,
+            }
+        })
+        .collect();
+    Profile {
+        metadata: vec![],
+        samples,
+    }
+}
+
+struct Outcome {
+    result: LoopResult,
+    samples: String,
+    events: String,
+}
+
+fn run(
+    name: &str,
+    profile: &Profile,
+    safety: SafetyConfig,
+    faults: &[FaultSpec],
+    feedback: FeedbackKind,
+    stop: bool,
+) -> Outcome {
+    let dir = std::env::temp_dir().join(format!("rig-runner-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut logger = Logger::create(&dir, 64).unwrap();
+    let mut rig = FakeRig {
+        t_s: 0.0,
+        heave_m: 0.0,
+        length_m: 1.05 * 5.0_f64.hypot(2.3),
+        speed_mps: 0.0,
+        fault: false,
+        tick: 0,
+    };
+    let (mut clock, mut ik, mut ctl) = (SimClock, FakeIk, FakeController);
+    let (mut filter, mut gate, mut hold, mut theory) = (
+        FakeFilter::default(),
+        AcceptAll,
+        LastSample::default(),
+        StraightTheory,
+    );
+    let plan = LoopPlan {
+        profile,
+        ramp_in_s: 0.0,
+        profile_s: profile.duration_s(),
+        rates: RatesConfig::default(),
+        safety,
+        faults,
+        feedback,
+        uses_relative_position: true,
+        gravity_mps2: G,
+    };
+    let flag = AtomicBool::new(stop);
+    let parts = LoopParts {
+        backend: &mut rig,
+        clock: &mut clock,
+        kinematics: &mut ik,
+        controller: &mut ctl,
+        filter: &mut filter,
+        gate: &mut gate,
+        hold: &mut hold,
+        theory: &mut theory,
+    };
+    let mut fractions = Vec::new();
+    let result = run_loop(parts, &plan, &mut logger, &flag, &mut |f| fractions.push(f));
+    logger.finish().unwrap();
+    assert_eq!(fractions.last(), Some(&1.0));
+    let samples = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    let events = std::fs::read_to_string(dir.join("events.csv")).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    Outcome {
+        result,
+        samples,
+        events,
+    }
+}
+
+fn column<'a>(samples: &'a str, name: &str) -> Vec<&'a str> {
+    let mut lines = samples.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let i = header.iter().position(|h| *h == name).unwrap();
+    lines.map(|l| l.split(',').nth(i).unwrap()).collect()
+}
+
+#[test]
+fn a_completed_run_logs_every_tick_and_ends_at_rest() {
+    let profile = heave_profile(0.3);
+    let o = run(
+        "complete",
+        &profile,
+        SafetyConfig::default(),
+        &[],
+        FeedbackKind::Mocap,
+        false,
+    );
+    assert_eq!(o.result.stop.code(), "completed", "{:?}", o.result);
+    // 10 s of profile: the tick starting at 9.99 s ends it, near heave 0 (no ramp), then
+    // 0.5 s held at rest.
+    assert_eq!(o.result.ticks, 1000 + 49);
+    assert_eq!(o.samples.lines().count() as u64, 1 + o.result.ticks);
+    assert!(!o.samples.to_lowercase().contains("nan"));
+    let modes = column(&o.samples, "mode");
+    assert_eq!(modes[0], "run");
+    assert_eq!(*modes.last().unwrap(), "stopped");
+    let length_error: Vec<f64> = column(&o.samples, "length_error_m")
+        .iter()
+        .filter_map(|c| c.parse().ok())
+        .collect();
+    assert!(length_error.len() > 900);
+    assert!(
+        length_error.iter().skip(100).all(|e| e.abs() < 0.05),
+        "the fake loop tracks"
+    );
+    let dgps = column(&o.samples, "dgps_raw_dz_m");
+    let dz = column(&o.samples, "true_dz_m");
+    for (i, cell) in dgps.iter().enumerate().filter(|(_, c)| !c.is_empty()) {
+        let (a, b): (f64, f64) = (cell.parse().unwrap(), dz[i].parse().unwrap());
+        assert!((a - b).abs() < 1e-9, "mast correction: row {i}: {a} vs {b}");
+    }
+    let acc: Vec<f64> = column(&o.samples, "acc1_mps2")
+        .iter()
+        .map(|c| c.parse().unwrap())
+        .collect();
+    assert!(
+        acc.iter().all(|a| a.abs() < 1e-12),
+        "level and at rest: Δz̈ = 0"
+    );
+    assert!(o.events.contains(",stop,completed"), "{}", o.events);
+}
+
+#[test]
+fn derated_feedback_feeds_the_filter_at_4_hz() {
+    let profile = heave_profile(0.5);
+    let o = run(
+        "derated",
+        &profile,
+        SafetyConfig::default(),
+        &[],
+        FeedbackKind::MocapDeratedKf,
+        false,
+    );
+    assert_eq!(o.result.stop.code(), "completed");
+    let samples = column(&o.samples, "dgps_dz_m");
+    let n = samples[..1000].iter().filter(|c| !c.is_empty()).count();
+    assert_eq!(n, 41, "the first frame, then every 0.25 s to 10 s");
+    assert!(
+        column(&o.samples, "est_dz_m")[1..]
+            .iter()
+            .all(|c| !c.is_empty())
+    );
+}
+
+#[test]
+fn a_drive_fault_stops_with_a_ramp_to_neutral() {
+    let profile = heave_profile(0.5);
+    let fault = FaultSpec {
+        at_s: 1.2,
+        kind: FaultKind::SpoolDrive,
+        duration_s: None,
+        sensor: None,
+        slider: None,
+    };
+    let safety = SafetyConfig {
+        stop_ramp_s: 2.0,
+        ..SafetyConfig::default()
+    };
+    let o = run(
+        "fault",
+        &profile,
+        safety,
+        &[fault],
+        FeedbackKind::Mocap,
+        false,
+    );
+    assert_eq!(o.result.stop.code(), "drive-fault");
+    assert!(
+        o.events.contains(",fault,spooldrive") && o.events.contains(",mode,stopping"),
+        "{}",
+        o.events
+    );
+    let heave: Vec<f64> = column(&o.samples, "cmd_heave_m")
+        .iter()
+        .map(|c| c.parse().unwrap())
+        .collect();
+    assert!(heave.last().unwrap().abs() < 1e-12, "ended at neutral");
+    // Fault at 1.2 s, stop noticed in that tick, 2 s ramp, 0.5 s at rest.
+    assert_eq!(o.result.ticks, 121 + 200 + 50 - 1);
+    assert!(column(&o.samples, "mode").contains(&"stopping"));
+}
+
+#[test]
+fn a_tiny_tension_limit_stops_the_run() {
+    let profile = heave_profile(0.5);
+    let safety = SafetyConfig {
+        tension_limit_n: 0.5,
+        tension_stop_n: 1.0,
+        ..SafetyConfig::default()
+    };
+    let o = run("tension", &profile, safety, &[], FeedbackKind::Mocap, false);
+    assert_eq!(o.result.stop.code(), "tension-limit");
+    assert!(o.events.contains(",limit,tension-limit"), "{}", o.events);
+    assert!(o.events.contains("tension-pay-out active"), "{}", o.events);
+}
+
+#[test]
+fn the_stop_flag_interrupts() {
+    let profile = heave_profile(0.5);
+    let o = run(
+        "signal",
+        &profile,
+        SafetyConfig::default(),
+        &[],
+        FeedbackKind::Mocap,
+        true,
+    );
+    assert_eq!(o.result.stop, super::StopReason::Interrupted);
+    assert!(o.events.contains(",signal,"), "{}", o.events);
+    assert!(o.result.ticks < 100);
+}
+
+#[test]
+fn an_unreachable_pose_mid_run_stops() {
+    let profile = heave_profile(2.0);
+    let o = run(
+        "unreachable",
+        &profile,
+        SafetyConfig::default(),
+        &[],
+        FeedbackKind::DgpsKf,
+        false,
+    );
+    assert_eq!(o.result.stop.code(), "unreachable");
+    assert!(!o.samples.to_lowercase().contains("nan"));
+}
