@@ -19,12 +19,14 @@
 
 pub mod campaign;
 pub mod clock;
+pub mod execute;
 pub mod feedback;
 pub mod logger;
 pub mod results;
 pub mod runner;
 pub mod sample;
 pub mod seams;
+pub mod sim;
 pub mod spec;
 pub mod supervisor;
 

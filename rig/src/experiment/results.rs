@@ -108,6 +108,10 @@ pub struct Provenance {
     pub outcome: Option<String>,
     /// Why it ended (filled in at the end).
     pub stop_reason: Option<String>,
+    /// Rows written to samples.csv (filled in at the end).
+    pub logged_rows: Option<u64>,
+    /// Non-finite values written as empty cells (filled in at the end; should be 0).
+    pub non_finite_values: Option<u64>,
 }
 
 /// The run's own timing.

@@ -1,0 +1,339 @@
+//! One run from start to end: resolve the experiment, prepare the parts, create the results
+//! folder, write `config.toml` and `provenance.json`, run the tick loop with the logger, and
+//! record the outcome and timing in `provenance.json`.
+//!
+//! The parts come from a [`RigBuilder`]: [`super::sim::SimBuilder`] for the simulated plant; the
+//! real-time hardware runner will provide its own.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::SystemTime;
+
+use super::campaign::PlannedRun;
+use super::clock::{Clock, SimClock};
+use super::logger::{EventDetail, EventKind, Logger};
+use super::results::{create_run_folder, git_commit, utc_rfc3339, Provenance, RunTiming};
+use super::runner::{run_loop, LoopParts, LoopPlan, LoopResult};
+use super::seams::{
+    AltitudeFilter, Backend, DgpsGateCheck, HoldEstimate, Kinematics, SpoolController,
+    TheoryModel,
+};
+use super::spec::{BackendKind, ControllerKind, ExperimentFile};
+use crate::config::ConfigError;
+use crate::profile::{Profile, ProfileError};
+
+/// Why a run could not be done (a run that starts and then faults is not an error: see
+/// [`RunRecord::result`]).
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// A configuration file is unreadable or invalid (names file, key and reason).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The profile is unreadable or malformed.
+    #[error(transparent)]
+    Profile(#[from] ProfileError),
+    /// The profile does not fit the mechanism: nothing moved.
+    #[error("{path}: the profile is not feasible on this rig:\n{report}")]
+    Infeasible {
+        /// The profile.
+        path: PathBuf,
+        /// Every violation.
+        report: String,
+    },
+    /// The run could not be set up (the plant or a model refused its configuration).
+    #[error("{path}: {reason}")]
+    Setup {
+        /// The experiment file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// The results could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}
+
+impl ExperimentError {
+    /// Whether the error is bad input (exit 2): configuration, profile, setup.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            ExperimentError::Config(_) | ExperimentError::Profile(_) | ExperimentError::Setup { .. }
+        )
+    }
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ExperimentError + '_ {
+    move |source| ExperimentError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+/// An experiment ready to prepare: files read, paths resolved.
+#[derive(Debug, Clone)]
+pub struct ResolvedRun {
+    /// The run's name (folder name).
+    pub run_name: String,
+    /// The campaign's name, in a campaign.
+    pub campaign: Option<String>,
+    /// The experiment file.
+    pub experiment_path: PathBuf,
+    /// The experiment (seed and duration overrides applied).
+    pub experiment: ExperimentFile,
+    /// The profile file.
+    pub profile_path: PathBuf,
+    /// The rig file.
+    pub rig_path: PathBuf,
+    /// The profile.
+    pub profile: Profile,
+    /// How much of the profile to play (s).
+    pub profile_s: f64,
+}
+
+/// Reads the profile and resolves paths; rejects what this build cannot run.
+pub fn resolve(planned: &PlannedRun, campaign: Option<&str>) -> Result<ResolvedRun, ExperimentError> {
+    let e = &planned.experiment;
+    if e.backend == BackendKind::Hw {
+        return Err(ConfigError::Invalid {
+            path: planned.source.clone(),
+            key: "backend".into(),
+            reason: "the `hw` backend (real devices in real time) is not available yet; use `sim`"
+                .into(),
+        }
+        .into());
+    }
+    let profile_path = e.profile_path(&planned.source);
+    let rig_path = e.rig_path(&planned.source);
+    let profile = Profile::read(&profile_path)?;
+    let profile_s = e.duration_s.unwrap_or_else(|| profile.duration_s());
+    if !(profile_s > 0.0) {
+        return Err(ConfigError::Invalid {
+            path: planned.source.clone(),
+            key: "duration_s".into(),
+            reason: format!(
+                "the profile {} lasts {} s: give a duration_s > 0",
+                profile_path.display(),
+                profile.duration_s()
+            ),
+        }
+        .into());
+    }
+    Ok(ResolvedRun {
+        run_name: planned.run_name.clone(),
+        campaign: campaign.map(str::to_owned),
+        experiment_path: planned.source.clone(),
+        experiment: e.clone(),
+        profile_path,
+        rig_path,
+        profile,
+        profile_s,
+    })
+}
+
+/// Everything a run drives, owned.
+pub struct PreparedRun {
+    /// The rig.
+    pub backend: Box<dyn Backend>,
+    /// Inverse kinematics.
+    pub kinematics: Box<dyn Kinematics>,
+    /// The reel controller.
+    pub controller: Box<dyn SpoolController>,
+    /// The Kalman filter.
+    pub filter: Box<dyn AltitudeFilter>,
+    /// The dGPS gate.
+    pub gate: Box<dyn DgpsGateCheck>,
+    /// The first-order hold.
+    pub hold: Box<dyn HoldEstimate>,
+    /// The theory columns.
+    pub theory: Box<dyn TheoryModel>,
+    /// The ramp from neutral to the profile's first pose (s).
+    pub ramp_in_s: f64,
+    /// Gravity (m/s²).
+    pub gravity_mps2: f64,
+    /// The resolved configuration beyond the experiment file (rig, plant, controller, filter,
+    /// gate with every default filled in), written into `config.toml`.
+    pub resolved: toml::Table,
+}
+
+/// Builds the parts of a run.
+pub trait RigBuilder {
+    /// Checks the profile against the mechanism and builds every part.
+    fn prepare(&self, run: &ResolvedRun) -> Result<PreparedRun, ExperimentError>;
+}
+
+/// How to execute.
+pub struct ExecOptions<'a> {
+    /// The folder the run folder goes into (`results/`, or the campaign folder).
+    pub out_dir: &'a Path,
+    /// Folder-name time stamp (`YYYYMMDDTHHMMSSZ`), or `None` inside a campaign folder.
+    pub stamp: Option<&'a str>,
+    /// The command line, for provenance.
+    pub command_line: &'a [String],
+    /// Set by SIGINT/SIGTERM.
+    pub stop_flag: &'a AtomicBool,
+}
+
+/// What a run produced.
+#[derive(Debug, Clone)]
+pub struct RunRecord {
+    /// The run folder.
+    pub dir: PathBuf,
+    /// How the loop ended.
+    pub result: LoopResult,
+    /// The provenance as written.
+    pub provenance: Provenance,
+}
+
+/// Runs one prepared experiment into a new results folder.
+pub fn execute(
+    run: &ResolvedRun,
+    mut prepared: PreparedRun,
+    options: &ExecOptions<'_>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunRecord, ExperimentError> {
+    let start = SystemTime::now();
+    let dir = match options.stamp {
+        Some(stamp) => create_run_folder(options.out_dir, stamp, &run.run_name),
+        None => std::fs::create_dir_all(options.out_dir)
+            .and_then(|_| create_run_folder_plain(options.out_dir, &run.run_name)),
+    }
+    .map_err(io_error(options.out_dir))?;
+    write_config(&dir, run, &prepared)?;
+    let mut provenance = provenance(run, options, start);
+    provenance.write(&dir).map_err(io_error(&dir))?;
+
+    let mut logger = Logger::create(&dir, 1024).map_err(io_error(&dir))?;
+    logger.event(
+        0.0,
+        EventKind::Start,
+        EventDetail::Text(format!(
+            "{} controller={} feedback={} seed={} profile={}",
+            run.run_name,
+            run.experiment.controller.as_str(),
+            run.experiment.feedback.as_str(),
+            run.experiment.seed,
+            run.profile_path.display()
+        )),
+    );
+    let e = &run.experiment;
+    let plan = LoopPlan {
+        profile: &run.profile,
+        ramp_in_s: prepared.ramp_in_s,
+        profile_s: run.profile_s,
+        rates: e.rates,
+        safety: e.safety,
+        faults: &e.faults,
+        feedback: e.feedback,
+        uses_relative_position: e.controller == ControllerKind::Catenary,
+        gravity_mps2: prepared.gravity_mps2,
+    };
+    let mut clock = SimClock;
+    let parts = LoopParts {
+        backend: prepared.backend.as_mut(),
+        clock: &mut clock as &mut dyn Clock,
+        kinematics: prepared.kinematics.as_mut(),
+        controller: prepared.controller.as_mut(),
+        filter: prepared.filter.as_mut(),
+        gate: prepared.gate.as_mut(),
+        hold: prepared.hold.as_mut(),
+        theory: prepared.theory.as_mut(),
+    };
+    let result = run_loop(parts, &plan, &mut logger, options.stop_flag, progress);
+    let stats = logger.finish().map_err(io_error(&dir))?;
+    provenance.timing = Some(RunTiming {
+        ticks: result.ticks,
+        run_time_s: result.run_time_s,
+        wall_time_s: result.wall_time_s,
+        real_time_factor: if result.wall_time_s > 0.0 {
+            result.run_time_s / result.wall_time_s
+        } else {
+            0.0
+        },
+        deadline_misses: result.deadline_misses,
+        max_tick_lateness_s: result.max_tick_lateness_s,
+    });
+    provenance.outcome = Some(result.stop.outcome().to_owned());
+    provenance.stop_reason = Some(result.stop.to_string());
+    provenance.logged_rows = Some(stats.rows);
+    provenance.non_finite_values = Some(stats.non_finite);
+    provenance.write(&dir).map_err(io_error(&dir))?;
+    Ok(RunRecord {
+        dir,
+        result,
+        provenance,
+    })
+}
+
+fn create_run_folder_plain(parent: &Path, name: &str) -> std::io::Result<PathBuf> {
+    let dir = parent.join(name);
+    std::fs::create_dir(&dir)?;
+    Ok(dir)
+}
+
+fn provenance(run: &ResolvedRun, options: &ExecOptions<'_>, start: SystemTime) -> Provenance {
+    let e = &run.experiment;
+    Provenance {
+        version: env!("CARGO_PKG_VERSION").to_owned(),
+        git_commit: git_commit(),
+        experiment: e.name.clone(),
+        run: run.run_name.clone(),
+        campaign: run.campaign.clone(),
+        seed: e.seed,
+        command_line: options.command_line.to_vec(),
+        start_time_utc: utc_rfc3339(start),
+        backend: e.backend.as_str().to_owned(),
+        controller: e.controller.as_str().to_owned(),
+        feedback: e.feedback.as_str().to_owned(),
+        profile: run
+            .profile_path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        profile_path: run.profile_path.display().to_string(),
+        profile_metadata: run.profile.metadata.clone(),
+        experiment_file: run.experiment_path.display().to_string(),
+        rig_file: run.rig_path.display().to_string(),
+        duration_s: run.profile_s,
+        timing: None,
+        outcome: None,
+        stop_reason: None,
+        logged_rows: None,
+        non_finite_values: None,
+    }
+}
+
+/// `config.toml`: `[experiment]` as resolved (paths, duration, seed) plus the builder's tables.
+fn write_config(dir: &Path, run: &ResolvedRun, prepared: &PreparedRun) -> Result<(), ExperimentError> {
+    let mut e = run.experiment.clone();
+    e.profile = run.profile_path.clone();
+    e.rig = Some(run.rig_path.clone());
+    e.duration_s = Some(run.profile_s);
+    let mut table = toml::Table::new();
+    let experiment = toml::Table::try_from(&e).map_err(|err| ExperimentError::Setup {
+        path: run.experiment_path.clone(),
+        reason: format!("cannot write the resolved configuration: {err}"),
+    })?;
+    table.insert("experiment".into(), toml::Value::Table(experiment));
+    for (k, v) in &prepared.resolved {
+        table.insert(k.clone(), v.clone());
+    }
+    let header = format!(
+        "# The resolved configuration of run `{}`: the experiment file {} with every default\n\
+         # filled in, and the rig file {} with the experiment's [plant] overrides merged.\n",
+        run.run_name,
+        run.experiment_path.display(),
+        run.rig_path.display()
+    );
+    let body = toml::to_string(&table).map_err(|err| ExperimentError::Setup {
+        path: run.experiment_path.clone(),
+        reason: format!("cannot write the resolved configuration: {err}"),
+    })?;
+    let path = dir.join("config.toml");
+    std::fs::write(&path, header + &body).map_err(io_error(&path))
+}
