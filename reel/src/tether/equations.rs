@@ -30,15 +30,22 @@ pub(crate) struct Segment {
 }
 
 impl Segment {
+    /// The segment's weight, N: the exact difference `V_end − V_start`. Differences of the
+    /// vertical tensions always use this, never `v_end − v_start`, which loses the digits of a
+    /// small weight under a large tension.
+    pub fn weight_n(&self) -> f64 {
+        self.w_n_per_m * self.length_m
+    }
+
     /// Vertical tension at the segment's end, N.
     pub fn v_end_n(&self) -> f64 {
-        self.v_start_n + self.w_n_per_m * self.length_m
+        self.v_start_n + self.weight_n()
     }
 
     /// `asinh(V_end/H) − asinh(V_start/H)` without cancellation; finite for H > 0.
     pub fn asinh_difference(&self) -> f64 {
         let (h, va, vb) = (self.h_n, self.v_start_n, self.v_end_n());
-        let dv = vb - va;
+        let dv = self.weight_n();
         if va >= 0.0 {
             let (p, q) = (h.hypot(vb), h.hypot(va));
             (dv * (1.0 + (vb + va) / (p + q)) / (va + q)).ln_1p()
@@ -82,7 +89,14 @@ impl Segment {
         } else {
             0.0
         };
-        (vb * p - va * q + log_term) / (2.0 * self.w_n_per_m)
+        // V·T from the start to the end, without cancellation when both ends pull the same way.
+        let vt_difference = if va >= 0.0 || vb <= 0.0 {
+            let dv = self.weight_n();
+            vb * dv * (vb + va) / (p + q) + q * dv
+        } else {
+            vb * p - va * q
+        };
+        (vt_difference + log_term) / (2.0 * self.w_n_per_m)
     }
 
     /// The complementary energy Φ, N·m (convex in H and V).
@@ -98,7 +112,7 @@ impl Segment {
         let (h, va, vb) = (self.h_n, self.v_start_n, self.v_end_n());
         let (w, stretch) = (self.w_n_per_m, self.length_m / self.ea_n);
         let (p, q) = (h.hypot(vb), h.hypot(va));
-        let p_minus_q = (vb - va) * (vb + va) / (p + q);
+        let p_minus_q = self.weight_n() * (vb + va) / (p + q);
         let inv_diff = -p_minus_q / (p * q); // 1/p − 1/q
         let sin_diff = vb / p - va / q;
         let dx_dh = (self.asinh_difference() - sin_diff) / w + stretch;
