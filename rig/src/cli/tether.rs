@@ -1,9 +1,22 @@
-//! `rig tether solve`.
+//! `rig tether solve --input FILE.csv --output FILE.csv`: batch elastic catenary.
+//!
+//! Input: CSV with the columns `dr_m,dz_m,length_m,weight_n_per_m,ea_n` (any order, found by
+//! name; other columns are ignored), `#` comment lines allowed anywhere. Output: the five input
+//! columns as written, then `h_top_n,v_top_n,tension_top_n,arrival_angle_deg,tension_bottom_n,
+//! departure_angle_deg,error` with the meanings of `../shared/fixtures/catenary.csv`. A row whose
+//! values are not numbers, are out of range or have no solution keeps its input columns, leaves the
+//! outputs empty and says why in `error`; the other rows still come out. A malformed file (no
+//! header, a missing column, a row with the wrong number of fields) is bad input: exit 2 with
+//! `file:line`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use anyhow::Context;
 use clap::Subcommand;
+use reel::tether::{self, CatenarySolution, Span, TetherProperties};
+
+use super::{bad_input, exit};
 
 /// Tether subcommands.
 #[derive(Debug, Subcommand)]
@@ -19,7 +32,162 @@ pub enum TetherCommand {
     },
 }
 
+/// The input columns, in output order.
+pub const INPUT_COLUMNS: [&str; 5] = ["dr_m", "dz_m", "length_m", "weight_n_per_m", "ea_n"];
+/// The columns added to the output.
+pub const OUTPUT_COLUMNS: [&str; 7] = [
+    "h_top_n",
+    "v_top_n",
+    "tension_top_n",
+    "arrival_angle_deg",
+    "tension_bottom_n",
+    "departure_angle_deg",
+    "error",
+];
+
 /// Runs a tether subcommand.
-pub fn run(_cmd: TetherCommand) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig tether solve"))
+pub fn run(cmd: TetherCommand) -> anyhow::Result<ExitCode> {
+    match cmd {
+        TetherCommand::Solve { input, output } => solve_file(&input, &output),
+    }
+}
+
+/// One data row of the input: its line and the five input fields as written.
+struct InputRow {
+    fields: [String; 5],
+}
+
+fn solve_file(input: &Path, output: &Path) -> anyhow::Result<ExitCode> {
+    let text = std::fs::read_to_string(input)
+        .with_context(|| format!("cannot read {}", input.display()))
+        .map_err(|e| bad_input(format!("{e:#}")))?;
+    let rows = parse(&text, input).map_err(bad_input)?;
+    let mut writer = csv::Writer::from_path(output)
+        .with_context(|| format!("cannot write {}", output.display()))?;
+    writer.write_record(INPUT_COLUMNS.iter().chain(OUTPUT_COLUMNS.iter()))?;
+    let mut failures = 0;
+    for row in &rows {
+        let result = solve_row(row);
+        failures += usize::from(result.is_err());
+        writer.write_record(row.fields.iter().cloned().chain(output_fields(result)))?;
+    }
+    writer
+        .flush()
+        .with_context(|| format!("cannot write {}", output.display()))?;
+    tracing::info!(
+        "{} rows solved, {failures} with an error, written to {}",
+        rows.len() - failures,
+        output.display()
+    );
+    Ok(ExitCode::from(exit::OK))
+}
+
+/// Splits the file into rows; errors name `file:line`.
+fn parse(text: &str, path: &Path) -> Result<Vec<InputRow>, String> {
+    let at = |line: usize, reason: String| format!("{}:{line}: {reason}", path.display());
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
+        .filter(|(_, l)| !l.trim_start().starts_with('#') && !l.trim().is_empty());
+    let Some((header_line, header)) = lines.next() else {
+        return Err(at(text.lines().count().max(1), "no header line".into()));
+    };
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let mut index = [0usize; 5];
+    for (slot, column) in index.iter_mut().zip(INPUT_COLUMNS) {
+        *slot = names.iter().position(|n| *n == column).ok_or_else(|| {
+            at(
+                header_line,
+                format!("missing column `{column}` (header: `{header}`)"),
+            )
+        })?;
+    }
+    lines
+        .map(|(line_no, line)| {
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            if fields.len() != names.len() {
+                return Err(at(
+                    line_no,
+                    format!("{} fields, the header has {}", fields.len(), names.len()),
+                ));
+            }
+            Ok(InputRow {
+                fields: index.map(|i| fields[i].to_owned()),
+            })
+        })
+        .collect()
+}
+
+fn solve_row(row: &InputRow) -> Result<CatenarySolution, String> {
+    let mut values = [0.0; 5];
+    for ((value, field), name) in values.iter_mut().zip(&row.fields).zip(INPUT_COLUMNS) {
+        *value = field
+            .parse()
+            .map_err(|_| format!("{name} is not a number: `{field}`"))?;
+    }
+    let [dr_m, dz_m, length_m, weight_n_per_m, ea_n] = values;
+    let props = TetherProperties::new(weight_n_per_m, ea_n).map_err(|e| e.to_string())?;
+    let span = Span {
+        dr_m,
+        dz_m,
+        length_m,
+    };
+    tether::solve(&span, &props).map_err(|e| e.to_string())
+}
+
+fn output_fields(result: Result<CatenarySolution, String>) -> Vec<String> {
+    match result {
+        Ok(s) => [
+            s.horizontal_tension_n,
+            s.v_top_n,
+            s.tension_top_n,
+            s.arrival_angle_rad.to_degrees(),
+            s.tension_bottom_n,
+            s.departure_angle_rad.to_degrees(),
+        ]
+        .iter()
+        .map(f64::to_string)
+        .chain([String::new()])
+        .collect(),
+        Err(reason) => vec![String::new(); 6].into_iter().chain([reason]).collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_errors_name_the_line() {
+        let path = Path::new("in.csv");
+        let err = parse("# c\n\ndr_m,dz_m,length_m,ea_n\n1,2,3,4\n", path)
+            .err()
+            .unwrap();
+        assert!(
+            err.starts_with("in.csv:3: missing column `weight_n_per_m`"),
+            "{err}"
+        );
+        let err = parse("# only comments\n", path).err().unwrap();
+        assert!(err.starts_with("in.csv:1: no header"), "{err}");
+        let text = "dr_m,dz_m,length_m,weight_n_per_m,ea_n\n1,2,3,4,5\n1,2,3\n";
+        let err = parse(text, path).err().unwrap();
+        assert!(err.starts_with("in.csv:3: 3 fields"), "{err}");
+    }
+
+    #[test]
+    fn columns_are_found_by_name_and_bad_values_are_row_errors() {
+        let text =
+            "ea_n,dz_m,x,dr_m,length_m,weight_n_per_m\n1e5,5,0,2.3,6,0.4\n1e5,5,0,abc,6,0.4\n";
+        let rows = parse(text, Path::new("in.csv")).unwrap();
+        assert_eq!(
+            rows[0].fields,
+            ["2.3", "5", "6", "0.4", "1e5"].map(String::from)
+        );
+        assert!(solve_row(&rows[0]).is_ok());
+        assert_eq!(
+            solve_row(&rows[1]).err().unwrap(),
+            "dr_m is not a number: `abc`"
+        );
+    }
 }
