@@ -109,16 +109,24 @@ impl Segment {
     /// The Jacobian of `end_offset_m` with respect to (H, V_end) at fixed length:
     /// `[[∂x/∂H, ∂x/∂V], [∂z/∂H, ∂z/∂V]]` (symmetric: `∂x/∂V = ∂z/∂H`).
     pub fn jacobian(&self) -> [[f64; 2]; 2] {
+        self.end_offset_and_jacobian().1
+    }
+
+    /// `end_offset_m` and `jacobian` in one pass (the solver's inner loop; H > 0).
+    pub fn end_offset_and_jacobian(&self) -> ((f64, f64), [[f64; 2]; 2]) {
         let (h, va, vb) = (self.h_n, self.v_start_n, self.v_end_n());
-        let (w, stretch) = (self.w_n_per_m, self.length_m / self.ea_n);
+        let (w, stretch, dv) = (self.w_n_per_m, self.length_m / self.ea_n, self.weight_n());
         let (p, q) = (h.hypot(vb), h.hypot(va));
-        let p_minus_q = self.weight_n() * (vb + va) / (p + q);
+        let asinh_difference = self.asinh_difference();
+        let p_minus_q = dv * (vb + va) / (p + q);
         let inv_diff = -p_minus_q / (p * q); // 1/p − 1/q
         let sin_diff = vb / p - va / q;
-        let dx_dh = (self.asinh_difference() - sin_diff) / w + stretch;
+        let dx_dh = (asinh_difference - sin_diff) / w + stretch;
         let dx_dv = h / w * inv_diff;
         let dz_dv = sin_diff / w + stretch;
-        [[dx_dh, dx_dv], [dx_dv, dz_dv]]
+        let x = h / w * asinh_difference + h * stretch;
+        let z = self.length_m * (vb + va) / (p + q) + 0.5 * (va + vb) * stretch;
+        ((x, z), [[dx_dh, dx_dv], [dx_dv, dz_dv]])
     }
 }
 

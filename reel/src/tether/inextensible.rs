@@ -60,7 +60,13 @@ fn solve_half_angle(dr_m: f64, dz_m: f64, length_m: f64, chord_m: f64) -> f64 {
     // k − 1 without cancellation: (√(L²−Δz²) − Δr)/Δr = (L−c)(L+c) / (Δr (√(L²−Δz²) + Δr)).
     let k_minus_1 = (length_m - chord_m) * (length_m + chord_m) / (dr_m * (span_m + dr_m));
     let ln_k = k_minus_1.ln_1p();
+    // Two points right of the root: sinh(y)/y ≥ 1 + y²/6, and for k ≥ 3 (ln 4k > 2.5)
+    // sinh(y)/y ≥ eʸ/4y ≥ k at y = ln 4k + 2·ln ln 4k.
     let mut y = (6.0 * k_minus_1).sqrt();
+    if k_minus_1 >= 2.0 {
+        let ln_4k = std::f64::consts::LN_2 * 2.0 + ln_k;
+        y = y.min(ln_4k + 2.0 * ln_4k.ln());
+    }
     for _ in 0..200 {
         let step = (ln_sinh_over_y(y) - ln_k) / ln_sinh_over_y_slope(y);
         let next = y - step;

@@ -17,12 +17,12 @@ struct Problem<'a> {
     props: &'a TetherProperties,
 }
 
-/// One evaluated state.
+/// One evaluated state: the residual and its Jacobian.
 struct State {
     h_n: f64,
     v_top_n: f64,
     residual_m: [f64; 2],
-    objective: f64,
+    jacobian: [[f64; 2]; 2],
 }
 
 impl State {
@@ -44,20 +44,23 @@ impl Problem<'_> {
     }
 
     fn evaluate(&self, h_n: f64, v_top_n: f64) -> State {
-        let segment = self.segment(h_n, v_top_n);
-        let (x, z) = segment.end_offset_m();
-        let objective = segment.energy() - h_n * self.span.dr_m - v_top_n * self.span.dz_m;
+        let ((x, z), jacobian) = self.segment(h_n, v_top_n).end_offset_and_jacobian();
         State {
             h_n,
             v_top_n,
             residual_m: [x - self.span.dr_m, z - self.span.dz_m],
-            objective,
+            jacobian,
         }
+    }
+
+    /// Ψ = Φ − H·Δr − V_top·Δz, the convex objective (only needed when |F| does not drop).
+    fn objective(&self, h_n: f64, v_top_n: f64) -> f64 {
+        self.segment(h_n, v_top_n).energy() - h_n * self.span.dr_m - v_top_n * self.span.dz_m
     }
 
     /// The Newton step `−J⁻¹F` (J is symmetric positive definite for H > 0).
     fn newton_step(&self, state: &State) -> Option<[f64; 2]> {
-        let [[a, b], [_, d]] = self.segment(state.h_n, state.v_top_n).jacobian();
+        let [[a, b], [_, d]] = state.jacobian;
         let det = a * d - b * b;
         let [fx, fz] = state.residual_m;
         let step = [-(d * fx - b * fz) / det, -(a * fz - b * fx) / det];
@@ -68,13 +71,18 @@ impl Problem<'_> {
     fn line_search(&self, state: &State, step: [f64; 2]) -> Option<State> {
         let slope = state.residual_m[0] * step[0] + state.residual_m[1] * step[1];
         let norm = state.residual_norm();
+        let mut objective = None;
         let mut alpha = 1.0;
         for _ in 0..MAX_HALVINGS {
-            let h = state.h_n + alpha * step[0];
+            let (h, v) = (state.h_n + alpha * step[0], state.v_top_n + alpha * step[1]);
             if h > 0.0 {
-                let trial = self.evaluate(h, state.v_top_n + alpha * step[1]);
-                let armijo = trial.objective <= state.objective + 1e-4 * alpha * slope;
-                if trial.residual_norm() < norm || armijo {
+                let trial = self.evaluate(h, v);
+                if trial.residual_norm() < norm {
+                    return Some(trial);
+                }
+                let current =
+                    *objective.get_or_insert_with(|| self.objective(state.h_n, state.v_top_n));
+                if self.objective(h, v) <= current + 1e-4 * alpha * slope {
                     return Some(trial);
                 }
             }
