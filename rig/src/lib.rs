@@ -28,3 +28,4 @@ pub mod plant;
 pub mod profile;
 pub mod psr;
 pub mod report;
+pub mod rigfile;

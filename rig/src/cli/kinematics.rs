@@ -1,7 +1,12 @@
 //! `rig ik` and `rig fk`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use nalgebra::Vector3;
+
+use rig::psr::{IkSolution, Mechanism, PlatformTarget, Pose, PsrError};
+use rig::rigfile::RigConfig;
 
 /// Arguments of `rig ik`.
 #[derive(Debug, clap::Args)]
@@ -27,7 +32,7 @@ pub struct IkArgs {
 #[derive(Debug, clap::Args)]
 pub struct FkArgs {
     /// Slider positions H1,H2,H3 (m).
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', required = true, allow_hyphen_values = true)]
     pub sliders: Vec<f64>,
     /// The rig description.
     #[arg(long, default_value = "profiles/rig.toml")]
@@ -37,12 +42,124 @@ pub struct FkArgs {
     pub json: bool,
 }
 
+/// Loads the rig file and builds the mechanism; any problem is bad input (exit 2) naming file and key.
+pub(crate) fn load_mechanism(path: &Path) -> anyhow::Result<Mechanism> {
+    let cfg = RigConfig::load(path).map_err(super::bad_input)?;
+    cfg.mechanism(path).map_err(super::bad_input)
+}
+
+fn xyz(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// The `rig ik --json` document.
+fn ik_json(mech: &Mechanism, sol: &IkSolution) -> serde_json::Value {
+    serde_json::json!({
+        "slider_m": sol.sliders_m,
+        "pose": sol.pose,
+        "rail_xy_m": mech.rail_xy_m(),
+        "slider_joint_m": sol.slider_joint_m.each_ref().map(xyz),
+        "platform_joint_m": sol.platform_joint_m.each_ref().map(xyz),
+        "revolute_axis": sol.revolute_axis.each_ref().map(xyz),
+        "link_length_m": mech.link_length_m(),
+    })
+}
+
+fn print_pose(pose: &Pose) {
+    println!(
+        "platform x {:+.4} m  y {:+.4} m  z {:.4} m",
+        pose.x_m, pose.y_m, pose.z_m
+    );
+    println!(
+        "attitude roll {:+.4}°  pitch {:+.4}°  yaw {:+.4}°",
+        pose.roll_rad.to_degrees(),
+        pose.pitch_rad.to_degrees(),
+        pose.yaw_rad.to_degrees()
+    );
+}
+
+fn print_ik_table(mech: &Mechanism, sol: &IkSolution) {
+    print_pose(&sol.pose);
+    println!(
+        "neutral height {:.4} m, link length {:.4} m",
+        mech.neutral_height_m(),
+        mech.link_length_m()
+    );
+    println!("leg  slider_m  S_joint_deg  R_joint_deg  platform joint (x, y, z) m");
+    for i in 0..3 {
+        let b = sol.platform_joint_m[i];
+        println!(
+            "{:>3}  {:>8.4}  {:>11.2}  {:>11.2}  ({:+.4}, {:+.4}, {:.4})",
+            i + 1,
+            sol.sliders_m[i],
+            sol.s_joint_angle_rad[i].to_degrees(),
+            sol.r_joint_angle_rad[i].to_degrees(),
+            b.x,
+            b.y,
+            b.z
+        );
+    }
+}
+
 /// Runs inverse kinematics.
-pub fn run_ik(_args: IkArgs) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig ik"))
+pub fn run_ik(args: IkArgs) -> anyhow::Result<ExitCode> {
+    let mech = load_mechanism(&args.rig)?;
+    let target = PlatformTarget {
+        heave_m: args.heave,
+        pitch_rad: args.pitch.to_radians(),
+        roll_rad: args.roll.to_radians(),
+    };
+    match mech.inverse(&target) {
+        Ok(sol) => {
+            if args.json {
+                println!("{}", ik_json(&mech, &sol));
+            } else {
+                print_ik_table(&mech, &sol);
+            }
+            Ok(ExitCode::from(super::exit::OK))
+        }
+        Err(PsrError::NonFinite { what, value }) => Err(super::bad_input(format!(
+            "{what} must be finite, got {value}"
+        ))),
+        Err(e) => {
+            eprintln!(
+                "heave {} m, pitch {}°, roll {}°: {e}",
+                args.heave, args.pitch, args.roll
+            );
+            Ok(ExitCode::from(super::exit::CHECK_FAILED))
+        }
+    }
 }
 
 /// Runs forward kinematics.
-pub fn run_fk(_args: FkArgs) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig fk"))
+pub fn run_fk(args: FkArgs) -> anyhow::Result<ExitCode> {
+    let mech = load_mechanism(&args.rig)?;
+    let [h1, h2, h3] = args.sliders[..] else {
+        return Err(super::bad_input(format!(
+            "--sliders needs three values H1,H2,H3, got {}",
+            args.sliders.len()
+        )));
+    };
+    match mech.forward([h1, h2, h3], None) {
+        Ok(pose) => {
+            if args.json {
+                println!("{}", serde_json::to_value(pose)?);
+            } else {
+                print_pose(&pose);
+                println!(
+                    "heave {:+.4} m about the neutral height {:.4} m",
+                    pose.z_m - mech.neutral_height_m(),
+                    mech.neutral_height_m()
+                );
+            }
+            Ok(ExitCode::from(super::exit::OK))
+        }
+        Err(PsrError::NonFinite { what, value }) => Err(super::bad_input(format!(
+            "{what} must be finite, got {value}"
+        ))),
+        Err(e) => {
+            eprintln!("sliders {h1}, {h2}, {h3} m: {e}");
+            Ok(ExitCode::from(super::exit::CHECK_FAILED))
+        }
+    }
 }
