@@ -32,7 +32,12 @@ pub struct IkArgs {
 #[derive(Debug, clap::Args)]
 pub struct FkArgs {
     /// Slider positions H1,H2,H3 (m).
-    #[arg(long, value_delimiter = ',', required = true, allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        required = true,
+        allow_hyphen_values = true
+    )]
     pub sliders: Vec<f64>,
     /// The rig description.
     #[arg(long, default_value = "profiles/rig.toml")]

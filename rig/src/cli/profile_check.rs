@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use rig::profile::Profile;
-use rig::psr::{ProfileCheck, ViolationRun, check_profile};
+use rig::psr::{LimitKind, ProfileCheck, Violation, ViolationRun, check_profile};
 
 /// Arguments of `rig profile check`.
 #[derive(Debug, clap::Args)]
@@ -44,25 +44,100 @@ pub fn run(args: CheckArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     }
     let count: usize = check.runs.iter().map(|r| r.count).sum();
     println!(
-        "INFEASIBLE: {} runs of violations ({count} setpoint violations):",
+        "INFEASIBLE: {} runs of violations ({count} setpoint violations), first one first:",
         check.runs.len()
     );
-    for run in &check.runs {
-        println!("{}", describe(run));
+    for group in same_run_on_several_legs(&check.runs) {
+        println!("{}", describe(group));
     }
+    print_per_limit_summary(&check.runs);
     Ok(ExitCode::from(super::exit::CHECK_FAILED))
 }
 
-/// One line for one run: first time, what, by how much; the extent and the worst for long runs.
-fn describe(run: &ViolationRun) -> String {
-    let mut line = format!("  t = {:.3} s: {}", run.first_t_s, run.first);
-    if run.count > 1 {
-        line.push_str(&format!(
-            "; {} setpoints until t = {:.3} s, worst at t = {:.3} s: {}",
-            run.count, run.last_t_s, run.worst_t_s, run.worst
-        ));
+/// Splits the (time-ordered) runs into groups of adjacent runs of the same limit over the same
+/// setpoints on different legs (pure heave violates all three legs at once).
+fn same_run_on_several_legs(runs: &[ViolationRun]) -> Vec<&[ViolationRun]> {
+    let mut groups = Vec::new();
+    let mut start = 0;
+    for k in 1..=runs.len() {
+        let same = k < runs.len()
+            && runs[k].first.kind == runs[start].first.kind
+            && runs[k].first_t_s == runs[start].first_t_s
+            && runs[k].last_t_s == runs[start].last_t_s;
+        if !same {
+            groups.push(&runs[start..k]);
+            start = k;
+        }
     }
-    line
+    groups
+}
+
+/// One line for runs of one limit over the same setpoints: when, which limit, which legs, by how
+/// much at first and at worst.
+fn describe(group: &[ViolationRun]) -> String {
+    let run = &group[0];
+    let legs: Vec<String> = group.iter().map(|r| r.first.leg.to_string()).collect();
+    let worst = group
+        .iter()
+        .max_by(|a, b| a.worst.excess().total_cmp(&b.worst.excess()))
+        .unwrap_or(run);
+    let legs = format!(
+        "{} {}",
+        if legs.len() > 1 { "legs" } else { "leg" },
+        legs.join(", ")
+    );
+    if run.count == 1 {
+        return format!(
+            "  t = {:.3} s: {legs}: {}",
+            run.first_t_s,
+            without_leg(&run.first)
+        );
+    }
+    format!(
+        "  t = {:.3} s … {:.3} s ({} setpoints): {legs}: at first {}; worst at t = {:.3} s: {}",
+        run.first_t_s,
+        run.last_t_s,
+        run.count,
+        without_leg(&run.first),
+        worst.worst_t_s,
+        without_leg(&worst.worst)
+    )
+}
+
+/// A violation's text without its `leg N: ` prefix.
+fn without_leg(v: &Violation) -> String {
+    let text = v.to_string();
+    match text.split_once(": ") {
+        Some((_, rest)) => rest.to_owned(),
+        None => text,
+    }
+}
+
+/// Per limit: how many setpoints, first time, worst excess.
+fn print_per_limit_summary(runs: &[ViolationRun]) {
+    let mut kinds: Vec<LimitKind> = Vec::new();
+    for r in runs {
+        if !kinds.contains(&r.first.kind) {
+            kinds.push(r.first.kind);
+        }
+    }
+    println!("per limit:");
+    for kind in kinds {
+        let of_kind: Vec<&ViolationRun> = runs.iter().filter(|r| r.first.kind == kind).collect();
+        let setpoints: usize = of_kind.iter().map(|r| r.count).sum();
+        let worst = of_kind
+            .iter()
+            .max_by(|a, b| a.worst.excess().total_cmp(&b.worst.excess()))
+            .map(|r| (r.worst, r.worst_t_s));
+        if let Some((w, t)) = worst {
+            println!(
+                "  {}: {} runs, {setpoints} setpoint violations from t = {:.3} s; worst at t = {t:.3} s: {w}",
+                kind.name(),
+                of_kind.len(),
+                of_kind[0].first_t_s
+            );
+        }
+    }
 }
 
 fn print_extremes(check: &ProfileCheck) {

@@ -126,11 +126,11 @@ impl fmt::Display for Violation {
             ),
             _ => write!(
                 f,
-                "leg {}: {} exceeded by {:.4}{sep}{unit} ({:.4}{sep}{unit} against {:.4}{sep}{unit})",
+                "leg {}: {}: {:.4}{sep}{unit}, {:.4}{sep}{unit} beyond the limit {:.4}{sep}{unit}",
                 self.leg,
                 self.kind.name(),
-                self.shown(self.excess()),
                 self.shown(self.value),
+                self.shown(self.excess()),
                 self.shown(self.bound),
             ),
         }
