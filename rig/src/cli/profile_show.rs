@@ -1,19 +1,51 @@
 //! `rig profile show FILE [--plot FILE.svg]`.
+//!
+//! Prints the samples, duration, rate, ranges of heave (m), pitch and roll (deg), the heave
+//! spectrum's significant height Hs = 4·√m0 and peak period (Welch), and the maximum rates. With
+//! `--plot` writes an SVG of the time series and the heave amplitude spectrum. A malformed file
+//! exits 2 with `file:line` and the reason.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+use rig::profile::stats::ProfileStats;
+use rig::profile::{Profile, ProfileError, plot};
 
 /// Arguments of `rig profile show`.
 #[derive(Debug, clap::Args)]
 pub struct ShowArgs {
     /// The profile file.
     pub file: PathBuf,
-    /// Write a plot of the time series and its spectrum.
+    /// Write a plot of the time series and its spectrum (SVG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
 }
 
 /// Shows a profile.
-pub fn run(_args: ShowArgs) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig profile show"))
+pub fn run(args: ShowArgs) -> anyhow::Result<ExitCode> {
+    if let Some(plot) = &args.plot {
+        let svg = plot
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+        if !svg {
+            return Err(super::bad_input(format!(
+                "--plot {}: only SVG plots are written (name the file .svg)",
+                plot.display()
+            )));
+        }
+    }
+    let profile = Profile::read(&args.file).map_err(|e| match e {
+        ProfileError::Parse { .. } => super::bad_input(e),
+        ProfileError::Io { .. } => super::bad_input(e),
+    })?;
+    let stats = ProfileStats::of(&profile);
+    println!("{}", args.file.display());
+    for line in stats.lines() {
+        println!("  {line}");
+    }
+    if let Some(path) = &args.plot {
+        plot::write_svg(&profile, &stats, path)?;
+        println!("  plot: {}", path.display());
+    }
+    Ok(ExitCode::from(super::exit::OK))
 }

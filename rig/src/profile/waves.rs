@@ -1,0 +1,481 @@
+//! Random-phase wave synthesis: a JONSWAP spectrum as a sum of sinusoids, passed through per-DOF
+//! responses, with cosine ramps in and out.
+//!
+//! The wave elevation is η(t) = Σᵢ aᵢ cos(2π fᵢ t + φᵢ) (m). The band [f_min, f_max] is cut into
+//! `components` equal bins of width Δf; component i sits at a frequency drawn uniformly inside its
+//! bin (so the sum does not repeat with period 1/Δf) and has amplitude aᵢ = √(2 S(fᵢ) Δf) and a
+//! phase φᵢ uniform in [0, 2π). Both come from `ChaCha8Rng::seed_from_u64(seed)`, drawn in bin
+//! order (offset, then phase), so a seed fixes the series on every platform.
+//!
+//! **Exact-Hs rescale.** The IEC density with its normalising factor does not integrate to Hs²/16
+//! exactly, and a finite band loses a little of the tail. After drawing, every amplitude is
+//! multiplied by √(Hs²/16 / Σ aᵢ²/2), so the components' variance is exactly (Hs/4)². The factor is
+//! reported ([`Components::variance_scale`]); the *target* spectrum of the series is then
+//! `variance_scale · S_IEC(f)` inside the band and zero outside.
+//!
+//! A degree of freedom d responds as x_d(t) = Σᵢ aᵢ Gᵢ cos(2π fᵢ t + φᵢ + θᵢ) with gain Gᵢ and
+//! phase θᵢ from its response table. The series is then multiplied by a cosine ramp
+//! w(t) = ½(1 − cos(π t / T_ramp)) over the first and last T_ramp seconds, so that it starts and
+//! ends at zero with zero velocity.
+
+use std::f64::consts::PI;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::spectrum::Jonswap;
+
+/// Why a generator's options are unusable.
+#[derive(Debug, thiserror::Error)]
+pub enum GenerateError {
+    /// An option is out of range.
+    #[error("--{option} {value}: {reason}")]
+    InvalidOption {
+        /// The option's name as on the command line, without the dashes.
+        option: &'static str,
+        /// The value given.
+        value: String,
+        /// Why it is unusable.
+        reason: String,
+    },
+    /// A response table is malformed.
+    #[error("{0}")]
+    Response(String),
+}
+
+/// Returns an [`GenerateError::InvalidOption`] unless `ok`.
+pub fn require(
+    ok: bool,
+    option: &'static str,
+    value: impl std::fmt::Display,
+    reason: &str,
+) -> Result<(), GenerateError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(GenerateError::InvalidOption {
+            option,
+            value: value.to_string(),
+            reason: reason.to_owned(),
+        })
+    }
+}
+
+/// The frequency band and the number of sinusoids.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Band {
+    /// Lowest frequency (Hz).
+    pub f_min_hz: f64,
+    /// Highest frequency (Hz).
+    pub f_max_hz: f64,
+    /// Number of sinusoids.
+    pub components: usize,
+}
+
+impl Band {
+    /// The default band for a peak period: 0.5·fp to 3·fp.
+    pub fn default_for(tp_s: f64, components: usize) -> Band {
+        Band {
+            f_min_hz: 0.5 / tp_s,
+            f_max_hz: 3.0 / tp_s,
+            components,
+        }
+    }
+
+    /// Checks the band for a sampling rate.
+    pub fn validate(&self, rate_hz: f64) -> Result<(), GenerateError> {
+        require(
+            self.f_min_hz.is_finite() && self.f_min_hz > 0.0,
+            "f-min",
+            self.f_min_hz,
+            "must be a positive frequency (Hz)",
+        )?;
+        require(
+            self.f_max_hz.is_finite() && self.f_max_hz > self.f_min_hz,
+            "f-max",
+            self.f_max_hz,
+            "must be above --f-min",
+        )?;
+        require(
+            self.f_max_hz <= rate_hz / 4.0,
+            "f-max",
+            self.f_max_hz,
+            "must be at most a quarter of --rate so that every component is well sampled",
+        )?;
+        require(
+            (1..=100_000).contains(&self.components),
+            "components",
+            self.components,
+            "must be 1 to 100000",
+        )
+    }
+}
+
+/// The sampling of a series: duration, rate and ramps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    /// Duration (s); the last sample is at this time.
+    pub duration_s: f64,
+    /// Sampling rate (Hz).
+    pub rate_hz: f64,
+    /// Length of each cosine ramp (s), in and out.
+    pub ramp_s: f64,
+}
+
+impl Timing {
+    /// Checks the timing.
+    pub fn validate(&self) -> Result<(), GenerateError> {
+        require(
+            self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 10_000.0,
+            "rate",
+            self.rate_hz,
+            "must be a rate in Hz, above 0 and at most 10000",
+        )?;
+        require(
+            self.duration_s.is_finite() && self.duration_s > 0.0,
+            "duration",
+            self.duration_s,
+            "must be a positive duration (s)",
+        )?;
+        require(
+            self.duration_s * self.rate_hz <= 2.0e7,
+            "duration",
+            self.duration_s,
+            "gives more than 20 million samples at this --rate",
+        )?;
+        require(
+            self.ramp_s.is_finite() && self.ramp_s >= 0.0 && 2.0 * self.ramp_s <= self.duration_s,
+            "ramp",
+            self.ramp_s,
+            "must be at least 0 and at most half the --duration",
+        )
+    }
+
+    /// The number of samples: t = 0, 1/rate, … up to and including the duration.
+    pub fn sample_count(&self) -> usize {
+        (self.duration_s * self.rate_hz + 1e-9).floor() as usize + 1
+    }
+
+    /// The time of sample `k` (s).
+    pub fn time_s(&self, k: usize) -> f64 {
+        k as f64 / self.rate_hz
+    }
+
+    /// The ramp weight at sample `k`: 0 at both ends, 1 in the middle, smooth (zero slope) at the
+    /// ends of each ramp.
+    pub fn ramp_weight(&self, k: usize) -> f64 {
+        if self.ramp_s <= 0.0 {
+            return 1.0;
+        }
+        let t = self.time_s(k);
+        let end = self.time_s(self.sample_count() - 1);
+        let edge = t.min(end - t).max(0.0);
+        if edge >= self.ramp_s {
+            1.0
+        } else {
+            0.5 - 0.5 * (PI * edge / self.ramp_s).cos()
+        }
+    }
+}
+
+/// Random-phase wave components.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Components {
+    /// Frequency of each sinusoid (Hz).
+    pub freq_hz: Vec<f64>,
+    /// Amplitude of each sinusoid (m), after the exact-Hs rescale.
+    pub amplitude_m: Vec<f64>,
+    /// Phase of each sinusoid (rad).
+    pub phase_rad: Vec<f64>,
+    /// Bin width Δf (Hz).
+    pub df_hz: f64,
+    /// The exact-Hs rescale: the factor applied to the IEC density (variance ratio).
+    pub variance_scale: f64,
+    /// The spectrum drawn from.
+    pub spectrum: Jonswap,
+    /// The band drawn over.
+    pub band: Band,
+}
+
+impl Components {
+    /// Draws components of `spectrum` over `band` with phases from `seed`.
+    pub fn jonswap(
+        spectrum: &Jonswap,
+        band: &Band,
+        seed: u64,
+    ) -> Result<Components, GenerateError> {
+        validate_spectrum(spectrum)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = band.components;
+        let df_hz = (band.f_max_hz - band.f_min_hz) / n as f64;
+        let mut freq_hz = Vec::with_capacity(n);
+        let mut amplitude_m = Vec::with_capacity(n);
+        let mut phase_rad = Vec::with_capacity(n);
+        for i in 0..n {
+            let offset: f64 = rng.random();
+            let phase: f64 = rng.random();
+            let f = band.f_min_hz + (i as f64 + offset) * df_hz;
+            freq_hz.push(f);
+            amplitude_m.push((2.0 * spectrum.density(f) * df_hz).sqrt());
+            phase_rad.push(2.0 * PI * phase);
+        }
+        let drawn: f64 = amplitude_m.iter().map(|a| a * a / 2.0).sum();
+        let wanted = (spectrum.hs_m / 4.0).powi(2);
+        if !(drawn > 0.0 && drawn.is_finite()) {
+            return Err(GenerateError::InvalidOption {
+                option: "f-min",
+                value: format!("{}..{} Hz", band.f_min_hz, band.f_max_hz),
+                reason: "the band holds no energy of the spectrum".into(),
+            });
+        }
+        let variance_scale = wanted / drawn;
+        let amplitude_scale = variance_scale.sqrt();
+        for a in &mut amplitude_m {
+            *a *= amplitude_scale;
+        }
+        Ok(Components {
+            freq_hz,
+            amplitude_m,
+            phase_rad,
+            df_hz,
+            variance_scale,
+            spectrum: *spectrum,
+            band: *band,
+        })
+    }
+
+    /// The target spectral density of the heave series (m²/Hz): the rescaled IEC density inside
+    /// the band, zero outside.
+    pub fn target_density(&self, f_hz: f64) -> f64 {
+        if f_hz < self.band.f_min_hz || f_hz > self.band.f_max_hz {
+            0.0
+        } else {
+            self.variance_scale * self.spectrum.density(f_hz)
+        }
+    }
+
+    /// The components' variance Σ aᵢ²/2 (m²).
+    pub fn variance_m2(&self) -> f64 {
+        self.amplitude_m.iter().map(|a| a * a / 2.0).sum()
+    }
+}
+
+/// Checks Hs, Tp and γ.
+pub fn validate_spectrum(spectrum: &Jonswap) -> Result<(), GenerateError> {
+    require(
+        spectrum.hs_m.is_finite() && spectrum.hs_m > 0.0 && spectrum.hs_m <= 30.0,
+        "hs",
+        spectrum.hs_m,
+        "must be a significant height above 0 and at most 30 m",
+    )?;
+    require(
+        spectrum.tp_s.is_finite() && spectrum.tp_s > 0.0 && spectrum.tp_s <= 100.0,
+        "tp",
+        spectrum.tp_s,
+        "must be a peak period above 0 and at most 100 s",
+    )?;
+    require(
+        spectrum.gamma.is_finite() && (1.0..=10.0).contains(&spectrum.gamma),
+        "gamma",
+        spectrum.gamma,
+        "must be between 1 and 10 (the IEC normalisation is meant for 1 to 7)",
+    )
+}
+
+/// How one degree of freedom responds to each component: gain and phase (rad), one per component.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ComponentResponse {
+    /// Gain per component (output unit per metre of wave amplitude).
+    pub gain: Vec<f64>,
+    /// Phase lead per component (rad).
+    pub phase_rad: Vec<f64>,
+}
+
+impl ComponentResponse {
+    /// The identity response (gain 1, phase 0): the wave elevation itself.
+    pub fn identity(count: usize) -> ComponentResponse {
+        ComponentResponse {
+            gain: vec![1.0; count],
+            phase_rad: vec![0.0; count],
+        }
+    }
+}
+
+/// Samples each degree of freedom at `timing` and applies the ramps. Returns one series per
+/// response, each of `timing.sample_count()` samples.
+///
+/// Each sinusoid is advanced by complex rotation and re-anchored with an exact `sin_cos` every
+/// 1024 samples, so the rounding drift stays below 1e-12 of its amplitude.
+pub fn synthesize(
+    components: &Components,
+    responses: &[ComponentResponse],
+    timing: &Timing,
+) -> Vec<Vec<f64>> {
+    const ANCHOR: usize = 1024;
+    let n = timing.sample_count();
+    let mut out = vec![vec![0.0; n]; responses.len()];
+    let dt = 1.0 / timing.rate_hz;
+    for i in 0..components.freq_hz.len() {
+        let omega = 2.0 * PI * components.freq_hz[i];
+        let (rot_im, rot_re) = (omega * dt).sin_cos();
+        let coefficients: Vec<(f64, f64)> = responses
+            .iter()
+            .map(|r| {
+                let (s, c) = r.phase_rad[i].sin_cos();
+                let g = components.amplitude_m[i] * r.gain[i];
+                (g * c, g * s)
+            })
+            .collect();
+        let (mut z_im, mut z_re) = (0.0, 1.0);
+        for k in 0..n {
+            if k % ANCHOR == 0 {
+                (z_im, z_re) = (omega * timing.time_s(k) + components.phase_rad[i]).sin_cos();
+            }
+            for (series, &(c_re, c_im)) in out.iter_mut().zip(&coefficients) {
+                series[k] += c_re * z_re - c_im * z_im;
+            }
+            (z_re, z_im) = (z_re * rot_re - z_im * rot_im, z_re * rot_im + z_im * rot_re);
+        }
+    }
+    for series in &mut out {
+        for (k, x) in series.iter_mut().enumerate() {
+            *x *= timing.ramp_weight(k);
+        }
+    }
+    out
+}
+
+/// The largest absolute value of a series (0 for an empty one).
+pub fn max_abs(series: &[f64]) -> f64 {
+    series.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// Multiplies a series so that its largest absolute value is `target`; returns the factor.
+pub fn scale_to_peak(series: &mut [f64], target: f64) -> f64 {
+    let peak = max_abs(series);
+    let factor = if peak > 0.0 { target / peak } else { 1.0 };
+    for x in series.iter_mut() {
+        *x *= factor;
+    }
+    factor
+}
+
+/// Multiplies a series so that max − min is `target`; returns the factor.
+pub fn scale_to_range(series: &mut [f64], target: f64) -> f64 {
+    let (lo, hi) = series
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+            (lo.min(x), hi.max(x))
+        });
+    let factor = if hi > lo { target / (hi - lo) } else { 1.0 };
+    for x in series.iter_mut() {
+        *x *= factor;
+    }
+    factor
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sea() -> Jonswap {
+        Jonswap {
+            hs_m: 1.0,
+            tp_s: 10.0,
+            gamma: 3.3,
+        }
+    }
+
+    #[test]
+    fn components_have_the_exact_hs() {
+        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 500), 3).unwrap();
+        assert!((4.0 * c.variance_m2().sqrt() - 1.0).abs() < 1e-12);
+        // The IEC normalisation is within about 1 % of Hs²/16 over a wide band.
+        assert!(
+            (c.variance_scale - 1.0).abs() < 0.05,
+            "{}",
+            c.variance_scale
+        );
+        for (k, f) in c.freq_hz.iter().enumerate() {
+            let lo = c.band.f_min_hz + k as f64 * c.df_hz;
+            assert!(*f >= lo && *f <= lo + c.df_hz);
+        }
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_components_and_another_does_not() {
+        let band = Band::default_for(10.0, 64);
+        let a = Components::jonswap(&sea(), &band, 11).unwrap();
+        let b = Components::jonswap(&sea(), &band, 11).unwrap();
+        let c = Components::jonswap(&sea(), &band, 12).unwrap();
+        assert_eq!(a, b);
+        assert_ne!(a.phase_rad, c.phase_rad);
+    }
+
+    #[test]
+    fn synthesis_by_rotation_matches_direct_cosines() {
+        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 40), 5).unwrap();
+        let timing = Timing {
+            duration_s: 60.0,
+            rate_hz: 50.0,
+            ramp_s: 0.0,
+        };
+        let series = synthesize(&c, &[ComponentResponse::identity(40)], &timing);
+        for k in (0..timing.sample_count()).step_by(97) {
+            let t = timing.time_s(k);
+            let direct: f64 = (0..40)
+                .map(|i| c.amplitude_m[i] * (2.0 * PI * c.freq_hz[i] * t + c.phase_rad[i]).cos())
+                .sum();
+            assert!((series[0][k] - direct).abs() < 1e-12, "t {t}");
+        }
+    }
+
+    #[test]
+    fn ramps_start_and_end_at_rest() {
+        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 200), 9).unwrap();
+        let timing = Timing {
+            duration_s: 120.0,
+            rate_hz: 100.0,
+            ramp_s: 10.0,
+        };
+        let x = &synthesize(&c, &[ComponentResponse::identity(200)], &timing)[0];
+        let n = x.len();
+        assert_eq!(n, 12_001);
+        assert_eq!(x[0], 0.0);
+        assert!(x[n - 1].abs() < 1e-15);
+        let dt = 0.01;
+        // Velocity at the ends, one-sided: of order dt (the ramp's slope is zero there).
+        assert!(((x[1] - x[0]) / dt).abs() < 1e-3);
+        assert!(((x[n - 1] - x[n - 2]) / dt).abs() < 1e-3);
+        assert!(max_abs(&x[n / 3..2 * n / 3]) > 0.3);
+    }
+
+    #[test]
+    fn bad_options_are_named() {
+        let bad = Jonswap {
+            hs_m: -1.0,
+            ..sea()
+        };
+        let err = Components::jonswap(&bad, &Band::default_for(10.0, 10), 1).unwrap_err();
+        assert!(err.to_string().starts_with("--hs -1"), "{err}");
+        let timing = Timing {
+            duration_s: 10.0,
+            rate_hz: 100.0,
+            ramp_s: 6.0,
+        };
+        assert!(
+            timing
+                .validate()
+                .unwrap_err()
+                .to_string()
+                .contains("--ramp")
+        );
+        let band = Band::default_for(10.0, 10);
+        assert!(
+            band.validate(0.5)
+                .unwrap_err()
+                .to_string()
+                .contains("--f-max")
+        );
+    }
+}
