@@ -1,0 +1,343 @@
+//! Twiddle tuning of the filter's standard deviations (sec. 3.2, Algorithm 1, as printed).
+//!
+//! The parameter vector P is the first seven sigmas, `[σz, σż, σz̈, σμ1, σμ2, σAcc1, σAcc2]`
+//! ([`TUNED_SIGMAS`] of them): σdGPS stays as given (the paper fixes it at 0.01 m), since only the
+//! ratios of the noise levels matter to the gain and tuning all eight would leave a free scale.
+//! The cost Q is the RMSE of the filter's Δz against the trace's ground truth over every step.
+//!
+//! ```text
+//! dP = initial_step_fraction · P;  Q_best = cost(P)
+//! while mean(dP/P) > tolerance (and iterations < max_iterations):
+//!   for each i:
+//!     P[i] += dP[i];  if cost < Q_best: accept, grow(i)
+//!     else P[i] −= 2 dP[i];  if cost < Q_best: accept, grow(i)
+//!          else P[i] += dP[i]; dP[i] *= 0.9
+//! grow(i): if dP[i]/P[i] ≤ 0.5 then dP[i] *= 1.1 else dP[i] = 0.5 P[i]
+//! ```
+//!
+//! Positivity: after every accepted change dP ≤ 0.55 P, so `P − dP > 0` for the "−2dP" trial as
+//! long as `initial_step_fraction ≤ 0.5` (enforced). As a guard, a trial value that is not
+//! positive is treated as a failed trial without running the filter. A trial whose estimate is not
+//! finite costs +∞.
+
+use super::{AltitudeEstimate, EstimateError, KalmanSigmas, RelativeAltitudeFilter};
+
+/// How many of the eight sigmas Twiddle tunes (the first seven; σdGPS is fixed).
+pub const TUNED_SIGMAS: usize = 7;
+
+/// A logged run with ground truth, one entry per filter step.
+#[derive(Debug, Clone, Default)]
+pub struct TwiddleTrace {
+    /// dGPS (or de-rated MoCap) Δz where a sample exists (m).
+    pub dgps_dz_m: Vec<Option<f64>>,
+    /// Accelerometer 1's relative vertical acceleration (m/s²).
+    pub acc1_mps2: Vec<f64>,
+    /// Accelerometer 2's relative vertical acceleration (m/s²).
+    pub acc2_mps2: Vec<f64>,
+    /// Ground-truth Δz (m), e.g. full-rate MoCap.
+    pub true_dz_m: Vec<f64>,
+    /// Filter period (s).
+    pub dt_s: f64,
+}
+
+impl TwiddleTrace {
+    /// Number of steps.
+    pub fn len(&self) -> usize {
+        self.true_dz_m.len()
+    }
+
+    /// True when the trace has no steps.
+    pub fn is_empty(&self) -> bool {
+        self.true_dz_m.is_empty()
+    }
+
+    /// The initial Δz used for the filter: the first finite dGPS sample (0 when there is none).
+    pub fn initial_dz_m(&self) -> f64 {
+        self.dgps_dz_m
+            .iter()
+            .flatten()
+            .copied()
+            .find(|v| v.is_finite())
+            .unwrap_or(0.0)
+    }
+
+    /// Checks lengths, `dt_s` and that the ground truth is finite.
+    pub fn validate(&self) -> Result<(), EstimateError> {
+        let n = self.true_dz_m.len();
+        if n == 0 {
+            return Err(EstimateError::InvalidTrace("no samples".into()));
+        }
+        let lengths = [
+            self.dgps_dz_m.len(),
+            self.acc1_mps2.len(),
+            self.acc2_mps2.len(),
+        ];
+        if lengths.iter().any(|&l| l != n) {
+            return Err(EstimateError::InvalidTrace(format!(
+                "channel lengths differ: dgps {}, acc1 {}, acc2 {}, truth {n}",
+                lengths[0], lengths[1], lengths[2]
+            )));
+        }
+        super::require_positive("dt_s", self.dt_s)?;
+        if let Some(i) = self.true_dz_m.iter().position(|v| !v.is_finite()) {
+            return Err(EstimateError::InvalidTrace(format!(
+                "true_dz_m is not finite at step {i}"
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Twiddle's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TwiddleParams {
+    /// Initial dP as a fraction of P, in (0, 0.5]. Default 0.5.
+    pub initial_step_fraction: f64,
+    /// Stop when mean(dP/P) ≤ this. Default 0.1 (Algorithm 1).
+    pub tolerance: f64,
+    /// Stop after this many passes over P even if not converged. Default 1000.
+    pub max_iterations: usize,
+}
+
+impl Default for TwiddleParams {
+    fn default() -> Self {
+        TwiddleParams {
+            initial_step_fraction: 0.5,
+            tolerance: 0.1,
+            max_iterations: 1000,
+        }
+    }
+}
+
+/// What Twiddle found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TwiddleResult {
+    /// The best sigmas (σdGPS as given).
+    pub sigmas: KalmanSigmas,
+    /// Q_best before the first pass and after each pass (m); non-increasing.
+    pub cost_history: Vec<f64>,
+    /// Passes over P (the `l` of Algorithm 1, minus one).
+    pub iterations: usize,
+    /// Filter runs over the whole trace.
+    pub filter_runs: usize,
+    /// True when mean(dP/P) ≤ tolerance was reached (false: stopped at `max_iterations`).
+    pub converged: bool,
+}
+
+/// Runs the filter over the trace and returns every step's estimate.
+pub fn run_filter(
+    trace: &TwiddleTrace,
+    sigmas: &KalmanSigmas,
+) -> Result<Vec<AltitudeEstimate>, EstimateError> {
+    trace.validate()?;
+    let mut filter = RelativeAltitudeFilter::new(sigmas, trace.dt_s, trace.initial_dz_m())?;
+    Ok((0..trace.len())
+        .map(|k| filter.step(trace.dgps_dz_m[k], trace.acc1_mps2[k], trace.acc2_mps2[k]))
+        .collect())
+}
+
+/// The RMSE of the filter's Δz against the ground truth (m); +∞ if an estimate is not finite.
+pub fn run_rmse(trace: &TwiddleTrace, sigmas: &KalmanSigmas) -> Result<f64, EstimateError> {
+    trace.validate()?;
+    let mut filter = RelativeAltitudeFilter::new(sigmas, trace.dt_s, trace.initial_dz_m())?;
+    Ok(rmse_unchecked(trace, &mut filter))
+}
+
+fn rmse_unchecked(trace: &TwiddleTrace, filter: &mut RelativeAltitudeFilter) -> f64 {
+    let mut sum = 0.0;
+    for k in 0..trace.len() {
+        let e = filter.step(trace.dgps_dz_m[k], trace.acc1_mps2[k], trace.acc2_mps2[k]);
+        let d = e.dz_m - trace.true_dz_m[k];
+        sum += d * d;
+    }
+    let rmse = (sum / trace.len() as f64).sqrt();
+    if rmse.is_finite() {
+        rmse
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Cost of one parameter vector; +∞ for a set the filter rejects (cannot happen for positive P).
+struct Cost<'a> {
+    trace: &'a TwiddleTrace,
+    dgps: f64,
+    runs: usize,
+}
+
+impl Cost<'_> {
+    fn of(&mut self, p: &[f64; TUNED_SIGMAS]) -> f64 {
+        if p.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            return f64::INFINITY;
+        }
+        self.runs += 1;
+        let sigmas = to_sigmas(p, self.dgps);
+        match RelativeAltitudeFilter::new(&sigmas, self.trace.dt_s, self.trace.initial_dz_m()) {
+            Ok(mut f) => rmse_unchecked(self.trace, &mut f),
+            Err(_) => f64::INFINITY,
+        }
+    }
+}
+
+fn to_sigmas(p: &[f64; TUNED_SIGMAS], dgps: f64) -> KalmanSigmas {
+    let mut a = [0.0; 8];
+    a[..TUNED_SIGMAS].copy_from_slice(p);
+    a[7] = dgps;
+    KalmanSigmas::from_array(a)
+}
+
+/// Algorithm 1 (see the module docs) from `start` over `trace`.
+pub fn twiddle(
+    trace: &TwiddleTrace,
+    start: &KalmanSigmas,
+    params: &TwiddleParams,
+) -> Result<TwiddleResult, EstimateError> {
+    trace.validate()?;
+    start.validate()?;
+    let f = params.initial_step_fraction;
+    if !(f > 0.0 && f <= 0.5) {
+        return Err(EstimateError::InvalidParameter {
+            name: "initial_step_fraction",
+            value: f,
+            reason: "must be in (0, 0.5]",
+        });
+    }
+    super::require_positive("tolerance", params.tolerance)?;
+    let all = start.to_array();
+    let mut p = [0.0; TUNED_SIGMAS];
+    p.copy_from_slice(&all[..TUNED_SIGMAS]);
+    let mut dp = p.map(|v| v * f);
+    let mut cost = Cost {
+        trace,
+        dgps: start.dgps,
+        runs: 0,
+    };
+    let mut best = cost.of(&p);
+    let mut history = vec![best];
+    let mut iterations = 0;
+    let mean_ratio = |p: &[f64; TUNED_SIGMAS], dp: &[f64; TUNED_SIGMAS]| {
+        p.iter().zip(dp).map(|(v, d)| d / v).sum::<f64>() / TUNED_SIGMAS as f64
+    };
+    while mean_ratio(&p, &dp) > params.tolerance && iterations < params.max_iterations {
+        for i in 0..TUNED_SIGMAS {
+            twiddle_one(i, &mut p, &mut dp, &mut best, &mut cost);
+        }
+        iterations += 1;
+        history.push(best);
+    }
+    Ok(TwiddleResult {
+        sigmas: to_sigmas(&p, start.dgps),
+        cost_history: history,
+        iterations,
+        filter_runs: cost.runs,
+        converged: mean_ratio(&p, &dp) <= params.tolerance,
+    })
+}
+
+/// Lines 10–35 of Algorithm 1 for parameter `i`.
+fn twiddle_one(
+    i: usize,
+    p: &mut [f64; TUNED_SIGMAS],
+    dp: &mut [f64; TUNED_SIGMAS],
+    best: &mut f64,
+    cost: &mut Cost<'_>,
+) {
+    let grow = |p: &[f64; TUNED_SIGMAS], dp: &mut [f64; TUNED_SIGMAS]| {
+        if dp[i] / p[i] <= 0.5 {
+            dp[i] *= 1.1;
+        } else {
+            dp[i] = p[i] * 0.5;
+        }
+    };
+    p[i] += dp[i];
+    let q = cost.of(p);
+    if q < *best {
+        *best = q;
+        grow(p, dp);
+        return;
+    }
+    p[i] -= 2.0 * dp[i];
+    let q = cost.of(p);
+    if q < *best {
+        *best = q;
+        grow(p, dp);
+    } else {
+        p[i] += dp[i];
+        dp[i] *= 0.9;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sinusoidal heave, accelerometers with bias and noise-free, 4 Hz position samples with a
+    /// deterministic pseudo-noise.
+    fn trace(n: usize) -> TwiddleTrace {
+        let dt = 0.01;
+        let w = 2.0 * std::f64::consts::PI / 8.0;
+        let mut t = TwiddleTrace {
+            dt_s: dt,
+            ..TwiddleTrace::default()
+        };
+        let mut lcg: u64 = 12345;
+        let mut noise = move || {
+            lcg = lcg
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((lcg >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0
+        };
+        for k in 0..n {
+            let time = k as f64 * dt;
+            let z = 5.0 + 0.8 * (w * time).sin();
+            let a = -0.8 * w * w * (w * time).sin();
+            t.true_dz_m.push(z);
+            t.dgps_dz_m.push((k % 25 == 0).then(|| z + 0.01 * noise()));
+            t.acc1_mps2.push(a + 0.2 + 0.05 * noise());
+            t.acc2_mps2.push(a - 0.1 + 0.03 * noise());
+        }
+        t
+    }
+
+    #[test]
+    fn cost_never_increases_and_sigmas_stay_positive() {
+        let tr = trace(3000);
+        let start = KalmanSigmas::default();
+        let r = twiddle(&tr, &start, &TwiddleParams::default()).unwrap();
+        assert!(r.converged);
+        assert!(r.cost_history.windows(2).all(|w| w[1] <= w[0]));
+        assert!(r.cost_history.last().unwrap() < &r.cost_history[0]);
+        assert!(r.sigmas.validate().is_ok());
+        assert_eq!(r.sigmas.dgps, start.dgps);
+        let final_cost = run_rmse(&tr, &r.sigmas).unwrap();
+        assert_eq!(final_cost, *r.cost_history.last().unwrap());
+        assert_eq!(r.cost_history.len(), r.iterations + 1);
+    }
+
+    #[test]
+    fn rejects_bad_traces_and_params() {
+        let mut tr = trace(10);
+        tr.acc1_mps2.pop();
+        assert!(twiddle(&tr, &KalmanSigmas::default(), &TwiddleParams::default()).is_err());
+        let tr = trace(10);
+        let bad = TwiddleParams {
+            initial_step_fraction: 0.6,
+            ..TwiddleParams::default()
+        };
+        assert!(twiddle(&tr, &KalmanSigmas::default(), &bad).is_err());
+        assert!(twiddle(&TwiddleTrace::default(), &KalmanSigmas::default(), &bad).is_err());
+    }
+
+    #[test]
+    fn stops_at_max_iterations() {
+        let tr = trace(500);
+        let p = TwiddleParams {
+            max_iterations: 2,
+            tolerance: 1e-9,
+            ..TwiddleParams::default()
+        };
+        let r = twiddle(&tr, &KalmanSigmas::default(), &p).unwrap();
+        assert_eq!(r.iterations, 2);
+        assert!(!r.converged);
+    }
+}
