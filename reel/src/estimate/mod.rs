@@ -27,7 +27,8 @@ pub use foh::FirstOrderHold;
 pub use gate::{DgpsGate, GateCounters, GateDecision, GateParams};
 pub use kalman::{AltitudeEstimate, KalmanSigmas, RelativeAltitudeFilter};
 pub use twiddle::{
-    TUNED_SIGMAS, TwiddleParams, TwiddleResult, TwiddleTrace, run_filter, run_rmse, twiddle,
+    TUNED_SIGMAS, TwiddleParams, TwiddleResult, TwiddleTrace, rmse_against_truth, run_filter,
+    run_first_order_hold, run_rmse, twiddle,
 };
 
 /// Why an estimator could not be built or run.

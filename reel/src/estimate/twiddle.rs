@@ -136,6 +136,35 @@ pub fn run_filter(
         .collect())
 }
 
+/// The first-order-hold baseline over the trace: at step k (time k·dt) the hold is first updated
+/// with that step's sample, if any, then evaluated. None before the first sample.
+pub fn run_first_order_hold(trace: &TwiddleTrace) -> Vec<Option<f64>> {
+    let mut hold = super::FirstOrderHold::new();
+    trace
+        .dgps_dz_m
+        .iter()
+        .enumerate()
+        .map(|(k, sample)| {
+            let t = k as f64 * trace.dt_s;
+            if let Some(z) = sample {
+                hold.update(t, *z);
+            }
+            hold.estimate(t)
+        })
+        .collect()
+}
+
+/// The RMSE of an estimate series against the trace's ground truth (m), over the steps where the
+/// estimate exists; None when it never does.
+pub fn rmse_against_truth(trace: &TwiddleTrace, estimate: &[Option<f64>]) -> Option<f64> {
+    let (sum, n) = estimate
+        .iter()
+        .zip(&trace.true_dz_m)
+        .filter_map(|(e, t)| e.map(|e| (e - t) * (e - t)))
+        .fold((0.0, 0usize), |(s, n), d| (s + d, n + 1));
+    (n > 0).then(|| (sum / n as f64).sqrt())
+}
+
 /// The RMSE of the filter's Δz against the ground truth (m); +∞ if an estimate is not finite.
 pub fn run_rmse(trace: &TwiddleTrace, sigmas: &KalmanSigmas) -> Result<f64, EstimateError> {
     trace.validate()?;
