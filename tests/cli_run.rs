@@ -49,7 +49,10 @@ fn expect_bad_input(dir: &Path, name: &str, extra: &str, key: &str) {
         "--quiet",
     ]);
     assert_eq!(code, Some(2), "{name}: {stderr}");
-    assert!(stderr.contains(&format!("{name}.toml")), "{name}: names the file: {stderr}");
+    assert!(
+        stderr.contains(&format!("{name}.toml")),
+        "{name}: names the file: {stderr}"
+    );
     assert!(stderr.contains(key), "{name}: names `{key}`: {stderr}");
     assert!(!out_dir.exists(), "{name}: nothing written for bad input");
 }
@@ -59,11 +62,31 @@ fn bad_experiment_files_exit_2_naming_file_key_and_reason() {
     let dir = common::scratch("cli_run_bad");
     write_profile(&dir);
     expect_bad_input(&dir, "unknown-key", "speed_mps = 3.0\n", "speed_mps");
-    expect_bad_input(&dir, "negative-duration", "duration_s = -5.0\n", "`duration_s`");
-    expect_bad_input(&dir, "zero-rate", "[rates]\ntick_rate_hz = 0.0\n", "`rates.tick_rate_hz`");
-    expect_bad_input(&dir, "bad-safety", "[safety]\nmax_length_m = 0.1\n", "`safety.max_length_m`");
+    expect_bad_input(
+        &dir,
+        "negative-duration",
+        "duration_s = -5.0\n",
+        "`duration_s`",
+    );
+    expect_bad_input(
+        &dir,
+        "zero-rate",
+        "[rates]\ntick_rate_hz = 0.0\n",
+        "`rates.tick_rate_hz`",
+    );
+    expect_bad_input(
+        &dir,
+        "bad-safety",
+        "[safety]\nmax_length_m = 0.1\n",
+        "`safety.max_length_m`",
+    );
     expect_bad_input(&dir, "hw-backend", "backend = \"hw\"\n", "`backend`");
-    expect_bad_input(&dir, "bad-controller", "[catenary]\nno_such_gain = 1.0\n", "no_such_gain");
+    expect_bad_input(
+        &dir,
+        "bad-controller",
+        "[catenary]\nno_such_gain = 1.0\n",
+        "no_such_gain",
+    );
     // A missing profile names the profile.
     let file = write_experiment(&dir, "missing-profile", "");
     let text = std::fs::read_to_string(&file)
@@ -99,7 +122,10 @@ fn a_campaign_with_a_bad_member_runs_nothing() {
         out_dir.to_str().unwrap(),
     ]);
     assert_eq!(code, Some(2), "{stderr}");
-    assert!(stderr.contains("bad.toml") && stderr.contains("`duration_s`"), "{stderr}");
+    assert!(
+        stderr.contains("bad.toml") && stderr.contains("`duration_s`"),
+        "{stderr}"
+    );
     assert!(!out_dir.exists());
 }
 

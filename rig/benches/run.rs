@@ -6,12 +6,12 @@
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 use rig::config::load_validated;
-use rig::experiment::campaign::PlannedRun;
-use rig::experiment::execute::{execute, resolve, ExecOptions, RigBuilder};
-use rig::experiment::sim::SimBuilder;
 use rig::experiment::ExperimentFile;
+use rig::experiment::campaign::PlannedRun;
+use rig::experiment::execute::{ExecOptions, RigBuilder, execute, resolve};
+use rig::experiment::sim::SimBuilder;
 
 fn planned(file: &str) -> PlannedRun {
     let source = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -32,7 +32,11 @@ fn bench_run(c: &mut Criterion) {
     let stop = AtomicBool::new(false);
     let mut group = c.benchmark_group("run");
     group.sample_size(10);
-    for file in ["heave-only-catenary.toml", "hpr-2-catenary-kf.toml", "heave-only-taut.toml"] {
+    for file in [
+        "heave-only-catenary.toml",
+        "hpr-2-catenary-kf.toml",
+        "heave-only-taut.toml",
+    ] {
         let p = planned(file);
         let run = resolve(&p, None).expect("resolves");
         group.bench_function(format!("240 s {}", p.run_name), |b| {

@@ -3,22 +3,22 @@
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::SystemTime;
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rig::config::load_validated;
-use rig::experiment::campaign::{expand, is_campaign, PlannedRun};
+use rig::experiment::ExperimentFile;
+use rig::experiment::campaign::{PlannedRun, expand, is_campaign};
 use rig::experiment::execute::{
-    execute, resolve, ExecOptions, ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunRecord,
+    ExecOptions, ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunRecord, execute, resolve,
 };
 use rig::experiment::results::{create_run_folder, utc_stamp};
 use rig::experiment::sim::SimBuilder;
-use rig::experiment::ExperimentFile;
 
-use super::{exit, CodedError};
+use super::{CodedError, exit};
 
 /// Arguments of `rig run`.
 #[derive(Debug, clap::Args)]
@@ -81,8 +81,9 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let show_progress = !quiet && std::io::stderr().is_terminal();
     let (run_root, campaign_dir) = match &campaign_name {
         Some(name) => {
-            let dir = create_run_folder(&args.out, &stamp, name)
-                .with_context(|| format!("creating the campaign folder in {}", args.out.display()))?;
+            let dir = create_run_folder(&args.out, &stamp, name).with_context(|| {
+                format!("creating the campaign folder in {}", args.out.display())
+            })?;
             (dir.clone(), Some(dir))
         }
         None => (args.out.clone(), None),
@@ -164,7 +165,10 @@ fn progress_bar(show: bool, name: &str, index: usize, total: usize) -> ProgressB
 fn print_record(record: &RunRecord) {
     let p = &record.provenance;
     println!("results: {}", record.dir.display());
-    println!("  outcome: {}", p.stop_reason.as_deref().unwrap_or("unknown"));
+    println!(
+        "  outcome: {}",
+        p.stop_reason.as_deref().unwrap_or("unknown")
+    );
     if let Some(t) = &p.timing {
         println!(
             "  {} ticks, {:.1} s simulated in {:.3} s wall ({:.0}× real time)",
@@ -193,10 +197,22 @@ fn key_figures(dir: &Path) -> Vec<String> {
             }
         }
     };
-    find("length RMSE vs model (m)", &["length.rmse_m", "length_error.rmse_m"]);
-    find("tension mean (N)", &["tension.mean_n", "tension.measured.mean_n"]);
-    find("tension peak-to-peak (N)", &["tension.peak_to_peak_n", "tension.measured.peak_to_peak_n"]);
-    find("estimator RMSE (m)", &["estimator.rmse_m", "estimator.kalman_rmse_m"]);
+    find(
+        "length RMSE vs model (m)",
+        &["length.rmse_m", "length_error.rmse_m"],
+    );
+    find(
+        "tension mean (N)",
+        &["tension.mean_n", "tension.measured.mean_n"],
+    );
+    find(
+        "tension peak-to-peak (N)",
+        &["tension.peak_to_peak_n", "tension.measured.peak_to_peak_n"],
+    );
+    find(
+        "estimator RMSE (m)",
+        &["estimator.rmse_m", "estimator.kalman_rmse_m"],
+    );
     out
 }
 

@@ -12,11 +12,10 @@ use std::time::SystemTime;
 use super::campaign::PlannedRun;
 use super::clock::{Clock, SimClock};
 use super::logger::{EventDetail, EventKind, Logger};
-use super::results::{create_run_folder, git_commit, utc_rfc3339, Provenance, RunTiming};
-use super::runner::{run_loop, LoopParts, LoopPlan, LoopResult};
+use super::results::{Provenance, RunTiming, create_run_folder, git_commit, utc_rfc3339};
+use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
 use super::seams::{
-    AltitudeFilter, Backend, DgpsGateCheck, HoldEstimate, Kinematics, SpoolController,
-    TheoryModel,
+    AltitudeFilter, Backend, DgpsGateCheck, HoldEstimate, Kinematics, SpoolController, TheoryModel,
 };
 use super::spec::{BackendKind, ControllerKind, ExperimentFile};
 use crate::config::ConfigError;
@@ -63,7 +62,9 @@ impl ExperimentError {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            ExperimentError::Config(_) | ExperimentError::Profile(_) | ExperimentError::Setup { .. }
+            ExperimentError::Config(_)
+                | ExperimentError::Profile(_)
+                | ExperimentError::Setup { .. }
         )
     }
 }
@@ -97,7 +98,10 @@ pub struct ResolvedRun {
 }
 
 /// Reads the profile and resolves paths; rejects what this build cannot run.
-pub fn resolve(planned: &PlannedRun, campaign: Option<&str>) -> Result<ResolvedRun, ExperimentError> {
+pub fn resolve(
+    planned: &PlannedRun,
+    campaign: Option<&str>,
+) -> Result<ResolvedRun, ExperimentError> {
     let e = &planned.experiment;
     if e.backend == BackendKind::Hw {
         return Err(ConfigError::Invalid {
@@ -309,7 +313,11 @@ fn provenance(run: &ResolvedRun, options: &ExecOptions<'_>, start: SystemTime) -
 }
 
 /// `config.toml`: `[experiment]` as resolved (paths, duration, seed) plus the builder's tables.
-fn write_config(dir: &Path, run: &ResolvedRun, prepared: &PreparedRun) -> Result<(), ExperimentError> {
+fn write_config(
+    dir: &Path,
+    run: &ResolvedRun,
+    prepared: &PreparedRun,
+) -> Result<(), ExperimentError> {
     let mut e = run.experiment.clone();
     e.profile = run.profile_path.clone();
     e.rig = Some(run.rig_path.clone());

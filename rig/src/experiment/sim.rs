@@ -1,17 +1,411 @@
-//! The simulated backend: the plant in lock step, with the reel's controllers and estimator.
-//! (Wired in as `rig::plant`, `rig::psr` and `reel::{control, estimate, tether}` land.)
+//! The simulated backend: `rig::plant` in lock step, driven through `rig::psr`'s inverse
+//! kinematics, with `reel::control`'s controllers, `reel::estimate`'s filter, gate and
+//! first-order hold, and `reel::tether` / `reel::reference` for the theory columns.
+//!
+//! Setup: rig.toml is read as TOML, the experiment's `[plant]` table deep-merged over its
+//! `[plant]`, then deserialised into `RigConfig` and validated. The whole profile is checked
+//! against the mechanism (`psr::check_profile`): infeasible → nothing moves. The initial tether
+//! length is the paper's reference length at the initial relative position (a first plant is
+//! built to find where the surrogate sits, then the real one with that length). If the profile
+//! does not start at neutral the platform ramps there first (cosine, slow enough for half the
+//! slider speed limit, at least 2 s).
+
+use std::path::Path;
+
+use serde::Deserialize;
 
 use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
+use super::sample::GateLabel;
+use super::seams::{
+    AltitudeFilter, AltitudeState, Backend, ControlInputs, ControlReport, DgpsGateCheck,
+    HoldEstimate, IkGeometry, Kinematics, PoseCommand, SpoolController, SpoolDemand, TheoryModel,
+};
+use super::spec::{ControllerKind, FilterSection, deep_merge};
+use crate::config::{ConfigError, Validate, load_toml};
+use crate::psr::{Mechanism, PlatformTarget, Pose, ProfileCheck, check_profile};
+use crate::rigfile::RigConfig;
+use reel::control::{
+    CatenaryController, CatenaryParams, ControlInput, SpoolCommand, TautController, TautParams,
+};
+use reel::estimate::{
+    DgpsGate, FirstOrderHold, GateDecision, GateParams, KalmanSigmas, RelativeAltitudeFilter,
+};
+use reel::tether::{CatenarySolution, Span, TetherProperties};
 
 /// Builds simulated runs.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SimBuilder;
 
+fn typed<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    table_name: &str,
+    table: &toml::Table,
+) -> Result<T, ExperimentError> {
+    T::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
+        ConfigError::Syntax {
+            path: path.to_owned(),
+            message: format!("[{table_name}]: {e}"),
+        }
+        .into()
+    })
+}
+
+fn setup_error(run: &ResolvedRun, what: impl std::fmt::Display) -> ExperimentError {
+    ExperimentError::Setup {
+        path: run.experiment_path.clone(),
+        reason: what.to_string(),
+    }
+}
+
+/// rig.toml with the experiment's [plant] overrides, as TOML and as a validated RigConfig.
+fn load_rig(run: &ResolvedRun) -> Result<(toml::Table, RigConfig), ExperimentError> {
+    let mut table: toml::Table = load_toml(&run.rig_path)?;
+    if !run.experiment.plant.is_empty() {
+        let mut overrides = toml::Table::new();
+        overrides.insert(
+            "plant".into(),
+            toml::Value::Table(run.experiment.plant.clone()),
+        );
+        deep_merge(&mut table, &overrides);
+    }
+    let rig = RigConfig::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
+        ConfigError::Syntax {
+            path: run.rig_path.clone(),
+            message: format!(
+                "{e} (with the [plant] overrides of {})",
+                run.experiment_path.display()
+            ),
+        }
+    })?;
+    rig.validate().map_err(|e| ConfigError::Invalid {
+        path: run.rig_path.clone(),
+        key: e.key,
+        reason: e.reason,
+    })?;
+    Ok((table, rig))
+}
+
+/// Gravity used to turn specific force into Δz̈ until the plant's own constant is wired (m/s²).
+pub const GRAVITY_MPS2: f64 = 9.80665;
+
 impl RigBuilder for SimBuilder {
     fn prepare(&self, run: &ResolvedRun) -> Result<PreparedRun, ExperimentError> {
-        Err(ExperimentError::Setup {
-            path: run.experiment_path.clone(),
-            reason: "the simulated plant is not in this build yet".into(),
+        let e = &run.experiment;
+        let mut catenary: CatenaryParams = typed(&run.experiment_path, "catenary", &e.catenary)?;
+        if e.catenary.contains_key("rate_hz") && catenary.rate_hz != e.rates.controller_rate_hz {
+            return Err(ConfigError::Invalid {
+                path: run.experiment_path.clone(),
+                key: "catenary.rate_hz".into(),
+                reason: format!(
+                    "must equal rates.controller_rate_hz ({} Hz), got {}",
+                    e.rates.controller_rate_hz, catenary.rate_hz
+                ),
+            }
+            .into());
+        }
+        catenary.rate_hz = e.rates.controller_rate_hz;
+        let taut: TautParams = typed(&run.experiment_path, "taut", &e.taut)?;
+        let gate_params: GateParams = typed(&run.experiment_path, "gate", &e.gate)?;
+        let sigmas = sigmas(&e.filter);
+        let dt = e.rates.tick_period_s();
+        let controller: Box<dyn SpoolController> = match e.controller {
+            ControllerKind::Catenary => Box::new(CatenaryAdapter(
+                CatenaryController::new(&catenary)
+                    .map_err(|err| invalid(&run.experiment_path, "catenary", err))?,
+            )),
+            ControllerKind::Taut => Box::new(TautAdapter(
+                TautController::new(&taut)
+                    .map_err(|err| invalid(&run.experiment_path, "taut", err))?,
+            )),
+        };
+        // Checks the filter's parameters now (it starts at its first Δz sample).
+        RelativeAltitudeFilter::new(&sigmas, dt, 1.0)
+            .map_err(|err| invalid(&run.experiment_path, "filter", err))?;
+        let (rig_table, rig) = load_rig(run)?;
+        let mechanism = rig.mechanism(&run.rig_path)?;
+        let check = check_profile(&mechanism, &run.profile);
+        if !check.is_feasible() {
+            return Err(ExperimentError::Infeasible {
+                path: run.profile_path.clone(),
+                report: describe_check(&check),
+            });
+        }
+        let first = run.profile.samples[0];
+        let first_target = PlatformTarget::from(&first);
+        let neutral = PlatformTarget {
+            heave_m: 0.0,
+            pitch_rad: 0.0,
+            roll_rad: 0.0,
+        };
+        let first_ik = mechanism
+            .inverse(&first_target)
+            .map_err(|err| setup_error(run, err))?;
+        let neutral_sliders = mechanism.neutral_sliders_m();
+        let travel = (0..3)
+            .map(|i| (first_ik.sliders_m[i] - neutral_sliders[i]).abs())
+            .fold(0.0, f64::max);
+        let max_speed = mechanism.limits().max_speed_mps;
+        let ramp_in_s = if travel < 1e-3 {
+            0.0
+        } else {
+            (std::f64::consts::PI * travel / max_speed).max(2.0)
+        };
+        let initial_target = if ramp_in_s > 0.0 {
+            neutral
+        } else {
+            first_target
+        };
+        let tether = TetherProperties::new(0.40, 1e5).map_err(|err| setup_error(run, err))?;
+        let backend = build_backend(run, &rig, &mechanism, initial_target)?;
+        let mut resolved = toml::Table::new();
+        resolved.insert("rig".into(), toml::Value::Table(rig_table));
+        insert_serialised(&mut resolved, "catenary", &catenary);
+        insert_serialised(&mut resolved, "taut", &taut);
+        insert_serialised(&mut resolved, "gate", &gate_params);
+        insert_serialised(&mut resolved, "filter", &sigmas);
+        Ok(PreparedRun {
+            backend,
+            kinematics: Box::new(IkAdapter {
+                mechanism,
+                previous: None,
+            }),
+            controller,
+            filter: Box::new(FilterAdapter {
+                sigmas,
+                dt_s: dt,
+                filter: None,
+            }),
+            gate: Box::new(GateAdapter(DgpsGate::new(gate_params))),
+            hold: Box::new(HoldAdapter(FirstOrderHold::new())),
+            theory: Box::new(Theory { tether, last: None }),
+            ramp_in_s,
+            gravity_mps2: GRAVITY_MPS2,
+            resolved,
         })
+    }
+}
+
+fn invalid(path: &Path, table: &str, err: impl std::fmt::Display) -> ExperimentError {
+    ConfigError::Invalid {
+        path: path.to_owned(),
+        key: table.to_owned(),
+        reason: err.to_string(),
+    }
+    .into()
+}
+
+/// The feasibility report: one line per run of violations, first one first.
+pub fn describe_check(check: &ProfileCheck) -> String {
+    let mut out = String::new();
+    for r in check.runs.iter().take(50) {
+        out.push_str(&format!(
+            "  t = {:.2} … {:.2} s ({} setpoints): {}; worst {} at {:.2} s\n",
+            r.first_t_s, r.last_t_s, r.count, r.first, r.worst, r.worst_t_s
+        ));
+    }
+    if check.runs.len() > 50 {
+        out.push_str(&format!(
+            "  … and {} more runs of violations (rig profile check lists them all)\n",
+            check.runs.len() - 50
+        ));
+    }
+    out
+}
+
+/// The plant behind the [`Backend`] seam.
+fn build_backend(
+    run: &ResolvedRun,
+    _rig: &RigConfig,
+    _mechanism: &Mechanism,
+    _initial_target: PlatformTarget,
+) -> Result<Box<dyn Backend>, ExperimentError> {
+    Err(setup_error(
+        run,
+        "the simulated plant (rig::plant) is not in this build yet",
+    ))
+}
+
+fn insert_serialised<T: serde::Serialize>(table: &mut toml::Table, key: &str, value: &T) {
+    if let Ok(t) = toml::Table::try_from(value) {
+        table.insert(key.into(), toml::Value::Table(t));
+    }
+}
+
+fn sigmas(f: &FilterSection) -> KalmanSigmas {
+    let d = KalmanSigmas::default();
+    KalmanSigmas {
+        z: f.sigma_z.unwrap_or(d.z),
+        zdot: f.sigma_zdot.unwrap_or(d.zdot),
+        zddot: f.sigma_zddot.unwrap_or(d.zddot),
+        mu1: f.sigma_mu1.unwrap_or(d.mu1),
+        mu2: f.sigma_mu2.unwrap_or(d.mu2),
+        acc1: f.sigma_acc1.unwrap_or(d.acc1),
+        acc2: f.sigma_acc2.unwrap_or(d.acc2),
+        dgps: f.sigma_dgps.unwrap_or(d.dgps),
+    }
+}
+
+struct IkAdapter {
+    mechanism: Mechanism,
+    previous: Option<Pose>,
+}
+
+impl Kinematics for IkAdapter {
+    fn inverse(&mut self, p: &PoseCommand) -> Result<IkGeometry, String> {
+        let target = PlatformTarget {
+            heave_m: p.heave_m,
+            pitch_rad: p.pitch_rad,
+            roll_rad: p.roll_rad,
+        };
+        let ik = match &self.previous {
+            Some(p) => self.mechanism.inverse_from(&target, p),
+            None => self.mechanism.inverse(&target),
+        }
+        .map_err(|e| e.to_string())?;
+        self.previous = Some(ik.pose);
+        let reel = self.mechanism.reel_exit_world_m(&ik.pose);
+        let mast = self.mechanism.mast_top_world_m(ik.sliders_m[0]);
+        let m = ik.pose.rotation();
+        let r = m.matrix();
+        Ok(IkGeometry {
+            sliders_m: ik.sliders_m,
+            mast_minus_reel_exit_m: [mast.x - reel.x, mast.y - reel.y, mast.z - reel.z],
+            world_z_in_platform: [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+        })
+    }
+}
+
+fn control_input(i: &ControlInputs) -> ControlInput {
+    ControlInput {
+        dz_m: i.dz_m,
+        dz_dot_mps: i.dz_dot_mps,
+        dr_m: i.dr_m,
+        length_m: i.length_m,
+        spool_speed_mps: i.spool_speed_mps,
+    }
+}
+
+fn demand(c: SpoolCommand) -> SpoolDemand {
+    match c {
+        SpoolCommand::Voltage { volts } => SpoolDemand::Voltage(volts),
+        SpoolCommand::Torque { newton_metres } => SpoolDemand::Torque(newton_metres),
+    }
+}
+
+struct CatenaryAdapter(CatenaryController);
+
+impl SpoolController for CatenaryAdapter {
+    fn step(&mut self, i: &ControlInputs) -> ControlReport {
+        let o = self.0.step(&control_input(i));
+        ControlReport {
+            demand: demand(o.command),
+            reference_length_m: Some(o.reference_length_m),
+            commanded_length_m: Some(o.commanded_length_m),
+            length_error_m: Some(o.length_error_m),
+            alpha: Some(o.alpha),
+            low_pass_active: Some(o.low_pass_active),
+            kp: Some(o.kp),
+            kd: Some(o.kd),
+        }
+    }
+}
+
+struct TautAdapter(TautController);
+
+impl SpoolController for TautAdapter {
+    fn step(&mut self, i: &ControlInputs) -> ControlReport {
+        ControlReport {
+            demand: demand(self.0.step(&control_input(i))),
+            ..ControlReport::default()
+        }
+    }
+}
+
+struct FilterAdapter {
+    sigmas: KalmanSigmas,
+    dt_s: f64,
+    filter: Option<RelativeAltitudeFilter>,
+}
+
+impl AltitudeFilter for FilterAdapter {
+    fn start(&mut self, initial_dz_m: f64) -> Result<(), String> {
+        self.filter = Some(
+            RelativeAltitudeFilter::new(&self.sigmas, self.dt_s, initial_dz_m)
+                .map_err(|e| e.to_string())?,
+        );
+        Ok(())
+    }
+    fn step(&mut self, dz: Option<f64>, acc1: f64, acc2: f64) -> AltitudeState {
+        match &mut self.filter {
+            Some(f) => {
+                let e = f.step(dz, acc1, acc2);
+                AltitudeState {
+                    dz_m: e.dz_m,
+                    dz_dot_mps: e.dz_dot_mps,
+                    dz_ddot_mps2: e.dz_ddot_mps2,
+                    mu1_mps2: e.mu1_mps2,
+                    mu2_mps2: e.mu2_mps2,
+                }
+            }
+            None => AltitudeState::default(),
+        }
+    }
+}
+
+struct GateAdapter(DgpsGate);
+
+impl DgpsGateCheck for GateAdapter {
+    fn check(&mut self, t: f64, itow: u32, dz: f64) -> GateLabel {
+        match self.0.check(t, itow, dz) {
+            GateDecision::Accepted => GateLabel::Accepted,
+            GateDecision::Stale => GateLabel::Stale,
+            GateDecision::Duplicate => GateLabel::Duplicate,
+            GateDecision::Jump => GateLabel::Jump,
+            GateDecision::Invalid => GateLabel::Invalid,
+        }
+    }
+}
+
+struct HoldAdapter(FirstOrderHold);
+
+impl HoldEstimate for HoldAdapter {
+    fn update(&mut self, t: f64, dz: f64) {
+        self.0.update(t, dz);
+    }
+    fn estimate(&self, t: f64) -> Option<f64> {
+        self.0.estimate(t)
+    }
+}
+
+struct Theory {
+    tether: TetherProperties,
+    last: Option<CatenarySolution>,
+}
+
+impl TheoryModel for Theory {
+    fn reference_length_m(&self, dr: f64, dz: f64) -> Option<f64> {
+        reel::reference::reference_length_m(dr, dz).ok()
+    }
+    fn catenary_at_uav(&mut self, dr: f64, dz: f64, length: f64) -> Option<(f64, f64)> {
+        let span = Span {
+            dr_m: dr,
+            dz_m: dz,
+            length_m: length,
+        };
+        let s = match &self.last {
+            Some(guess) => reel::tether::solve_near(&span, &self.tether, guess),
+            None => reel::tether::solve(&span, &self.tether),
+        };
+        match s {
+            Ok(s) => {
+                let out = (s.tension_top_n, s.arrival_angle_rad);
+                self.last = Some(s);
+                Some(out)
+            }
+            Err(_) => {
+                self.last = None;
+                None
+            }
+        }
     }
 }
