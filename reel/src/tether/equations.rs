@@ -108,6 +108,7 @@ impl Segment {
 
     /// The Jacobian of `end_offset_m` with respect to (H, V_end) at fixed length:
     /// `[[∂x/∂H, ∂x/∂V], [∂z/∂H, ∂z/∂V]]` (symmetric: `∂x/∂V = ∂z/∂H`).
+    #[cfg(test)]
     pub fn jacobian(&self) -> [[f64; 2]; 2] {
         self.end_offset_and_jacobian().1
     }
@@ -183,6 +184,8 @@ mod tests {
                 }
             }
             let (x, z) = s.end_offset_m();
+            let ((fx, fz), _) = s.end_offset_and_jacobian();
+            assert!((fx - x).abs() < 1e-14 && (fz - z).abs() < 1e-14);
             let dphi_dh = (at(e, 0.0).energy() - at(-e, 0.0).energy()) / (2.0 * e);
             let dphi_dv = (at(0.0, e).energy() - at(0.0, -e).energy()) / (2.0 * e);
             assert!((dphi_dh - x).abs() < 1e-5 && (dphi_dv - z).abs() < 1e-5);
