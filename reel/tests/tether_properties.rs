@@ -163,16 +163,20 @@ proptest! {
         }
     }
 
-    /// Any finite input gives a solution or a typed error, never a panic or a NaN.
+    /// Any finite input gives a solution or a typed error, never a panic or a NaN; every valid
+    /// input gives a solution (from very slack to very stretched, UAV above or below).
     #[test]
     fn any_finite_input_gives_finite_output_or_error(
-        dr in -1.0..100.0f64, dz in -100.0..100.0f64, length in -1.0..300.0f64,
+        dr in -1.0..100.0f64, dz in -100.0..100.0f64, length in -1.0..1000.0f64,
         w in -0.1..3.0f64, log_ea in 0.0..10.0f64,
     ) {
         let span = Span { dr_m: dr, dz_m: dz, length_m: length };
         let props = TetherProperties { weight_n_per_m: w, ea_n: 10f64.powf(log_ea) };
-        if let Ok(s) = tether::solve(&span, &props) {
-            prop_assert!(outputs(&s).iter().all(|v| v.is_finite()), "{span:?} {props:?} {s:?}");
+        let valid = dr >= 0.0 && length > 0.0 && w > 0.0;
+        match tether::solve(&span, &props) {
+            Ok(s) => prop_assert!(outputs(&s).iter().all(|v| v.is_finite()), "{span:?} {props:?} {s:?}"),
+            // For finite EA a solution always exists (the energy is convex and coercive).
+            Err(e) => prop_assert!(!valid, "{span:?} {props:?}: {e}"),
         }
         if let Ok(a) = tether::inextensible_parameter_m(dr, dz, length) {
             prop_assert!(a.is_finite() && a > 0.0);

@@ -218,3 +218,34 @@ fn shape_runs_from_the_reel_exit_to_the_uav() {
     assert_eq!(solution.shape(&span, &props, 1), vec![[0.0, 0.0]]);
     assert!(solution.shape(&span, &props, 0).is_empty());
 }
+
+/// Extreme but valid spans converge to finite solutions that close the end point.
+#[test]
+fn extreme_spans_converge() {
+    let cases = [
+        (1e-12, 10.0, 30.0, 0.4, 1e5),
+        (1e-9, 10.0, 9.0, 0.4, 1e12),
+        (50.0, 0.0, 5000.0, 0.4, 1e5),
+        (50.0, -20.0, 53.0, 2.0, 1e9),
+        (0.5, 60.0, 60.0000001, 0.01, 1e9),
+        (30.0, 40.0, 10.0, 0.4, 1e3),
+        (60.0, 1.0, 60.0, 1e-4, 1e12),
+        (1e-3, 1e-3, 1e-3, 0.4, 1e5),
+    ];
+    for (dr, dz, length, w, ea) in cases {
+        let span = Span {
+            dr_m: dr,
+            dz_m: dz,
+            length_m: length,
+        };
+        let props = TetherProperties::new(w, ea).unwrap();
+        let s = solve(&span, &props).unwrap_or_else(|e| panic!("{span:?} {props:?}: {e}"));
+        assert!(outputs(&s).iter().all(|v| v.is_finite()), "{s:?}");
+        let end = *s.shape(&span, &props, 2).last().unwrap();
+        let scale = length.max(dr.hypot(dz));
+        assert!(
+            (end[0] - dr).abs() <= 1e-9 * scale && (end[1] - dz).abs() <= 1e-9 * scale,
+            "{span:?}: {end:?}"
+        );
+    }
+}
