@@ -7,8 +7,12 @@ use super::config::{MechanismConfig, SliderLimits};
 use super::{IkSolution, PlatformTarget, Pose, PsrError};
 use crate::config::Validate;
 
-/// Newton stops when every constraint residual is below this (m).
+/// The forward solve stops when every constraint residual is below this (m).
 const RESIDUAL_TOL_M: f64 = 1e-13;
+/// The inverse solve stops when every plane residual is below this (m). Newton converges
+/// quadratically, so the last step typically lands at ~1e-16; the pose is then exact to well
+/// below the 1e-9 round-trip tolerance.
+const IK_RESIDUAL_TOL_M: f64 = 1e-12;
 /// A solve whose steps have stalled is still accepted below this residual (m).
 const ACCEPT_TOL_M: f64 = 1e-10;
 /// Iteration cap of the inverse (3 × 3) solve.
@@ -374,12 +378,10 @@ impl Mechanism {
         let mut residual = f64::INFINITY;
         for _ in 0..IK_MAX_ITER {
             residual = e.iter().map(|l| l.residual.abs()).fold(0.0, f64::max);
-            if residual <= RESIDUAL_TOL_M {
-                return Ok(self.assemble(pose(q), &e));
+            if residual <= IK_RESIDUAL_TOL_M {
+                return Ok(self.assemble(pose(q), &tilt, &e));
             }
-            let j = Matrix3::from_fn(|r, c| e[r].jacobian[c]);
-            let f = Vector3::new(e[0].residual, e[1].residual, e[2].residual);
-            let Some(step) = j.lu().solve(&(-f)) else {
+            let Some(step) = cramer_step(&e) else {
                 break;
             };
             let size = step.amax();
@@ -405,7 +407,7 @@ impl Mechanism {
             q = trial;
             e = et;
             if size < 1e-15 && residual <= ACCEPT_TOL_M {
-                return Ok(self.assemble(pose(q), &e));
+                return Ok(self.assemble(pose(q), &tilt, &e));
             }
         }
         Err(PsrError::NoConvergence {
@@ -416,8 +418,10 @@ impl Mechanism {
     }
 
     /// Builds the solution (sliders, joints, joint angles) from a converged evaluation.
-    fn assemble(&self, pose: Pose, e: &[LegEval; 3]) -> IkSolution {
-        let normal = pose.rotation() * Vector3::z();
+    fn assemble(&self, pose: Pose, tilt: &Rotation3<f64>, e: &[LegEval; 3]) -> IkSolution {
+        let n0 = tilt * Vector3::z();
+        let (s, c) = pose.yaw_rad.sin_cos();
+        let normal = Vector3::new(c * n0.x - s * n0.y, s * n0.x + c * n0.y, n0.z);
         let mut sol = empty_solution();
         sol.pose = pose;
         for (i, (leg, ev)) in self.legs.iter().zip(e).enumerate() {
@@ -566,6 +570,24 @@ impl Mechanism {
             },
         }
     }
+}
+
+/// The Newton step −J⁻¹f of the inverse solve by Cramer's rule; `None` for a singular Jacobian.
+fn cramer_step(e: &[LegEval; 3]) -> Option<Vector3<f64>> {
+    let j = Matrix3::from_fn(|r, c| e[r].jacobian[c]);
+    let f = Vector3::new(e[0].residual, e[1].residual, e[2].residual);
+    let (c0, c1, c2) = (j.column(0), j.column(1), j.column(2));
+    let det = c0.dot(&c1.cross(&c2));
+    if !det.is_finite() || det.abs() <= 1e-300 {
+        return None;
+    }
+    // x_k = det(J with column k replaced by −f) / det.
+    let minus_f = -f;
+    Some(Vector3::new(
+        minus_f.dot(&c1.cross(&c2)) / det,
+        c0.dot(&minus_f.cross(&c2)) / det,
+        c0.dot(&c1.cross(&minus_f)) / det,
+    ))
 }
 
 fn pose_of(q: &Vector6<f64>) -> Pose {
