@@ -119,11 +119,7 @@ impl fmt::Display for Violation {
         let unit = self.kind.unit();
         let sep = if unit == "°" { "" } else { " " };
         match self.kind {
-            LimitKind::NoSolution => write!(
-                f,
-                "leg {}: no IK solution (residual {:.3e} m)",
-                self.leg, self.value
-            ),
+            LimitKind::NoSolution => write!(f, "no IK solution (residual {:.3e} m)", self.value),
             _ => write!(
                 f,
                 "leg {}: {}: {:.4}{sep}{unit}, {:.4}{sep}{unit} beyond the limit {:.4}{sep}{unit}",

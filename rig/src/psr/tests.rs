@@ -523,3 +523,47 @@ fn bisect(ok: impl Fn(f64) -> bool) -> f64 {
     }
     lo
 }
+
+#[test]
+fn neutral_height_matches_the_hand_calculation() {
+    // Symmetric geometry, level platform: each link spans the radial gap R_rail − r_p, so the
+    // platform sits √(L² − gap²) above the sliders, which sit mid-travel.
+    let mech = default_mechanism();
+    let c = mech.config();
+    let gap = c.rail_radius_m - c.platform_radius_m;
+    let mid = 0.5 * (c.limits.travel_min_m + c.limits.travel_max_m);
+    let expected = mid + (c.link_length_m.powi(2) - gap * gap).sqrt();
+    assert!((mech.neutral_height_m() - expected).abs() < 1e-12);
+}
+
+/// A measured, slightly asymmetric geometry on the given branch.
+fn asymmetric(branch: SliderBranch) -> Mechanism {
+    let mut cfg = default_mechanism().config().clone();
+    cfg.rail_angle_deg = [0.8, 121.5, 238.7];
+    cfg.platform_joint_angle_deg = [-0.5, 120.4, 240.9];
+    cfg.slider_branch = branch;
+    Mechanism::new(&cfg).unwrap()
+}
+
+#[test]
+fn above_branch_puts_sliders_above_the_platform() {
+    let mech = asymmetric(SliderBranch::Above);
+    let sol = mech.inverse(&target(0.3, 8.0, -12.0)).unwrap();
+    for i in 0..3 {
+        assert!(sol.slider_joint_m[i].z > sol.platform_joint_m[i].z);
+    }
+    assert!(max_constraint_residual(&mech, &sol) < 1e-11);
+    let l = mech.limits();
+    let mean = mech.neutral_sliders_m().iter().sum::<f64>() / 3.0;
+    assert!((mean - 0.5 * (l.travel_min_m + l.travel_max_m)).abs() < 1e-12);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn measured_asymmetric_geometry_round_trips_on_both_branches(h in -1.0..1.0f64, p in -16.0..16.0f64, r in -20.0..20.0f64, above in proptest::bool::ANY) {
+        let mech = asymmetric(if above { SliderBranch::Above } else { SliderBranch::Below });
+        round_trip(&mech, &target(h, p, r), None);
+    }
+}
