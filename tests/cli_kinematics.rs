@@ -228,10 +228,7 @@ fn profile_check_reports_every_violation_first_one_first() {
     );
     // Long runs are grouped into one line each, with their extent and worst value.
     assert!(lines.len() < 40, "{text}");
-    assert!(
-        lines.iter().any(|l| l.contains("setpoints):")),
-        "{text}"
-    );
+    assert!(lines.iter().any(|l| l.contains("setpoints):")), "{text}");
     let times: Vec<f64> = lines
         .iter()
         .map(|l| {
@@ -258,4 +255,26 @@ fn profile_check_of_a_malformed_file_exits_2_with_file_and_line() {
     let out = common::rig(&["profile", "check", path.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("broken.csv:3"), "{}", stderr(&out));
+}
+
+#[test]
+fn every_stored_wave_profile_passes_the_check() {
+    let dir = common::repo_root().join("profiles/waves");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "csv") {
+            let out = common::rig(&["profile", "check", path.to_str().unwrap()]);
+            assert_eq!(
+                out.status.code(),
+                Some(0),
+                "{}:\n{}{}",
+                path.display(),
+                stdout(&out),
+                stderr(&out)
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 6, "only {checked} profiles in {}", dir.display());
 }
