@@ -262,7 +262,7 @@ pub fn check_profile(mech: &Mechanism, profile: &Profile) -> ProfileCheck {
     let n = (profile.duration_s() * rate_hz + 1e-9).floor() as usize + 1;
     let mut runs = RunBuilder::new();
     let mut ext = Extremes::default();
-    let mut sliders: Vec<Option<[f64; 3]>> = Vec::with_capacity(n);
+    let mut sliders: Vec<Option<[f64; 3]>> = Vec::with_capacity(n.min(1 << 22));
     let mut previous: Option<Pose> = None;
     for k in 0..n {
         let t_s = t0 + k as f64 * dt;
