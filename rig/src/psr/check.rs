@@ -119,11 +119,7 @@ impl fmt::Display for Violation {
         let unit = self.kind.unit();
         let sep = if unit == "°" { "" } else { " " };
         match self.kind {
-            LimitKind::NoSolution => write!(
-                f,
-                "leg {}: no IK solution (residual {:.3e} m)",
-                self.leg, self.value
-            ),
+            LimitKind::NoSolution => write!(f, "no IK solution (residual {:.3e} m)", self.value),
             _ => write!(
                 f,
                 "leg {}: {}: {:.4}{sep}{unit}, {:.4}{sep}{unit} beyond the limit {:.4}{sep}{unit}",
@@ -266,7 +262,7 @@ pub fn check_profile(mech: &Mechanism, profile: &Profile) -> ProfileCheck {
     let n = (profile.duration_s() * rate_hz + 1e-9).floor() as usize + 1;
     let mut runs = RunBuilder::new();
     let mut ext = Extremes::default();
-    let mut sliders: Vec<Option<[f64; 3]>> = Vec::with_capacity(n);
+    let mut sliders: Vec<Option<[f64; 3]>> = Vec::with_capacity(n.min(1 << 22));
     let mut previous: Option<Pose> = None;
     for k in 0..n {
         let t_s = t0 + k as f64 * dt;
