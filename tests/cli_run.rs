@@ -143,3 +143,161 @@ fn stored_experiments_and_campaigns_parse() {
     }
     assert!(n >= 14, "12 experiments and 2 campaigns, found {n}");
 }
+
+#[test]
+fn an_infeasible_profile_exits_1_and_nothing_moves() {
+    let dir = common::scratch("cli_run_infeasible");
+    let mut text = String::from("t_s,heave_m,pitch_deg,roll_deg\n");
+    for i in 0..=100 {
+        let t = i as f64 * 0.1;
+        text.push_str(&format!("{t},{:.4},0,0\n", 3.0 * t / 10.0));
+    }
+    std::fs::write(dir.join("wave.csv"), text).unwrap();
+    let file = write_experiment(&dir, "too-high", "");
+    let out_dir = dir.join("results");
+    let (code, stdout, stderr) = run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{stdout}{stderr}");
+    assert!(stderr.contains("not feasible") && stderr.contains("t = "), "{stderr}");
+    assert!(!out_dir.exists());
+}
+
+/// An experiment on the stored heave-only profile (absolute paths), `duration_s` seconds.
+fn stored_profile_experiment(dir: &Path, name: &str, controller: &str, feedback: &str, extra: &str) -> PathBuf {
+    let root = common::repo_root();
+    let text = format!(
+        "name = \"{name}\"\nprofile = \"{}\"\nrig = \"{}\"\ncontroller = \"{controller}\"\nfeedback = \"{feedback}\"\nseed = 42\n{extra}",
+        root.join("profiles/waves/heave-only.csv").display(),
+        root.join("profiles/rig.toml").display(),
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn only_subfolder(dir: &Path) -> PathBuf {
+    let entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
+        .collect();
+    assert_eq!(entries.len(), 1, "{entries:?}");
+    entries[0].clone()
+}
+
+#[test]
+fn a_short_run_writes_every_file_without_nan_and_is_deterministic() {
+    let dir = common::scratch("cli_run_short");
+    let file = stored_profile_experiment(&dir, "short", "catenary", "mocap-derated-kf", "duration_s = 20.0\n");
+    let mut samples = Vec::new();
+    for attempt in ["a", "b"] {
+        let out_dir = dir.join(attempt);
+        let (code, stdout, stderr) = run(&[
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(0), "{stdout}{stderr}");
+        let run_dir = only_subfolder(&out_dir);
+        let name = run_dir.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(name.ends_with("Z-short") && name.len() == "YYYYMMDDTHHMMSSZ-short".len(), "{name}");
+        assert!(stdout.contains(&run_dir.display().to_string()), "prints the folder: {stdout}");
+        for f in ["config.toml", "provenance.json", "samples.csv", "events.csv", "summary.json", "summary.md"] {
+            assert!(run_dir.join(f).is_file(), "{f} missing in {}", run_dir.display());
+        }
+        let text = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap();
+        let header = text.lines().next().unwrap();
+        assert_eq!(header, rig::experiment::sample::HEADER);
+        assert!(!text.to_lowercase().contains("nan") && !text.contains("inf"));
+        let rows = text.lines().count() - 1;
+        assert!((2000..2100).contains(&rows), "{rows} rows for 20 s at 100 Hz");
+        let cells = header.split(',').count();
+        assert!(text.lines().all(|l| l.split(',').count() == cells));
+        let provenance: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run_dir.join("provenance.json")).unwrap()).unwrap();
+        assert_eq!(provenance["seed"], 42);
+        assert_eq!(provenance["outcome"], "completed");
+        assert!(provenance["timing"]["real_time_factor"].as_f64().unwrap() > 1.0);
+        let config = std::fs::read_to_string(run_dir.join("config.toml")).unwrap();
+        let config: toml::Table = toml::from_str(&config).unwrap();
+        for table in ["experiment", "rig", "catenary", "filter", "gate"] {
+            assert!(config.contains_key(table), "config.toml lacks [{table}]");
+        }
+        samples.push(text);
+    }
+    assert!(samples[0] == samples[1], "same seed → identical samples.csv");
+}
+
+#[test]
+fn a_drive_fault_stops_in_a_controlled_way_with_exit_3() {
+    let dir = common::scratch("cli_run_fault");
+    let file = stored_profile_experiment(
+        &dir,
+        "fault",
+        "catenary",
+        "mocap",
+        "duration_s = 20.0\n[[faults]]\nat_s = 8.0\nkind = \"spool-drive\"\n",
+    );
+    let out_dir = dir.join("results");
+    let (code, stdout, stderr) = run(&["run", file.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert_eq!(code, Some(3), "{stdout}{stderr}");
+    let run_dir = only_subfolder(&out_dir);
+    let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
+    assert!(events.contains(",fault,") && events.contains("drive-fault"), "{events}");
+    let samples = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap();
+    assert!(samples.lines().count() > 800, "the samples up to the fault are there");
+    assert!(samples.contains(",stopping,") && samples.contains(",stopped,"));
+    let provenance = std::fs::read_to_string(run_dir.join("provenance.json")).unwrap();
+    assert!(provenance.contains("\"outcome\": \"fault\"") && provenance.contains("drive-fault"), "{provenance}");
+    let summary = std::fs::read_to_string(run_dir.join("summary.json")).unwrap();
+    assert!(summary.contains("drive-fault") || summary.contains("drive fault"), "the summary says why: {summary}");
+}
+
+#[test]
+fn a_tiny_tension_limit_stops_with_exit_3() {
+    let dir = common::scratch("cli_run_tension");
+    let file = stored_profile_experiment(
+        &dir,
+        "tension",
+        "taut",
+        "mocap",
+        "duration_s = 10.0\n[safety]\ntension_limit_n = 0.2\ntension_stop_n = 0.5\n",
+    );
+    let out_dir = dir.join("results");
+    let (code, stdout, stderr) = run(&["run", file.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, Some(3), "{stdout}{stderr}");
+    let run_dir = only_subfolder(&out_dir);
+    let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
+    assert!(events.contains("tension-limit"), "{events}");
+    assert!(run_dir.join("samples.csv").is_file() && run_dir.join("summary.json").is_file());
+}
+
+#[test]
+fn a_campaign_writes_its_runs_and_the_comparison() {
+    let dir = common::scratch("cli_run_campaign");
+    stored_profile_experiment(&dir, "cat", "catenary", "mocap", "");
+    stored_profile_experiment(&dir, "taut", "taut", "mocap", "");
+    let campaign = dir.join("c.toml");
+    std::fs::write(
+        &campaign,
+        "[campaign]\nname = \"pair\"\nexperiments = [\"cat.toml\", \"taut.toml\"]\nduration_s = 10.0\n",
+    )
+    .unwrap();
+    let out_dir = dir.join("results");
+    let (code, stdout, stderr) = run(&["run", campaign.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--seed", "9"]);
+    assert_eq!(code, Some(0), "{stdout}{stderr}");
+    let campaign_dir = only_subfolder(&out_dir);
+    assert!(campaign_dir.to_string_lossy().ends_with("Z-pair"));
+    for run in ["cat", "taut"] {
+        let p = campaign_dir.join(run);
+        assert!(p.join("samples.csv").is_file() && p.join("summary.json").is_file(), "{}", p.display());
+        let provenance = std::fs::read_to_string(p.join("provenance.json")).unwrap();
+        assert!(provenance.contains("\"seed\": 9") && provenance.contains("\"campaign\": \"pair\""));
+    }
+    assert!(campaign_dir.join("comparison.json").is_file() && campaign_dir.join("comparison.md").is_file());
+}
