@@ -116,7 +116,7 @@ pub fn resolve(
     let rig_path = e.rig_path(&planned.source);
     let profile = Profile::read(&profile_path)?;
     let profile_s = e.duration_s.unwrap_or_else(|| profile.duration_s());
-    if !(profile_s > 0.0) {
+    if profile_s.is_nan() || profile_s <= 0.0 {
         return Err(ConfigError::Invalid {
             path: planned.source.clone(),
             key: "duration_s".into(),
@@ -262,6 +262,8 @@ pub fn execute(
         deadline_misses: result.deadline_misses,
         max_tick_lateness_s: result.max_tick_lateness_s,
     });
+    provenance.wall_time_s = provenance.timing.map(|t| t.wall_time_s);
+    provenance.real_time_factor = provenance.timing.map(|t| t.real_time_factor);
     provenance.outcome = Some(result.stop.outcome().to_owned());
     provenance.stop_reason = Some(result.stop.to_string());
     provenance.logged_rows = Some(stats.rows);
@@ -305,6 +307,8 @@ fn provenance(run: &ResolvedRun, options: &ExecOptions<'_>, start: SystemTime) -
         rig_file: run.rig_path.display().to_string(),
         duration_s: run.profile_s,
         timing: None,
+        wall_time_s: None,
+        real_time_factor: None,
         outcome: None,
         stop_reason: None,
         logged_rows: None,

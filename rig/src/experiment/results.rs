@@ -104,6 +104,10 @@ pub struct Provenance {
     pub duration_s: f64,
     /// Filled in at the end of the run.
     pub timing: Option<RunTiming>,
+    /// Wall time of the tick loop (s), filled in at the end (also in `timing`).
+    pub wall_time_s: Option<f64>,
+    /// Run time / wall time, filled in at the end (also in `timing`).
+    pub real_time_factor: Option<f64>,
     /// How the run ended: `completed`, `fault`, `interrupted` (filled in at the end).
     pub outcome: Option<String>,
     /// Why it ended (filled in at the end).

@@ -391,9 +391,8 @@ fn begin_stop(
         StopReason::Completed => None,
         StopReason::Interrupted => Some(EventKind::Signal),
         StopReason::StaleRelativePosition { .. } => Some(EventKind::Watchdog),
-        StopReason::TensionLimit { .. }
-        | StopReason::LengthOutOfRange { .. }
-        | StopReason::SpoolOverSpeed { .. } => Some(EventKind::Limit),
+        // Limits that stop the run are faults (a `limit` event is a limit that acts without
+        // stopping, e.g. the tension pay-out).
         _ => Some(EventKind::Fault),
     };
     if let Some(kind) = kind {

@@ -394,7 +394,7 @@ fn a_tiny_tension_limit_stops_the_run() {
     };
     let o = run("tension", &profile, safety, &[], FeedbackKind::Mocap, false);
     assert_eq!(o.result.stop.code(), "tension-limit");
-    assert!(o.events.contains(",limit,tension-limit"), "{}", o.events);
+    assert!(o.events.contains(",fault,tension-limit"), "{}", o.events);
     assert!(o.events.contains("tension-pay-out active"), "{}", o.events);
 }
 
