@@ -386,7 +386,7 @@ mod tests {
     #[test]
     #[ignore]
     fn million_random_datagrams() {
-        use rand::{Rng, SeedableRng};
+        use rand::SeedableRng;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(40);
         let mut t = SequenceTracker::new();
         for _ in 0..1_000_000 {

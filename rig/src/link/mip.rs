@@ -333,7 +333,7 @@ mod tests {
     #[test]
     #[ignore]
     fn million_random_streams() {
-        use rand::{Rng, SeedableRng};
+        use rand::SeedableRng;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x7565);
         let good = encode_accel([0.1, 0.2, 9.8]);
         for _ in 0..1_000_000 {

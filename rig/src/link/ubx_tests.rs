@@ -272,7 +272,7 @@ proptest! {
 #[test]
 #[ignore]
 fn million_random_streams() {
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0b5);
     let good = encode_relposned(&sample(1));
     for _ in 0..1_000_000 {
