@@ -1,30 +1,287 @@
-//! `rig link gnss`, `rig link surrogate`, `rig link mocap`.
+//! `rig link gnss`, `rig link surrogate`, `rig link mocap`: decode a device's wire and print what
+//! arrives, then the link counters (to standard error) at the end.
 
+use std::io::{Read, Write};
+use std::net::{Ipv4Addr, SocketAddr};
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+
+use super::{bad_input, exit};
+use rig::link::{datagram, natnet, ubx, ubx_csv, udp};
+
+/// When a listener stops: after `count` items, after `duration_s`, or on SIGINT/SIGTERM.
+#[derive(Debug, Clone, clap::Args)]
+pub struct StopArgs {
+    /// Stop after this many decoded items (fixes, datagrams, frames).
+    #[arg(long)]
+    pub count: Option<u64>,
+    /// Stop after this many seconds.
+    #[arg(long = "duration", value_name = "S")]
+    pub duration_s: Option<f64>,
+}
+
+/// The stop rule in force.
+pub struct Stop {
+    count: Option<u64>,
+    deadline: Option<Instant>,
+    interrupted: Arc<AtomicBool>,
+}
+
+impl Stop {
+    /// From the arguments; registers SIGINT and SIGTERM.
+    pub fn new(args: &StopArgs) -> anyhow::Result<Self> {
+        let deadline = match args.duration_s {
+            Some(s) if !(s.is_finite() && s >= 0.0) => {
+                return Err(bad_input(format!("--duration {s}: must be ≥ 0 seconds")));
+            }
+            Some(s) => Some(Instant::now() + Duration::from_secs_f64(s)),
+            None => None,
+        };
+        let interrupted = Arc::new(AtomicBool::new(false));
+        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            signal_hook::flag::register(signal, Arc::clone(&interrupted))
+                .context("installing the signal handler")?;
+        }
+        Ok(Self {
+            count: args.count,
+            deadline,
+            interrupted,
+        })
+    }
+
+    /// Whether to stop after `done` items.
+    pub fn done(&self, done: u64) -> bool {
+        self.count.is_some_and(|c| done >= c)
+            || self.deadline.is_some_and(|d| Instant::now() >= d)
+            || self.interrupted.load(Ordering::Relaxed)
+    }
+
+    /// The wait for the next read: until the deadline, at most 200 ms (to notice signals).
+    pub fn next_wait(&self) -> Instant {
+        let soon = Instant::now() + Duration::from_millis(200);
+        self.deadline.map_or(soon, |d| d.min(soon))
+    }
+}
 
 /// Arguments of `rig link gnss`.
 #[derive(Debug, clap::Args)]
-pub struct GnssArgs {}
+#[command(group(clap::ArgGroup::new("source").required(true).args(["serial", "file"])))]
+pub struct GnssArgs {
+    /// Serial port of the u-blox receiver (e.g. /dev/ttyACM0).
+    #[arg(long, value_name = "PORT")]
+    pub serial: Option<String>,
+    /// A recorded UBX stream.
+    #[arg(long, value_name = "FILE.ubx")]
+    pub file: Option<PathBuf>,
+    /// Baud rate of the serial port (ignored for USB CDC ports).
+    #[arg(long, default_value_t = 38_400)]
+    pub baud: u32,
+    /// Print CSV rows exactly in the golden fixtures' columns, number format and line ends
+    /// (CRLF, RFC 4180, as Python's csv module writes them).
+    #[arg(long)]
+    pub csv: bool,
+    /// When to stop reading a serial port.
+    #[command(flatten)]
+    pub stop: StopArgs,
+}
+
+fn print_fix(out: &mut impl Write, m: &ubx::RelPosNed, csv: bool) -> std::io::Result<()> {
+    if csv {
+        return write!(out, "{}\r\n", ubx_csv::row(m));
+    }
+    let carr = ["none", "float", "fixed", "?"][usize::from(m.carr_soln & 3)];
+    writeln!(
+        out,
+        "itow {} ms  N {:+.4} E {:+.4} D {:+.4} m  acc {:.4}/{:.4}/{:.4} m  fix_ok {} diff {} \
+         valid {} carrier {carr} moving {}",
+        m.itow_ms,
+        m.rel_n_m,
+        m.rel_e_m,
+        m.rel_d_m,
+        m.acc_n_m,
+        m.acc_e_m,
+        m.acc_d_m,
+        u8::from(m.gnss_fix_ok),
+        u8::from(m.diff_soln),
+        u8::from(m.rel_pos_valid),
+        u8::from(m.is_moving),
+    )
+}
+
+/// Decodes GNSS messages.
+pub fn run_gnss(args: GnssArgs) -> anyhow::Result<ExitCode> {
+    let mut out = std::io::stdout().lock();
+    if args.csv {
+        write!(out, "{}\r\n", ubx_csv::HEADER)?;
+    }
+    let mut decoder = ubx::UbxDecoder::new();
+    let mut failed = None;
+    let mut sink = |e: ubx::UbxEvent| {
+        if let (ubx::UbxEvent::RelPosNed(m), None) = (e, &failed) {
+            failed = print_fix(&mut out, &m, args.csv).err();
+        }
+    };
+    if let Some(path) = &args.file {
+        let bytes = std::fs::read(path)
+            .map_err(|e| bad_input(format!("{}: cannot read: {e}", path.display())))?;
+        decoder.push(&bytes, &mut sink);
+    } else if let Some(port) = &args.serial {
+        let stop = Stop::new(&args.stop)?;
+        let mut serial = serialport::new(port, args.baud)
+            .timeout(Duration::from_millis(100))
+            .open()
+            .with_context(|| format!("opening serial port {port}"))?;
+        let mut buf = [0u8; 4096];
+        while !stop.done(decoder.counters().relposned) {
+            match serial.read(&mut buf) {
+                Ok(n) => decoder.push(&buf[..n], &mut sink),
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+                Err(e) => return Err(e).with_context(|| format!("reading {port}")),
+            }
+        }
+    }
+    decoder.finish(&mut sink);
+    if let Some(e) = failed {
+        return Err(e).context("writing to standard output");
+    }
+    eprintln!("ubx counters: {:?}", decoder.counters());
+    Ok(ExitCode::from(exit::OK))
+}
 
 /// Arguments of `rig link surrogate`.
 #[derive(Debug, clap::Args)]
-pub struct SurrogateListenArgs {}
+pub struct SurrogateListenArgs {
+    /// Address to listen on, e.g. 0.0.0.0:9870.
+    #[arg(long, value_name = "ADDR")]
+    pub listen: SocketAddr,
+    /// When to stop.
+    #[command(flatten)]
+    pub stop: StopArgs,
+}
+
+/// Listens for surrogate datagrams: one CSV row per accepted datagram, counters at the end.
+pub fn run_surrogate(args: SurrogateListenArgs) -> anyhow::Result<ExitCode> {
+    let stop = Stop::new(&args.stop)?;
+    let socket =
+        udp::bind_unicast(args.listen).with_context(|| format!("binding UDP {}", args.listen))?;
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
+        "sequence,sender_time_ns,load_n,arrival_angle_rad,status,arrival"
+    )?;
+    let mut tracker = datagram::SequenceTracker::new();
+    let mut buf = vec![0u8; udp::MAX_DATAGRAM];
+    while !stop.done(tracker.counters().accepted) {
+        let Some((n, from)) = udp::recv_until(&socket, &mut buf, stop.next_wait())? else {
+            continue;
+        };
+        match tracker.receive(&buf[..n]) {
+            Ok((_, datagram::Arrival::Duplicate)) => {}
+            Ok((s, arrival)) => writeln!(
+                out,
+                "{},{},{},{},{:#04x},{arrival:?}",
+                s.sequence, s.sender_time_ns, s.load_n, s.arrival_angle_rad, s.status
+            )?,
+            Err(e) => tracing::warn!("datagram from {from} dropped: {e}"),
+        }
+    }
+    out.flush()?;
+    eprintln!("surrogate counters: {:?}", tracker.counters());
+    Ok(ExitCode::from(exit::OK))
+}
 
 /// Arguments of `rig link mocap`.
 #[derive(Debug, clap::Args)]
-pub struct MocapListenArgs {}
-
-/// Decodes GNSS messages.
-pub fn run_gnss(_args: GnssArgs) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig link gnss"))
+pub struct MocapListenArgs {
+    /// Address to listen on (with --multicast only its port is used).
+    #[arg(long, value_name = "ADDR", default_value = "0.0.0.0:1511")]
+    pub listen: SocketAddr,
+    /// Join this IPv4 multicast group (Motive's default is 239.255.42.99).
+    #[arg(long, value_name = "GROUP")]
+    pub multicast: Option<Ipv4Addr>,
+    /// Address of the interface to join the group on (127.0.0.1 for loopback).
+    #[arg(long, value_name = "IP", default_value = "0.0.0.0")]
+    pub interface: Ipv4Addr,
+    /// When to stop.
+    #[command(flatten)]
+    pub stop: StopArgs,
 }
 
-/// Listens for surrogate datagrams.
-pub fn run_surrogate(_args: SurrogateListenArgs) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig link surrogate"))
+/// Counters of the mocap listener beyond the frame-number tracker's.
+#[derive(Debug, Default)]
+struct MocapCounters {
+    other_messages: u64,
+    malformed: u64,
 }
 
-/// Listens for motion-capture frames.
-pub fn run_mocap(_args: MocapListenArgs) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig link mocap"))
+/// Listens for motion-capture frames: one CSV row per rigid body, counters at the end.
+pub fn run_mocap(args: MocapListenArgs) -> anyhow::Result<ExitCode> {
+    let stop = Stop::new(&args.stop)?;
+    let socket = match args.multicast {
+        Some(group) => udp::bind_multicast(group, args.listen.port(), args.interface)
+            .with_context(|| format!("joining {group} on {}", args.interface))?,
+        None => udp::bind_unicast(args.listen)
+            .with_context(|| format!("binding UDP {}", args.listen))?,
+    };
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
+        "frame_number,timestamp_s,id,x_m,y_m,z_m,qx,qy,qz,qw,mean_error_m,tracking_valid"
+    )?;
+    let mut tracker = datagram::SequenceTracker::new();
+    let mut extra = MocapCounters::default();
+    let mut buf = vec![0u8; udp::MAX_DATAGRAM];
+    while !stop.done(tracker.counters().accepted) {
+        let Some((n, from)) = udp::recv_until(&socket, &mut buf, stop.next_wait())? else {
+            continue;
+        };
+        let frame = match natnet::decode(&buf[..n]) {
+            Ok(f) => f,
+            Err(natnet::NatNetError::NotFrame(_)) => {
+                extra.other_messages += 1;
+                continue;
+            }
+            Err(e) => {
+                extra.malformed += 1;
+                tracing::warn!("NatNet datagram from {from} dropped: {e}");
+                continue;
+            }
+        };
+        if tracker.track(frame.frame_number as u32) == datagram::Arrival::Duplicate {
+            continue;
+        }
+        for rb in &frame.rigid_bodies {
+            let [x, y, z] = rb.position_m;
+            let [qx, qy, qz, qw] = rb.orientation_xyzw;
+            writeln!(
+                out,
+                "{},{},{},{x},{y},{z},{qx},{qy},{qz},{qw},{},{}",
+                frame.frame_number,
+                frame.timestamp_s,
+                rb.id,
+                rb.mean_error_m,
+                u8::from(rb.tracking_valid)
+            )?;
+        }
+    }
+    out.flush()?;
+    let c = tracker.counters();
+    eprintln!(
+        "mocap counters: frames {} lost {} gaps {} duplicates {} reordered {} restarts {} \
+         malformed {} other_messages {}",
+        c.accepted,
+        c.lost,
+        c.gaps,
+        c.duplicates,
+        c.reordered,
+        c.restarts,
+        extra.malformed,
+        extra.other_messages
+    );
+    Ok(ExitCode::from(exit::OK))
 }
