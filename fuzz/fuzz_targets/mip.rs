@@ -1,0 +1,13 @@
+//! MIP stream decoder: arbitrary bytes, split at an arbitrary point; no panic.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use rig::link::mip::MipDecoder;
+
+fuzz_target!(|data: &[u8]| {
+    let cut = data.first().map_or(0, |&b| usize::from(b) % (data.len() + 1));
+    let mut d = MipDecoder::new();
+    d.push(&data[..cut], &mut |_| {});
+    d.push(&data[cut..], &mut |_| {});
+    d.finish(&mut |_| {});
+    assert_eq!(d.pending(), 0);
+});
