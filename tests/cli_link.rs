@@ -272,3 +272,36 @@ fn mocap_listener_multicast_on_loopback() {
     assert_eq!(stdout.lines().count(), 3, "{stdout}");
     assert!(String::from_utf8_lossy(&out.stderr).contains("frames 2"));
 }
+
+#[test]
+fn gnss_serial_over_a_pseudo_terminal() {
+    use serialport::SerialPort;
+    use std::io::Write;
+    let (mut master, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
+    let name = slave.name().expect("the slave's device path");
+    drop(slave);
+    let child = spawn_rig(&[
+        "link",
+        "gnss",
+        "--serial",
+        &name,
+        "--csv",
+        "--count",
+        "234",
+        "--duration",
+        "10",
+    ]);
+    std::thread::sleep(Duration::from_millis(500));
+    let bytes = std::fs::read(common::fixtures().join("relposned_faulty.ubx")).unwrap();
+    for chunk in bytes.chunks(97) {
+        master.write_all(chunk).unwrap();
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(out.stdout, fixture_data_bytes("relposned_faulty.csv"));
+}
