@@ -221,4 +221,23 @@ mod tests {
             prop_assert!((got[0] - v).abs() <= 0.0005 + 1e-12 * v.abs());
         }
     }
+
+    /// The million-case run (`cargo test -p rig --lib loadstar -- --ignored`): random bytes with
+    /// a bias towards digits, signs, units and line ends.
+    #[test]
+    #[ignore]
+    fn million_random_lines() {
+        use rand::SeedableRng;
+        let alphabet = b"0123456789.-+eE \r\nlbkgN\xff$";
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x57);
+        let mut p = LoadstarParser::new(LoadUnit::Lb);
+        for _ in 0..1_000_000 {
+            let len = rng.random_range(0..40);
+            let bytes: Vec<u8> = (0..len)
+                .map(|_| alphabet[rng.random_range(0..alphabet.len())])
+                .collect();
+            p.push(&bytes, &mut |n| assert!(n.is_finite()));
+        }
+        assert!(p.counters().readings > 0);
+    }
 }
