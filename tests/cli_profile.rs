@@ -7,7 +7,19 @@ fn help_lists_every_subcommand() {
     let out = common::rig(&["--help"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for sub in ["profile", "ik", "fk", "tether", "run", "summarize", "tune", "estimate", "link", "surrogate", "plant"] {
+    for sub in [
+        "profile",
+        "ik",
+        "fk",
+        "tether",
+        "run",
+        "summarize",
+        "tune",
+        "estimate",
+        "link",
+        "surrogate",
+        "plant",
+    ] {
         assert!(text.contains(sub), "--help lacks {sub}:\n{text}");
     }
 }

@@ -99,7 +99,10 @@ pub fn positive(key: &str, value: f64) -> Result<(), InvalidValue> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(InvalidValue::new(key, format!("must be a finite number > 0, got {value}")))
+        Err(InvalidValue::new(
+            key,
+            format!("must be a finite number > 0, got {value}"),
+        ))
     }
 }
 
@@ -108,7 +111,10 @@ pub fn non_negative(key: &str, value: f64) -> Result<(), InvalidValue> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(InvalidValue::new(key, format!("must be a finite number ≥ 0, got {value}")))
+        Err(InvalidValue::new(
+            key,
+            format!("must be a finite number ≥ 0, got {value}"),
+        ))
     }
 }
 
@@ -144,7 +150,10 @@ mod tests {
         let path = dir.join("e.toml");
         std::fs::write(&path, "rate_hz = 0\n").unwrap();
         let text = load_validated::<Example>(&path).unwrap_err().to_string();
-        assert!(text.contains("e.toml") && text.contains("`rate_hz`") && text.contains("> 0"), "{text}");
+        assert!(
+            text.contains("e.toml") && text.contains("`rate_hz`") && text.contains("> 0"),
+            "{text}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -6,7 +6,10 @@ use std::process::{Command, Output};
 
 /// The repository root (where `profiles/` lives).
 pub fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_owned()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_owned()
 }
 
 /// The shared fixtures folder (`../shared/fixtures` beside the repository).

@@ -260,7 +260,8 @@ mod tests {
 
     #[test]
     fn round_trips_through_text() {
-        let p = parse("# g\nt_s,heave_m,pitch_deg,roll_deg\n0,0.25,1.5,-2.25\n0.01,0.5,3,4\n").unwrap();
+        let p =
+            parse("# g\nt_s,heave_m,pitch_deg,roll_deg\n0,0.25,1.5,-2.25\n0.01,0.5,3,4\n").unwrap();
         let q = parse(&p.to_csv()).unwrap();
         assert_eq!(p.metadata, q.metadata);
         for (a, b) in p.samples.iter().zip(&q.samples) {
@@ -284,7 +285,8 @@ mod tests {
         let (line, reason) = line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n1,x,0,0\n");
         assert_eq!(line, 3);
         assert!(reason.contains("heave_m"), "{reason}");
-        let (line, reason) = line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n1,NaN,0,0\n");
+        let (line, reason) =
+            line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n1,NaN,0,0\n");
         assert_eq!(line, 3);
         assert!(reason.contains("not finite"), "{reason}");
         let (line, reason) = line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n0,0,0,0\n");

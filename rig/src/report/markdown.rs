@@ -1,0 +1,211 @@
+//! `summary.md`: one run as a page of tables for a lab engineer.
+
+use std::fmt::Write as _;
+
+use super::metrics::Summary;
+use super::stats::{ErrorStats, Stats};
+use super::targets::Target;
+
+/// A number with `digits` decimals, or `—` when absent.
+pub fn num(value: Option<f64>, digits: usize) -> String {
+    value.map_or_else(|| "—".to_string(), |v| format!("{v:.digits$}"))
+}
+
+/// A markdown table from a header and rows.
+pub fn table(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut out = format!(
+        "| {} |\n|{}\n",
+        header.join(" | "),
+        "---|".repeat(header.len())
+    );
+    for row in rows {
+        let _ = writeln!(out, "| {} |", row.join(" | "));
+    }
+    out
+}
+
+/// The target lines as a table.
+pub fn targets_table(targets: &[Target]) -> String {
+    let rows: Vec<Vec<String>> = targets
+        .iter()
+        .map(|t| {
+            vec![
+                format!("**{}**", t.verdict.label()),
+                t.name.clone(),
+                t.detail.clone(),
+            ]
+        })
+        .collect();
+    table(&["verdict", "target", "value"], &rows)
+}
+
+fn level_row(name: &str, unit: &str, s: Option<Stats>, digits: usize) -> Vec<String> {
+    vec![
+        name.to_string(),
+        unit.to_string(),
+        num(s.map(|s| s.mean), digits),
+        num(s.map(|s| s.sd), digits),
+        num(s.map(|s| s.peak_to_peak()), digits),
+        num(s.map(|s| s.min), digits),
+        num(s.map(|s| s.max), digits),
+    ]
+}
+
+fn error_row(name: &str, unit: &str, e: Option<ErrorStats>, digits: usize) -> Vec<String> {
+    vec![
+        name.to_string(),
+        unit.to_string(),
+        num(e.map(|e| e.mean), digits),
+        num(e.map(|e| e.sd), digits),
+        num(e.map(|e| e.mean_abs), digits),
+        num(e.map(|e| e.rmse), digits),
+        num(e.map(|e| e.max_abs), digits),
+        e.map_or_else(|| "0".into(), |e| e.n.to_string()),
+    ]
+}
+
+/// The whole page.
+pub fn summary_md(s: &Summary) -> String {
+    let mut out = String::new();
+    let r = &s.run;
+    let _ = writeln!(out, "# Run `{}`\n", r.name);
+    let _ = writeln!(out, "**Ended: {}**\n", s.end.describe());
+    let field = |v: &str| {
+        if v.is_empty() {
+            "—".to_string()
+        } else {
+            format!("`{v}`")
+        }
+    };
+    let _ = writeln!(
+        out,
+        "Experiment {}, profile {}, controller {}, feedback {}, seed {}, commit {}.\n",
+        field(&r.experiment),
+        field(&r.profile),
+        field(&r.controller),
+        field(&r.feedback),
+        r.seed.map_or("—".into(), |v| v.to_string()),
+        r.git_commit
+            .as_deref()
+            .map_or("—".into(), |c| format!("`{}`", &c[..c.len().min(12)])),
+    );
+    let w = &s.window;
+    let _ = writeln!(
+        out,
+        "Metric window: {} rows with mode `run` from t = {} s to {} s ({:.2} s; the first {} s are left out as settling).\n",
+        w.rows,
+        num(w.t_first_s, 2),
+        num(w.t_last_s, 2),
+        w.duration_s,
+        w.settling_s
+    );
+    out += "## Targets\n\n";
+    out += &targets_table(&s.targets);
+    out += "\n## Errors (measured − reference)\n\n";
+    let rows = vec![
+        error_row("tether length − model", "m", s.length.vs_model_m, 4),
+        error_row(
+            "commanded − measured length",
+            "m",
+            s.length.cmd_minus_measured_m,
+            4,
+        ),
+        error_row("tension − theory", "N", s.tension.error_vs_theory_n, 3),
+        error_row(
+            "arrival angle − theory",
+            "deg",
+            s.arrival_angle.error_vs_theory_deg,
+            2,
+        ),
+        error_row(
+            "arrival angle − geometric",
+            "deg",
+            s.arrival_angle.error_vs_geometric_deg,
+            2,
+        ),
+        error_row("Kalman Δz − true Δz", "m", s.estimator.kalman_m, 5),
+        error_row("first-order hold Δz − true Δz", "m", s.estimator.foh_m, 5),
+    ];
+    out += &table(
+        &[
+            "error", "unit", "mean", "sd", "mean abs", "RMSE", "max abs", "n",
+        ],
+        &rows,
+    );
+    let _ = writeln!(
+        out,
+        "\nKalman RMSE / FOH RMSE: {}.\n",
+        num(s.estimator.kalman_over_foh_rmse, 3)
+    );
+    out += "## Levels\n\n";
+    let rows = vec![
+        level_row("tension (load / sin β)", "N", s.tension.measured_n, 3),
+        level_row("theory tension", "N", s.tension.theory_n, 3),
+        level_row("true tension at the UAV", "N", s.tension.true_top_n, 3),
+        level_row("tether length", "m", s.length.measured_m, 3),
+    ];
+    out += &table(
+        &["signal", "unit", "mean", "sd", "peak-to-peak", "min", "max"],
+        &rows,
+    );
+    out += &controller_and_timing(s);
+    out
+}
+
+fn controller_and_timing(s: &Summary) -> String {
+    let mut out = String::from("\n## Controller, dGPS and timing\n\n");
+    let g = &s.dgps_gate;
+    let t = &s.timing;
+    let ms = |v: Option<f64>| num(v.map(|v| v * 1e3), 3);
+    let rows = vec![
+        vec![
+            "low-pass active (fraction of window)".into(),
+            num(s.low_pass_active_fraction, 3),
+        ],
+        vec![
+            "dGPS gate accepted / stale / duplicate / jump".into(),
+            format!(
+                "{} / {} / {} / {}",
+                g.accepted, g.stale, g.duplicate, g.jump
+            ),
+        ],
+        vec!["ticks".into(), t.ticks.to_string()],
+        vec!["tick period (s)".into(), format!("{:.4}", t.period_s)],
+        vec![
+            "tick lateness p50 / p99 / max (ms)".into(),
+            format!(
+                "{} / {} / {}",
+                ms(t.lateness_p50_s),
+                ms(t.lateness_p99_s),
+                ms(t.lateness_max_s)
+            ),
+        ],
+        vec![
+            "deadline misses (lateness > period)".into(),
+            t.deadline_misses.to_string(),
+        ],
+        vec!["run time (s)".into(), format!("{:.2}", t.run_time_s)],
+        vec!["wall time (s)".into(), num(t.wall_time_s, 3)],
+        vec!["real-time factor".into(), num(t.real_time_factor, 1)],
+    ];
+    out += &table(&["quantity", "value"], &rows);
+    if !s.events.is_empty() {
+        let list: Vec<String> = s.events.iter().map(|(k, n)| format!("{k} × {n}")).collect();
+        let _ = writeln!(out, "\nEvents: {}.", list.join(", "));
+    }
+    let q = &s.data_quality;
+    let _ = writeln!(
+        out,
+        "\nData: {} rows, {} non-finite cells, {} empty required cells{}.",
+        q.rows,
+        q.non_finite_cells,
+        q.empty_required_cells,
+        if q.missing_columns.is_empty() {
+            String::new()
+        } else {
+            format!(", missing columns: {}", q.missing_columns.join(", "))
+        }
+    );
+    out += "\nPlots: `plots/length.svg` (Fig. 10), `plots/arrival_angle.svg` (Fig. 11), `plots/tension.svg` (Fig. 13), `plots/estimator.svg` (Fig. 14).\n";
+    out
+}

@@ -1,0 +1,431 @@
+//! Reading a run's `samples.csv` (the results-folder contract, `docs/results.md`).
+//!
+//! Columns are found by header name, so the runner may append columns at the end. Only `t_s` and
+//! `mode` must exist; a missing contract column reads as all-empty and is listed in
+//! [`Samples::missing_columns`] (the summary's "no NaN / empty required" target then fails for a
+//! required one). Numbers keep the file's units (metres, newtons, degrees where the column name
+//! says `_deg`).
+//!
+//! A row is malformed — [`ReportError::Malformed`] naming `file:line` — when it has fewer cells
+//! than the header, a cell is not a number, `t_s` is empty or not finite, `mode` is not
+//! `run|stopping|stopped`, or `dgps_gate` is not empty or `accepted|stale|duplicate|jump`. A
+//! non-finite number elsewhere (NaN, inf) breaks the contract but not the reading: it is counted
+//! in [`Samples::non_finite_cells`], kept out of every statistic, and fails the data-quality target.
+
+use std::path::Path;
+
+use super::ReportError;
+
+/// Every numeric column of the contract, in the contract's order (`mode` and `dgps_gate` are text).
+pub const NUMERIC_COLUMNS: [&str; 52] = [
+    "t_s",
+    "cmd_heave_m",
+    "cmd_pitch_deg",
+    "cmd_roll_deg",
+    "slider1_set_m",
+    "slider2_set_m",
+    "slider3_set_m",
+    "slider1_m",
+    "slider2_m",
+    "slider3_m",
+    "true_dz_m",
+    "true_dr_m",
+    "true_dz_dot_mps",
+    "length_m",
+    "spool_speed_mps",
+    "motor_voltage_v",
+    "motor_torque_nm",
+    "motor_current_a",
+    "load_n",
+    "arrival_angle_deg",
+    "tension_n",
+    "true_tension_top_n",
+    "true_tension_bottom_n",
+    "true_arrival_angle_deg",
+    "true_departure_angle_deg",
+    "mocap_dz_m",
+    "mocap_dr_m",
+    "dgps_raw_dz_m",
+    "dgps_dz_m",
+    "acc1_mps2",
+    "acc2_mps2",
+    "est_dz_m",
+    "est_dz_dot_mps",
+    "est_dz_ddot_mps2",
+    "est_mu1_mps2",
+    "est_mu2_mps2",
+    "foh_dz_m",
+    "feedback_dz_m",
+    "feedback_dz_dot_mps",
+    "feedback_dr_m",
+    "ref_length_m",
+    "cmd_length_m",
+    "length_error_m",
+    "alpha",
+    "low_pass_active",
+    "kp",
+    "kd",
+    "model_length_m",
+    "theory_tension_n",
+    "theory_arrival_angle_deg",
+    "geometric_angle_deg",
+    "tick_lateness_s",
+];
+
+/// The numeric columns that must hold a value in every row (plant truth, encoder, model, timing).
+/// Sensor, estimator and controller channels may be empty in a tick.
+pub const REQUIRED_COLUMNS: [&str; 28] = [
+    "t_s",
+    "cmd_heave_m",
+    "cmd_pitch_deg",
+    "cmd_roll_deg",
+    "slider1_set_m",
+    "slider2_set_m",
+    "slider3_set_m",
+    "slider1_m",
+    "slider2_m",
+    "slider3_m",
+    "true_dz_m",
+    "true_dr_m",
+    "true_dz_dot_mps",
+    "length_m",
+    "spool_speed_mps",
+    "motor_voltage_v",
+    "motor_torque_nm",
+    "motor_current_a",
+    "true_tension_top_n",
+    "true_tension_bottom_n",
+    "true_arrival_angle_deg",
+    "true_departure_angle_deg",
+    "model_length_m",
+    "theory_tension_n",
+    "theory_arrival_angle_deg",
+    "geometric_angle_deg",
+    "tick_lateness_s",
+    "load_n",
+];
+
+/// The run phase of a row.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// The experiment proper.
+    Run,
+    /// The controlled stop (ramping to neutral).
+    Stopping,
+    /// Stopped.
+    Stopped,
+}
+
+/// The dGPS gate's decision on a sample received in a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gate {
+    /// Fed to the filter.
+    Accepted,
+    /// Dropped: its time did not advance with the local clock.
+    Stale,
+    /// Dropped: a repeat of the previous message.
+    Duplicate,
+    /// Dropped: a jump of more than the allowed step.
+    Jump,
+}
+
+/// The columns of one `samples.csv`, one entry per row (`None` = empty cell or non-finite).
+#[derive(Clone, Debug, Default)]
+pub struct Samples {
+    /// `t_s` of every row (s).
+    pub t_s: Vec<f64>,
+    /// `mode` of every row.
+    pub mode: Vec<Mode>,
+    /// `dgps_gate` of every row.
+    pub dgps_gate: Vec<Option<Gate>>,
+    /// The numeric columns, indexed like [`NUMERIC_COLUMNS`].
+    columns: Vec<Vec<Option<f64>>>,
+    /// Contract columns absent from the header.
+    pub missing_columns: Vec<String>,
+    /// Cells that held NaN or ±inf.
+    pub non_finite_cells: usize,
+    /// Empty cells in [`REQUIRED_COLUMNS`] (a missing required column counts every row).
+    pub empty_required_cells: usize,
+    /// The first data-quality problem, as `line N: column: what`.
+    pub first_problem: Option<String>,
+}
+
+impl Samples {
+    /// Reads and checks a `samples.csv`.
+    pub fn read(path: &Path) -> Result<Samples, ReportError> {
+        let file = std::fs::File::open(path).map_err(|source| match source.kind() {
+            std::io::ErrorKind::NotFound => ReportError::MissingSamples {
+                path: path.to_owned(),
+            },
+            _ => ReportError::Io {
+                path: path.to_owned(),
+                source,
+            },
+        })?;
+        Samples::from_reader(std::io::BufReader::new(file), path)
+    }
+
+    /// Parses CSV text from `reader`; `path` names the file in errors.
+    pub fn from_reader(reader: impl std::io::Read, path: &Path) -> Result<Samples, ReportError> {
+        let malformed = |line: u64, reason: String| ReportError::Malformed {
+            path: path.to_owned(),
+            line,
+            reason,
+        };
+        let mut csv = csv::ReaderBuilder::new().flexible(true).from_reader(reader);
+        let header = csv
+            .byte_headers()
+            .map_err(|e| malformed(1, e.to_string()))?
+            .clone();
+        let find = |name: &str| header.iter().position(|h| h == name.as_bytes());
+        let layout = Layout {
+            numeric: NUMERIC_COLUMNS.iter().map(|c| find(c)).collect(),
+            mode: find("mode").ok_or_else(|| malformed(1, "no `mode` column".into()))?,
+            gate: find("dgps_gate"),
+            width: header.len(),
+        };
+        if layout.numeric[0].is_none() {
+            return Err(malformed(1, "no `t_s` column".into()));
+        }
+        let mut samples = Samples {
+            columns: vec![Vec::new(); NUMERIC_COLUMNS.len()],
+            ..Samples::default()
+        };
+        samples.missing_columns = NUMERIC_COLUMNS
+            .iter()
+            .zip(&layout.numeric)
+            .filter(|(_, i)| i.is_none())
+            .map(|(c, _)| c.to_string())
+            .chain(layout.gate.is_none().then(|| "dgps_gate".to_string()))
+            .collect();
+        let mut record = csv::ByteRecord::new();
+        loop {
+            let more = csv.read_byte_record(&mut record).map_err(|e| {
+                let line = e.position().map_or(0, |p| p.line());
+                malformed(line, e.to_string())
+            })?;
+            if !more {
+                break;
+            }
+            let line = record.position().map_or(0, |p| p.line());
+            samples
+                .push_row(&record, &layout)
+                .map_err(|reason| malformed(line, reason))?;
+        }
+        samples.count_missing_required();
+        Ok(samples)
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    /// True when there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    /// The values of a numeric contract column (all `None` when the file lacks it).
+    ///
+    /// # Panics
+    /// When `name` is not one of [`NUMERIC_COLUMNS`] (a programming error, not bad input).
+    pub fn col(&self, name: &str) -> &[Option<f64>] {
+        let index = NUMERIC_COLUMNS
+            .iter()
+            .position(|c| *c == name)
+            .unwrap_or_else(|| panic!("`{name}` is not a samples.csv column"));
+        &self.columns[index]
+    }
+
+    fn push_row(&mut self, record: &csv::ByteRecord, layout: &Layout) -> Result<(), String> {
+        if record.len() < layout.width {
+            return Err(format!(
+                "{} cells, the header has {}",
+                record.len(),
+                layout.width
+            ));
+        }
+        let line = record.position().map_or(0, |p| p.line());
+        for (k, index) in layout.numeric.iter().enumerate() {
+            let value = match index {
+                Some(i) => self.parse_number(&record[*i], NUMERIC_COLUMNS[k], line)?,
+                None => None,
+            };
+            self.columns[k].push(value);
+        }
+        let t = self.columns[0].last().copied().flatten();
+        self.t_s.push(t.ok_or("`t_s` is empty or not finite")?);
+        self.mode.push(parse_mode(&record[layout.mode])?);
+        let gate = match layout.gate {
+            Some(i) => parse_gate(&record[i])?,
+            None => None,
+        };
+        self.dgps_gate.push(gate);
+        Ok(())
+    }
+
+    fn parse_number(
+        &mut self,
+        cell: &[u8],
+        column: &str,
+        line: u64,
+    ) -> Result<Option<f64>, String> {
+        let text = std::str::from_utf8(cell)
+            .map_err(|_| format!("`{column}`: not UTF-8"))?
+            .trim();
+        if text.is_empty() {
+            return Ok(None);
+        }
+        let value: f64 = text
+            .parse()
+            .map_err(|_| format!("`{column}`: `{text}` is not a number"))?;
+        if value.is_finite() {
+            return Ok(Some(value));
+        }
+        self.non_finite_cells += 1;
+        self.note(format!("line {line}: `{column}` is `{text}`"));
+        Ok(None)
+    }
+
+    fn count_missing_required(&mut self) {
+        for name in REQUIRED_COLUMNS {
+            let empty = self.col(name).iter().filter(|v| v.is_none()).count();
+            if empty > 0 {
+                self.note(format!("`{name}`: {empty} empty cells"));
+            }
+            self.empty_required_cells += empty;
+        }
+    }
+
+    fn note(&mut self, problem: String) {
+        self.first_problem.get_or_insert(problem);
+    }
+
+    /// Builds samples from columns, for tests and benchmarks that synthesise data in memory.
+    /// `columns` pairs contract column names with one value per row; absent columns are empty.
+    pub fn from_columns(mode: Vec<Mode>, columns: &[(&str, Vec<Option<f64>>)]) -> Samples {
+        let rows = mode.len();
+        let mut samples = Samples {
+            columns: vec![vec![None; rows]; NUMERIC_COLUMNS.len()],
+            dgps_gate: vec![None; rows],
+            mode,
+            ..Samples::default()
+        };
+        for (name, values) in columns {
+            if let Some(k) = NUMERIC_COLUMNS.iter().position(|c| c == name) {
+                samples.columns[k] = values.clone();
+                samples.columns[k].resize(rows, None);
+            }
+        }
+        samples.t_s = samples.columns[0]
+            .iter()
+            .map(|v| v.unwrap_or(0.0))
+            .collect();
+        samples.count_missing_required();
+        samples
+    }
+}
+
+/// Where each wanted column sits in the file.
+struct Layout {
+    numeric: Vec<Option<usize>>,
+    mode: usize,
+    gate: Option<usize>,
+    width: usize,
+}
+
+fn parse_mode(cell: &[u8]) -> Result<Mode, String> {
+    match cell {
+        b"run" => Ok(Mode::Run),
+        b"stopping" => Ok(Mode::Stopping),
+        b"stopped" => Ok(Mode::Stopped),
+        other => Err(format!(
+            "`mode` is `{}`, expected run|stopping|stopped",
+            String::from_utf8_lossy(other)
+        )),
+    }
+}
+
+fn parse_gate(cell: &[u8]) -> Result<Option<Gate>, String> {
+    match cell {
+        b"" => Ok(None),
+        b"accepted" => Ok(Some(Gate::Accepted)),
+        b"stale" => Ok(Some(Gate::Stale)),
+        b"duplicate" => Ok(Some(Gate::Duplicate)),
+        b"jump" => Ok(Some(Gate::Jump)),
+        other => Err(format!(
+            "`dgps_gate` is `{}`, expected empty or accepted|stale|duplicate|jump",
+            String::from_utf8_lossy(other)
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Samples, ReportError> {
+        Samples::from_reader(text.as_bytes(), Path::new("x/samples.csv"))
+    }
+
+    #[test]
+    fn reads_by_name_with_extra_and_missing_columns() {
+        let s =
+            parse("t_s,mode,length_m,dgps_gate,extra\n0,run,5.5,accepted,9\n0.01,stopping,,,9\n")
+                .unwrap();
+        assert_eq!(s.len(), 2);
+        assert_eq!(s.t_s, vec![0.0, 0.01]);
+        assert_eq!(s.mode, vec![Mode::Run, Mode::Stopping]);
+        assert_eq!(s.dgps_gate, vec![Some(Gate::Accepted), None]);
+        assert_eq!(s.col("length_m"), &[Some(5.5), None]);
+        assert!(s.col("tension_n").iter().all(Option::is_none));
+        assert!(s.missing_columns.contains(&"tension_n".to_string()));
+        // length_m empty once, and every other required column (27) missing in both rows.
+        assert_eq!(s.empty_required_cells, 1 + 26 * 2);
+    }
+
+    #[test]
+    fn malformed_rows_name_the_line() {
+        let cases = [
+            ("t_s,mode\n0,run\nx,run\n", 3, "not a number"),
+            ("t_s,mode\n0,run\n0.01,walk\n", 3, "mode"),
+            ("t_s,mode\n0,run\n,run\n", 3, "t_s"),
+            ("t_s,mode,dgps_gate\n0,run,maybe\n", 2, "dgps_gate"),
+            ("t_s,mode,length_m\n0,run,1\n0.01,run\n", 3, "cells"),
+            ("t_s,length_m\n0,1\n", 1, "mode"),
+        ];
+        for (text, line, what) in cases {
+            match parse(text) {
+                Err(ReportError::Malformed {
+                    line: l, reason, ..
+                }) => {
+                    assert_eq!(l, line, "{text}: {reason}");
+                    assert!(reason.contains(what), "{text}: {reason}");
+                }
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn non_finite_values_are_counted_not_used() {
+        let s = parse("t_s,mode,tension_n\n0,run,NaN\n0.01,run,inf\n0.02,run,2\n").unwrap();
+        assert_eq!(s.non_finite_cells, 2);
+        assert_eq!(s.col("tension_n"), &[None, None, Some(2.0)]);
+        assert!(s.first_problem.unwrap().contains("line 2"));
+    }
+
+    #[test]
+    fn garbage_never_panics() {
+        for text in [
+            "",
+            "\n",
+            "t_s,mode\n\u{0}\u{1},,,,\n",
+            "t_s,mode\n\"0,run\n",
+            "t_s,mode\n1e999,run\n",
+        ] {
+            let _ = parse(text);
+        }
+    }
+}

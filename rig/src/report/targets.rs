@@ -1,0 +1,150 @@
+//! The targets as pass/fail lines.
+//!
+//! Per run: catenary tether-length RMSE against the model ≤ [`LENGTH_RMSE_MAX_M`]; catenary mean
+//! tension within [`TENSION_BIAS_MAX_N`] of theory; Kalman RMSE below the first-order hold's
+//! (wave profiles only: on the still profile the paper's own filter loses to the hold, Table 2);
+//! every value finite and no required cell empty. Per campaign: taut over catenary peak-to-peak
+//! tension ≥ [`TAUT_OVER_CATENARY_PP_MIN`] on every wave profile, and the Kalman target per profile.
+//! A target that does not apply (a taut run, no estimator logged) is `n/a`, never a pass.
+
+use serde::{Deserialize, Serialize};
+
+use super::metrics::Summary;
+
+/// Catenary control: tether length RMSE against the model (m).
+pub const LENGTH_RMSE_MAX_M: f64 = 0.03;
+/// Catenary control: |mean(tension − theory)| (N).
+pub const TENSION_BIAS_MAX_N: f64 = 0.2;
+/// Campaign: taut p-p tension over catenary p-p tension.
+pub const TAUT_OVER_CATENARY_PP_MIN: f64 = 5.0;
+
+/// A target's verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// Met.
+    Pass,
+    /// Not met (or no data to show it is met).
+    Fail,
+    /// Does not apply to this run.
+    NotApplicable,
+}
+
+impl Verdict {
+    /// `PASS`, `FAIL` or `n/a`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Verdict::Pass => "PASS",
+            Verdict::Fail => "FAIL",
+            Verdict::NotApplicable => "n/a",
+        }
+    }
+}
+
+/// One target line.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Target {
+    /// What is asked, e.g. `catenary length RMSE ≤ 0.03 m`.
+    pub name: String,
+    /// The measured value, when there is one.
+    pub value: Option<f64>,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// A short explanation (the value with its unit, or why n/a).
+    pub detail: String,
+}
+
+impl Target {
+    /// A target decided by `ok(value)`; no value is a failure.
+    pub fn check(name: &str, value: Option<f64>, ok: impl Fn(f64) -> bool, unit: &str) -> Target {
+        let (verdict, detail) = match value {
+            Some(v) if ok(v) => (Verdict::Pass, format!("{v:.4} {unit}")),
+            Some(v) => (Verdict::Fail, format!("{v:.4} {unit}")),
+            None => (Verdict::Fail, "no data".to_string()),
+        };
+        Target {
+            name: name.into(),
+            value,
+            verdict,
+            detail,
+        }
+    }
+
+    /// A target that does not apply, and why.
+    pub fn not_applicable(name: &str, why: &str) -> Target {
+        Target {
+            name: name.into(),
+            value: None,
+            verdict: Verdict::NotApplicable,
+            detail: why.into(),
+        }
+    }
+}
+
+/// True for the stationary / minimal-motion profile (by name: `still`, `stationary`, `minimal`,
+/// `no-motion`).
+pub fn is_still_profile(profile: &str) -> bool {
+    let p = profile.to_ascii_lowercase();
+    ["still", "stationary", "minimal", "no-motion", "nomotion"]
+        .iter()
+        .any(|k| p.contains(k))
+}
+
+/// The per-run targets.
+pub fn run_targets(s: &Summary) -> Vec<Target> {
+    let length_name = format!("catenary length RMSE ≤ {LENGTH_RMSE_MAX_M} m");
+    let tension_name = format!("mean tension within {TENSION_BIAS_MAX_N} N of theory");
+    let kalman_name = "Kalman RMSE < FOH RMSE";
+    let catenary = s.run.controller == "catenary";
+    let mut targets = Vec::new();
+    if catenary {
+        let rmse = s.length.vs_model_m.map(|e| e.rmse);
+        targets.push(Target::check(
+            &length_name,
+            rmse,
+            |v| v <= LENGTH_RMSE_MAX_M,
+            "m",
+        ));
+        let bias = s.tension.error_vs_theory_n.map(|e| e.mean.abs());
+        targets.push(Target::check(
+            &tension_name,
+            bias,
+            |v| v <= TENSION_BIAS_MAX_N,
+            "N |mean error|",
+        ));
+    } else {
+        let why = format!("controller `{}`", s.run.controller);
+        targets.push(Target::not_applicable(&length_name, &why));
+        targets.push(Target::not_applicable(&tension_name, &why));
+    }
+    let est = &s.estimator;
+    targets.push(match (est.kalman_m, est.foh_m) {
+        (None, _) | (_, None) => Target::not_applicable(kalman_name, "no estimator or FOH logged"),
+        _ if is_still_profile(&s.run.profile) => {
+            Target::not_applicable(kalman_name, "still profile")
+        }
+        (Some(k), Some(f)) => {
+            let mut t = Target::check(
+                kalman_name,
+                est.kalman_over_foh_rmse,
+                |r| r < 1.0,
+                "Kalman/FOH",
+            );
+            t.detail = format!("{:.5} m vs {:.5} m ({})", k.rmse, f.rmse, t.detail);
+            t
+        }
+    });
+    let q = &s.data_quality;
+    let bad = q.non_finite_cells + q.empty_required_cells;
+    let mut quality = Target::check(
+        "no NaN, no empty required cell",
+        Some(bad as f64),
+        |v| v == 0.0,
+        "bad cells",
+    );
+    if let Some(problem) = &q.first_problem {
+        quality.detail = format!("{} (first: {problem})", quality.detail);
+    }
+    targets.push(quality);
+    targets
+}
