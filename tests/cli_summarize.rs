@@ -273,7 +273,10 @@ fn catenary_metrics_match_hand_computed_values() {
     let json: Summary =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     // (serde_json reads floats back to within an ulp, not bit for bit.)
-    assert_eq!((json.run, json.end, json.targets.len()), (s.run.clone(), s.end.clone(), 4));
+    assert_eq!(
+        (json.run, json.end, json.targets.len()),
+        (s.run.clone(), s.end.clone(), 4)
+    );
     approx("json rmse", json.length.vs_model_m.unwrap().rmse, e.rmse);
     let md = std::fs::read_to_string(dir.join("summary.md")).unwrap();
     assert!(md.contains("**Ended: completed**"), "{md}");

@@ -7,8 +7,23 @@ use super::stats::{ErrorStats, Stats};
 use super::targets::Target;
 
 /// A number with `digits` decimals, or `—` when absent.
+/// A value that rounds to zero is shown without a sign.
 pub fn num(value: Option<f64>, digits: usize) -> String {
-    value.map_or_else(|| "—".to_string(), |v| format!("{v:.digits$}"))
+    value.map_or_else(|| "—".to_string(), |v| fixed(v, digits))
+}
+
+/// `v` with `digits` decimals, without the sign of a value that rounds to zero.
+pub fn fixed(v: f64, digits: usize) -> String {
+    let text = format!("{v:.digits$}");
+    match text.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => text,
+    }
+}
+
+/// Text safe inside a markdown table cell (`|` escaped).
+pub fn cell(text: &str) -> String {
+    text.replace('|', "\\|")
 }
 
 /// A markdown table from a header and rows.

@@ -70,6 +70,21 @@ impl Target {
         }
     }
 
+    /// A target on a count that must be zero.
+    pub fn zero_count(name: &str, count: usize, unit: &str) -> Target {
+        let verdict = if count == 0 {
+            Verdict::Pass
+        } else {
+            Verdict::Fail
+        };
+        Target {
+            name: name.into(),
+            value: Some(count as f64),
+            verdict,
+            detail: format!("{count} {unit}"),
+        }
+    }
+
     /// A target that does not apply, and why.
     pub fn not_applicable(name: &str, why: &str) -> Target {
         Target {
@@ -110,7 +125,7 @@ pub fn run_targets(s: &Summary) -> Vec<Target> {
             &tension_name,
             bias,
             |v| v <= TENSION_BIAS_MAX_N,
-            "N |mean error|",
+            "N (mean error)",
         ));
     } else {
         let why = format!("controller `{}`", s.run.controller);
