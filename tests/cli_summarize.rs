@@ -38,7 +38,7 @@ enum Controller {
 /// One synthetic row. In the window, with even/odd rows alternating:
 /// - length − model: +0.03 / −0.01 m (catenary), +0.5 m (taut); cmd − length: +0.005 m;
 /// - tension: 2.5 / 2.3 N (catenary), 30 / 20 N (taut); theory 2.35 N; true top 2.4 N;
-/// - arrival angle − theory: +2 / +1 deg; theory 60 deg, geometric 65 deg;
+/// - arrival angle − theory: +2 / +1 deg (+10 deg more when taut); theory 60 deg, geometric 65 deg;
 /// - Kalman − true: ±0.003 m, FOH − true: ±0.006 m (catenary only);
 /// - low_pass_active: 1 on rows 500..850 (a quarter of the window);
 ///
@@ -65,7 +65,8 @@ fn row(i: usize, controller: Controller) -> Vec<String> {
         (true, false) => pick(30.0, 20.0),
     };
     let theory_angle = 60.0;
-    let angle = theory_angle + if in_window { pick(2.0, 1.0) } else { 20.0 };
+    let taut_offset = if catenary { 0.0 } else { 10.0 };
+    let angle = theory_angle + taut_offset + if in_window { pick(2.0, 1.0) } else { 20.0 };
     let gate = match i {
         13 | 1013 => "stale",
         513 => "jump",
@@ -368,6 +369,17 @@ fn campaign_comparison_ratios() {
     approx("mean ratio", r.mean_ratio, 25.0 / 2.4);
     approx("sd ratio", r.sd_ratio, 5.0 / 0.1);
     approx("p-p ratio", r.peak_to_peak_ratio, 10.0 / 0.2);
+    // Lengths: taut model + 0.5, catenary model + 0.01 on average; angles 10 deg apart.
+    approx(
+        "taut − catenary length",
+        r.length_taut_minus_catenary_m.unwrap(),
+        0.49,
+    );
+    approx(
+        "taut − catenary angle",
+        r.angle_taut_minus_catenary_deg.unwrap(),
+        10.0,
+    );
     // Table 3: the catenary run, and its total.
     assert_eq!(c.length_error.len(), 2);
     let l = &c.length_error[0];

@@ -54,6 +54,8 @@ pub struct RunRow {
     pub length_vs_model_m: Option<ErrorStats>,
     /// Tension.
     pub tension_n: Option<Stats>,
+    /// Arrival angle − theory (deg).
+    pub arrival_angle_error_deg: Option<ErrorStats>,
     /// Kalman RMSE (m).
     pub kalman_rmse_m: Option<f64>,
     /// FOH RMSE (m).
@@ -94,6 +96,10 @@ pub struct TautCatenaryRow {
     pub sd_ratio: f64,
     /// Taut p-p / catenary p-p.
     pub peak_to_peak_ratio: f64,
+    /// Mean taut tether length − mean catenary tether length (m; paper: 0.52 m).
+    pub length_taut_minus_catenary_m: Option<f64>,
+    /// Mean taut arrival angle − mean catenary arrival angle (deg; paper: 12.6°).
+    pub angle_taut_minus_catenary_deg: Option<f64>,
 }
 
 /// Tether length error of one profile (or the total), as Table 3.
@@ -200,6 +206,7 @@ fn run_row(s: &Summary) -> RunRow {
         test_time_s: s.window.duration_s,
         length_vs_model_m: s.length.vs_model_m,
         tension_n: s.tension.measured_n,
+        arrival_angle_error_deg: s.arrival_angle.error_vs_theory_deg,
         kalman_rmse_m: s.estimator.kalman_m.map(|e| e.rmse),
         foh_rmse_m: s.estimator.foh_m.map(|e| e.rmse),
         targets_passed: count(Verdict::Pass),
@@ -251,7 +258,20 @@ fn taut_vs_catenary(summaries: &[Summary]) -> Vec<TautCatenaryRow> {
             continue;
         };
         let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::MAX };
+        let length = |runs: &[&Summary]| {
+            Stats::pool(runs.iter().filter_map(|s| s.length.measured_m.as_ref())).map(|s| s.mean)
+        };
+        let angle = |runs: &[&Summary]| {
+            Stats::pool(
+                runs.iter()
+                    .filter_map(|s| s.arrival_angle.measured_deg.as_ref()),
+            )
+            .map(|s| s.mean)
+        };
+        let minus = |a: Option<f64>, b: Option<f64>| a.zip(b).map(|(a, b)| a - b);
         rows.push(TautCatenaryRow {
+            length_taut_minus_catenary_m: minus(length(taut_runs), length(cat_runs)),
+            angle_taut_minus_catenary_deg: minus(angle(taut_runs), angle(cat_runs)),
             profile: profile.clone(),
             catenary_feedback: feedback.clone(),
             mean_ratio: ratio(t.tension_n.mean, c.tension_n.mean),

@@ -158,6 +158,7 @@ pub fn summary_md(s: &Summary) -> String {
         level_row("theory tension", "N", s.tension.theory_n, 3),
         level_row("true tension at the UAV", "N", s.tension.true_top_n, 3),
         level_row("tether length", "m", s.length.measured_m, 3),
+        level_row("arrival angle", "deg", s.arrival_angle.measured_deg, 2),
     ];
     out += &table(
         &["signal", "unit", "mean", "sd", "peak-to-peak", "min", "max"],
@@ -221,6 +222,11 @@ fn controller_and_timing(s: &Summary) -> String {
             format!(", missing columns: {}", q.missing_columns.join(", "))
         }
     );
-    out += "\nPlots: `plots/length.svg` (Fig. 10), `plots/arrival_angle.svg` (Fig. 11), `plots/tension.svg` (Fig. 13), `plots/estimator.svg` (Fig. 14).\n";
+    if !s.plots.is_empty() {
+        out += "\n## Plots\n\n";
+        for plot in &s.plots {
+            let _ = writeln!(out, "![{plot}]({plot})\n");
+        }
+    }
     out
 }

@@ -53,6 +53,9 @@ pub struct Summary {
     pub events: BTreeMap<String, usize>,
     /// The targets, pass/fail.
     pub targets: Vec<Target>,
+    /// The plots written, relative to the run folder (e.g. `plots/length.svg`).
+    #[serde(default)]
+    pub plots: Vec<String>,
 }
 
 /// The rows the metrics use.
@@ -94,9 +97,11 @@ pub struct TensionMetrics {
     pub true_top_n: Option<Stats>,
 }
 
-/// Arrival angle β errors.
+/// Arrival angle β and its errors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AngleMetrics {
+    /// `arrival_angle_deg` itself (the potentiometer).
+    pub measured_deg: Option<Stats>,
     /// `arrival_angle_deg − theory_arrival_angle_deg` (Fig. 11b).
     pub error_vs_theory_deg: Option<ErrorStats>,
     /// `arrival_angle_deg − geometric_angle_deg`.
@@ -204,6 +209,7 @@ impl Summary {
                 true_top_n: w.level("true_tension_top_n"),
             },
             arrival_angle: AngleMetrics {
+                measured_deg: w.level("arrival_angle_deg"),
                 error_vs_theory_deg: w.error("arrival_angle_deg", "theory_arrival_angle_deg"),
                 error_vs_geometric_deg: w.error("arrival_angle_deg", "geometric_angle_deg"),
             },
@@ -220,6 +226,7 @@ impl Summary {
             },
             events: BTreeMap::new(),
             targets: Vec::new(),
+            plots: Vec::new(),
             run: info,
             end,
         };

@@ -127,11 +127,16 @@ pub fn summarize_dir_with(dir: &Path, options: &SummaryOptions) -> Result<Summar
     if let Some(events) = &events {
         summary.events = run_info::event_counts(events);
     }
+    if options.plots {
+        let written = plots::write_run_plots(&samples, &dir.join("plots"))?;
+        summary.plots = written
+            .iter()
+            .filter_map(|p| p.file_name())
+            .map(|name| format!("plots/{}", name.to_string_lossy()))
+            .collect();
+    }
     write_json(&dir.join("summary.json"), &summary)?;
     write_text(&dir.join("summary.md"), &markdown::summary_md(&summary))?;
-    if options.plots {
-        plots::write_run_plots(&samples, &dir.join("plots"))?;
-    }
     Ok(summary)
 }
 

@@ -242,6 +242,7 @@ pub fn paper_comparison(c: &Comparison) -> String {
     out += "Paper: Talke, Birchmore & Bewley (J. Field Robotics 2022), UAV-surrogate results (sec. 4.1, 4.2).\n";
     out += "Ours: the campaign's pooled metric windows (see `comparison.md`).\n\n";
     out += &tension_section(c);
+    out += &angle_section(c);
     out += &length_section(c);
     out += &estimator_section(c);
     out
@@ -347,6 +348,58 @@ fn tension_section(c: &Comparison) -> String {
             profiles.join(", ")
         }
     );
+    out += &table(&HEADER, &table_rows);
+    out + "\n"
+}
+
+fn angle_section(c: &Comparison) -> String {
+    let rows = wave_tension_rows(c);
+    let catenary: Vec<_> = c
+        .runs
+        .iter()
+        .filter(|r| r.run.controller == "catenary" && !is_still_profile(&r.run.profile))
+        .collect();
+    let mocap: Vec<_> = catenary
+        .iter()
+        .copied()
+        .filter(|r| r.run.feedback == "mocap")
+        .collect();
+    let chosen = if mocap.is_empty() { catenary } else { mocap };
+    let err = super::stats::ErrorStats::pool(
+        chosen
+            .iter()
+            .filter_map(|r| r.arrival_angle_error_deg.as_ref()),
+    );
+    let mean_of = |f: fn(&TautCatenaryRow) -> Option<f64>| {
+        let values: Vec<f64> = rows.iter().filter_map(|r| f(r)).collect();
+        (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
+    };
+    let table_rows = vec![
+        beside(
+            "catenary arrival angle − theory, mean",
+            "deg",
+            err.map(|e| e.mean),
+            ARRIVAL_ANGLE_ERROR_MEAN_DEG,
+            2,
+        ),
+        beside(
+            "taut − catenary arrival angle, mean",
+            "deg",
+            mean_of(|r| r.angle_taut_minus_catenary_deg),
+            TAUT_MINUS_CATENARY_ANGLE_DEG,
+            2,
+        ),
+        beside(
+            "taut − catenary tether length, mean",
+            "m",
+            mean_of(|r| r.length_taut_minus_catenary_m),
+            TAUT_MINUS_CATENARY_LENGTH_M,
+            3,
+        ),
+    ];
+    let mut out =
+        String::from("## Arrival angle and taut/catenary offsets (sec. 4.1.1, 4.1.2)\n\n");
+    out += "Ours: catenary runs on wave profiles; the taut − catenary offsets are differences of the runs' means, averaged over the profiles above.\n\n";
     out += &table(&HEADER, &table_rows);
     out + "\n"
 }
