@@ -355,9 +355,30 @@ fn campaign(name: &str) -> (PathBuf, Vec<PathBuf>) {
 #[test]
 fn campaign_comparison_ratios() {
     let (dir, _) = campaign("summarize-campaign");
-    let out = common::rig(&["summarize", "--quiet", dir.to_str().unwrap()]);
+    let paper_md = dir.join("paper.md");
+    let out = common::rig(&[
+        "summarize",
+        "--quiet",
+        dir.to_str().unwrap(),
+        "--paper",
+        paper_md.to_str().unwrap(),
+    ]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert!(stdout(&out).is_empty(), "--quiet: {}", stdout(&out));
+    assert!(
+        std::fs::read_to_string(&paper_md)
+            .unwrap()
+            .contains("beside the paper")
+    );
+    // --paper on a run folder is a usage error.
+    let run = dir.join("heave-only-taut");
+    let out = common::rig(&[
+        "summarize",
+        run.to_str().unwrap(),
+        "--paper",
+        paper_md.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     let text = std::fs::read_to_string(dir.join("comparison.json")).unwrap();
     let c: report::Comparison = serde_json::from_str(&text).unwrap();
     assert_eq!(c.runs.len(), 2);

@@ -26,6 +26,10 @@ pub struct SummarizeArgs {
     /// Do not write plots/*.svg.
     #[arg(long)]
     pub no_plots: bool,
+    /// Also write the campaign beside the paper's numbers (markdown) to this file; needs exactly
+    /// one DIR, a campaign folder.
+    #[arg(long, value_name = "FILE")]
+    pub paper: Option<PathBuf>,
 }
 
 /// Runs an experiment or campaign.
@@ -41,28 +45,44 @@ pub fn summarize(args: SummarizeArgs, quiet: bool) -> anyhow::Result<ExitCode> {
             args.settling_s
         )));
     }
+    if args.paper.is_some() && args.dirs.len() != 1 {
+        return Err(super::bad_input(
+            "--paper needs exactly one DIR, a campaign folder",
+        ));
+    }
     let options = crate_report::SummaryOptions {
         settling_s: args.settling_s,
         plots: !args.no_plots,
     };
     for dir in &args.dirs {
-        summarize_one(dir, &options, quiet)?;
+        let comparison = summarize_one(dir, &options, quiet)?;
+        if let Some(path) = &args.paper {
+            let Some(comparison) = comparison else {
+                return Err(super::bad_input(format!(
+                    "--paper: {} is a run folder, not a campaign",
+                    dir.display()
+                )));
+            };
+            std::fs::write(path, crate_report::paper_comparison(&comparison))
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        }
     }
     Ok(ExitCode::from(super::exit::OK))
 }
 
+/// Summarizes a run folder (→ `None`) or a campaign folder (→ its comparison).
 fn summarize_one(
     dir: &Path,
     options: &crate_report::SummaryOptions,
     quiet: bool,
-) -> anyhow::Result<()> {
+) -> anyhow::Result<Option<crate_report::Comparison>> {
     let samples = dir.join("samples.csv");
     if samples.is_file() || !dir.is_dir() {
         let summary = crate_report::summarize_dir_with(dir, options).map_err(report_error)?;
         if !quiet {
             println!("{}", one_line(dir, &summary));
         }
-        return Ok(());
+        return Ok(None);
     }
     let runs = crate_report::campaign::run_dirs(dir).map_err(report_error)?;
     if runs.is_empty() {
@@ -101,7 +121,7 @@ fn summarize_one(
             failed
         );
     }
-    Ok(())
+    Ok(Some(comparison))
 }
 
 /// `DIR: completed, length RMSE 0.0123 m, tension 2.41 N, targets 3 pass / 0 fail`.

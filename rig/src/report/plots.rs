@@ -414,4 +414,30 @@ mod tests {
         assert!(svg.starts_with("<svg"), "{}", &svg[..60]);
         assert!(svg.trim_end().ends_with("</svg>"));
     }
+
+    mod properties {
+        use super::*;
+        use proptest::prelude::*;
+
+        proptest! {
+            /// Decimation keeps a subset of the points, in order, with the extremes of every
+            /// bucket (so the global extremes), and at most two points per bucket.
+            #[test]
+            fn decimation_is_a_faithful_subset(
+                values in proptest::collection::vec(-1e3f64..1e3, 1..3000),
+                columns in 1usize..200,
+            ) {
+                let points: Vec<(f64, f64)> = values.iter().enumerate().map(|(i, &v)| (i as f64 * 0.01, v)).collect();
+                let t1 = points.last().unwrap().0.max(0.01);
+                let out = decimate_min_max(&points, 0.0, t1, columns);
+                prop_assert!(out.len() <= points.len().max(2 * columns));
+                prop_assert!(out.windows(2).all(|w| w[0].0 < w[1].0));
+                prop_assert!(out.iter().all(|p| points.contains(p)));
+                let max = |ps: &[(f64, f64)]| ps.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+                let min = |ps: &[(f64, f64)]| ps.iter().map(|p| p.1).fold(f64::MAX, f64::min);
+                prop_assert_eq!(max(&out), max(&points));
+                prop_assert_eq!(min(&out), min(&points));
+            }
+        }
+    }
 }

@@ -428,4 +428,32 @@ mod tests {
             let _ = parse(text);
         }
     }
+
+    mod properties {
+        use super::*;
+        use proptest::prelude::*;
+
+        proptest! {
+            /// Any bytes after a valid header: an error or samples, never a panic.
+            #[test]
+            fn arbitrary_rows_never_panic(body in proptest::collection::vec(any::<u8>(), 0..400)) {
+                let mut text = b"t_s,mode,length_m,dgps_gate\n".to_vec();
+                text.extend(body);
+                let _ = Samples::from_reader(&text[..], Path::new("p.csv"));
+            }
+
+            /// Rows written from values read back as the same values, empty cells as None.
+            #[test]
+            fn written_values_read_back(values in proptest::collection::vec(proptest::option::of(-1e6f64..1e6), 1..50)) {
+                let mut text = String::from("t_s,mode,tension_n\n");
+                for (i, v) in values.iter().enumerate() {
+                    let cell = v.map_or(String::new(), |v| format!("{v}"));
+                    text += &format!("{i},run,{cell}\n");
+                }
+                let s = Samples::from_reader(text.as_bytes(), Path::new("p.csv")).unwrap();
+                prop_assert_eq!(s.col("tension_n"), &values[..]);
+                prop_assert_eq!(s.len(), values.len());
+            }
+        }
+    }
 }
