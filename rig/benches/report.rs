@@ -162,6 +162,17 @@ fn bench(c: &mut Criterion) {
     group.bench_function("read samples.csv 24,000 rows", |b| {
         b.iter(|| Samples::read(&csv).unwrap())
     });
+    group.bench_function("csv records only (baseline)", |b| {
+        b.iter(|| {
+            let mut reader = csv::Reader::from_path(&csv).unwrap();
+            let mut record = csv::ByteRecord::new();
+            let mut cells = 0usize;
+            while reader.read_byte_record(&mut record).unwrap() {
+                cells += record.len();
+            }
+            cells
+        })
+    });
     group.bench_function("metrics 24,000 rows", |b| {
         b.iter(|| {
             Summary::compute(

@@ -383,10 +383,9 @@ fn campaign_targets(c: &Comparison) -> Vec<Target> {
         });
     }
     let failing = c.runs.iter().filter(|r| r.targets_failed > 0).count();
-    targets.push(Target::check(
+    targets.push(Target::zero_count(
         "every run meets its own targets",
-        Some(failing as f64),
-        |v| v == 0.0,
+        failing,
         "runs failing",
     ));
     targets

@@ -407,6 +407,16 @@ mod tests {
     }
 
     #[test]
+    fn a_file_without_rows_fails_the_data_target() {
+        let s =
+            Samples::from_reader("t_s,mode\n".as_bytes(), std::path::Path::new("s.csv")).unwrap();
+        let summary = Summary::compute(&s, RunInfo::default(), EndStatus::Unknown, 5.0);
+        let quality = summary.targets.last().unwrap();
+        assert_eq!(quality.verdict, super::super::targets::Verdict::Fail);
+        assert_eq!(summary.timing.ticks, 0);
+    }
+
+    #[test]
     fn empty_window_gives_no_metrics() {
         let s = Summary::compute(&synthetic(), RunInfo::default(), EndStatus::Unknown, 1000.0);
         assert_eq!(s.window.rows, 0);

@@ -297,7 +297,7 @@ pub fn render(title: &str, panels: &[Panel], range: (f64, f64)) -> Result<String
         let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let root = root
-            .titled(title, ("sans-serif", 18))
+            .titled(title, ("sans-serif", 22))
             .map_err(|e| e.to_string())?;
         let mut rest = root;
         for (k, panel) in panels.iter().enumerate() {
@@ -329,7 +329,9 @@ fn draw_panel<DB: DrawingBackend>(
         .build_cartesian_2d(t0..t1, y0..y1)?;
     let mut mesh = chart.configure_mesh();
     mesh.y_desc(panel.y_desc.as_str())
-        .light_line_style(WHITE.mix(0.0));
+        .light_line_style(WHITE.mix(0.0))
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 15));
     if last {
         mesh.x_desc("t (s)");
     }

@@ -151,14 +151,13 @@ pub fn run_targets(s: &Summary) -> Vec<Target> {
     });
     let q = &s.data_quality;
     let bad = q.non_finite_cells + q.empty_required_cells;
-    let mut quality = Target::check(
-        "no NaN, no empty required cell",
-        Some(bad as f64),
-        |v| v == 0.0,
-        "bad cells",
-    );
+    let mut quality = Target::zero_count("no NaN, no empty required cell", bad, "bad cells");
     if let Some(problem) = &q.first_problem {
         quality.detail = format!("{} (first: {problem})", quality.detail);
+    }
+    if q.rows == 0 {
+        quality.verdict = Verdict::Fail;
+        quality.detail = "samples.csv has no rows".into();
     }
     targets.push(quality);
     targets
