@@ -1,7 +1,15 @@
-//! `rig profile check FILE [--rig FILE]`.
+//! `rig profile check FILE [--rig FILE]`: the whole profile against the rig's workspace and rate
+//! limits, before anything moves.
+//!
+//! Exit 0 when feasible; exit 1 with one line per run of violations (consecutive setpoints over
+//! the same limit on the same leg), first one first; exit 2 for a malformed profile (`file:line`
+//! and the reason) or a bad rig file (file and key).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+use rig::profile::Profile;
+use rig::psr::{LimitKind, ProfileCheck, Violation, ViolationRun, check_profile};
 
 /// Arguments of `rig profile check`.
 #[derive(Debug, clap::Args)]
@@ -14,6 +22,140 @@ pub struct CheckArgs {
 }
 
 /// Runs the check.
-pub fn run(_args: CheckArgs, _quiet: bool) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig profile check"))
+pub fn run(args: CheckArgs, quiet: bool) -> anyhow::Result<ExitCode> {
+    let mech = super::kinematics::load_mechanism(&args.rig)?;
+    let profile = Profile::read(&args.file).map_err(super::bad_input)?;
+    let check = check_profile(&mech, &profile);
+    let file = args.file.display();
+    let t0 = profile.samples.first().map_or(0.0, |s| s.t_s);
+    println!(
+        "{file}: {} setpoints at {} Hz over {:.2} s (t = {t0} … {} s)",
+        check.setpoints,
+        check.rate_hz,
+        profile.duration_s(),
+        t0 + profile.duration_s()
+    );
+    if !quiet {
+        print_extremes(&check);
+    }
+    if check.is_feasible() {
+        println!("feasible: every setpoint inside the workspace, speed and acceleration limits");
+        return Ok(ExitCode::from(super::exit::OK));
+    }
+    let count: usize = check.runs.iter().map(|r| r.count).sum();
+    println!(
+        "INFEASIBLE: {} runs of violations ({count} setpoint violations), first one first:",
+        check.runs.len()
+    );
+    for group in same_run_on_several_legs(&check.runs) {
+        println!("{}", describe(group));
+    }
+    print_per_limit_summary(&check.runs);
+    Ok(ExitCode::from(super::exit::CHECK_FAILED))
+}
+
+/// Splits the (time-ordered) runs into groups of adjacent runs of the same limit over the same
+/// setpoints on different legs (pure heave violates all three legs at once).
+fn same_run_on_several_legs(runs: &[ViolationRun]) -> Vec<&[ViolationRun]> {
+    let mut groups = Vec::new();
+    let mut start = 0;
+    for k in 1..=runs.len() {
+        let same = k < runs.len()
+            && runs[k].first.kind == runs[start].first.kind
+            && runs[k].first_t_s == runs[start].first_t_s
+            && runs[k].last_t_s == runs[start].last_t_s;
+        if !same {
+            groups.push(&runs[start..k]);
+            start = k;
+        }
+    }
+    groups
+}
+
+/// One line for runs of one limit over the same setpoints: when, which limit, which legs, by how
+/// much at first and at worst.
+fn describe(group: &[ViolationRun]) -> String {
+    let run = &group[0];
+    let legs: Vec<String> = group.iter().map(|r| r.first.leg.to_string()).collect();
+    let worst = group
+        .iter()
+        .max_by(|a, b| a.worst.excess().total_cmp(&b.worst.excess()))
+        .unwrap_or(run);
+    let legs = format!(
+        "{} {}",
+        if legs.len() > 1 { "legs" } else { "leg" },
+        legs.join(", ")
+    );
+    if run.count == 1 {
+        return format!(
+            "  t = {:.3} s: {legs}: {}",
+            run.first_t_s,
+            without_leg(&run.first)
+        );
+    }
+    format!(
+        "  t = {:.3} s … {:.3} s ({} setpoints): {legs}: at first {}; worst at t = {:.3} s: {}",
+        run.first_t_s,
+        run.last_t_s,
+        run.count,
+        without_leg(&run.first),
+        worst.worst_t_s,
+        without_leg(&worst.worst)
+    )
+}
+
+/// A violation's text without its `leg N: ` prefix.
+fn without_leg(v: &Violation) -> String {
+    let text = v.to_string();
+    match text.split_once(": ") {
+        Some((_, rest)) => rest.to_owned(),
+        None => text,
+    }
+}
+
+/// Per limit: how many setpoints, first time, worst excess.
+fn print_per_limit_summary(runs: &[ViolationRun]) {
+    let mut kinds: Vec<LimitKind> = Vec::new();
+    for r in runs {
+        if !kinds.contains(&r.first.kind) {
+            kinds.push(r.first.kind);
+        }
+    }
+    println!("per limit:");
+    for kind in kinds {
+        let of_kind: Vec<&ViolationRun> = runs.iter().filter(|r| r.first.kind == kind).collect();
+        let setpoints: usize = of_kind.iter().map(|r| r.count).sum();
+        let worst = of_kind
+            .iter()
+            .max_by(|a, b| a.worst.excess().total_cmp(&b.worst.excess()))
+            .map(|r| (r.worst, r.worst_t_s));
+        if let Some((w, t)) = worst {
+            println!(
+                "  {}: {} runs, {setpoints} setpoint violations from t = {:.3} s; worst at t = {t:.3} s: {w}",
+                kind.name(),
+                of_kind.len(),
+                of_kind[0].first_t_s
+            );
+        }
+    }
+}
+
+fn print_extremes(check: &ProfileCheck) {
+    let e = &check.extremes;
+    for i in 0..3 {
+        println!(
+            "  slider {}: {:.4} … {:.4} m, |speed| ≤ {:.3} m/s, |accel| ≤ {:.3} m/s²",
+            i + 1,
+            e.slider_min_m[i],
+            e.slider_max_m[i],
+            e.speed_max_mps[i],
+            e.accel_max_mps2[i]
+        );
+    }
+    println!(
+        "  parasitic: |x| ≤ {:.4} m, |y| ≤ {:.4} m, |yaw| ≤ {:.3}°",
+        e.parasitic_max[0],
+        e.parasitic_max[1],
+        e.parasitic_max[2].to_degrees()
+    );
 }
