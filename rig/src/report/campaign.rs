@@ -12,12 +12,10 @@
 //! - estimator RMSE against the first-order hold per profile, per feedback, with a total (Table 2).
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::markdown::{num, table, targets_table};
 use super::metrics::Summary;
 use super::run_info::RunInfo;
 use super::stats::{ErrorStats, Stats};
@@ -392,154 +390,8 @@ fn campaign_targets(c: &Comparison) -> Vec<Target> {
 }
 
 impl Comparison {
-    /// `comparison.md`.
+    /// `comparison.md` (see [`super::campaign_md`]).
     pub fn to_markdown(&self) -> String {
-        let mut out = format!("# Campaign `{}`\n\n## Targets\n\n", self.campaign);
-        out += &targets_table(&self.targets);
-        out += "\n## Runs\n\n";
-        let rows: Vec<Vec<String>> = self
-            .runs
-            .iter()
-            .map(|r| {
-                vec![
-                    format!("`{}`", r.run.name),
-                    r.run.profile.clone(),
-                    r.run.controller.clone(),
-                    r.run.feedback.clone(),
-                    r.end.clone(),
-                    format!("{:.1}", r.test_time_s),
-                    num(r.length_vs_model_m.map(|e| e.mean_abs), 4),
-                    num(r.length_vs_model_m.map(|e| e.rmse), 4),
-                    num(r.tension_n.map(|s| s.mean), 3),
-                    num(r.tension_n.map(|s| s.sd), 3),
-                    num(r.tension_n.map(|s| s.peak_to_peak()), 3),
-                    num(r.kalman_rmse_m, 5),
-                    num(r.foh_rmse_m, 5),
-                    format!("{} pass, {} fail", r.targets_passed, r.targets_failed),
-                ]
-            })
-            .collect();
-        out += &table(
-            &[
-                "run",
-                "profile",
-                "controller",
-                "feedback",
-                "ended",
-                "test time (s)",
-                "L mean abs e (m)",
-                "L RMSE (m)",
-                "T mean (N)",
-                "T sd (N)",
-                "T p-p (N)",
-                "Kalman RMSE (m)",
-                "FOH RMSE (m)",
-                "targets",
-            ],
-            &rows,
-        );
-        out += "\n## Taut against catenary tension (cf. paper sec. 4.1.4)\n\n";
-        let rows: Vec<Vec<String>> = self
-            .taut_vs_catenary
-            .iter()
-            .map(|r| {
-                vec![
-                    r.profile.clone(),
-                    r.catenary_feedback.clone(),
-                    format!("{} / {}", r.catenary.runs, r.taut.runs),
-                    format!("{:.3}", r.catenary.tension_n.mean),
-                    format!("{:.3}", r.catenary.tension_n.sd),
-                    format!("{:.3}", r.catenary.peak_to_peak_n),
-                    format!("{:.3}", r.taut.tension_n.mean),
-                    format!("{:.3}", r.taut.tension_n.sd),
-                    format!("{:.3}", r.taut.peak_to_peak_n),
-                    format!("{:.2}", r.mean_ratio),
-                    format!("{:.2}", r.sd_ratio),
-                    format!("{:.2}", r.peak_to_peak_ratio),
-                ]
-            })
-            .collect();
-        out += &table(
-            &[
-                "profile",
-                "catenary feedback",
-                "runs cat / taut",
-                "cat mean (N)",
-                "cat sd (N)",
-                "cat p-p (N)",
-                "taut mean (N)",
-                "taut sd (N)",
-                "taut p-p (N)",
-                "mean ratio",
-                "sd ratio",
-                "p-p ratio",
-            ],
-            &rows,
-        );
-        out += "\n## Tether length error, catenary runs (cf. paper Table 3)\n\n";
-        let rows: Vec<Vec<String>> = self
-            .length_error
-            .iter()
-            .map(|r| {
-                vec![
-                    r.feedback.clone(),
-                    r.profile.clone(),
-                    r.runs.to_string(),
-                    format!("{:.2}", r.test_time_s),
-                    format!("{:.4}", r.error_m.mean_abs),
-                    format!("{:.4}", r.error_m.rmse),
-                    format!("{:.4}", r.error_m.max_abs),
-                ]
-            })
-            .collect();
-        out += &table(
-            &[
-                "feedback",
-                "profile",
-                "runs",
-                "test time (s)",
-                "mean abs e (m)",
-                "RMSE (m)",
-                "max abs e (m)",
-            ],
-            &rows,
-        );
-        out += "\n## Estimator against first-order hold (cf. paper Table 2)\n\n";
-        let rows: Vec<Vec<String>> = self
-            .estimator
-            .iter()
-            .map(|r| {
-                vec![
-                    r.feedback.clone(),
-                    r.profile.clone(),
-                    r.runs.to_string(),
-                    format!("{:.2}", r.test_time_s),
-                    format!("{:.5}", r.kalman_m.mean_abs),
-                    format!("{:.5}", r.kalman_m.rmse),
-                    format!("{:.5}", r.foh_m.mean_abs),
-                    format!("{:.5}", r.foh_m.rmse),
-                    format!("{:.3}", r.kalman_over_foh_rmse),
-                ]
-            })
-            .collect();
-        out += &table(
-            &[
-                "feedback",
-                "profile",
-                "runs",
-                "test time (s)",
-                "Kalman mean abs e (m)",
-                "Kalman RMSE (m)",
-                "FOH mean abs e (m)",
-                "FOH RMSE (m)",
-                "Kalman/FOH",
-            ],
-            &rows,
-        );
-        let _ = writeln!(
-            out,
-            "\nMeans, sds and RMSEs are pooled over the runs' metric windows; p-p is the mean of the runs' p-p."
-        );
-        out
+        super::campaign_md::comparison_md(self)
     }
 }

@@ -12,6 +12,7 @@
 //! [`SummaryOptions::settling_s`] seconds and every row whose `mode` is not `run`.
 
 pub mod campaign;
+pub mod campaign_md;
 pub mod markdown;
 pub mod metrics;
 pub mod paper;
