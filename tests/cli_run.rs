@@ -162,12 +162,21 @@ fn an_infeasible_profile_exits_1_and_nothing_moves() {
         out_dir.to_str().unwrap(),
     ]);
     assert_eq!(code, Some(1), "{stdout}{stderr}");
-    assert!(stderr.contains("not feasible") && stderr.contains("t = "), "{stderr}");
+    assert!(
+        stderr.contains("not feasible") && stderr.contains("t = "),
+        "{stderr}"
+    );
     assert!(!out_dir.exists());
 }
 
 /// An experiment on the stored heave-only profile (absolute paths), `duration_s` seconds.
-fn stored_profile_experiment(dir: &Path, name: &str, controller: &str, feedback: &str, extra: &str) -> PathBuf {
+fn stored_profile_experiment(
+    dir: &Path,
+    name: &str,
+    controller: &str,
+    feedback: &str,
+    extra: &str,
+) -> PathBuf {
     let root = common::repo_root();
     let text = format!(
         "name = \"{name}\"\nprofile = \"{}\"\nrig = \"{}\"\ncontroller = \"{controller}\"\nfeedback = \"{feedback}\"\nseed = 42\n{extra}",
@@ -192,7 +201,13 @@ fn only_subfolder(dir: &Path) -> PathBuf {
 #[test]
 fn a_short_run_writes_every_file_without_nan_and_is_deterministic() {
     let dir = common::scratch("cli_run_short");
-    let file = stored_profile_experiment(&dir, "short", "catenary", "mocap-derated-kf", "duration_s = 20.0\n");
+    let file = stored_profile_experiment(
+        &dir,
+        "short",
+        "catenary",
+        "mocap-derated-kf",
+        "duration_s = 20.0\n",
+    );
     let mut samples = Vec::new();
     for attempt in ["a", "b"] {
         let out_dir = dir.join(attempt);
@@ -205,21 +220,43 @@ fn a_short_run_writes_every_file_without_nan_and_is_deterministic() {
         assert_eq!(code, Some(0), "{stdout}{stderr}");
         let run_dir = only_subfolder(&out_dir);
         let name = run_dir.file_name().unwrap().to_string_lossy().into_owned();
-        assert!(name.ends_with("Z-short") && name.len() == "YYYYMMDDTHHMMSSZ-short".len(), "{name}");
-        assert!(stdout.contains(&run_dir.display().to_string()), "prints the folder: {stdout}");
-        for f in ["config.toml", "provenance.json", "samples.csv", "events.csv", "summary.json", "summary.md"] {
-            assert!(run_dir.join(f).is_file(), "{f} missing in {}", run_dir.display());
+        assert!(
+            name.ends_with("Z-short") && name.len() == "YYYYMMDDTHHMMSSZ-short".len(),
+            "{name}"
+        );
+        assert!(
+            stdout.contains(&run_dir.display().to_string()),
+            "prints the folder: {stdout}"
+        );
+        for f in [
+            "config.toml",
+            "provenance.json",
+            "samples.csv",
+            "events.csv",
+            "summary.json",
+            "summary.md",
+        ] {
+            assert!(
+                run_dir.join(f).is_file(),
+                "{f} missing in {}",
+                run_dir.display()
+            );
         }
         let text = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap();
         let header = text.lines().next().unwrap();
         assert_eq!(header, rig::experiment::sample::HEADER);
         assert!(!text.to_lowercase().contains("nan") && !text.contains("inf"));
         let rows = text.lines().count() - 1;
-        assert!((2000..2100).contains(&rows), "{rows} rows for 20 s at 100 Hz");
+        assert!(
+            (2000..2100).contains(&rows),
+            "{rows} rows for 20 s at 100 Hz"
+        );
         let cells = header.split(',').count();
         assert!(text.lines().all(|l| l.split(',').count() == cells));
-        let provenance: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(run_dir.join("provenance.json")).unwrap()).unwrap();
+        let provenance: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(run_dir.join("provenance.json")).unwrap(),
+        )
+        .unwrap();
         assert_eq!(provenance["seed"], 42);
         assert_eq!(provenance["outcome"], "completed");
         assert!(provenance["timing"]["real_time_factor"].as_f64().unwrap() > 1.0);
@@ -230,7 +267,10 @@ fn a_short_run_writes_every_file_without_nan_and_is_deterministic() {
         }
         samples.push(text);
     }
-    assert!(samples[0] == samples[1], "same seed → identical samples.csv");
+    assert!(
+        samples[0] == samples[1],
+        "same seed → identical samples.csv"
+    );
 }
 
 #[test]
@@ -244,18 +284,35 @@ fn a_drive_fault_stops_in_a_controlled_way_with_exit_3() {
         "duration_s = 20.0\n[[faults]]\nat_s = 8.0\nkind = \"spool-drive\"\n",
     );
     let out_dir = dir.join("results");
-    let (code, stdout, stderr) = run(&["run", file.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    let (code, stdout, stderr) = run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
     assert_eq!(code, Some(3), "{stdout}{stderr}");
     let run_dir = only_subfolder(&out_dir);
     let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
-    assert!(events.contains(",fault,") && events.contains("drive-fault"), "{events}");
+    assert!(
+        events.contains(",fault,") && events.contains("drive-fault"),
+        "{events}"
+    );
     let samples = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap();
-    assert!(samples.lines().count() > 800, "the samples up to the fault are there");
+    assert!(
+        samples.lines().count() > 800,
+        "the samples up to the fault are there"
+    );
     assert!(samples.contains(",stopping,") && samples.contains(",stopped,"));
     let provenance = std::fs::read_to_string(run_dir.join("provenance.json")).unwrap();
-    assert!(provenance.contains("\"outcome\": \"fault\"") && provenance.contains("drive-fault"), "{provenance}");
+    assert!(
+        provenance.contains("\"outcome\": \"fault\"") && provenance.contains("drive-fault"),
+        "{provenance}"
+    );
     let summary = std::fs::read_to_string(run_dir.join("summary.json")).unwrap();
-    assert!(summary.contains("drive-fault") || summary.contains("drive fault"), "the summary says why: {summary}");
+    assert!(
+        summary.contains("drive-fault") || summary.contains("drive fault"),
+        "the summary says why: {summary}"
+    );
 }
 
 #[test]
@@ -269,7 +326,13 @@ fn a_tiny_tension_limit_stops_with_exit_3() {
         "duration_s = 10.0\n[safety]\ntension_limit_n = 0.2\ntension_stop_n = 0.5\n",
     );
     let out_dir = dir.join("results");
-    let (code, stdout, stderr) = run(&["run", file.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--quiet"]);
+    let (code, stdout, stderr) = run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
     assert_eq!(code, Some(3), "{stdout}{stderr}");
     let run_dir = only_subfolder(&out_dir);
     let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
@@ -289,15 +352,31 @@ fn a_campaign_writes_its_runs_and_the_comparison() {
     )
     .unwrap();
     let out_dir = dir.join("results");
-    let (code, stdout, stderr) = run(&["run", campaign.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--seed", "9"]);
+    let (code, stdout, stderr) = run(&[
+        "run",
+        campaign.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--seed",
+        "9",
+    ]);
     assert_eq!(code, Some(0), "{stdout}{stderr}");
     let campaign_dir = only_subfolder(&out_dir);
     assert!(campaign_dir.to_string_lossy().ends_with("Z-pair"));
     for run in ["cat", "taut"] {
         let p = campaign_dir.join(run);
-        assert!(p.join("samples.csv").is_file() && p.join("summary.json").is_file(), "{}", p.display());
+        assert!(
+            p.join("samples.csv").is_file() && p.join("summary.json").is_file(),
+            "{}",
+            p.display()
+        );
         let provenance = std::fs::read_to_string(p.join("provenance.json")).unwrap();
-        assert!(provenance.contains("\"seed\": 9") && provenance.contains("\"campaign\": \"pair\""));
+        assert!(
+            provenance.contains("\"seed\": 9") && provenance.contains("\"campaign\": \"pair\"")
+        );
     }
-    assert!(campaign_dir.join("comparison.json").is_file() && campaign_dir.join("comparison.md").is_file());
+    assert!(
+        campaign_dir.join("comparison.json").is_file()
+            && campaign_dir.join("comparison.md").is_file()
+    );
 }

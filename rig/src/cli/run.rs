@@ -2,6 +2,9 @@
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+
+use rig::report as crate_report;
+use rig::report::targets::Verdict;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -36,9 +39,20 @@ pub struct RunArgs {
 /// Arguments of `rig summarize`.
 #[derive(Debug, clap::Args)]
 pub struct SummarizeArgs {
-    /// Result folders.
+    /// Result folders: a run folder (holds samples.csv), or a campaign folder whose sub-folders
+    /// are runs (each is summarized, then the campaign's comparison is written).
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
+    /// Seconds left out of the metrics at the start of each run.
+    #[arg(long, default_value_t = crate_report::DEFAULT_SETTLING_S)]
+    pub settling_s: f64,
+    /// Do not write plots/*.svg.
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Also write the campaign beside the paper's numbers (markdown) to this file; needs exactly
+    /// one DIR, a campaign folder.
+    #[arg(long, value_name = "FILE")]
+    pub paper: Option<PathBuf>,
 }
 
 /// Runs an experiment or campaign.
@@ -105,9 +119,9 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         let mut on_progress = |fraction: f64| bar.set_position((fraction * 1000.0) as u64);
         let record = execute(&run, parts, &options, &mut on_progress).map_err(map_error)?;
         bar.finish_and_clear();
-        summarize_run(&record.dir, quiet);
+        let summary = summarize_run(&record.dir, quiet);
         if !quiet {
-            print_record(&record);
+            print_record(&record, summary.as_ref());
         }
         records.push(record);
     }
@@ -162,70 +176,55 @@ fn progress_bar(show: bool, name: &str, index: usize, total: usize) -> ProgressB
     bar
 }
 
-fn print_record(record: &RunRecord) {
+fn print_record(record: &RunRecord, summary: Option<&crate_report::Summary>) {
     let p = &record.provenance;
     println!("results: {}", record.dir.display());
-    println!(
-        "  outcome: {}",
-        p.stop_reason.as_deref().unwrap_or("unknown")
-    );
+    println!("  end: {}", p.stop_reason.as_deref().unwrap_or("unknown"));
     if let Some(t) = &p.timing {
         println!(
             "  {} ticks, {:.1} s simulated in {:.3} s wall ({:.0}× real time)",
             t.ticks, t.run_time_s, t.wall_time_s, t.real_time_factor
         );
     }
-    for line in key_figures(&record.dir) {
-        println!("  {line}");
+    let Some(s) = summary else { return };
+    if let Some(e) = s.length.vs_model_m {
+        println!(
+            "  length vs model: mean |e| {:.4} m, RMSE {:.4} m",
+            e.mean_abs, e.rmse
+        );
     }
-}
-
-/// The summary's key figures, when the report has written one.
-fn key_figures(dir: &Path) -> Vec<String> {
-    let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) else {
-        return Vec::new();
-    };
-    let Ok(json) = serde_json::from_str::<serde_json::Value>(&text) else {
-        return Vec::new();
-    };
-    let mut out = Vec::new();
-    let mut find = |label: &str, keys: &[&str]| {
-        for key in keys {
-            if let Some(v) = lookup(&json, key).and_then(serde_json::Value::as_f64) {
-                out.push(format!("{label}: {v:.4}"));
-                return;
-            }
-        }
-    };
-    find(
-        "length RMSE vs model (m)",
-        &["length.rmse_m", "length_error.rmse_m"],
-    );
-    find(
-        "tension mean (N)",
-        &["tension.mean_n", "tension.measured.mean_n"],
-    );
-    find(
-        "tension peak-to-peak (N)",
-        &["tension.peak_to_peak_n", "tension.measured.peak_to_peak_n"],
-    );
-    find(
-        "estimator RMSE (m)",
-        &["estimator.rmse_m", "estimator.kalman_rmse_m"],
-    );
-    out
-}
-
-fn lookup<'a>(json: &'a serde_json::Value, dotted: &str) -> Option<&'a serde_json::Value> {
-    dotted.split('.').try_fold(json, |v, k| v.get(k))
+    if let Some(t) = s.tension.measured_n {
+        println!(
+            "  tension: mean {:.2} N, sd {:.2} N, peak-to-peak {:.2} N",
+            t.mean,
+            t.sd,
+            t.max - t.min
+        );
+    }
+    if let Some(e) = s.tension.error_vs_theory_n {
+        println!("  tension − theory: mean {:.3} N, sd {:.3} N", e.mean, e.sd);
+    }
+    if let (Some(k), Some(f)) = (s.estimator.kalman_m, s.estimator.foh_m) {
+        println!(
+            "  estimator RMSE: Kalman {:.4} m, first-order hold {:.4} m",
+            k.rmse, f.rmse
+        );
+    }
+    for t in &s.targets {
+        println!("  [{}] {}: {}", t.verdict.label(), t.name, t.detail);
+    }
 }
 
 /// Writes the run's summary (the report module) — a failure there is reported, not fatal: the
 /// samples are on disk and `rig summarize` can redo it.
-fn summarize_run(dir: &Path, quiet: bool) {
-    if let Err(e) = report_summary(dir) {
-        if !quiet {
-            eprintln!("warning: {}: no summary: {e}", dir.display());
+fn summarize_run(dir: &Path, quiet: bool) -> Option<crate_report::Summary> {
+    match crate_report::summarize_dir(dir) {
+        Ok(s) => Some(s),
+        Err(e) => {
+            if !quiet {
+                eprintln!("warning: {}: no summary: {e}", dir.display());
+            }
+            None
         }
     }
 }
@@ -239,15 +238,139 @@ fn compare(dir: &Path, records: &[RunRecord], quiet: bool) {
     }
 }
 
-fn report_summary(_dir: &Path) -> Result<(), String> {
-    Err("the report module is not in this build yet (rig summarize will do it)".into())
+fn report_comparison(dir: &Path, runs: &[PathBuf]) -> Result<(), String> {
+    crate_report::compare_campaign(dir, runs)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
 }
 
-fn report_comparison(_dir: &Path, _runs: &[PathBuf]) -> Result<(), String> {
-    Err("the report module is not in this build yet".into())
+/// Re-derives every summary (and a campaign's comparison) from the folders' samples.csv.
+pub fn summarize(args: SummarizeArgs, quiet: bool) -> anyhow::Result<ExitCode> {
+    if !args.settling_s.is_finite() || args.settling_s < 0.0 {
+        return Err(super::bad_input(format!(
+            "--settling-s {}: must be finite and ≥ 0",
+            args.settling_s
+        )));
+    }
+    if args.paper.is_some() && args.dirs.len() != 1 {
+        return Err(super::bad_input(
+            "--paper needs exactly one DIR, a campaign folder",
+        ));
+    }
+    let options = crate_report::SummaryOptions {
+        settling_s: args.settling_s,
+        plots: !args.no_plots,
+    };
+    for dir in &args.dirs {
+        let comparison = summarize_one(dir, &options, quiet)?;
+        if let Some(path) = &args.paper {
+            let Some(comparison) = comparison else {
+                return Err(super::bad_input(format!(
+                    "--paper: {} is a run folder, not a campaign",
+                    dir.display()
+                )));
+            };
+            std::fs::write(path, crate_report::paper_comparison(&comparison))
+                .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        }
+    }
+    Ok(ExitCode::from(super::exit::OK))
 }
 
-/// Re-derives summaries.
-pub fn summarize(_args: SummarizeArgs, _quiet: bool) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig summarize"))
+/// Summarizes a run folder (→ `None`) or a campaign folder (→ its comparison).
+fn summarize_one(
+    dir: &Path,
+    options: &crate_report::SummaryOptions,
+    quiet: bool,
+) -> anyhow::Result<Option<crate_report::Comparison>> {
+    let samples = dir.join("samples.csv");
+    if samples.is_file() || !dir.is_dir() {
+        let summary = crate_report::summarize_dir_with(dir, options).map_err(report_error)?;
+        if !quiet {
+            println!("{}", one_line(dir, &summary));
+        }
+        return Ok(None);
+    }
+    let runs = crate_report::campaign::run_dirs(dir).map_err(report_error)?;
+    if runs.is_empty() {
+        return Err(super::bad_input(format!(
+            "{}: missing (not a run folder, and no sub-folder holds a samples.csv)",
+            samples.display()
+        )));
+    }
+    let bar = progress(runs.len() as u64, quiet);
+    for run in &runs {
+        bar.set_message(
+            run.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+        );
+        let summary = crate_report::summarize_dir_with(run, options).map_err(report_error)?;
+        bar.suspend(|| {
+            if !quiet {
+                println!("{}", one_line(run, &summary));
+            }
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let comparison = crate_report::compare_campaign(dir, &runs).map_err(report_error)?;
+    if !quiet {
+        let failed = comparison
+            .targets
+            .iter()
+            .filter(|t| t.verdict == Verdict::Fail)
+            .count();
+        println!(
+            "{}: {} runs compared, {} campaign targets failed → comparison.md",
+            dir.display(),
+            comparison.runs.len(),
+            failed
+        );
+    }
+    Ok(Some(comparison))
+}
+
+/// `DIR: completed, length RMSE 0.0123 m, tension 2.41 N, targets 3 pass / 0 fail`.
+fn one_line(dir: &Path, s: &crate_report::Summary) -> String {
+    let count = |v: Verdict| s.targets.iter().filter(|t| t.verdict == v).count();
+    let rmse = s
+        .length
+        .vs_model_m
+        .map_or("—".into(), |e| format!("{:.4} m", e.rmse));
+    let tension = s
+        .tension
+        .measured_n
+        .map_or("—".into(), |t| format!("{:.2} N", t.mean));
+    format!(
+        "{}: {}, length RMSE {rmse}, tension mean {tension}, targets {} pass / {} fail",
+        dir.display(),
+        s.end.describe(),
+        count(Verdict::Pass),
+        count(Verdict::Fail)
+    )
+}
+
+/// A report error with its exit code: bad input → 2, anything else → 5.
+fn report_error(error: crate_report::ReportError) -> anyhow::Error {
+    if error.is_bad_input() {
+        super::bad_input(error)
+    } else {
+        anyhow::Error::new(error)
+    }
+}
+
+/// A progress bar on a terminal, hidden when quiet or not a TTY.
+fn progress(len: u64, quiet: bool) -> indicatif::ProgressBar {
+    use std::io::IsTerminal as _;
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("summarizing {bar:30} {pos}/{len} {msg}")
+    {
+        bar.set_style(style);
+    }
+    bar
 }
