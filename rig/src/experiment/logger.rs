@@ -56,8 +56,10 @@ pub enum EventKind {
     Start,
     /// A mode change.
     Mode,
-    /// An injected fault.
+    /// A fault that stops the run.
     Fault,
+    /// An injected fault started (simulation; it may or may not stop the run).
+    Inject,
     /// A safety limit.
     Limit,
     /// A dropped dGPS message.
@@ -79,6 +81,7 @@ impl EventKind {
             EventKind::Start => "start",
             EventKind::Mode => "mode",
             EventKind::Fault => "fault",
+            EventKind::Inject => "inject",
             EventKind::Limit => "limit",
             EventKind::DgpsDrop => "dgps_drop",
             EventKind::Watchdog => "watchdog",
@@ -118,12 +121,12 @@ impl EventDetail {
                 dz_m,
             } => format!("{} itow_ms={itow_ms} dz_m={dz_m:.4}", decision.as_str()),
             EventDetail::Fault(f) => {
-                let mut s = format!("{:?}", f.kind).to_lowercase();
+                let mut s = format!("{} injected", f.kind.as_str());
                 if let Some(d) = f.duration_s {
                     s.push_str(&format!(" duration_s={d}"));
                 }
                 if let Some(sensor) = f.sensor {
-                    s.push_str(&format!(" sensor={sensor:?}").to_lowercase());
+                    s.push_str(&format!(" sensor={}", sensor.as_str()));
                 }
                 if let Some(slider) = f.slider {
                     s.push_str(&format!(" slider={slider}"));

@@ -168,7 +168,7 @@ pub fn run_loop(
             let f = faults[next_fault];
             next_fault += 1;
             match parts.backend.inject(&f) {
-                Ok(()) => logger.event(t_s, EventKind::Fault, EventDetail::Fault(f)),
+                Ok(()) => logger.event(t_s, EventKind::Inject, EventDetail::Fault(f)),
                 Err(why) => logger.event(
                     t_s,
                     EventKind::Info,

@@ -370,7 +370,9 @@ fn a_drive_fault_stops_with_a_ramp_to_neutral() {
     );
     assert_eq!(o.result.stop.code(), "drive-fault");
     assert!(
-        o.events.contains(",fault,spooldrive") && o.events.contains(",mode,stopping"),
+        o.events.contains(",inject,spool-drive injected")
+            && o.events.contains(",fault,drive-fault")
+            && o.events.contains(",mode,stopping"),
         "{}",
         o.events
     );
@@ -427,4 +429,84 @@ fn an_unreachable_pose_mid_run_stops() {
     );
     assert_eq!(o.result.stop.code(), "unreachable");
     assert!(!o.samples.to_lowercase().contains("nan"));
+}
+
+/// The whole results folder from `execute` on the fake rig, read back by the report.
+#[test]
+fn execute_writes_a_results_folder_the_report_reads() {
+    use super::campaign::PlannedRun;
+    use super::execute::{ExecOptions, PreparedRun, execute, resolve};
+    use super::spec::ExperimentFile;
+
+    let dir = std::env::temp_dir().join(format!("rig-execute-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let profile = heave_profile(0.3);
+    std::fs::write(dir.join("wave.csv"), profile.to_csv()).unwrap();
+    let source = dir.join("e.toml");
+    let text = "name = \"fake\"\nprofile = \"wave.csv\"\ncontroller = \"catenary\"\nfeedback = \"mocap\"\nseed = 3\n\
+                [[faults]]\nat_s = 6.0\nkind = \"spool-drive\"\n";
+    std::fs::write(&source, text).unwrap();
+    let experiment: ExperimentFile = crate::config::load_validated(&source).unwrap();
+    let planned = PlannedRun {
+        run_name: "fake".into(),
+        source,
+        experiment,
+        repeat: 0,
+    };
+    let run = resolve(&planned, Some("camp")).unwrap();
+    let prepared = PreparedRun {
+        backend: Box::new(FakeRig {
+            t_s: 0.0,
+            heave_m: 0.0,
+            length_m: 1.05 * 5.0_f64.hypot(2.3),
+            speed_mps: 0.0,
+            fault: false,
+            tick: 0,
+        }),
+        kinematics: Box::new(FakeIk),
+        controller: Box::new(FakeController),
+        filter: Box::new(FakeFilter::default()),
+        gate: Box::new(AcceptAll),
+        hold: Box::new(LastSample::default()),
+        theory: Box::new(StraightTheory),
+        ramp_in_s: 0.0,
+        gravity_mps2: G,
+        resolved: toml::Table::new(),
+    };
+    let stop = AtomicBool::new(false);
+    let out = dir.join("results");
+    let options = ExecOptions {
+        out_dir: &out,
+        stamp: Some("20260101T000000Z"),
+        command_line: &["rig".to_owned(), "run".to_owned()],
+        stop_flag: &stop,
+    };
+    let record = execute(&run, prepared, &options, &mut |_| {}).unwrap();
+    assert!(record.dir.ends_with("20260101T000000Z-fake"));
+    assert_eq!(record.result.stop.code(), "drive-fault");
+    let provenance: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(record.dir.join("provenance.json")).unwrap())
+            .unwrap();
+    assert_eq!(provenance["outcome"], "fault");
+    assert_eq!(provenance["campaign"], "camp");
+    assert_eq!(provenance["profile"], "wave");
+    assert_eq!(provenance["seed"], 3);
+    assert!(provenance["wall_time_s"].as_f64().unwrap() > 0.0);
+    let config: toml::Table =
+        toml::from_str(&std::fs::read_to_string(record.dir.join("config.toml")).unwrap()).unwrap();
+    let e = config["experiment"].as_table().unwrap();
+    assert_eq!(e["duration_s"].as_float(), Some(10.0));
+    assert!(
+        e["safety"]
+            .as_table()
+            .unwrap()
+            .contains_key("tension_stop_n"),
+        "defaults filled in"
+    );
+    let summary = crate::report::summarize_dir(&record.dir).unwrap();
+    let end = summary.end.describe();
+    assert!(end.contains("drive-fault"), "the summary says why: {end}");
+    assert!(record.dir.join("summary.md").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
 }

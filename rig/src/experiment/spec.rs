@@ -315,6 +315,32 @@ pub enum FaultKind {
     SurrogateCorruption,
 }
 
+impl FaultKind {
+    /// The name used in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultKind::SpoolDrive => "spool-drive",
+            FaultKind::SliderDrive => "slider-drive",
+            FaultKind::SensorDropout => "sensor-dropout",
+            FaultKind::DgpsBurst => "dgps-burst",
+            FaultKind::SurrogateCorruption => "surrogate-corruption",
+        }
+    }
+}
+
+impl SensorName {
+    /// The name used in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SensorName::Surrogate => "surrogate",
+            SensorName::Mocap => "mocap",
+            SensorName::Dgps => "dgps",
+            SensorName::Imu1 => "imu1",
+            SensorName::Imu2 => "imu2",
+        }
+    }
+}
+
 /// The sensors a dropout can hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
