@@ -62,6 +62,7 @@ pub struct CommonArgs {
 
 /// Options of `rig profile generate jonswap`.
 #[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
 pub struct JonswapArgs {
     /// Significant wave height (m); exact (4·√m0 of the components).
     #[arg(long, conflicts_with = "peak_amplitude")]
@@ -85,6 +86,7 @@ pub struct JonswapArgs {
 
 /// Options of `rig profile generate hpr`.
 #[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
 pub struct HprArgs {
     /// Significant wave height (m) of the sea (sea state 4).
     #[arg(long, default_value_t = 1.9)]
@@ -114,6 +116,7 @@ pub struct HprArgs {
 
 /// Options of `rig profile generate still`.
 #[derive(Debug, Args)]
+#[command(allow_negative_numbers = true)]
 pub struct StillArgs {
     /// Small slow motion instead of none.
     #[arg(long)]

@@ -170,11 +170,11 @@ mod tests {
             },
             scaling,
             timing: Timing {
-                duration_s: 7200.0,
-                rate_hz: 4.0,
+                duration_s: 14_400.0,
+                rate_hz: 2.0,
                 ramp_s: 0.0,
             },
-            band: Band::default_for(10.0, 4000),
+            band: Band::default_for(10.0, 600),
             seed,
         }
     }
@@ -192,7 +192,7 @@ mod tests {
         ] {
             let g = generate(&options(seed, scaling)).unwrap();
             let heave: Vec<f64> = g.profile.samples.iter().map(|s| s.heave_m).collect();
-            let psd = welch(&heave, 4.0, 2048).unwrap();
+            let psd = welch(&heave, 2.0, 1024).unwrap();
             let target_m0: f64 = (0..psd.density.len())
                 .map(|k| g.target_density(psd.freq_hz(k)) * psd.df_hz)
                 .sum();
@@ -202,6 +202,7 @@ mod tests {
                 "seed {seed}: m0 {m0} vs target {target_m0}"
             );
             let fp = psd.peak_hz().unwrap();
+            eprintln!("seed {seed}: m0 {m0:.6} vs target {target_m0:.6}, peak {fp:.5} Hz");
             assert!((fp - 0.1).abs() < 0.005, "seed {seed}: peak {fp} Hz");
             match scaling {
                 PeakAmplitude(peak) => assert!((g.stats.heave.max_abs() - peak).abs() < 1e-12),
