@@ -76,6 +76,17 @@ fn each_generator_writes_a_profile_that_show_reads() {
         ] {
             assert!(shown.contains(key), "show {name} lacks {key}:\n{shown}");
         }
+        // The statistics in the header are those `show` computes from the file.
+        for line in String::from_utf8_lossy(&out.stdout).lines().skip(1) {
+            let line = line.trim();
+            if line.starts_with("plot:") || name == "still.csv" {
+                continue;
+            }
+            assert!(
+                written.contains(&format!("# stats {line}\n")),
+                "{name}: header lacks `{line}`"
+            );
+        }
         let plot = std::fs::read_to_string(&svg).unwrap();
         assert!(
             plot.contains("<svg") && plot.contains("heave amplitude spectrum"),

@@ -155,6 +155,13 @@ impl Profile {
         out
     }
 
+    /// The profile as its file reads back: every value rounded the way [`Profile::to_csv`] writes
+    /// it (heave to 1 µm, angles to 1e-6°, times to 1 µs). Generators compute their statistics on
+    /// this, so that the statistics in a file's header are those of the file.
+    pub fn as_stored(&self) -> Profile {
+        Profile::parse(&self.to_csv(), Path::new("<generated>")).unwrap_or_else(|_| self.clone())
+    }
+
     /// Duration from the first to the last sample (s).
     pub fn duration_s(&self) -> f64 {
         match (self.samples.first(), self.samples.last()) {
@@ -296,6 +303,23 @@ mod tests {
         assert!(reason.contains("no samples"), "{reason}");
         let (_, reason) = line_and_reason("");
         assert!(reason.contains("no header"), "{reason}");
+    }
+
+    #[test]
+    fn as_stored_rounds_like_the_file() {
+        let p = Profile {
+            metadata: vec![],
+            samples: vec![ProfileSample {
+                t_s: 0.0,
+                heave_m: 0.123_456_789,
+                pitch_rad: 0.1,
+                roll_rad: -0.2,
+            }],
+        };
+        let q = p.as_stored();
+        assert_eq!(q.samples[0].heave_m, 0.123457);
+        assert_eq!(q.samples[0].pitch_rad, 5.729578f64.to_radians());
+        assert_eq!(q.to_csv(), p.to_csv());
     }
 
     #[test]

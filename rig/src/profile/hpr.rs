@@ -121,7 +121,8 @@ pub fn generate(options: &HprOptions) -> Result<GeneratedHpr, GenerateError> {
     let mut profile = Profile {
         metadata: Vec::new(),
         samples,
-    };
+    }
+    .as_stored();
     let stats = ProfileStats::of(&profile);
     let mut lines = vec!["generator: hpr (heave, pitch and roll of a small boat)".to_owned()];
     lines.extend(sea_lines(&components, &options.timing, options.seed));

@@ -99,7 +99,8 @@ pub fn generate(options: &JonswapOptions) -> Result<GeneratedHeave, GenerateErro
     let mut profile = Profile {
         metadata: Vec::new(),
         samples,
-    };
+    }
+    .as_stored();
     let stats = ProfileStats::of(&profile);
     profile.metadata = metadata(options, &components, heave_scale, &stats);
     Ok(GeneratedHeave {
@@ -206,7 +207,8 @@ mod tests {
             assert!((fp - 0.1).abs() < 0.005, "seed {seed}: peak {fp} Hz");
             match scaling {
                 PeakAmplitude(peak) => assert!((g.stats.heave.max_abs() - peak).abs() < 1e-12),
-                PeakToPeak(height) => assert!((g.stats.heave.range() - height).abs() < 1e-12),
+                // Each stored value is rounded to 1 µm.
+                PeakToPeak(height) => assert!((g.stats.heave.range() - height).abs() <= 1e-6),
                 ExactHs => assert_eq!(g.heave_scale, 1.0),
             }
         }
