@@ -128,7 +128,7 @@ pub fn generate(options: &HprOptions) -> Result<GeneratedHpr, GenerateError> {
     lines.extend(sea_lines(&components, &options.timing, options.seed));
     lines.push(format!("response: {}", options.response_name));
     lines.push(format!(
-        "scaling: heave x{:.6} to max |heave| {} m (range target {} m), pitch x{:.6} to {} deg, roll x{:.6} to {} deg",
+        "scaling: heave x{:.6} to max |heave| {:.4} m (range target {} m), pitch x{:.6} to {:.4} deg, roll x{:.6} to {:.4} deg",
         scales[0],
         peaks[0],
         t.max_heave_range_m,
