@@ -7,7 +7,7 @@ use rig::profile::jonswap::{self, HeaveScaling, JonswapOptions};
 use rig::profile::response::ResponseTable;
 use rig::profile::spectrum::Jonswap;
 use rig::profile::stats::ProfileStats;
-use rig::profile::waves::{Band, Timing};
+use rig::profile::waves::{Band, ComponentResponse, Components, Timing, synthesize};
 
 fn timing() -> Timing {
     Timing {
@@ -52,7 +52,15 @@ fn bench_generate(c: &mut Criterion) {
     c.bench_function("hpr 4 min 100 Hz 1000 components", |b| {
         b.iter(|| hpr::generate(std::hint::black_box(&hpr_options)).unwrap())
     });
+    let components = Components::jonswap(&heave.spectrum, &heave.band, 1).unwrap();
+    let identity = [ComponentResponse::identity(1000)];
+    c.bench_function("synthesis alone, 4 min 100 Hz 1000 components", |b| {
+        b.iter(|| synthesize(&components, std::hint::black_box(&identity), &heave.timing))
+    });
     let profile = jonswap::generate(&heave).unwrap().profile;
+    c.bench_function("as_stored of a 4 min 100 Hz profile", |b| {
+        b.iter(|| std::hint::black_box(&profile).as_stored())
+    });
     c.bench_function("stats of a 4 min 100 Hz profile", |b| {
         b.iter(|| ProfileStats::of(std::hint::black_box(&profile)))
     });

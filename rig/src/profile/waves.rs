@@ -311,30 +311,26 @@ pub fn synthesize(
     responses: &[ComponentResponse],
     timing: &Timing,
 ) -> Vec<Vec<f64>> {
-    const ANCHOR: usize = 1024;
     let n = timing.sample_count();
     let mut out = vec![vec![0.0; n]; responses.len()];
-    let dt = 1.0 / timing.rate_hz;
-    for i in 0..components.freq_hz.len() {
-        let omega = 2.0 * PI * components.freq_hz[i];
-        let (rot_im, rot_re) = (omega * dt).sin_cos();
-        let coefficients: Vec<(f64, f64)> = responses
-            .iter()
-            .map(|r| {
-                let (s, c) = r.phase_rad[i].sin_cos();
-                let g = components.amplitude_m[i] * r.gain[i];
-                (g * c, g * s)
-            })
-            .collect();
-        let (mut z_im, mut z_re) = (0.0, 1.0);
+    let mut oscillators: Vec<Oscillator> = (0..components.freq_hz.len())
+        .map(|i| Oscillator::new(components, responses, i, timing.rate_hz))
+        .collect();
+    // Four independent rotations per sample keep the processor busy; every output sample still
+    // receives the components' terms in ascending order, so the result does not depend on this.
+    for block in oscillators.chunks_mut(4) {
         for k in 0..n {
             if k % ANCHOR == 0 {
-                (z_im, z_re) = (omega * timing.time_s(k) + components.phase_rad[i]).sin_cos();
+                for o in block.iter_mut() {
+                    o.anchor(timing.time_s(k));
+                }
             }
-            for (series, &(c_re, c_im)) in out.iter_mut().zip(&coefficients) {
-                series[k] += c_re * z_re - c_im * z_im;
+            for o in block.iter_mut() {
+                for (series, &(c_re, c_im)) in out.iter_mut().zip(&o.coefficients) {
+                    series[k] += c_re * o.z_re - c_im * o.z_im;
+                }
+                o.advance();
             }
-            (z_re, z_im) = (z_re * rot_re - z_im * rot_im, z_re * rot_im + z_im * rot_re);
         }
     }
     for series in &mut out {
@@ -343,6 +339,61 @@ pub fn synthesize(
         }
     }
     out
+}
+
+/// Samples between exact re-anchorings of each rotating phasor.
+const ANCHOR: usize = 1024;
+
+/// One sinusoid as a rotating phasor z = exp(i(ωt + φ)) and its per-DOF complex coefficients.
+struct Oscillator {
+    omega: f64,
+    phase_rad: f64,
+    rot_re: f64,
+    rot_im: f64,
+    z_re: f64,
+    z_im: f64,
+    coefficients: Vec<(f64, f64)>,
+}
+
+impl Oscillator {
+    fn new(
+        components: &Components,
+        responses: &[ComponentResponse],
+        i: usize,
+        rate_hz: f64,
+    ) -> Oscillator {
+        let omega = 2.0 * PI * components.freq_hz[i];
+        let dt = 1.0 / rate_hz;
+        let (rot_im, rot_re) = (omega * dt).sin_cos();
+        let coefficients = responses
+            .iter()
+            .map(|r| {
+                let (s, c) = r.phase_rad[i].sin_cos();
+                let g = components.amplitude_m[i] * r.gain[i];
+                (g * c, g * s)
+            })
+            .collect();
+        Oscillator {
+            omega,
+            phase_rad: components.phase_rad[i],
+            rot_re,
+            rot_im,
+            z_re: 1.0,
+            z_im: 0.0,
+            coefficients,
+        }
+    }
+
+    fn anchor(&mut self, t_s: f64) {
+        (self.z_im, self.z_re) = (self.omega * t_s + self.phase_rad).sin_cos();
+    }
+
+    fn advance(&mut self) {
+        (self.z_re, self.z_im) = (
+            self.z_re * self.rot_re - self.z_im * self.rot_im,
+            self.z_re * self.rot_im + self.z_im * self.rot_re,
+        );
+    }
 }
 
 /// The largest absolute value of a series (0 for an empty one).
