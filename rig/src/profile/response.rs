@@ -221,6 +221,33 @@ mod tests {
     }
 
     #[test]
+    fn reads_the_stored_table_from_its_folder() {
+        let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/response"));
+        assert_eq!(
+            ResponseTable::read(dir).unwrap(),
+            ResponseTable::default_table()
+        );
+        let e = ResponseTable::read(&dir.join("missing.csv")).unwrap_err();
+        assert!(e.contains("missing.csv"), "{e}");
+    }
+
+    proptest::proptest! {
+        /// Arbitrary text never panics the parser: a table or an error naming the input.
+        #[test]
+        fn parser_never_panics(body in "[0-9a-z.,#\\-\n ]{0,200}") {
+            let text = format!("{HEADER}\n{body}");
+            match ResponseTable::parse(&text, "p.csv") {
+                Ok(t) => {
+                    proptest::prop_assert!(t.f_hz.windows(2).all(|w| w[0] < w[1]));
+                    let r = t.at(Dof::Roll, 0.1);
+                    proptest::prop_assert!(r.gain >= 0.0);
+                }
+                Err(e) => proptest::prop_assert!(e.starts_with("p.csv"), "{}", e),
+            }
+        }
+    }
+
+    #[test]
     fn bad_tables_name_the_line() {
         let e = ResponseTable::parse("f_hz,gain\n", "t.csv").unwrap_err();
         assert!(e.starts_with("t.csv:1:"), "{e}");

@@ -335,7 +335,8 @@ pub fn synthesize(
     }
     for series in &mut out {
         for (k, x) in series.iter_mut().enumerate() {
-            *x *= timing.ramp_weight(k);
+            // `+ 0.0` turns the −0 of a negative value times a zero weight into +0.
+            *x = *x * timing.ramp_weight(k) + 0.0;
         }
     }
     out
@@ -499,6 +500,33 @@ mod tests {
         assert!(((x[1] - x[0]) / dt).abs() < 1e-3);
         assert!(((x[n - 1] - x[n - 2]) / dt).abs() < 1e-3);
         assert!(max_abs(&x[n / 3..2 * n / 3]) > 0.3);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+        /// Any valid sea, band and timing: exact Hs, rest at both ends, finite samples.
+        #[test]
+        fn any_valid_options_give_a_ramped_finite_series(
+            hs_m in 0.1f64..5.0,
+            tp_s in 3.0f64..15.0,
+            gamma in 1.0f64..7.0,
+            components in 1usize..200,
+            seed in proptest::prelude::any::<u64>(),
+            duration_s in 20.0f64..90.0,
+            ramp_fraction in 0.01f64..0.5,
+        ) {
+            let spectrum = Jonswap { hs_m, tp_s, gamma };
+            let band = Band::default_for(tp_s, components);
+            let c = Components::jonswap(&spectrum, &band, seed).unwrap();
+            proptest::prop_assert!((4.0 * c.variance_m2().sqrt() - hs_m).abs() < 1e-9 * hs_m);
+            let timing = Timing { duration_s, rate_hz: 20.0, ramp_s: ramp_fraction * duration_s };
+            timing.validate().unwrap();
+            let x = &synthesize(&c, &[ComponentResponse::identity(components)], &timing)[0];
+            proptest::prop_assert_eq!(x.len(), timing.sample_count());
+            proptest::prop_assert!(x.iter().all(|v| v.is_finite()));
+            proptest::prop_assert_eq!(x[0], 0.0);
+            proptest::prop_assert!(x[x.len() - 1].abs() < 1e-9 * hs_m);
+        }
     }
 
     #[test]
