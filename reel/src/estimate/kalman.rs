@@ -16,8 +16,8 @@
 //! Because R is diagonal, the update is done as one scalar update per measurement row, in the order
 //! dGPS, acc1, acc2. This is algebraically identical to the batch update with the stacked H and R
 //! (no matrix inverse, no allocation; agreement with filterpy's batch update is pinned by the
-//! fixture tests to 1e-9). The covariance update is `P ← P − k s kᵀ` with `k = P hᵀ / s`,
-//! symmetrised after every step.
+//! fixture tests to 1e-9). The covariance update is `P ← P − k s kᵀ` with `k = P hᵀ / s`, of
+//! which only the upper triangle is computed and mirrored, so P stays exactly symmetric.
 //!
 //! Inputs that are not finite are never folded in: a non-finite dGPS value is treated as "no
 //! sample", a non-finite accelerometer value skips that row (the step is then a partial update or a
@@ -28,7 +28,7 @@ use nalgebra::{SMatrix, SVector};
 use super::{EstimateError, require_positive};
 
 type Vector5 = SVector<f64, 5>;
-type Matrix5 = SMatrix<f64, 5, 5>;
+pub(crate) type Matrix5 = SMatrix<f64, 5, 5>;
 
 /// The filter's standard deviations. `Default` is the paper's tuned set (sec. 4.2.1).
 ///
@@ -184,18 +184,85 @@ impl RelativeAltitudeFilter {
         acc1_mps2: f64,
         acc2_mps2: f64,
     ) -> AltitudeEstimate {
-        self.predict();
+        let mut gains = StepGains::default();
+        self.step_recording(dgps_dz_m, acc1_mps2, acc2_mps2, &mut gains);
+        self.estimate()
+    }
+
+    /// [`Self::step`], also recording the gains used (for [`Self::step_with_gains`]).
+    pub(crate) fn step_recording(
+        &mut self,
+        dgps_dz_m: Option<f64>,
+        acc1_mps2: f64,
+        acc2_mps2: f64,
+        gains: &mut StepGains,
+    ) {
+        self.predict_state();
+        self.predict_covariance();
+        gains.rows = 0;
         if let Some(z) = dgps_dz_m {
             if z.is_finite() {
-                self.update_row(&[(0, 1.0)], z, self.r_dgps);
+                gains.k[0] = self.gain(&H_DGPS, self.r_dgps);
+                self.apply(&H_DGPS, z, &gains.k[0]);
+                gains.rows |= 1;
             } else {
                 self.rejected_inputs += 1;
             }
         }
-        self.update_acc(3, acc1_mps2, self.r_acc1);
-        self.update_acc(4, acc2_mps2, self.r_acc2);
-        self.symmetrise();
-        self.estimate()
+        for (row, (h, z, r)) in [
+            (&H_ACC1, acc1_mps2, self.r_acc1),
+            (&H_ACC2, acc2_mps2, self.r_acc2),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if z.is_finite() {
+                gains.k[row + 1] = self.gain(h, r);
+                self.apply(h, z, &gains.k[row + 1]);
+                gains.rows |= 2 << row;
+            } else {
+                self.rejected_inputs += 1;
+            }
+        }
+    }
+
+    /// A step that reuses gains recorded by [`Self::step_recording`] from the same covariance and
+    /// the same set of finite inputs: the state comes out bitwise identical to a full step, but
+    /// the covariance is left alone (the caller restores it). Used by Twiddle's cost runs.
+    pub(crate) fn step_with_gains(
+        &mut self,
+        dgps_dz_m: Option<f64>,
+        acc1_mps2: f64,
+        acc2_mps2: f64,
+        gains: &StepGains,
+    ) {
+        self.predict_state();
+        if let Some(z) = dgps_dz_m {
+            if gains.rows & 1 != 0 {
+                self.apply(&H_DGPS, z, &gains.k[0]);
+            }
+        }
+        if gains.rows & 2 != 0 {
+            self.apply(&H_ACC1, acc1_mps2, &gains.k[1]);
+        }
+        if gains.rows & 4 != 0 {
+            self.apply(&H_ACC2, acc2_mps2, &gains.k[2]);
+        }
+    }
+
+    /// Δz of the current state.
+    pub(crate) fn dz_m(&self) -> f64 {
+        self.x[0]
+    }
+
+    /// The covariance as a value (for Twiddle's gain cache).
+    pub(crate) fn covariance_matrix(&self) -> Matrix5 {
+        self.p
+    }
+
+    /// Replaces the covariance (for Twiddle's gain cache).
+    pub(crate) fn set_covariance_matrix(&mut self, p: Matrix5) {
+        self.p = p;
     }
 
     /// The current state as an estimate.
@@ -230,11 +297,16 @@ impl RelativeAltitudeFilter {
         self.rejected_inputs
     }
 
-    /// `x = F x`, `P = F P Fᵀ + Q`, written out for F's structure.
-    fn predict(&mut self) {
+    /// `x = F x`.
+    fn predict_state(&mut self) {
         let dt = self.dt_s;
         self.x[0] += dt * self.x[1];
         self.x[1] += dt * self.x[2];
+    }
+
+    /// `P = F P Fᵀ + Q`, written out for F's structure.
+    fn predict_covariance(&mut self) {
+        let dt = self.dt_s;
         // P ← F P: row 0 += dt·row 1, then row 1 += dt·row 2 (rows 1 and 2 read before change).
         for j in 0..5 {
             let p1 = self.p[(1, j)];
@@ -254,39 +326,49 @@ impl RelativeAltitudeFilter {
         }
     }
 
-    /// Accelerometer row: h = e2 + e_bias.
-    fn update_acc(&mut self, bias_index: usize, value: f64, r: f64) {
-        if value.is_finite() {
-            self.update_row(&[(2, 1.0), (bias_index, 1.0)], value, r);
-        } else {
-            self.rejected_inputs += 1;
-        }
-    }
-
-    /// A scalar update with the sparse row `h` (pairs of index and coefficient).
-    fn update_row(&mut self, h: &[(usize, f64)], z: f64, r: f64) {
-        let mut ph = Vector5::zeros();
-        let mut hx = 0.0;
-        for &(j, c) in h {
-            ph += self.p.column(j) * c;
-            hx += self.x[j] * c;
-        }
-        let s: f64 = h.iter().map(|&(j, c)| ph[j] * c).sum::<f64>() + r;
-        let k = ph / s;
-        self.x += k * (z - hx);
-        // P − k s kᵀ = P − (P hᵀ)(P hᵀ)ᵀ / s
-        self.p -= k * ph.transpose();
-    }
-
-    fn symmetrise(&mut self) {
-        for i in 0..5 {
-            for j in (i + 1)..5 {
-                let m = 0.5 * (self.p[(i, j)] + self.p[(j, i)]);
-                self.p[(i, j)] = m;
-                self.p[(j, i)] = m;
+    /// The gain `k = P hᵀ / s` of a scalar row `h` (indices whose coefficient is 1) with noise
+    /// variance `r`, and the covariance update `P ← P − k (P hᵀ)ᵀ`. Only the upper triangle is
+    /// computed and mirrored, so P stays exactly symmetric.
+    fn gain(&mut self, h: &[usize], r: f64) -> [f64; 5] {
+        let mut ph = [0.0; 5];
+        for &j in h {
+            for (i, v) in ph.iter_mut().enumerate() {
+                *v += self.p[(i, j)];
             }
         }
+        let s = h.iter().map(|&j| ph[j]).sum::<f64>() + r;
+        let k = ph.map(|v| v / s);
+        for i in 0..5 {
+            for j in i..5 {
+                let v = self.p[(i, j)] - k[i] * ph[j];
+                self.p[(i, j)] = v;
+                self.p[(j, i)] = v;
+            }
+        }
+        k
     }
+
+    /// `x ← x + k (z − h x)`.
+    fn apply(&mut self, h: &[usize], z: f64, k: &[f64; 5]) {
+        let hx: f64 = h.iter().map(|&j| self.x[j]).sum();
+        let innovation = z - hx;
+        for (i, ki) in k.iter().enumerate() {
+            self.x[i] += ki * innovation;
+        }
+    }
+}
+
+/// Measurement rows (the state indices with coefficient 1): dGPS, accelerometer 1, 2 (eq. 8).
+const H_DGPS: [usize; 1] = [0];
+const H_ACC1: [usize; 2] = [2, 3];
+const H_ACC2: [usize; 2] = [2, 4];
+
+/// The gains one step applied: `k[0]` dGPS, `k[1]` acc1, `k[2]` acc2; `rows` bit i set when
+/// row i was applied.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct StepGains {
+    pub(crate) k: [[f64; 5]; 3],
+    pub(crate) rows: u8,
 }
 
 #[cfg(test)]

@@ -2,8 +2,17 @@
 //!
 //! The parameter vector P is the first seven sigmas, `[σz, σż, σz̈, σμ1, σμ2, σAcc1, σAcc2]`
 //! ([`TUNED_SIGMAS`] of them): σdGPS stays as given (the paper fixes it at 0.01 m), since only the
-//! ratios of the noise levels matter to the gain and tuning all eight would leave a free scale.
-//! The cost Q is the RMSE of the filter's Δz against the trace's ground truth over every step.
+//! ratios of the noise levels set the steady-state gains, so tuning all eight would leave an
+//! almost free scale. The cost Q is the RMSE of the filter's Δz against the trace's ground truth
+//! over every step.
+//!
+//! Speed: each cost is a full filter run. The covariance recursion does not depend on the data,
+//! and with a regular dGPS it settles into a periodic steady state; Twiddle's cost runs therefore
+//! cache the gains of each dGPS-to-dGPS segment and reuse them when a later segment of the same
+//! length starts from the same covariance (to 1e-12, scaled per entry), propagating only the
+//! state. The costs agree with [`run_rmse`] to ~1e-12 relative (tested). How often the cache hits
+//! depends on the sigmas (the paper's set converges slowly) and is reported in
+//! [`TwiddleResult::cached_fraction`].
 //!
 //! ```text
 //! dP = initial_step_fraction · P;  Q_best = cost(P)
@@ -20,6 +29,7 @@
 //! positive is treated as a failed trial without running the filter. A trial whose estimate is not
 //! finite costs +∞.
 
+use super::kalman::{Matrix5, StepGains};
 use super::{AltitudeEstimate, EstimateError, KalmanSigmas, RelativeAltitudeFilter};
 
 /// How many of the eight sigmas Twiddle tunes (the first seven; σdGPS is fixed).
@@ -122,6 +132,9 @@ pub struct TwiddleResult {
     pub filter_runs: usize,
     /// True when mean(dP/P) ≤ tolerance was reached (false: stopped at `max_iterations`).
     pub converged: bool,
+    /// Fraction of dGPS-to-dGPS segments, over all filter runs, whose gains came from the cache
+    /// (see the module docs); a speed diagnostic.
+    pub cached_fraction: f64,
 }
 
 /// Runs the filter over the trace and returns every step's estimate.
@@ -190,8 +203,11 @@ fn rmse_unchecked(trace: &TwiddleTrace, filter: &mut RelativeAltitudeFilter) -> 
 /// Cost of one parameter vector; +∞ for a set the filter rejects (cannot happen for positive P).
 struct Cost<'a> {
     trace: &'a TwiddleTrace,
+    segments: Vec<Segment>,
     dgps: f64,
     runs: usize,
+    segments_run: usize,
+    segments_cached: usize,
 }
 
 impl Cost<'_> {
@@ -202,10 +218,162 @@ impl Cost<'_> {
         self.runs += 1;
         let sigmas = to_sigmas(p, self.dgps);
         match RelativeAltitudeFilter::new(&sigmas, self.trace.dt_s, self.trace.initial_dz_m()) {
-            Ok(mut f) => rmse_unchecked(self.trace, &mut f),
+            Ok(mut f) => {
+                let (rmse, hits) = rmse_cached(self.trace, &self.segments, &mut f);
+                self.segments_run += self.segments.len();
+                self.segments_cached += hits;
+                rmse
+            }
             Err(_) => f64::INFINITY,
         }
     }
+}
+
+/// A run of steps from one dGPS sample (or the trace start) up to the next sample.
+#[derive(Debug, Clone, Copy)]
+struct Segment {
+    start: usize,
+    end: usize,
+    /// Every input in the segment is finite (so the set of rows applied is fixed).
+    cacheable: bool,
+    /// The first step has a dGPS sample.
+    starts_with_dgps: bool,
+}
+
+fn segments(trace: &TwiddleTrace) -> Vec<Segment> {
+    let n = trace.len();
+    let is_sample = |k: usize| trace.dgps_dz_m[k].is_some_and(f64::is_finite);
+    let mut out = Vec::new();
+    let mut start = 0;
+    while start < n {
+        let mut end = start + 1;
+        while end < n && !is_sample(end) {
+            end += 1;
+        }
+        let cacheable = (start..end).all(|k| {
+            trace.acc1_mps2[k].is_finite()
+                && trace.acc2_mps2[k].is_finite()
+                && trace.dgps_dz_m[k].is_none_or(f64::is_finite)
+        });
+        out.push(Segment {
+            start,
+            end,
+            cacheable,
+            starts_with_dgps: is_sample(start),
+        });
+        start = end;
+    }
+    out
+}
+
+/// The gains of one segment, valid for a given covariance at its start.
+struct CacheEntry {
+    p_start: Matrix5,
+    len: usize,
+    starts_with_dgps: bool,
+    gains: Vec<StepGains>,
+    p_end: Matrix5,
+}
+
+/// Two covariances agree to [`CACHE_RELATIVE_TOLERANCE`], each entry scaled by its row and column
+/// standard deviations: `|a_ij − b_ij| ≤ tol · √(a_ii a_jj)`.
+fn close(a: &Matrix5, b: &Matrix5) -> bool {
+    (0..5).all(|i| {
+        (0..5).all(|j| {
+            let scale = (a[(i, i)] * a[(j, j)]).sqrt();
+            (a[(i, j)] - b[(i, j)]).abs() <= CACHE_RELATIVE_TOLERANCE * scale
+        })
+    })
+}
+
+/// How close (relative, scaled per entry) a segment's starting covariance must be to a cached one for
+/// its gains to be reused. The covariance's periodic steady state is only reached to rounding
+/// (a limit cycle at ~1e-16), so bitwise equality would never hit; at 1e-12 the reused gains
+/// differ from the exact ones by ~1e-12 relative, far below anything Twiddle compares.
+const CACHE_RELATIVE_TOLERANCE: f64 = 1e-12;
+
+/// Segment gain cache entries kept per run (the periodic steady state can be a short cycle).
+const CACHE_ENTRIES: usize = 4;
+
+/// [`rmse_unchecked`] with a segment gain cache (Twiddle's cost). The covariance recursion
+/// depends only on the sigmas and on which rows each step applies, not on the data: when a
+/// segment starts from a covariance equal (to [`CACHE_RELATIVE_TOLERANCE`]) to one already seen,
+/// with the same length and rows, its gains and end covariance are reused and only the state is
+/// propagated. With a regular
+/// 4 Hz dGPS the covariance settles into a periodic steady state after a few seconds, so most
+/// steps skip the covariance work. Returns the RMSE and the number of cached segments.
+fn rmse_cached(
+    trace: &TwiddleTrace,
+    segments: &[Segment],
+    filter: &mut RelativeAltitudeFilter,
+) -> (f64, usize) {
+    let mut cache: Vec<CacheEntry> = Vec::with_capacity(CACHE_ENTRIES);
+    let mut next_slot = 0;
+    let (mut sum, mut hits) = (0.0, 0);
+    let mut add = |k: usize, f: &RelativeAltitudeFilter| {
+        let d = f.dz_m() - trace.true_dz_m[k];
+        sum += d * d;
+    };
+    for seg in segments {
+        let inputs = |k: usize| (trace.dgps_dz_m[k], trace.acc1_mps2[k], trace.acc2_mps2[k]);
+        let len = seg.end - seg.start;
+        if !seg.cacheable {
+            for k in seg.start..seg.end {
+                let (g, a1, a2) = inputs(k);
+                filter.step(g, a1, a2);
+                add(k, filter);
+            }
+            continue;
+        }
+        let p_now = filter.covariance_matrix();
+        let hit = cache.iter().find(|e| {
+            e.len == len && e.starts_with_dgps == seg.starts_with_dgps && close(&e.p_start, &p_now)
+        });
+        if let Some(entry) = hit {
+            for (k, gains) in (seg.start..seg.end).zip(&entry.gains) {
+                let (g, a1, a2) = inputs(k);
+                filter.step_with_gains(g, a1, a2, gains);
+                add(k, filter);
+            }
+            filter.set_covariance_matrix(entry.p_end);
+            hits += 1;
+            continue;
+        }
+        let mut gains = if cache.len() == CACHE_ENTRIES {
+            std::mem::take(&mut cache[next_slot].gains)
+        } else {
+            Vec::new()
+        };
+        gains.clear();
+        gains.resize(len, StepGains::default());
+        for (k, g_out) in (seg.start..seg.end).zip(gains.iter_mut()) {
+            let (g, a1, a2) = inputs(k);
+            filter.step_recording(g, a1, a2, g_out);
+            add(k, filter);
+        }
+        let entry = CacheEntry {
+            p_start: p_now,
+            len,
+            starts_with_dgps: seg.starts_with_dgps,
+            gains,
+            p_end: filter.covariance_matrix(),
+        };
+        if cache.len() < CACHE_ENTRIES {
+            cache.push(entry);
+        } else {
+            cache[next_slot] = entry;
+            next_slot = (next_slot + 1) % CACHE_ENTRIES;
+        }
+    }
+    let rmse = (sum / trace.len() as f64).sqrt();
+    (
+        if rmse.is_finite() {
+            rmse
+        } else {
+            f64::INFINITY
+        },
+        hits,
+    )
 }
 
 fn to_sigmas(p: &[f64; TUNED_SIGMAS], dgps: f64) -> KalmanSigmas {
@@ -238,8 +406,11 @@ pub fn twiddle(
     let mut dp = p.map(|v| v * f);
     let mut cost = Cost {
         trace,
+        segments: segments(trace),
         dgps: start.dgps,
         runs: 0,
+        segments_run: 0,
+        segments_cached: 0,
     };
     let mut best = cost.of(&p);
     let mut history = vec![best];
@@ -260,6 +431,7 @@ pub fn twiddle(
         iterations,
         filter_runs: cost.runs,
         converged: mean_ratio(&p, &dp) <= params.tolerance,
+        cached_fraction: cost.segments_cached as f64 / cost.segments_run.max(1) as f64,
     })
 }
 
@@ -339,8 +511,63 @@ mod tests {
         assert!(r.sigmas.validate().is_ok());
         assert_eq!(r.sigmas.dgps, start.dgps);
         let final_cost = run_rmse(&tr, &r.sigmas).unwrap();
-        assert_eq!(final_cost, *r.cost_history.last().unwrap());
+        let last = *r.cost_history.last().unwrap();
+        assert!(
+            (final_cost - last).abs() <= 1e-10 * last,
+            "{final_cost} vs {last}"
+        );
         assert_eq!(r.cost_history.len(), r.iterations + 1);
+    }
+
+    #[test]
+    fn cached_cost_agrees_with_the_plain_filter_and_hits() {
+        let tr = trace(60_000);
+        for sigmas in [
+            KalmanSigmas::default(),
+            KalmanSigmas {
+                acc1: 0.05,
+                acc2: 0.03,
+                mu1: 0.001,
+                ..KalmanSigmas::default()
+            },
+        ] {
+            let plain = run_rmse(&tr, &sigmas).unwrap();
+            let mut f = RelativeAltitudeFilter::new(&sigmas, tr.dt_s, tr.initial_dz_m()).unwrap();
+            let (cached, hits) = rmse_cached(&tr, &segments(&tr), &mut f);
+            assert!(
+                (plain - cached).abs() <= 1e-10 * plain,
+                "{plain} vs {cached}"
+            );
+            let n = segments(&tr).len();
+            eprintln!("acc1 = {}: {hits} of {n} segments cached", sigmas.acc1);
+            if sigmas.acc1 < 1.0 {
+                assert!(hits > n / 2, "hits {hits} of {n}");
+            }
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn cached_cost_matches_on_irregular_traces(
+            pattern in proptest::collection::vec(0u8..40, 200..1500),
+            acc_scale in 0.01f64..200.0,
+        ) {
+            let mut tr = trace(pattern.len());
+            for (k, p) in pattern.iter().enumerate() {
+                match p {
+                    0 => tr.dgps_dz_m[k] = None,          // a missed sample
+                    1 => tr.dgps_dz_m[k] = Some(tr.true_dz_m[k]), // an extra one
+                    2 => tr.acc1_mps2[k] = f64::NAN,      // a bad reading
+                    3 => tr.dgps_dz_m[k] = Some(f64::INFINITY),
+                    _ => {}
+                }
+            }
+            let sigmas = KalmanSigmas { acc1: acc_scale, acc2: acc_scale * 0.7, ..KalmanSigmas::default() };
+            let plain = run_rmse(&tr, &sigmas).unwrap();
+            let mut f = RelativeAltitudeFilter::new(&sigmas, tr.dt_s, tr.initial_dz_m()).unwrap();
+            let (cached, _) = rmse_cached(&tr, &segments(&tr), &mut f);
+            proptest::prop_assert!((plain - cached).abs() <= 1e-10 * plain, "{} vs {}", plain, cached);
+        }
     }
 
     #[test]

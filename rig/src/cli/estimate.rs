@@ -373,8 +373,11 @@ fn tune_report(
     );
     let _ = writeln!(
         r,
-        "passes {}, filter runs {}, converged {}",
-        result.iterations, result.filter_runs, result.converged
+        "passes {}, filter runs {}, converged {}, gain-cache hits {:.1} %",
+        result.iterations,
+        result.filter_runs,
+        result.converged,
+        100.0 * result.cached_fraction
     );
     let history: Vec<String> = result
         .cost_history
