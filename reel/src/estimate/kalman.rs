@@ -329,6 +329,7 @@ impl RelativeAltitudeFilter {
     /// The gain `k = P hᵀ / s` of a scalar row `h` (indices whose coefficient is 1) with noise
     /// variance `r`, and the covariance update `P ← P − k (P hᵀ)ᵀ`. Only the upper triangle is
     /// computed and mirrored, so P stays exactly symmetric.
+    #[allow(clippy::needless_range_loop)] // triangular index arithmetic reads best as indices
     fn gain(&mut self, h: &[usize], r: f64) -> [f64; 5] {
         let mut ph = [0.0; 5];
         for &j in h {
