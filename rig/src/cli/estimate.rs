@@ -187,7 +187,7 @@ fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<
     let file = std::fs::File::open(path).with_context(|| format!("{}", path.display()))?;
     let mut reader = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
-        .trim(csv::Trim::All)
+        .trim(csv::Trim::Headers)
         .from_reader(std::io::BufReader::with_capacity(1 << 16, file));
     let headers = reader
         .headers()
@@ -198,27 +198,28 @@ fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<
         t_s: Vec::new(),
         trace: TwiddleTrace::default(),
     };
-    let mut record = csv::StringRecord::new();
+    let mut record = csv::ByteRecord::new();
     loop {
         let more = reader
-            .read_record(&mut record)
+            .read_byte_record(&mut record)
             .map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
         if !more {
             break;
         }
         let line = record.position().map_or(0, |p| p.line());
         let cell = |i: usize, name: &str| -> anyhow::Result<f64> {
-            let text = record.get(i).unwrap_or("");
-            match text.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
+            let bytes = record.get(i).unwrap_or(b"").trim_ascii();
+            match std::str::from_utf8(bytes).map(str::parse::<f64>) {
+                Ok(Ok(v)) if v.is_finite() => Ok(v),
                 _ => Err(bad_input(format!(
-                    "{}:{line}: column `{name}`: `{text}` is not a finite number",
-                    path.display()
+                    "{}:{line}: column `{name}`: `{}` is not a finite number",
+                    path.display(),
+                    String::from_utf8_lossy(bytes)
                 ))),
             }
         };
         out.t_s.push(cell(cols.t, "t_s")?);
-        let dgps = record.get(cols.dgps).unwrap_or("");
+        let dgps = record.get(cols.dgps).unwrap_or(b"").trim_ascii();
         let dgps = if dgps.is_empty() {
             None
         } else {
@@ -281,8 +282,10 @@ pub fn run_estimate(args: EstimateArgs) -> anyhow::Result<ExitCode> {
         w,
         "t_s,est_dz_m,est_dzdot_mps,est_dzddot_mps2,est_mu1_mps2,est_mu2_mps2"
     )?;
+    let mut buffer = ryu::Buffer::new();
+    let mut line = String::with_capacity(160);
     for (t, e) in loaded.t_s.iter().zip(&estimates) {
-        let mut line = String::with_capacity(128);
+        line.clear();
         for (i, v) in [
             *t,
             e.dz_m,
@@ -297,7 +300,7 @@ pub fn run_estimate(args: EstimateArgs) -> anyhow::Result<ExitCode> {
             if i > 0 {
                 line.push(',');
             }
-            push_number(&mut line, v);
+            push_number(&mut line, &mut buffer, v);
         }
         line.push('\n');
         w.write_all(line.as_bytes())?;
@@ -307,14 +310,9 @@ pub fn run_estimate(args: EstimateArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::from(exit::OK))
 }
 
-/// Appends `v` in its shortest round-trip form, in exponent notation when very small or large.
-fn push_number(out: &mut String, v: f64) {
-    let a = v.abs();
-    if a != 0.0 && !(1e-4..1e15).contains(&a) {
-        let _ = write!(out, "{v:e}");
-    } else {
-        let _ = write!(out, "{v}");
-    }
+/// Appends `v` in its shortest round-trip form (ryu: exponent notation when very small or large).
+fn push_number(out: &mut String, buffer: &mut ryu::Buffer, v: f64) {
+    out.push_str(buffer.format(v));
 }
 
 /// Runs Twiddle over `DIR/samples.csv` and writes the tuned standard deviations.
