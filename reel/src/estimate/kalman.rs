@@ -34,7 +34,11 @@ pub(crate) type Matrix5 = SMatrix<f64, 5, 5>;
 ///
 /// Process noise (per step): `z` (m), `zdot` (m/s), `zddot` (m/s²), `mu1`, `mu2` (m/s²).
 /// Measurement noise: `acc1`, `acc2` (m/s²), `dgps` (m, used only when a dGPS sample exists).
+///
+/// Deserialises from a table with the field names below (missing ones take the paper's values,
+/// unknown ones are rejected); `rig estimate --filter` files use the `sigma_*` names instead.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct KalmanSigmas {
     /// σz: process noise on Δz (m).
     pub z: f64,
