@@ -162,7 +162,18 @@ impl RigBuilder for SimBuilder {
         insert_serialised(&mut resolved, "catenary", &catenary);
         insert_serialised(&mut resolved, "taut", &taut);
         insert_serialised(&mut resolved, "gate", &gate_params);
-        insert_serialised(&mut resolved, "filter", &sigmas);
+        // The `rig estimate --filter` keys, so the table can be reused as a filter file.
+        let filter = FilterSection {
+            sigma_z: Some(sigmas.z),
+            sigma_zdot: Some(sigmas.zdot),
+            sigma_zddot: Some(sigmas.zddot),
+            sigma_mu1: Some(sigmas.mu1),
+            sigma_mu2: Some(sigmas.mu2),
+            sigma_acc1: Some(sigmas.acc1),
+            sigma_acc2: Some(sigmas.acc2),
+            sigma_dgps: Some(sigmas.dgps),
+        };
+        insert_serialised(&mut resolved, "filter", &filter);
         Ok(PreparedRun {
             backend,
             kinematics: Box::new(IkAdapter {
