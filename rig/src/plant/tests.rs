@@ -1,0 +1,280 @@
+//! Whole-plant tests: determinism, sensor rates and latencies, gravity at rest, reel equilibria.
+
+use super::interim::{InterimSpoolCommand, Mechanism, PlatformTarget};
+use super::sensors::GRAVITY_MPS2;
+use super::*;
+
+const TICK_S: f64 = 0.01;
+
+fn mechanism() -> Mechanism {
+    Mechanism
+}
+
+/// A tether 3 % longer than the chord at the initial pose: slack, a few newtons.
+fn initial_length_m(m: &Mechanism, config: &PlantConfig) -> f64 {
+    let site = Site::place(m, &config.site).unwrap();
+    let exit = m.reel_exit_world_m(&m.inverse(&PlatformTarget::default()).unwrap().pose);
+    let a = site.attachment_m;
+    1.03 * ((a[0] - exit.x).powi(2) + (a[1] - exit.y).powi(2) + (a[2] - exit.z).powi(2)).sqrt()
+}
+
+fn plant_with(config: &PlantConfig, seed: u64) -> Plant {
+    let m = mechanism();
+    let setup = PlantSetup {
+        mechanism: &m,
+        config,
+        initial_target: PlatformTarget::default(),
+        initial_length_m: initial_length_m(&m, config),
+    };
+    Plant::new(&setup, seed).unwrap()
+}
+
+fn plant(seed: u64) -> Plant {
+    plant_with(&PlantConfig::default(), seed)
+}
+
+/// Holds the platform where it started and the spool with a constant torque.
+fn hold(p: &Plant, newton_metres: f64) -> ActuatorCommand {
+    ActuatorCommand {
+        slider_setpoints_m: p.truth().sliders_m,
+        spool: InterimSpoolCommand::Torque { newton_metres },
+    }
+}
+
+/// A heaving command at time t (sliders move together).
+fn heave(p0: [f64; 3], t: f64) -> ActuatorCommand {
+    let dz = 0.3 * (std::f64::consts::TAU * t / 6.0).sin();
+    ActuatorCommand {
+        slider_setpoints_m: p0.map(|s| s + dz),
+        spool: InterimSpoolCommand::Voltage { volts: 0.0 },
+    }
+}
+
+#[derive(Default)]
+struct Log {
+    batches: Vec<String>,
+    surrogate: usize,
+    mocap: Vec<MocapSample>,
+    dgps: usize,
+    imu1: Vec<ImuSample>,
+    imu2: usize,
+}
+
+fn run(p: &mut Plant, seconds: f64, mut command: impl FnMut(f64) -> ActuatorCommand) -> Log {
+    let mut log = Log::default();
+    let mut batch = SensorBatch::default();
+    for _ in 0..(seconds / TICK_S).round() as usize {
+        let c = command(p.time_s());
+        p.advance(TICK_S, &c, &mut batch).unwrap();
+        log.batches.push(format!("{batch:?}"));
+        log.surrogate += batch.surrogate.len();
+        log.mocap.extend_from_slice(&batch.mocap);
+        log.dgps += batch.dgps.len();
+        log.imu1.extend_from_slice(&batch.imu1);
+        log.imu2 += batch.imu2.len();
+    }
+    log
+}
+
+#[test]
+fn same_seed_same_streams_other_seed_other_streams() {
+    let (mut a, mut b, mut c) = (plant(11), plant(11), plant(12));
+    let p0 = a.truth().sliders_m;
+    let la = run(&mut a, 3.0, |t| heave(p0, t));
+    let lb = run(&mut b, 3.0, |t| heave(p0, t));
+    let lc = run(&mut c, 3.0, |t| heave(p0, t));
+    assert_eq!(la.batches, lb.batches);
+    assert_eq!(a.truth(), b.truth());
+    assert_ne!(la.batches, lc.batches);
+    // The physics does not depend on the seed; only the sensors do.
+    assert_eq!(a.truth(), c.truth());
+}
+
+#[test]
+fn changing_one_sensor_leaves_the_others_alone() {
+    let mut noisy = PlantConfig::default();
+    noisy.imu1.noise_mps2 = 1.0;
+    noisy.mocap.rate_hz = 240.0;
+    let (mut a, mut b) = (plant(5), plant_with(&noisy, 5));
+    let p0 = a.truth().sliders_m;
+    let la = run(&mut a, 2.0, |t| heave(p0, t));
+    let lb = run(&mut b, 2.0, |t| heave(p0, t));
+    assert_ne!(la.imu1, lb.imu1);
+    assert_eq!(la.imu2, lb.imu2);
+    assert_eq!(la.surrogate, lb.surrogate);
+}
+
+#[test]
+fn sensor_rates_and_latencies() {
+    let mut p = plant(1);
+    let hold_torque = hold(&p, 0.0);
+    let log = run(&mut p, 10.0, |_| hold_torque);
+    // Samples scheduled in [0, 10 s] that have arrived by t = 10 s.
+    assert_eq!(log.surrogate, 1000); // 100 Hz, 1 ms latency: t = 10.00 not yet arrived
+    assert_eq!(log.imu1.len(), 1001); // 100 Hz, no latency: t = 0 … 10 s
+    assert_eq!(log.imu2, 1001);
+    assert_eq!(log.mocap.len(), 1200); // 120 Hz, 7 ms latency
+    let missed_or_late = 41 - log.dgps; // 4 Hz, 20 ms latency: ≤ 40 arrive, minus misses
+    assert!((1..=3).contains(&missed_or_late), "{}", log.dgps);
+    for (k, m) in log.mocap.iter().enumerate() {
+        assert!((m.capture_time_s - k as f64 / 120.0).abs() < 1e-9);
+        assert!((m.arrival_time_s - m.capture_time_s - 0.007).abs() < 1e-12);
+    }
+    for (k, s) in log.imu1.iter().enumerate() {
+        assert!((s.t_s - k as f64 * 0.01).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn mocap_frames_arrive_in_the_tick_after_their_latency() {
+    let mut p = plant(1);
+    let c = hold(&p, 0.0);
+    let mut batch = SensorBatch::default();
+    for _ in 0..100 {
+        p.advance(TICK_S, &c, &mut batch).unwrap();
+        let now = p.time_s();
+        for m in &batch.mocap {
+            assert!(m.arrival_time_s <= now + 1e-9 && m.arrival_time_s > now - TICK_S - 1e-9);
+        }
+    }
+}
+
+#[test]
+fn accelerometers_read_gravity_when_level_and_at_rest() {
+    let mut p = plant(2);
+    let c = hold(&p, 0.0);
+    let log = run(&mut p, 2.0, |_| c);
+    let config = PlantConfig::default();
+    let n = log.imu1.len() as f64;
+    let mean: [f64; 3] = [0, 1, 2].map(|k| {
+        log.imu1
+            .iter()
+            .map(|s| s.specific_force_mps2[k])
+            .sum::<f64>()
+            / n
+    });
+    let tolerance = 4.0 * config.imu1.noise_mps2 / n.sqrt();
+    assert!(
+        (mean[2] - GRAVITY_MPS2 - config.imu1.bias_mps2[2]).abs() < tolerance,
+        "{mean:?}"
+    );
+    assert!(
+        (mean[0] - config.imu1.bias_mps2[0]).abs() < tolerance,
+        "{mean:?}"
+    );
+}
+
+#[test]
+fn reel_at_rest_under_tension_below_breakaway_does_not_creep() {
+    let mut p = plant(3);
+    let t = p.truth().tension_bottom_n;
+    let r = PlantConfig::default().reel.drum_radius_m;
+    assert!(
+        r * t < PlantConfig::default().reel.breakaway_friction_nm,
+        "{t}"
+    );
+    let length = p.truth().length_m;
+    let c = hold(&p, 0.0);
+    run(&mut p, 5.0, |_| c);
+    assert_eq!(p.truth().length_m, length);
+    assert_eq!(p.truth().spool_speed_mps, 0.0);
+}
+
+#[test]
+fn taut_torque_mode_reaches_equilibrium() {
+    // Reel in with a constant torque: the tether tightens until r·T balances the torque (within
+    // the friction band) and the spool stops.
+    let mut p = plant(4);
+    let torque = -3.0;
+    let c = hold(&p, torque);
+    run(&mut p, 6.0, |_| c);
+    let t = p.truth();
+    let reel = PlantConfig::default().reel;
+    let balance = t.motor_torque_nm + reel.drum_radius_m * t.tension_bottom_n;
+    assert!(t.spool_speed_mps.abs() < 1e-3, "{}", t.spool_speed_mps);
+    assert!(
+        balance.abs() <= reel.breakaway_friction_nm + 1e-9,
+        "{balance}"
+    );
+    assert!(
+        t.tension_bottom_n > 25.0 && t.stretched_length_m > t.length_m,
+        "{t:?}"
+    );
+}
+
+#[test]
+fn spool_drive_fault_zeroes_the_torque_and_raises_the_flag() {
+    let mut p = plant(5);
+    let c = hold(&p, -3.0);
+    let mut batch = SensorBatch::default();
+    p.advance(TICK_S, &c, &mut batch).unwrap();
+    assert!(!batch.reel.drive_fault);
+    p.inject(InjectedFault::SpoolDriveFault);
+    p.advance(TICK_S, &c, &mut batch).unwrap();
+    assert!(batch.reel.drive_fault && p.truth().spool_drive_fault);
+    assert_eq!(p.truth().motor_torque_nm, 0.0);
+}
+
+#[test]
+fn dropouts_and_corruption() {
+    let mut p = plant(6);
+    let c = hold(&p, 0.0);
+    let mut batch = SensorBatch::default();
+    p.advance(TICK_S, &c, &mut batch).unwrap();
+    p.inject(InjectedFault::SensorDropout {
+        sensor: SensorId::Imu2,
+        duration_s: 0.495,
+    });
+    p.inject(InjectedFault::SurrogateCorruption { count: 3 });
+    let (mut imu2, mut surrogate, mut corrupted) = (0, 0, 0);
+    for _ in 0..50 {
+        p.advance(TICK_S, &c, &mut batch).unwrap();
+        imu2 += batch.imu2.len();
+        surrogate += batch.surrogate.len();
+        corrupted += batch.surrogate_corrupted;
+    }
+    assert_eq!(imu2, 1); // t = 0.02 … 0.50 s dropped, 0.51 s delivered
+    assert_eq!(corrupted, 3);
+    assert_eq!(surrogate, 47);
+    p.advance(TICK_S, &c, &mut batch).unwrap();
+    assert_eq!(batch.imu2.len(), 1);
+}
+
+#[test]
+fn bad_steps_and_commands_are_refused() {
+    let mut p = plant(7);
+    let mut batch = SensorBatch::default();
+    let mut c = hold(&p, 0.0);
+    assert!(matches!(
+        p.advance(0.0, &c, &mut batch),
+        Err(PlantError::BadStep(_))
+    ));
+    c.slider_setpoints_m[1] = f64::NAN;
+    assert!(matches!(
+        p.advance(TICK_S, &c, &mut batch),
+        Err(PlantError::BadCommand(_))
+    ));
+    assert_eq!(p.time_s(), 0.0);
+}
+
+#[test]
+fn setup_errors_are_reported() {
+    let m = mechanism();
+    let config = PlantConfig::default();
+    let setup = PlantSetup {
+        mechanism: &m,
+        config: &config,
+        initial_target: PlatformTarget::default(),
+        initial_length_m: -1.0,
+    };
+    assert!(matches!(Plant::new(&setup, 1), Err(PlantError::Setup(_))));
+    let mut bad = PlantConfig::default();
+    bad.tether.ea_n = 0.0;
+    let setup = PlantSetup {
+        config: &bad,
+        initial_length_m: 5.0,
+        ..setup
+    };
+    let e = Plant::new(&setup, 1).unwrap_err().to_string();
+    assert!(e.contains("plant.tether.ea_n"), "{e}");
+}
