@@ -65,7 +65,7 @@ impl Noise {
     }
 }
 
-/// A sample schedule: times phase + k/rate, k = 0, 1, 2, …
+/// A sample schedule: times phase + k/rate, k = 0, 1, 2, … (those after t = 0).
 #[derive(Debug, Clone)]
 pub struct SampleClock {
     rate_hz: f64,
@@ -77,12 +77,13 @@ pub struct SampleClock {
 const TIME_SLACK_S: f64 = 1e-9;
 
 impl SampleClock {
-    /// A schedule starting at `phase_s`.
+    /// A schedule at `phase_s` + k/rate; times ≤ 0 are skipped (the plant starts at t = 0 and its
+    /// first interval is (0, dt]), so a zero phase means the first sample at 1/rate.
     pub fn new(rate_hz: f64, phase_s: f64) -> SampleClock {
         SampleClock {
             rate_hz,
             phase_s,
-            index: 0,
+            index: u64::from(phase_s <= 0.0),
         }
     }
 
@@ -301,7 +302,7 @@ mod tests {
             }
         }
         assert!((t - 100.0).abs() < 1e-9);
-        assert_eq!(count, 12_001); // t = 0 through t = 100 s inclusive
+        assert_eq!(count, 12_000); // t = 1/120 s through t = 100 s inclusive
     }
 
     #[test]

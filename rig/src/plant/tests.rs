@@ -110,18 +110,18 @@ fn sensor_rates_and_latencies() {
     let hold_torque = hold(&p, 0.0);
     let log = run(&mut p, 10.0, |_| hold_torque);
     // Samples scheduled in [0, 10 s] that have arrived by t = 10 s.
-    assert_eq!(log.surrogate, 1000); // 100 Hz, 1 ms latency: t = 10.00 not yet arrived
-    assert_eq!(log.imu1.len(), 1001); // 100 Hz, no latency: t = 0 … 10 s
-    assert_eq!(log.imu2, 1001);
-    assert_eq!(log.mocap.len(), 1200); // 120 Hz, 7 ms latency
-    let missed_or_late = 41 - log.dgps; // 4 Hz, 20 ms latency: ≤ 40 arrive, minus misses
-    assert!((1..=3).contains(&missed_or_late), "{}", log.dgps);
+    assert_eq!(log.surrogate, 999); // 100 Hz from 0.01 s, 1 ms latency: t = 10.00 s not yet arrived
+    assert_eq!(log.imu1.len(), 1000); // 100 Hz, no latency: t = 0.01 … 10 s
+    assert_eq!(log.imu2, 1000);
+    assert_eq!(log.mocap.len(), 1199); // 120 Hz, 7 ms latency: t = 10 s not yet arrived
+    let missed = 39 - log.dgps; // 4 Hz, 20 ms latency: 0.25 … 9.75 s arrive, minus misses
+    assert!(missed <= 3, "{}", log.dgps);
     for (k, m) in log.mocap.iter().enumerate() {
-        assert!((m.capture_time_s - k as f64 / 120.0).abs() < 1e-9);
+        assert!((m.capture_time_s - (k + 1) as f64 / 120.0).abs() < 1e-9);
         assert!((m.arrival_time_s - m.capture_time_s - 0.007).abs() < 1e-12);
     }
     for (k, s) in log.imu1.iter().enumerate() {
-        assert!((s.t_s - k as f64 * 0.01).abs() < 1e-9);
+        assert!((s.t_s - (k + 1) as f64 * 0.01).abs() < 1e-9);
     }
 }
 
@@ -277,4 +277,60 @@ fn setup_errors_are_reported() {
     };
     let e = Plant::new(&setup, 1).unwrap_err().to_string();
     assert!(e.contains("plant.tether.ea_n"), "{e}");
+}
+
+#[test]
+fn dgps_misses_about_1_35_percent_of_epochs_in_a_long_run() {
+    let mut p = plant(8);
+    let c = hold(&p, 0.0);
+    let mut batch = SensorBatch::default();
+    let (mut delivered, mut stale, mut jumps) = (0usize, 0usize, 0usize);
+    let mut last: Option<DgpsSample> = None;
+    for _ in 0..60_000 {
+        p.advance(TICK_S, &c, &mut batch).unwrap();
+        for m in &batch.dgps {
+            delivered += 1;
+            if let Some(previous) = last {
+                stale += usize::from(m.itow_ms == previous.itow_ms);
+                let d = [0, 1, 2].map(|k| m.rel_ned_m[k] - previous.rel_ned_m[k]);
+                jumps += usize::from((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() > 1.0);
+            }
+            last = Some(*m);
+        }
+    }
+    // 600 s at 4 Hz: epochs t = 0.25 … 599.75 s have arrived (600 s has 20 ms latency).
+    let missed = 2399 - delivered;
+    // Expected 32.4 misses, σ ≈ 5.6.
+    assert!((10..=55).contains(&missed), "{missed}");
+    assert!(stale > 0 && jumps > 0, "{stale} {jumps}");
+}
+
+#[test]
+fn accelerometer_follows_the_heave_acceleration() {
+    let mut config = PlantConfig::default();
+    config.imu2.noise_mps2 = 0.0;
+    config.imu2.bias_mps2 = [0.0; 3];
+    let mut p = plant_with(&config, 9);
+    let p0 = p.truth().sliders_m;
+    let mut batch = SensorBatch::default();
+    let mut heights = Vec::new();
+    let mut readings = Vec::new();
+    for _ in 0..800 {
+        let c = heave(p0, p.time_s());
+        p.advance(TICK_S, &c, &mut batch).unwrap();
+        heights.push(p.truth().reel_exit_m[2]);
+        readings.push(batch.imu2[0].specific_force_mps2[2]);
+    }
+    // The boxcar mean acceleration over one sample interval ≈ the second difference of the
+    // height over the ticks around it (they differ by O(T·jerk)).
+    let mut worst: f64 = 0.0;
+    let mut peak: f64 = 0.0;
+    for k in 50..heights.len() {
+        // readings[k]: mean over (kT, (k+1)T]; heights[k]: z((k+1)T).
+        let a = (heights[k] - 2.0 * heights[k - 1] + heights[k - 2]) / (TICK_S * TICK_S);
+        worst = worst.max((readings[k] - GRAVITY_MPS2 - a).abs());
+        peak = peak.max(a.abs());
+    }
+    assert!(peak > 0.2, "{peak}");
+    assert!(worst < 0.01, "{worst}");
 }
