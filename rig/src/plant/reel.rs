@@ -354,3 +354,53 @@ mod tests {
         assert_eq!(r.speed_rad_s(), 0.0);
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn demand() -> impl Strategy<Value = Option<DriveDemand>> {
+        prop_oneof![
+            Just(None),
+            (-100.0..100.0f64).prop_map(|v| Some(DriveDemand::Voltage(v))),
+            (-20.0..20.0f64).prop_map(|t| Some(DriveDemand::Torque(t))),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn speed_never_exceeds_the_limit_while_driven(
+            demands in proptest::collection::vec((demand(), 0.0..60.0f64), 1..40),
+        ) {
+            let mut r = Reel::new(&ReelConfig::default(), &MotorConfig::default(), 50.0);
+            let limit = r.max_speed_rad_s();
+            for (d, tension) in demands {
+                for _ in 0..50 {
+                    r.step(1e-3, d, tension);
+                    prop_assert!(r.speed_rad_s().is_finite() && r.length_m().is_finite());
+                    // Undriven, 60 N can spin the spool past the limit; driven, the drive holds it.
+                    if d.is_some() && r.drive_output().current_a.abs() < MotorConfig::default().max_current_a {
+                        prop_assert!(r.speed_rad_s().abs() <= limit * (1.0 + 1e-12));
+                    }
+                    prop_assert!((0.0..=100.0).contains(&r.length_m()));
+                }
+            }
+        }
+
+        #[test]
+        fn a_stuck_spool_holds_any_torque_inside_the_breakaway_band(
+            torque in -0.9..0.9f64, tension in 0.0..30.0f64,
+        ) {
+            let c = ReelConfig::default();
+            let mut r = Reel::new(&c, &MotorConfig::default(), 5.0);
+            // Balance the tension and add a torque inside the band.
+            let t = -c.drum_radius_m * tension + torque * c.breakaway_friction_nm;
+            for _ in 0..500 {
+                r.step(1e-3, Some(DriveDemand::Torque(t)), tension);
+            }
+            prop_assert_eq!(r.speed_rad_s(), 0.0);
+            prop_assert_eq!(r.length_m(), 5.0);
+        }
+    }
+}

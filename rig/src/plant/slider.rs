@@ -174,3 +174,30 @@ mod tests {
         assert!((s.position_m() - held).abs() < 1e-9);
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn reference_respects_travel_speed_and_acceleration(
+            setpoints in proptest::collection::vec((-1.0..3.0f64, -2.0..2.0f64), 1..30),
+        ) {
+            let l = SliderLimits { min_m: 0.0, max_m: 2.0, max_speed_mps: 0.8, max_accel_mps2: 4.0 };
+            let mut s = SliderDrive::new(l, 0.02, 1.0);
+            let mut v = 0.0;
+            for (p, speed) in setpoints {
+                for _ in 0..100 {
+                    s.step(1e-3, p, speed);
+                    let v_new = s.reference_speed_mps();
+                    prop_assert!(v_new.abs() <= l.max_speed_mps + 1e-12);
+                    prop_assert!((v_new - v).abs() <= l.max_accel_mps2 * 1e-3 + 1e-12);
+                    prop_assert!((l.min_m..=l.max_m).contains(&s.position_m()));
+                    v = v_new;
+                }
+            }
+        }
+    }
+}
