@@ -1,44 +1,124 @@
 //! `Plant::advance` per 10 ms tick: sliders, spool, forward kinematics, catenary and every sensor,
-//! with the platform heaving and the spool under voltage control.
+//! with the platform heaving ±0.8 m and the spool under voltage control keeping the tether 3 %
+//! longer than the chord (slack, a few newtons: the catenary controller's regime). Also the warm
+//! catenary solve on its own, for comparison.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rig::plant::interim::{InterimSpoolCommand, Mechanism, PlatformTarget};
 use rig::plant::{ActuatorCommand, Plant, PlantConfig, PlantSetup, SensorBatch};
 
-fn plant() -> Plant {
+/// A proportional length controller on the truth: volts from the length error.
+fn spool_command(p: &Plant) -> InterimSpoolCommand {
+    let t = p.truth();
+    let wanted_m = 1.03 * t.dr_m.hypot(t.dz_m);
+    InterimSpoolCommand::Voltage {
+        volts: 40.0 * (wanted_m - t.length_m),
+    }
+}
+
+fn advance_at(c: &mut Criterion, substep_rate_hz: f64) {
     let mechanism = Mechanism;
-    let config = PlantConfig::default();
+    let config = PlantConfig {
+        substep_rate_hz,
+        ..PlantConfig::default()
+    };
     let setup = PlantSetup {
         mechanism: &mechanism,
         config: &config,
         initial_target: PlatformTarget::default(),
         initial_length_m: 5.9,
     };
-    Plant::new(&setup, 1).expect("plant")
-}
-
-fn advance(c: &mut Criterion) {
-    let mechanism = Mechanism;
-    let mut p = plant();
+    let mut p = Plant::new(&setup, 1).expect("plant");
     let mut batch = SensorBatch::default();
     let mut tick = 0u64;
-    c.bench_function("plant advance 10 ms (1 kHz sub-steps)", |b| {
+    c.bench_function(
+        &format!("plant advance 10 ms ({substep_rate_hz} Hz sub-steps)"),
+        |b| {
+            b.iter(|| {
+                let t = tick as f64 * 0.01;
+                tick += 1;
+                let heave_m = 0.8 * (std::f64::consts::TAU * t / 10.0).sin();
+                let ik = mechanism
+                    .inverse(&PlatformTarget {
+                        heave_m,
+                        pitch_rad: 0.0,
+                        roll_rad: 0.0,
+                    })
+                    .expect("ik");
+                let command = ActuatorCommand {
+                    slider_setpoints_m: ik.sliders_m,
+                    spool: spool_command(&p),
+                };
+                p.advance(0.01, &command, &mut batch).expect("advance");
+                std::hint::black_box(&batch);
+            })
+        },
+    );
+}
+
+fn advance_1000(c: &mut Criterion) {
+    advance_at(c, 1000.0);
+}
+
+fn advance_500(c: &mut Criterion) {
+    advance_at(c, 500.0);
+}
+
+fn warm_catenary(c: &mut Criterion) {
+    use reel::tether::{Span, TetherProperties, solve, solve_near};
+    let props = TetherProperties {
+        weight_n_per_m: 0.4,
+        ea_n: 1e5,
+    };
+    let span = Span {
+        dr_m: 2.8,
+        dz_m: 5.0,
+        length_m: 5.9,
+    };
+    let mut guess = solve(&span, &props).expect("solve");
+    let mut k = 0u64;
+    c.bench_function("catenary solve_near, 1 ms of heave apart", |b| {
         b.iter(|| {
-            let t = tick as f64 * 0.01;
-            tick += 1;
-            let heave_m = 0.8 * (std::f64::consts::TAU * t / 10.0).sin();
-            let ik = mechanism
-                .inverse(&PlatformTarget { heave_m, pitch_rad: 0.0, roll_rad: 0.0 })
-                .expect("ik");
-            let command = ActuatorCommand {
-                slider_setpoints_m: ik.sliders_m,
-                spool: InterimSpoolCommand::Voltage { volts: -2.0 * heave_m },
-            };
-            p.advance(0.01, &command, &mut batch).expect("advance");
-            std::hint::black_box(&batch);
+            k += 1;
+            let dz_m = 5.0 + 0.8 * (k as f64 * 1e-3 * 0.6).sin();
+            guess = solve_near(&Span { dz_m, ..span }, &props, &guess).expect("solve");
+            std::hint::black_box(&guess);
         })
     });
 }
 
-criterion_group!(benches, advance);
+fn stepped_catenary(c: &mut Criterion) {
+    use reel::tether::{Span, TetherProperties, solve};
+    use rig::plant::tether_step::newton_step;
+    let props = TetherProperties {
+        weight_n_per_m: 0.4,
+        ea_n: 1e5,
+    };
+    let span = Span {
+        dr_m: 2.8,
+        dz_m: 5.0,
+        length_m: 5.9,
+    };
+    let mut guess = solve(&span, &props).expect("solve");
+    let mut k = 0u64;
+    c.bench_function(
+        "catenary newton_step (plant fast path), 1 ms of heave apart",
+        |b| {
+            b.iter(|| {
+                k += 1;
+                let dz_m = 5.0 + 0.8 * (k as f64 * 1e-3 * 0.6).sin();
+                guess = newton_step(&Span { dz_m, ..span }, &props, &guess).expect("fast path");
+                std::hint::black_box(&guess);
+            })
+        },
+    );
+}
+
+criterion_group!(
+    benches,
+    advance_1000,
+    advance_500,
+    warm_catenary,
+    stepped_catenary
+);
 criterion_main!(benches);

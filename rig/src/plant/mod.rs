@@ -35,6 +35,7 @@ pub mod reel;
 pub mod sensors;
 mod site;
 pub mod slider;
+pub mod tether_step;
 mod types;
 
 pub use config::{

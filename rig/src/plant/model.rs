@@ -4,7 +4,8 @@
 //! One sub-step of h (1/`substep_rate_hz`): the sliders and the spool advance under the command
 //! and the tether tension of the previous sub-step's solution, then the platform pose follows by
 //! forward kinematics (warm-started from the previous pose), the catenary is solved for the new
-//! geometry and length (warm-started from the previous solution), and every sensor whose sample
+//! geometry and length (exactly, warm-started, at the end of each tick; by one Newton step from
+//! the previous sub-step in between, see [`super::tether_step`]), and every sensor whose sample
 //! time has come takes its sample from that state.
 
 use super::config::PlantConfig;
@@ -20,6 +21,7 @@ use super::sensors::{
 };
 use super::site::Site;
 use super::slider::{SliderDrive, SliderLimits};
+use super::tether_step::newton_step;
 use super::types::{
     ActuatorCommand, DgpsSample, GroundTruth, InjectedFault, MocapSample, PlantError, ReelReading,
     SensorBatch, SensorId, SurrogateSample,
@@ -205,7 +207,7 @@ impl Plant {
             mechanism,
         };
         plant.catenary = plant.solve_cold()?;
-        plant.update_geometry(None)?;
+        plant.update_geometry(None, true)?;
         plant.previous_reel_exit_m = plant.truth.reel_exit_m;
         plant.previous_mast_top_m = plant.truth.mast_top_m;
         plant.truth.dz_dot_mps = 0.0;
@@ -283,7 +285,7 @@ impl Plant {
             // position), feeding the setpoint speed forward.
             let fraction = k as f64 / steps as f64;
             let setpoints = [0, 1, 2].map(|i| from[i] + fraction * (to[i] - from[i]));
-            self.substep(h, &setpoints, &speeds, demand, out)?;
+            self.substep(h, &setpoints, &speeds, demand, k == steps, out)?;
         }
         self.previous_setpoints_m = to;
         self.read_reel(out);
@@ -296,6 +298,7 @@ impl Plant {
         setpoints_m: &[f64; 3],
         speeds_mps: &[f64; 3],
         demand: Option<DriveDemand>,
+        last: bool,
         out: &mut SensorBatch,
     ) -> Result<(), PlantError> {
         for (k, drive) in self.sliders.iter_mut().enumerate() {
@@ -306,7 +309,7 @@ impl Plant {
         self.time_s += h;
         self.previous_reel_exit_m = self.truth.reel_exit_m;
         self.previous_mast_top_m = self.truth.mast_top_m;
-        self.update_geometry(Some(h))?;
+        self.update_geometry(Some(h), last)?;
         self.sample(h, out);
         Ok(())
     }
@@ -321,7 +324,7 @@ impl Plant {
     fn span(&self, exit: [f64; 3]) -> Span {
         let uav = self.site.attachment_m;
         Span {
-            dr_m: (uav[0] - exit[0]).hypot(uav[1] - exit[1]),
+            dr_m: ((uav[0] - exit[0]).powi(2) + (uav[1] - exit[1]).powi(2)).sqrt(),
             dz_m: uav[2] - exit[2],
             length_m: self.reel.length_m(),
         }
@@ -335,7 +338,7 @@ impl Plant {
     }
 
     /// Forward kinematics, the catenary and the ground truth for the present sliders and spool.
-    fn update_geometry(&mut self, h: Option<f64>) -> Result<(), PlantError> {
+    fn update_geometry(&mut self, h: Option<f64>, exact: bool) -> Result<(), PlantError> {
         let sliders_m = self.sliders.each_ref().map(SliderDrive::position_m);
         let pose = self
             .mechanism
@@ -347,11 +350,17 @@ impl Plant {
         let exit = array(&self.mechanism.reel_exit_world_m(&pose));
         let mast = array(&self.mechanism.mast_top_world_m(sliders_m[0]));
         let span = self.span(exit);
-        let solution = match solve_near(&span, &self.tether, &self.catenary) {
-            Ok(s) => s,
-            Err(_) => solve(&span, &self.tether)
-                .map_err(|e| self.diverged(format!("catenary {span:?}: {e}")))?,
+        let stepped = if exact {
+            None
+        } else {
+            newton_step(&span, &self.tether, &self.catenary)
         };
+        let solution =
+            match stepped.map_or_else(|| solve_near(&span, &self.tether, &self.catenary), Ok) {
+                Ok(s) => s,
+                Err(_) => solve(&span, &self.tether)
+                    .map_err(|e| self.diverged(format!("catenary {span:?}: {e}")))?,
+            };
         self.catenary = solution;
         let previous_dz = self.truth.dz_m;
         let out = self.reel.drive_output();
