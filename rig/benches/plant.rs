@@ -4,20 +4,38 @@
 //! catenary solve on its own, for comparison.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rig::plant::interim::{InterimSpoolCommand, Mechanism, PlatformTarget};
+use reel::control::SpoolCommand;
 use rig::plant::{ActuatorCommand, Plant, PlantConfig, PlantSetup, SensorBatch};
+use rig::psr::{Mechanism, PlatformTarget};
+use rig::rigfile::RigConfig;
 
 /// A proportional length controller on the truth: volts from the length error.
-fn spool_command(p: &Plant) -> InterimSpoolCommand {
+fn spool_command(p: &Plant) -> SpoolCommand {
     let t = p.truth();
     let wanted_m = 1.03 * t.dr_m.hypot(t.dz_m);
-    InterimSpoolCommand::Voltage {
+    SpoolCommand::Voltage {
         volts: 40.0 * (wanted_m - t.length_m),
     }
 }
 
+fn mechanism() -> Mechanism {
+    let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/rig.toml"));
+    RigConfig::load(path)
+        .expect("rig.toml")
+        .mechanism(path)
+        .expect("mechanism")
+}
+
+/// 3 % longer than the chord from the neutral pose's reel exit to the surrogate.
+fn initial_length_m(mechanism: &Mechanism, config: &PlantConfig) -> f64 {
+    let site = rig::plant::Site::place(mechanism, &config.site).expect("site");
+    let exit = mechanism.reel_exit_world_m(&mechanism.neutral_pose());
+    let a = site.attachment_m;
+    1.03 * ((a[0] - exit.x).powi(2) + (a[1] - exit.y).powi(2) + (a[2] - exit.z).powi(2)).sqrt()
+}
+
 fn advance_at(c: &mut Criterion, substep_rate_hz: f64) {
-    let mechanism = Mechanism;
+    let mechanism = mechanism();
     let config = PlantConfig {
         substep_rate_hz,
         ..PlantConfig::default()
@@ -26,7 +44,7 @@ fn advance_at(c: &mut Criterion, substep_rate_hz: f64) {
         mechanism: &mechanism,
         config: &config,
         initial_target: PlatformTarget::default(),
-        initial_length_m: 5.9,
+        initial_length_m: initial_length_m(&mechanism, &config),
     };
     let mut p = Plant::new(&setup, 1).expect("plant");
     let mut batch = SensorBatch::default();

@@ -29,7 +29,6 @@
 
 mod config;
 pub mod dgps;
-pub mod interim;
 mod model;
 pub mod reel;
 pub mod sensors;

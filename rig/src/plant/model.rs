@@ -10,23 +10,22 @@
 
 use super::config::PlantConfig;
 use super::dgps::{DgpsFaults, DgpsOutcome, itow_ms};
-use super::interim::{
-    CatenarySolution, InterimSpoolCommand, Mechanism, PlatformTarget, Pose, Span, TetherProperties,
-    solve, solve_near,
-};
 use super::reel::{DriveDemand, Reel};
 use super::sensors::{
     Accelerometer, InFlight, Noise, ReelSensors, ReelState, SampleClock, StreamId, SurrogateSensor,
     stream,
 };
 use super::site::Site;
-use super::slider::{SliderDrive, SliderLimits};
+use super::slider::{RateLimits, SliderDrive};
 use super::tether_step::newton_step;
 use super::types::{
     ActuatorCommand, DgpsSample, GroundTruth, InjectedFault, MocapSample, PlantError, ReelReading,
     SensorBatch, SensorId, SurrogateSample,
 };
 use crate::config::Validate;
+use crate::psr::{Mechanism, PlatformTarget, Pose};
+use reel::control::SpoolCommand;
+use reel::tether::{CatenarySolution, Span, TetherProperties, solve, solve_near};
 
 /// What the plant starts from.
 #[derive(Debug, Clone, Copy)]
@@ -123,11 +122,11 @@ fn lerp(a: [f64; 3], b: [f64; 3], fraction: f64) -> [f64; 3] {
     ]
 }
 
-fn slider_limits(mechanism: &Mechanism) -> SliderLimits {
+fn slider_limits(mechanism: &Mechanism) -> RateLimits {
     let l = mechanism.limits();
-    SliderLimits {
-        min_m: 0.0,
-        max_m: l.travel_m,
+    RateLimits {
+        min_m: l.travel_min_m,
+        max_m: l.travel_max_m,
         max_speed_mps: l.max_speed_mps,
         max_accel_mps2: l.max_accel_mps2,
     }
@@ -135,8 +134,8 @@ fn slider_limits(mechanism: &Mechanism) -> SliderLimits {
 
 fn check_command(command: &ActuatorCommand) -> Result<(), PlantError> {
     let spool = match command.spool {
-        InterimSpoolCommand::Voltage { volts } => volts,
-        InterimSpoolCommand::Torque { newton_metres } => newton_metres,
+        SpoolCommand::Voltage { volts } => volts,
+        SpoolCommand::Torque { newton_metres } => newton_metres,
     };
     if command.slider_setpoints_m.iter().all(|v| v.is_finite()) && spool.is_finite() {
         Ok(())
@@ -145,10 +144,10 @@ fn check_command(command: &ActuatorCommand) -> Result<(), PlantError> {
     }
 }
 
-fn drive_demand(command: InterimSpoolCommand) -> DriveDemand {
+fn drive_demand(command: SpoolCommand) -> DriveDemand {
     match command {
-        InterimSpoolCommand::Voltage { volts } => DriveDemand::Voltage(volts),
-        InterimSpoolCommand::Torque { newton_metres } => DriveDemand::Torque(newton_metres),
+        SpoolCommand::Voltage { volts } => DriveDemand::Voltage(volts),
+        SpoolCommand::Torque { newton_metres } => DriveDemand::Torque(newton_metres),
     }
 }
 

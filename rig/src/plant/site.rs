@@ -7,8 +7,8 @@
 //! Δz = attachment height − reel exit height at the bottom pose.
 
 use super::config::SiteConfig;
-use super::interim::{Mechanism, PlatformTarget};
 use super::types::PlantError;
+use crate::psr::{Mechanism, PlatformTarget};
 
 /// The surrogate's placement.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,7 +67,7 @@ mod tests {
     use super::*;
 
     fn test_mechanism() -> Mechanism {
-        Mechanism
+        crate::plant::tests::mechanism()
     }
 
     #[test]

@@ -9,7 +9,7 @@
 
 /// Rate limits of one slider drive.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SliderLimits {
+pub struct RateLimits {
     /// Lowest reachable position [m].
     pub min_m: f64,
     /// Highest reachable position [m].
@@ -23,7 +23,7 @@ pub struct SliderLimits {
 /// One slider drive's state.
 #[derive(Debug, Clone)]
 pub struct SliderDrive {
-    limits: SliderLimits,
+    limits: RateLimits,
     lag_time_constant_s: f64,
     reference_m: f64,
     reference_speed_mps: f64,
@@ -33,7 +33,7 @@ pub struct SliderDrive {
 
 impl SliderDrive {
     /// A drive at rest at `position_m`.
-    pub fn new(limits: SliderLimits, lag_time_constant_s: f64, position_m: f64) -> SliderDrive {
+    pub fn new(limits: RateLimits, lag_time_constant_s: f64, position_m: f64) -> SliderDrive {
         SliderDrive {
             limits,
             lag_time_constant_s,
@@ -101,7 +101,7 @@ impl SliderDrive {
 mod tests {
     use super::*;
 
-    const LIMITS: SliderLimits = SliderLimits {
+    const LIMITS: RateLimits = RateLimits {
         min_m: 0.0,
         max_m: 2.0,
         max_speed_mps: 0.8,
@@ -185,7 +185,7 @@ mod properties {
         fn reference_respects_travel_speed_and_acceleration(
             setpoints in proptest::collection::vec((-1.0..3.0f64, -2.0..2.0f64), 1..30),
         ) {
-            let l = SliderLimits { min_m: 0.0, max_m: 2.0, max_speed_mps: 0.8, max_accel_mps2: 4.0 };
+            let l = RateLimits { min_m: 0.0, max_m: 2.0, max_speed_mps: 0.8, max_accel_mps2: 4.0 };
             let mut s = SliderDrive::new(l, 0.02, 1.0);
             let mut v = 0.0;
             for (p, speed) in setpoints {

@@ -1,13 +1,17 @@
 //! Whole-plant tests: determinism, sensor rates and latencies, gravity at rest, reel equilibria.
 
-use super::interim::{InterimSpoolCommand, Mechanism, PlatformTarget};
 use super::sensors::GRAVITY_MPS2;
 use super::*;
+use crate::psr::{Mechanism, PlatformTarget};
+use crate::rigfile::RigConfig;
+use ::reel::control::SpoolCommand;
 
 const TICK_S: f64 = 0.01;
 
-fn mechanism() -> Mechanism {
-    Mechanism
+/// The mechanism of the stored `profiles/rig.toml`.
+pub(super) fn mechanism() -> Mechanism {
+    let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/rig.toml"));
+    RigConfig::load(path).unwrap().mechanism(path).unwrap()
 }
 
 /// A tether 3 % longer than the chord at the initial pose: slack, a few newtons.
@@ -37,7 +41,7 @@ fn plant(seed: u64) -> Plant {
 fn hold(p: &Plant, newton_metres: f64) -> ActuatorCommand {
     ActuatorCommand {
         slider_setpoints_m: p.truth().sliders_m,
-        spool: InterimSpoolCommand::Torque { newton_metres },
+        spool: SpoolCommand::Torque { newton_metres },
     }
 }
 
@@ -46,7 +50,7 @@ fn heave(p0: [f64; 3], t: f64) -> ActuatorCommand {
     let dz = 0.3 * (std::f64::consts::TAU * t / 6.0).sin();
     ActuatorCommand {
         slider_setpoints_m: p0.map(|s| s + dz),
-        spool: InterimSpoolCommand::Voltage { volts: 0.0 },
+        spool: SpoolCommand::Voltage { volts: 0.0 },
     }
 }
 

@@ -4,7 +4,8 @@
 //! north = world +x, east = world −y, down = world −z. Times are plant time (seconds since the plant
 //! started) except `sender_time_s` (the surrogate's clock) and `itow_ms` (GPS time of week).
 
-use super::interim::{InterimSpoolCommand, Pose};
+use crate::psr::Pose;
+use reel::control::SpoolCommand;
 
 /// What the runner commands on one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -12,7 +13,7 @@ pub struct ActuatorCommand {
     /// Slider setpoints [m] (slider coordinates, as `psr` inverse kinematics gives them).
     pub slider_setpoints_m: [f64; 3],
     /// The spool drive command (positive pays out).
-    pub spool: InterimSpoolCommand,
+    pub spool: SpoolCommand,
 }
 
 /// One surrogate datagram's content (100 Hz).
