@@ -48,25 +48,28 @@ fn advance_at(c: &mut Criterion, substep_rate_hz: f64) {
     };
     let mut p = Plant::new(&setup, 1).expect("plant");
     let mut batch = SensorBatch::default();
-    let mut tick = 0u64;
+    // Setpoints for one 10 s heave cycle, solved before timing (IK is the runner's cost).
+    let setpoints: Vec<[f64; 3]> = (0..1000)
+        .map(|k| {
+            let heave_m = 0.8 * (std::f64::consts::TAU * k as f64 * 0.01 / 10.0).sin();
+            let target = PlatformTarget {
+                heave_m,
+                pitch_rad: 0.0,
+                roll_rad: 0.0,
+            };
+            mechanism.inverse(&target).expect("ik").sliders_m
+        })
+        .collect();
+    let mut tick = 0usize;
     c.bench_function(
         &format!("plant advance 10 ms ({substep_rate_hz} Hz sub-steps)"),
         |b| {
             b.iter(|| {
-                let t = tick as f64 * 0.01;
-                tick += 1;
-                let heave_m = 0.8 * (std::f64::consts::TAU * t / 10.0).sin();
-                let ik = mechanism
-                    .inverse(&PlatformTarget {
-                        heave_m,
-                        pitch_rad: 0.0,
-                        roll_rad: 0.0,
-                    })
-                    .expect("ik");
                 let command = ActuatorCommand {
-                    slider_setpoints_m: ik.sliders_m,
+                    slider_setpoints_m: setpoints[tick % setpoints.len()],
                     spool: spool_command(&p),
                 };
+                tick += 1;
                 p.advance(0.01, &command, &mut batch).expect("advance");
                 std::hint::black_box(&batch);
             })

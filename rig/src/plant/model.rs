@@ -66,6 +66,8 @@ pub struct Plant {
     tether: TetherProperties,
     catenary: CatenarySolution,
     pose: Pose,
+    /// The pose one sub-step earlier (for the forward-kinematics predictor).
+    previous_pose: Pose,
     site: Site,
     truth: GroundTruth,
     previous_reel_exit_m: [f64; 3],
@@ -195,6 +197,7 @@ impl Plant {
             tether,
             catenary: placeholder_solution(),
             pose,
+            previous_pose: pose,
             site,
             truth: placeholder_truth(pose),
             previous_reel_exit_m: [0.0; 3],
@@ -341,10 +344,14 @@ impl Plant {
         let sliders_m = self.sliders.each_ref().map(SliderDrive::position_m);
         let pose = self
             .mechanism
-            .forward(sliders_m, Some(&self.pose))
+            .forward(
+                sliders_m,
+                Some(&extrapolate(&self.previous_pose, &self.pose)),
+            )
             .map_err(|e| {
                 self.diverged(format!("forward kinematics at sliders {sliders_m:?}: {e}"))
             })?;
+        self.previous_pose = self.pose;
         self.pose = pose;
         let exit = array(&self.mechanism.reel_exit_world_m(&pose));
         let mast = array(&self.mechanism.mast_top_world_m(sliders_m[0]));
@@ -609,6 +616,19 @@ fn placeholder_solution() -> CatenarySolution {
         arrival_angle_rad: 0.0,
         departure_angle_rad: 0.0,
         stretched_length_m: 0.0,
+    }
+}
+
+/// The linear extrapolation 2·b − a of two successive poses: the forward-kinematics guess (one
+/// Newton iteration fewer than starting from the last pose).
+fn extrapolate(a: &Pose, b: &Pose) -> Pose {
+    Pose {
+        x_m: 2.0 * b.x_m - a.x_m,
+        y_m: 2.0 * b.y_m - a.y_m,
+        z_m: 2.0 * b.z_m - a.z_m,
+        roll_rad: 2.0 * b.roll_rad - a.roll_rad,
+        pitch_rad: 2.0 * b.pitch_rad - a.pitch_rad,
+        yaw_rad: 2.0 * b.yaw_rad - a.yaw_rad,
     }
 }
 

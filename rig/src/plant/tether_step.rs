@@ -169,7 +169,7 @@ mod tests {
                 length_m: span.length_m + 0.001,
             };
             let stepped =
-                newton_step(&moved, &PROPS, &before).expect(&format!("fast path {slack}"));
+                newton_step(&moved, &PROPS, &before).unwrap_or_else(|| panic!("fast path {slack}"));
             assert!(
                 close(&stepped, &solve(&moved, &PROPS).unwrap(), 1e-9),
                 "{slack}"
