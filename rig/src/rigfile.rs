@@ -14,6 +14,9 @@ use crate::config::{ConfigError, InvalidValue, Validate, load_validated};
 pub struct RigConfig {
     /// The 3-PSR wave mechanism: geometry, branch, mast, reel exit, limits.
     pub mechanism: crate::psr::MechanismConfig,
+    /// The simulated plant's parameters (`[plant.*]`); every key optional.
+    #[serde(default)]
+    pub plant: crate::plant::PlantConfig,
 }
 
 impl RigConfig {
@@ -34,7 +37,8 @@ impl RigConfig {
 
 impl Validate for RigConfig {
     fn validate(&self) -> Result<(), InvalidValue> {
-        self.mechanism.validate()
+        self.mechanism.validate()?;
+        self.plant.validate()
     }
 }
 

@@ -338,3 +338,29 @@ fn accelerometer_follows_the_heave_acceleration() {
     assert!(peak > 0.2, "{peak}");
     assert!(worst < 0.01, "{worst}");
 }
+
+#[test]
+fn the_stored_rig_file_holds_the_documented_defaults() {
+    let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/rig.toml"));
+    let rig = RigConfig::load(path).unwrap();
+    assert_eq!(rig.plant, PlantConfig::default());
+}
+
+#[test]
+fn site_placement_from_the_stored_mechanism() {
+    let m = mechanism();
+    let site = Site::place(&m, &PlantConfig::default().site).unwrap();
+    assert!((site.bottom_dr_m / site.bottom_dz_m - 0.46).abs() < 1e-12);
+    // The platform at its neutral height puts Δz about 1.1 m lower than at the bottom.
+    let p = plant(1);
+    assert!(
+        (site.bottom_dz_m - p.truth().dz_m - 1.1).abs() < 0.05,
+        "{site:?} {}",
+        p.truth().dz_m
+    );
+    println!(
+        "site: {site:?}; neutral dz {} dr {}",
+        p.truth().dz_m,
+        p.truth().dr_m
+    );
+}
