@@ -364,3 +364,30 @@ fn site_placement_from_the_stored_mechanism() {
         p.truth().dr_m
     );
 }
+
+#[test]
+fn taut_baseline_under_heave_stays_bounded() {
+    // Constant reel-in torque while the platform heaves ±0.3 m: the spool pays out and reels in
+    // as the tension demands; the tether stays taut with a bounded tension, nothing diverges.
+    let mut p = plant(10);
+    let p0 = p.truth().sliders_m;
+    let mut batch = SensorBatch::default();
+    let (mut low, mut high, mut sum, mut n) = (f64::INFINITY, 0.0f64, 0.0, 0.0);
+    for k in 0..2000 {
+        let mut c = heave(p0, p.time_s());
+        c.spool = SpoolCommand::Torque {
+            newton_metres: -3.0,
+        };
+        p.advance(TICK_S, &c, &mut batch).unwrap();
+        if k > 300 {
+            let t = p.truth().tension_bottom_n;
+            (low, high, sum, n) = (low.min(t), high.max(t), sum + t, n + 1.0);
+        }
+    }
+    // On average r·T balances the 3 N·m (30 N at the drum), within the friction band; the
+    // stick-slip of the spool on the stiff tether (a lightly damped ≈ 14 Hz mode) swings it
+    // widely, as the paper's taut runs did (55.7 N peak to peak), but it stays taut and bounded.
+    let mean = sum / n;
+    assert!((mean - 30.0).abs() < 3.0, "mean {mean}");
+    assert!(low > 0.0 && high < 150.0, "{low} … {high}");
+}
