@@ -247,10 +247,10 @@ fn a_short_run_writes_every_file_without_nan_and_is_deterministic() {
         assert_eq!(header, rig::experiment::sample::HEADER);
         assert!(!text.to_lowercase().contains("nan") && !text.contains("inf"));
         let rows = text.lines().count() - 1;
-        assert!(
-            (2000..2100).contains(&rows),
-            "{rows} rows for 20 s at 100 Hz"
-        );
+        let run_rows = text.lines().filter(|l| l.contains(",run,")).count();
+        assert_eq!(run_rows, 2000, "20 s at 100 Hz in run mode");
+        // Then the ramp to neutral (4 s) and 0.5 s at rest.
+        assert_eq!(rows, 2000 + 400 + 49, "{rows} rows");
         let cells = header.split(',').count();
         assert!(text.lines().all(|l| l.split(',').count() == cells));
         let provenance: serde_json::Value = serde_json::from_str(

@@ -157,8 +157,9 @@ pub fn run_loop(
 
     logger.event(0.0, EventKind::Mode, EventDetail::Mode(Mode::Run));
     loop {
-        let t_s = tick as f64 * dt;
-        let t_end = t_s + dt;
+        // k / rate rather than k·dt: 2999 / 100 prints as 29.99, not 29.990000000000002.
+        let t_s = tick as f64 / plan.rates.tick_rate_hz;
+        let t_end = (tick + 1) as f64 / plan.rates.tick_rate_hz;
         let lateness = parts.clock.wait_for_tick(tick, dt);
         max_late = max_late.max(lateness);
         if lateness > dt {
@@ -355,7 +356,7 @@ pub fn run_loop(
             reason: "the first pose is unreachable".into(),
         },
     };
-    let t_final = tick as f64 * dt;
+    let t_final = tick as f64 / plan.rates.tick_rate_hz;
     if let StopReason::PlantDiverged { .. } = &stop_reason {
         logger.event(
             t_final,

@@ -17,11 +17,15 @@ use serde::Deserialize;
 use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
 use super::sample::GateLabel;
 use super::seams::{
-    AltitudeFilter, AltitudeState, Backend, ControlInputs, ControlReport, DgpsGateCheck,
-    HoldEstimate, IkGeometry, Kinematics, PoseCommand, SpoolController, SpoolDemand, TheoryModel,
+    Actuation, AltitudeFilter, AltitudeState, Backend, ControlInputs, ControlReport, DgpsGateCheck,
+    DgpsReading, HoldEstimate, IkGeometry, Kinematics, MocapReading, PoseCommand, Readings,
+    ReelState, SpoolController, SpoolDemand, SurrogateReading, TheoryModel, Truth,
 };
-use super::spec::{ControllerKind, FilterSection, deep_merge};
+use super::spec::{ControllerKind, FaultKind, FaultSpec, FilterSection, SensorName, deep_merge};
 use crate::config::{ConfigError, Validate, load_toml};
+use crate::plant::{
+    ActuatorCommand, InjectedFault, Plant, PlantError, PlantSetup, SensorBatch, SensorId,
+};
 use crate::psr::{Mechanism, PlatformTarget, Pose, ProfileCheck, check_profile};
 use crate::rigfile::RigConfig;
 use reel::control::{
@@ -86,7 +90,7 @@ fn load_rig(run: &ResolvedRun) -> Result<(toml::Table, RigConfig), ExperimentErr
 }
 
 /// Gravity used to turn specific force into Δz̈ until the plant's own constant is wired (m/s²).
-pub const GRAVITY_MPS2: f64 = 9.80665;
+pub const GRAVITY_MPS2: f64 = crate::plant::sensors::GRAVITY_MPS2;
 
 impl RigBuilder for SimBuilder {
     fn prepare(&self, run: &ResolvedRun) -> Result<PreparedRun, ExperimentError> {
@@ -155,8 +159,7 @@ impl RigBuilder for SimBuilder {
         } else {
             first_target
         };
-        let tether = TetherProperties::new(0.40, 1e5).map_err(|err| setup_error(run, err))?;
-        let backend = build_backend(run, &rig, &mechanism, initial_target)?;
+        let (backend, tether) = build_backend(run, &rig, &mechanism, initial_target)?;
         let mut resolved = toml::Table::new();
         resolved.insert("rig".into(), toml::Value::Table(rig_table));
         insert_serialised(&mut resolved, "catenary", &catenary);
@@ -223,17 +226,138 @@ pub fn describe_check(check: &ProfileCheck) -> String {
     out
 }
 
-/// The plant behind the [`Backend`] seam.
+/// The plant behind the [`Backend`] seam. A first plant tells where the surrogate sits; the
+/// run's plant then starts at the paper's reference length for that relative position.
 fn build_backend(
     run: &ResolvedRun,
-    _rig: &RigConfig,
-    _mechanism: &Mechanism,
-    _initial_target: PlatformTarget,
-) -> Result<Box<dyn Backend>, ExperimentError> {
-    Err(setup_error(
-        run,
-        "the simulated plant (rig::plant) is not in this build yet",
+    rig: &RigConfig,
+    mechanism: &Mechanism,
+    initial_target: PlatformTarget,
+) -> Result<(Box<dyn Backend>, TetherProperties), ExperimentError> {
+    let seed = run.experiment.seed;
+    let setup = |initial_length_m| PlantSetup {
+        mechanism,
+        config: &rig.plant,
+        initial_target,
+        initial_length_m,
+    };
+    let plant_error = |err: PlantError| ExperimentError::Setup {
+        path: run.rig_path.clone(),
+        reason: format!(
+            "{err} (with the [plant] overrides of {})",
+            run.experiment_path.display()
+        ),
+    };
+    let probe = Plant::new(&setup(8.0), seed).map_err(plant_error)?;
+    let t = probe.truth();
+    let initial_length_m = reel::reference::reference_length_m(t.dr_m, t.dz_m)
+        .map_err(|err| setup_error(run, format!("initial reference length: {err}")))?;
+    let plant = Plant::new(&setup(initial_length_m), seed).map_err(plant_error)?;
+    let tether = TetherProperties::new(rig.plant.tether.weight_n_per_m, rig.plant.tether.ea_n)
+        .map_err(|err| setup_error(run, err))?;
+    Ok((
+        Box::new(SimBackend {
+            plant,
+            batch: SensorBatch::default(),
+        }),
+        tether,
     ))
+}
+
+struct SimBackend {
+    plant: Plant,
+    batch: SensorBatch,
+}
+
+impl Backend for SimBackend {
+    fn advance(&mut self, dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
+        let spool = match c.spool {
+            SpoolDemand::Voltage(volts) => SpoolCommand::Voltage { volts },
+            SpoolDemand::Torque(newton_metres) => SpoolCommand::Torque { newton_metres },
+        };
+        let command = ActuatorCommand {
+            slider_setpoints_m: c.slider_setpoints_m,
+            spool,
+        };
+        self.batch.clear();
+        self.plant
+            .advance(dt_s, &command, &mut self.batch)
+            .map_err(|e| e.to_string())?;
+        let b = &self.batch;
+        out.surrogate = b.surrogate.last().map(|s| SurrogateReading {
+            load_n: s.load_n,
+            arrival_angle_rad: s.arrival_angle_rad,
+        });
+        out.mocap = b
+            .mocap
+            .iter()
+            .max_by(|x, y| x.capture_time_s.total_cmp(&y.capture_time_s))
+            .map(|m| MocapReading {
+                capture_time_s: m.capture_time_s,
+                uav_m: m.uav_m,
+                reel_exit_m: m.reel_exit_m,
+            });
+        out.dgps.extend(b.dgps.iter().map(|d| DgpsReading {
+            arrival_time_s: d.arrival_time_s,
+            itow_ms: d.itow_ms,
+            rel_ned_m: d.rel_ned_m,
+            valid: d.valid,
+        }));
+        out.imu1 = b.imu1.last().map(|s| s.specific_force_mps2);
+        out.imu2 = b.imu2.last().map(|s| s.specific_force_mps2);
+        let r = &b.reel;
+        out.reel = ReelState {
+            length_m: r.length_m,
+            spool_speed_mps: r.spool_speed_mps,
+            motor_current_a: r.motor_current_a,
+            departure_angle_rad: r.departure_angle_rad,
+            drive_fault: r.drive_fault,
+        };
+        out.sliders_m = self.plant.truth().sliders_m;
+        Ok(())
+    }
+
+    fn truth(&self) -> Option<Truth> {
+        let t = self.plant.truth();
+        Some(Truth {
+            dz_m: t.dz_m,
+            dr_m: t.dr_m,
+            dz_dot_mps: t.dz_dot_mps,
+            tension_top_n: t.tension_top_n,
+            tension_bottom_n: t.tension_bottom_n,
+            arrival_angle_rad: t.arrival_angle_rad,
+            departure_angle_rad: t.departure_angle_rad,
+            motor_torque_nm: t.motor_torque_nm,
+            motor_voltage_v: t.motor_voltage_v,
+        })
+    }
+
+    fn inject(&mut self, fault: &FaultSpec) -> Result<(), String> {
+        let duration_s = fault.duration_s.unwrap_or(0.0);
+        let f = match fault.kind {
+            FaultKind::SpoolDrive => InjectedFault::SpoolDriveFault,
+            FaultKind::SliderDrive => InjectedFault::SliderDriveFault {
+                slider: usize::from(fault.slider.unwrap_or(1).clamp(1, 3) - 1),
+            },
+            FaultKind::SensorDropout => InjectedFault::SensorDropout {
+                sensor: match fault.sensor {
+                    Some(SensorName::Surrogate) | None => SensorId::Surrogate,
+                    Some(SensorName::Mocap) => SensorId::Mocap,
+                    Some(SensorName::Dgps) => SensorId::Dgps,
+                    Some(SensorName::Imu1) => SensorId::Imu1,
+                    Some(SensorName::Imu2) => SensorId::Imu2,
+                },
+                duration_s,
+            },
+            FaultKind::DgpsBurst => InjectedFault::DgpsBurst { duration_s },
+            // The surrogate sends at 100 Hz: a duration is that many datagrams.
+            FaultKind::SurrogateCorruption => InjectedFault::SurrogateCorruption {
+                count: (duration_s * 100.0).round().clamp(1.0, u32::MAX as f64) as u32,
+            },
+        };
+        self.plant.inject(f);
+        Ok(())
+    }
 }
 
 fn insert_serialised<T: serde::Serialize>(table: &mut toml::Table, key: &str, value: &T) {
