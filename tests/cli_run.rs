@@ -380,3 +380,48 @@ fn a_campaign_writes_its_runs_and_the_comparison() {
             && campaign_dir.join("comparison.md").is_file()
     );
 }
+
+#[test]
+fn sigint_stops_in_a_controlled_way_with_exit_4() {
+    let dir = common::scratch("cli_run_sigint");
+    let file = stored_profile_experiment(&dir, "long", "catenary", "mocap", "");
+    let out_dir = dir.join("results");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+            "--quiet",
+        ])
+        .current_dir(common::repo_root())
+        .spawn()
+        .unwrap();
+    // Wait until the run folder exists (setup done, ticking), then interrupt.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while !(out_dir.exists() && std::fs::read_dir(&out_dir).unwrap().next().is_some()) {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the run never started"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    // SAFETY: kill(2) on our own child's pid with SIGINT.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGINT);
+    }
+    let status = child.wait().unwrap();
+    let run_dir = only_subfolder(&out_dir);
+    if status.code() == Some(0) {
+        // The whole 240 s profile finished before the signal arrived: nothing to check.
+        eprintln!("note: the run completed before SIGINT arrived");
+        return;
+    }
+    assert_eq!(status.code(), Some(4));
+    let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
+    assert!(
+        events.contains(",signal,") && events.contains("interrupted"),
+        "{events}"
+    );
+    assert!(run_dir.join("summary.json").is_file());
+}
