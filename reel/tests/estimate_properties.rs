@@ -26,10 +26,10 @@ proptest! {
             }
         }
         let p = f.covariance();
-        for i in 0..5 {
-            prop_assert!(p[i][i] > 0.0);
-            for j in 0..5 {
-                prop_assert_eq!(p[i][j].to_bits(), p[j][i].to_bits());
+        for (i, row) in p.iter().enumerate() {
+            prop_assert!(row[i] > 0.0);
+            for (j, value) in row.iter().enumerate() {
+                prop_assert_eq!(value.to_bits(), p[j][i].to_bits());
             }
         }
     }
