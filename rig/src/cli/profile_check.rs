@@ -11,6 +11,10 @@ use std::process::ExitCode;
 use rig::profile::Profile;
 use rig::psr::{LimitKind, ProfileCheck, Violation, ViolationRun, check_profile};
 
+/// The most setpoints a check walks (55 hours at 100 Hz, the generators' cap): a longer profile
+/// is bad input (a time column in milliseconds, say), not a check that would run for hours.
+const MAX_SETPOINTS: f64 = 2.0e7;
+
 /// Arguments of `rig profile check`.
 #[derive(Debug, clap::Args)]
 pub struct CheckArgs {
@@ -25,6 +29,15 @@ pub struct CheckArgs {
 pub fn run(args: CheckArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let mech = super::kinematics::load_mechanism(&args.rig)?;
     let profile = Profile::read(&args.file).map_err(super::bad_input)?;
+    let setpoints = profile.duration_s() * mech.setpoint_rate_hz();
+    if setpoints > MAX_SETPOINTS {
+        return Err(super::bad_input(format!(
+            "{}: duration {} s gives more than {MAX_SETPOINTS:e} setpoints at {} Hz",
+            args.file.display(),
+            profile.duration_s(),
+            mech.setpoint_rate_hz()
+        )));
+    }
     let check = check_profile(&mech, &profile);
     let file = args.file.display();
     let t0 = profile.samples.first().map_or(0.0, |s| s.t_s);

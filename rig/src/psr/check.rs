@@ -259,7 +259,9 @@ pub fn check_profile(mech: &Mechanism, profile: &Profile) -> ProfileCheck {
         };
     };
     let t0 = first.t_s;
-    let n = (profile.duration_s() * rate_hz + 1e-9).floor() as usize + 1;
+    // `as usize` saturates on a huge or infinite duration; `saturating_add` keeps that from
+    // overflowing (callers bound the duration first, as `rig profile check` does).
+    let n = ((profile.duration_s() * rate_hz + 1e-9).floor() as usize).saturating_add(1);
     let mut runs = RunBuilder::new();
     let mut ext = Extremes::default();
     let mut sliders: Vec<Option<[f64; 3]>> = Vec::with_capacity(n.min(1 << 22));
