@@ -9,7 +9,24 @@ use super::markdown::{num, table, targets_table};
 pub fn comparison_md(c: &Comparison) -> String {
     let mut out = format!("# Campaign `{}`\n\n## Targets\n\n", c.campaign);
     out += &targets_table(&c.targets);
-    out += "\n## Runs\n\n";
+    out += &runs_section(c);
+    out += &taut_vs_catenary_section(c);
+    out += &length_error_section(c);
+    out += &estimator_section(c);
+    let _ = writeln!(
+        out,
+        "\nMeans, sds and RMSEs are pooled over the runs' metric windows; p-p is the mean of the runs' p-p."
+    );
+    out
+}
+
+/// A `## title` section holding one table.
+fn section(title: &str, headers: &[&str], rows: &[Vec<String>]) -> String {
+    format!("\n## {title}\n\n{}", table(headers, rows))
+}
+
+/// One row per run: what ran, how it ended, its length, tension and estimator figures.
+fn runs_section(c: &Comparison) -> String {
     let rows: Vec<Vec<String>> = c
         .runs
         .iter()
@@ -32,7 +49,8 @@ pub fn comparison_md(c: &Comparison) -> String {
             ]
         })
         .collect();
-    out += &table(
+    section(
+        "Runs",
         &[
             "run",
             "profile",
@@ -50,8 +68,11 @@ pub fn comparison_md(c: &Comparison) -> String {
             "targets",
         ],
         &rows,
-    );
-    out += "\n## Taut against catenary tension (cf. paper sec. 4.1.4)\n\n";
+    )
+}
+
+/// Taut against catenary tension per profile (paper sec. 4.1.4).
+fn taut_vs_catenary_section(c: &Comparison) -> String {
     let rows: Vec<Vec<String>> = c
         .taut_vs_catenary
         .iter()
@@ -72,7 +93,8 @@ pub fn comparison_md(c: &Comparison) -> String {
             ]
         })
         .collect();
-    out += &table(
+    section(
+        "Taut against catenary tension (cf. paper sec. 4.1.4)",
         &[
             "profile",
             "catenary feedback",
@@ -88,8 +110,11 @@ pub fn comparison_md(c: &Comparison) -> String {
             "p-p ratio",
         ],
         &rows,
-    );
-    out += "\n## Tether length error, catenary runs (cf. paper Table 3)\n\n";
+    )
+}
+
+/// Tether length error of the catenary runs per feedback and profile (paper Table 3).
+fn length_error_section(c: &Comparison) -> String {
     let rows: Vec<Vec<String>> = c
         .length_error
         .iter()
@@ -105,7 +130,8 @@ pub fn comparison_md(c: &Comparison) -> String {
             ]
         })
         .collect();
-    out += &table(
+    section(
+        "Tether length error, catenary runs (cf. paper Table 3)",
         &[
             "feedback",
             "profile",
@@ -116,8 +142,11 @@ pub fn comparison_md(c: &Comparison) -> String {
             "max abs e (m)",
         ],
         &rows,
-    );
-    out += "\n## Estimator against first-order hold (cf. paper Table 2)\n\n";
+    )
+}
+
+/// The Kalman filter against the first-order hold per feedback and profile (paper Table 2).
+fn estimator_section(c: &Comparison) -> String {
     let rows: Vec<Vec<String>> = c
         .estimator
         .iter()
@@ -135,7 +164,8 @@ pub fn comparison_md(c: &Comparison) -> String {
             ]
         })
         .collect();
-    out += &table(
+    section(
+        "Estimator against first-order hold (cf. paper Table 2)",
         &[
             "feedback",
             "profile",
@@ -148,10 +178,5 @@ pub fn comparison_md(c: &Comparison) -> String {
             "Kalman/FOH",
         ],
         &rows,
-    );
-    let _ = writeln!(
-        out,
-        "\nMeans, sds and RMSEs are pooled over the runs' metric windows; p-p is the mean of the runs' p-p."
-    );
-    out
+    )
 }
