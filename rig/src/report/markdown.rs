@@ -79,6 +79,12 @@ fn error_row(name: &str, unit: &str, e: Option<ErrorStats>, digits: usize) -> Ve
     ]
 }
 
+/// The first 12 characters of a commit id (characters, not bytes: the id comes from the run's
+/// provenance file, which may hold anything).
+fn short_commit(commit: &str) -> String {
+    commit.chars().take(12).collect()
+}
+
 /// The whole page.
 pub fn summary_md(s: &Summary) -> String {
     let mut out = String::new();
@@ -102,7 +108,7 @@ pub fn summary_md(s: &Summary) -> String {
         r.seed.map_or("—".into(), |v| v.to_string()),
         r.git_commit
             .as_deref()
-            .map_or("—".into(), |c| format!("`{}`", &c[..c.len().min(12)])),
+            .map_or("—".into(), |c| format!("`{}`", short_commit(c))),
     );
     let w = &s.window;
     let _ = writeln!(
@@ -229,4 +235,18 @@ fn controller_and_timing(s: &Summary) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn short_commit_cuts_at_characters_not_bytes() {
+        assert_eq!(short_commit("0cc3edb1234567890abc"), "0cc3edb12345");
+        assert_eq!(short_commit("0cc3"), "0cc3");
+        // 13 bytes; byte 12 falls inside the last `é`, where a byte slice would panic.
+        assert_eq!(short_commit("aéééééé"), "aéééééé");
+        assert_eq!(short_commit("ééééééééééééé"), "éééééééééééé");
+    }
 }
