@@ -87,6 +87,17 @@ fn short_commit(commit: &str) -> String {
 
 /// The whole page.
 pub fn summary_md(s: &Summary) -> String {
+    let mut out = run_header(s);
+    out += "## Targets\n\n";
+    out += &targets_table(&s.targets);
+    out += &errors_section(s);
+    out += &levels_section(s);
+    out += &controller_and_timing(s);
+    out
+}
+
+/// The title, how the run ended, what ran and the metric window.
+fn run_header(s: &Summary) -> String {
     let mut out = String::new();
     let r = &s.run;
     let _ = writeln!(out, "# Run `{}`\n", r.name);
@@ -120,9 +131,12 @@ pub fn summary_md(s: &Summary) -> String {
         w.duration_s,
         w.settling_s
     );
-    out += "## Targets\n\n";
-    out += &targets_table(&s.targets);
-    out += "\n## Errors (measured − reference)\n\n";
+    out
+}
+
+/// Error statistics of every measured − reference pair, and the Kalman/FOH ratio.
+fn errors_section(s: &Summary) -> String {
+    let mut out = String::from("\n## Errors (measured − reference)\n\n");
     let rows = vec![
         error_row("tether length − model", "m", s.length.vs_model_m, 4),
         error_row(
@@ -158,7 +172,12 @@ pub fn summary_md(s: &Summary) -> String {
         "\nKalman RMSE / FOH RMSE: {}.\n",
         num(s.estimator.kalman_over_foh_rmse, 3)
     );
-    out += "## Levels\n\n";
+    out
+}
+
+/// Level statistics of tension, length and arrival angle.
+fn levels_section(s: &Summary) -> String {
+    let mut out = String::from("## Levels\n\n");
     let rows = vec![
         level_row("tension (load / sin β)", "N", s.tension.measured_n, 3),
         level_row("theory tension", "N", s.tension.theory_n, 3),
@@ -170,10 +189,10 @@ pub fn summary_md(s: &Summary) -> String {
         &["signal", "unit", "mean", "sd", "peak-to-peak", "min", "max"],
         &rows,
     );
-    out += &controller_and_timing(s);
     out
 }
 
+/// Controller, dGPS gate and tick timing figures, events, data quality and the plots.
 fn controller_and_timing(s: &Summary) -> String {
     let mut out = String::from("\n## Controller, dGPS and timing\n\n");
     let g = &s.dgps_gate;
