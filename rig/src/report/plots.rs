@@ -143,67 +143,44 @@ pub fn write_run_plots(samples: &Samples, dir: &Path) -> Result<Vec<PathBuf>, Re
         (
             "length.svg",
             "Tether length against the catenary model (cf. paper Fig. 10)",
-            vec![
-                Panel {
-                    y_desc: "length (m)".into(),
-                    lines: vec![
-                        line(s, "measured", "length_m", None),
-                        line(s, "model", "model_length_m", None),
-                        line(s, "commanded", "cmd_length_m", None),
-                    ],
-                    ..Panel::default()
+            against_reference(
+                s,
+                &AgainstReference {
+                    y_desc: "length (m)",
+                    error_desc: "measured − model (m)",
+                    measured: "length_m",
+                    reference: ("model", "model_length_m"),
+                    other: ("commanded", "cmd_length_m"),
                 },
-                Panel {
-                    y_desc: "measured − model (m)".into(),
-                    lines: vec![line(s, "error", "length_m", Some("model_length_m"))],
-                    ..Panel::default()
-                },
-            ],
+            ),
         ),
         (
             "arrival_angle.svg",
             "Arrival angle at the UAV (cf. paper Fig. 11)",
-            vec![
-                Panel {
-                    y_desc: "β (deg)".into(),
-                    lines: vec![
-                        line(s, "measured", "arrival_angle_deg", None),
-                        line(s, "theory", "theory_arrival_angle_deg", None),
-                        line(s, "geometric", "geometric_angle_deg", None),
-                    ],
-                    ..Panel::default()
+            against_reference(
+                s,
+                &AgainstReference {
+                    y_desc: "β (deg)",
+                    error_desc: "measured − theory (deg)",
+                    measured: "arrival_angle_deg",
+                    reference: ("theory", "theory_arrival_angle_deg"),
+                    other: ("geometric", "geometric_angle_deg"),
                 },
-                Panel {
-                    y_desc: "measured − theory (deg)".into(),
-                    lines: vec![line(
-                        s,
-                        "error",
-                        "arrival_angle_deg",
-                        Some("theory_arrival_angle_deg"),
-                    )],
-                    ..Panel::default()
-                },
-            ],
+            ),
         ),
         (
             "tension.svg",
             "Tension at the UAV against catenary theory (cf. paper Fig. 13)",
-            vec![
-                Panel {
-                    y_desc: "tension (N)".into(),
-                    lines: vec![
-                        line(s, "measured", "tension_n", None),
-                        line(s, "theory", "theory_tension_n", None),
-                        line(s, "true", "true_tension_top_n", None),
-                    ],
-                    ..Panel::default()
+            against_reference(
+                s,
+                &AgainstReference {
+                    y_desc: "tension (N)",
+                    error_desc: "measured − theory (N)",
+                    measured: "tension_n",
+                    reference: ("theory", "theory_tension_n"),
+                    other: ("true", "true_tension_top_n"),
                 },
-                Panel {
-                    y_desc: "measured − theory (N)".into(),
-                    lines: vec![line(s, "error", "tension_n", Some("theory_tension_n"))],
-                    ..Panel::default()
-                },
-            ],
+            ),
         ),
         (
             "estimator.svg",
@@ -229,6 +206,40 @@ pub fn write_run_plots(samples: &Samples, dir: &Path) -> Result<Vec<PathBuf>, Re
         written.push(path);
     }
     Ok(written)
+}
+
+/// A measured channel against its reference (model or theory), with a third line for context,
+/// and the error panel below: measured − reference.
+struct AgainstReference<'a> {
+    /// Y axis title of the upper panel, with unit.
+    y_desc: &'a str,
+    /// Y axis title of the error panel, with unit.
+    error_desc: &'a str,
+    /// The measured column (legend `measured`).
+    measured: &'a str,
+    /// Legend and column of the reference.
+    reference: (&'a str, &'a str),
+    /// Legend and column of the context line.
+    other: (&'a str, &'a str),
+}
+
+fn against_reference(s: &Samples, f: &AgainstReference<'_>) -> Vec<Panel> {
+    vec![
+        Panel {
+            y_desc: f.y_desc.into(),
+            lines: vec![
+                line(s, "measured", f.measured, None),
+                line(s, f.reference.0, f.reference.1, None),
+                line(s, f.other.0, f.other.1, None),
+            ],
+            ..Panel::default()
+        },
+        Panel {
+            y_desc: f.error_desc.into(),
+            lines: vec![line(s, "error", f.measured, Some(f.reference.1))],
+            ..Panel::default()
+        },
+    ]
 }
 
 fn estimator_panels(s: &Samples) -> Vec<Panel> {
