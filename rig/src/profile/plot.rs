@@ -39,59 +39,58 @@ fn draw(profile: &Profile, stats: &ProfileStats, path: &Path) -> Result<(), Stri
     let panels = root.split_evenly((3, 1));
     let t_end = profile.samples.last().map_or(1.0, |s| s.t_s).max(1e-9);
     let t_start = profile.samples.first().map_or(0.0, |s| s.t_s);
-    let heave: Vec<(f64, f64)> = profile.samples.iter().map(|s| (s.t_s, s.heave_m)).collect();
-    let pitch: Vec<(f64, f64)> = profile
-        .samples
-        .iter()
-        .map(|s| (s.t_s, s.pitch_rad.to_degrees()))
-        .collect();
-    let roll: Vec<(f64, f64)> = profile
-        .samples
-        .iter()
-        .map(|s| (s.t_s, s.roll_rad.to_degrees()))
-        .collect();
+    let over_time = |value: fn(&super::ProfileSample) -> f64| -> Vec<(f64, f64)> {
+        let points: Vec<(f64, f64)> = profile.samples.iter().map(|s| (s.t_s, value(s))).collect();
+        envelope(&points)
+    };
     let heave_lim = padded(stats.heave.min, stats.heave.max);
     let angle_lim = padded(
         stats.pitch.min.min(stats.roll.min).to_degrees(),
         stats.pitch.max.max(stats.roll.max).to_degrees(),
     );
-    let mut chart = ChartBuilder::on(&panels[0])
-        .caption("heave", ("sans-serif", 18))
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(60)
-        .build_cartesian_2d(t_start..t_end, heave_lim.0..heave_lim.1)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc("t (s)")
-        .y_desc("heave (m)")
-        .draw()
-        .map_err(|e| e.to_string())?;
-    chart
-        .draw_series(LineSeries::new(envelope(&heave), &BLUE))
-        .map_err(|e| e.to_string())?;
+    line_chart(
+        &panels[0],
+        &Axes {
+            caption: "heave",
+            x_desc: "t (s)",
+            y_desc: "heave (m)",
+            x_range: (t_start, t_end),
+            y_range: heave_lim,
+        },
+        vec![(over_time(|s| s.heave_m), BLUE)],
+    )?;
+    line_chart(
+        &panels[1],
+        &Axes {
+            caption: "pitch (red), roll (green)",
+            x_desc: "t (s)",
+            y_desc: "angle (deg)",
+            x_range: (t_start, t_end),
+            y_range: angle_lim,
+        },
+        vec![
+            (over_time(|s| s.pitch_rad.to_degrees()), RED),
+            (over_time(|s| s.roll_rad.to_degrees()), GREEN),
+        ],
+    )?;
+    let (shown, f_max, a_max) = amplitude_spectrum(stats);
+    line_chart(
+        &panels[2],
+        &Axes {
+            caption: "heave amplitude spectrum",
+            x_desc: "f (Hz)",
+            y_desc: "amplitude (m)",
+            x_range: (0.0, f_max),
+            y_range: (0.0, a_max),
+        },
+        vec![(shown, BLUE)],
+    )?;
+    root.present().map_err(|e| e.to_string())
+}
 
-    let mut chart = ChartBuilder::on(&panels[1])
-        .caption("pitch (red), roll (green)", ("sans-serif", 18))
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(60)
-        .build_cartesian_2d(t_start..t_end, angle_lim.0..angle_lim.1)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc("t (s)")
-        .y_desc("angle (deg)")
-        .draw()
-        .map_err(|e| e.to_string())?;
-    chart
-        .draw_series(LineSeries::new(envelope(&pitch), &RED))
-        .map_err(|e| e.to_string())?;
-    chart
-        .draw_series(LineSeries::new(envelope(&roll), &GREEN))
-        .map_err(|e| e.to_string())?;
-
+/// The heave amplitude spectrum √(2·S·Δf) (m) up to 5/Tp (or the last bin): the points, the
+/// highest frequency shown (Hz) and the amplitude axis' top (m, 10 % headroom).
+fn amplitude_spectrum(stats: &ProfileStats) -> (Vec<(f64, f64)>, f64, f64) {
     let spectrum: Vec<(f64, f64)> = stats.heave_psd.as_ref().map_or(Vec::new(), |psd| {
         (0..psd.density.len())
             .map(|k| (psd.freq_hz(k), (2.0 * psd.density[k] * psd.df_hz).sqrt()))
@@ -102,23 +101,46 @@ fn draw(profile: &Profile, stats: &ProfileStats, path: &Path) -> Result<(), Stri
     });
     let shown: Vec<(f64, f64)> = spectrum.into_iter().filter(|p| p.0 <= f_max).collect();
     let a_max = shown.iter().fold(0.0f64, |m, p| m.max(p.1)).max(1e-9) * 1.1;
-    let mut chart = ChartBuilder::on(&panels[2])
-        .caption("heave amplitude spectrum", ("sans-serif", 18))
+    (shown, f_max, a_max)
+}
+
+/// Caption, axis titles (with units) and axis ranges of one panel.
+struct Axes<'a> {
+    caption: &'a str,
+    x_desc: &'a str,
+    y_desc: &'a str,
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+}
+
+/// Draws one panel: the mesh and each series as a line in its colour.
+fn line_chart(
+    area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
+    axes: &Axes<'_>,
+    series: Vec<(Vec<(f64, f64)>, RGBColor)>,
+) -> Result<(), String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(axes.caption, ("sans-serif", 18))
         .margin(8)
         .x_label_area_size(30)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..f_max, 0.0..a_max)
+        .build_cartesian_2d(
+            axes.x_range.0..axes.x_range.1,
+            axes.y_range.0..axes.y_range.1,
+        )
         .map_err(|e| e.to_string())?;
     chart
         .configure_mesh()
-        .x_desc("f (Hz)")
-        .y_desc("amplitude (m)")
+        .x_desc(axes.x_desc)
+        .y_desc(axes.y_desc)
         .draw()
         .map_err(|e| e.to_string())?;
-    chart
-        .draw_series(LineSeries::new(shown, &BLUE))
-        .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+    for (points, colour) in series {
+        chart
+            .draw_series(LineSeries::new(points, &colour))
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }
 
 /// Axis limits with 5 % padding; a flat series gets ±1.
