@@ -7,6 +7,8 @@ mod common;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use common::{stderr, stdout};
+
 use rig::report::targets::Verdict;
 use rig::report::{self, Summary};
 
@@ -181,14 +183,6 @@ fn write_run(dir: &Path, controller: Controller, full: bool) {
 
 fn approx(what: &str, got: f64, want: f64) {
     assert!((got - want).abs() < 1e-9, "{what}: {got} vs {want}");
-}
-
-fn stdout(out: &std::process::Output) -> String {
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn stderr(out: &std::process::Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 #[test]

@@ -26,6 +26,16 @@ pub fn rig(args: &[&str]) -> Output {
         .expect("rig runs")
 }
 
+/// A command's standard output as text (lossy UTF-8).
+pub fn stdout(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A command's standard error as text (lossy UTF-8).
+pub fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 /// A fresh scratch folder under the target directory, removed and recreated.
 pub fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
