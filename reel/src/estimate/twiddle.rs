@@ -192,7 +192,13 @@ fn rmse_unchecked(trace: &TwiddleTrace, filter: &mut RelativeAltitudeFilter) -> 
         let d = e.dz_m - trace.true_dz_m[k];
         sum += d * d;
     }
-    let rmse = (sum / trace.len() as f64).sqrt();
+    cost_from_sum(sum, trace.len())
+}
+
+/// Twiddle's cost from the sum of squared errors over `n` steps: the RMSE, or +∞ when it is not
+/// finite (a diverged filter), so that a diverged candidate always compares as worse.
+fn cost_from_sum(sum_sq: f64, n: usize) -> f64 {
+    let rmse = (sum_sq / n as f64).sqrt();
     if rmse.is_finite() {
         rmse
     } else {
@@ -365,15 +371,7 @@ fn rmse_cached(
             next_slot = (next_slot + 1) % CACHE_ENTRIES;
         }
     }
-    let rmse = (sum / trace.len() as f64).sqrt();
-    (
-        if rmse.is_finite() {
-            rmse
-        } else {
-            f64::INFINITY
-        },
-        hits,
-    )
+    (cost_from_sum(sum, trace.len()), hits)
 }
 
 fn to_sigmas(p: &[f64; TUNED_SIGMAS], dgps: f64) -> KalmanSigmas {
