@@ -12,8 +12,8 @@ use std::io::{Read, Write};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::Context;
@@ -91,6 +91,13 @@ fn validate(args: &SurrogateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Locks the shared load state. The state is plain values that every writer leaves whole, so a
+/// lock poisoned by a panic elsewhere is still safe to read and write; the panic itself is
+/// reported where it happened.
+fn lock(state: &Mutex<LoadState>) -> MutexGuard<'_, LoadState> {
+    state.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
 fn read_loadcell(
     mut port: Box<dyn serialport::SerialPort>,
     unit: LoadUnit,
@@ -104,13 +111,13 @@ fn read_loadcell(
             Ok(n) => n,
             Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
             Err(e) => {
-                state.lock().unwrap().error = Some(e.to_string());
+                lock(state).error = Some(e.to_string());
                 return;
             }
         };
         let mut newest = None;
         parser.push(&buf[..n], &mut |newtons| newest = Some(newtons));
-        let mut s = state.lock().unwrap();
+        let mut s = lock(state);
         if parser.counters().bad_lines_since_good > 0 {
             s.garbage_since_sent = true;
         }
@@ -159,7 +166,7 @@ impl Sender<'_> {
             }
             Err(_) => self.stats.angle_errors += 1,
         }
-        let mut load = self.state.lock().unwrap();
+        let mut load = lock(self.state);
         let fresh = load
             .newest_at
             .is_some_and(|t| t.elapsed().as_secs_f64() <= self.args.load_stale_s);
@@ -246,7 +253,7 @@ pub fn run(args: SurrogateArgs) -> anyhow::Result<ExitCode> {
         let _ = reader.join();
         result.map(|()| sender.stats)
     })?;
-    let load = state.into_inner().unwrap();
+    let load = state.into_inner().unwrap_or_else(PoisonError::into_inner);
     eprintln!("surrogate: {stats:?}; load cell {:?}", load.counters);
     if let Some(e) = load.error {
         return Err(anyhow::anyhow!(
