@@ -9,7 +9,7 @@
 //! between the DOFs; it changes their amplitude ratios, which the mechanism's limits set instead.
 //! Heave in m, angles in rad inside (degrees in files and options).
 
-use super::jonswap::sea_lines;
+use super::jonswap::{sea_lines, stored_with_stats};
 use super::response::{Dof, ResponseTable};
 use super::spectrum::Jonswap;
 use super::stats::ProfileStats;
@@ -118,12 +118,7 @@ pub fn generate(options: &HprOptions) -> Result<GeneratedHpr, GenerateError> {
             roll_rad: series[2][k].to_radians(),
         })
         .collect();
-    let mut profile = Profile {
-        metadata: Vec::new(),
-        samples,
-    }
-    .as_stored();
-    let stats = ProfileStats::of(&profile);
+    let (mut profile, stats) = stored_with_stats(samples);
     let mut lines = vec!["generator: hpr (heave, pitch and roll of a small boat)".to_owned()];
     lines.extend(sea_lines(&components, &options.timing, options.seed));
     lines.push(format!("response: {}", options.response_name));

@@ -96,12 +96,7 @@ pub fn generate(options: &JonswapOptions) -> Result<GeneratedHeave, GenerateErro
             roll_rad: 0.0,
         })
         .collect();
-    let mut profile = Profile {
-        metadata: Vec::new(),
-        samples,
-    }
-    .as_stored();
-    let stats = ProfileStats::of(&profile);
+    let (mut profile, stats) = stored_with_stats(samples);
     profile.metadata = metadata(options, &components, heave_scale, &stats);
     Ok(GeneratedHeave {
         profile,
@@ -109,6 +104,19 @@ pub fn generate(options: &JonswapOptions) -> Result<GeneratedHeave, GenerateErro
         heave_scale,
         stats,
     })
+}
+
+/// The generated samples as the file will store them (rounded as written, no metadata yet) and
+/// the statistics of that stored profile, so that the statistics a generator writes into the
+/// header are those of the file (shared by the wave generators).
+pub(crate) fn stored_with_stats(samples: Vec<ProfileSample>) -> (Profile, ProfileStats) {
+    let profile = Profile {
+        metadata: Vec::new(),
+        samples,
+    }
+    .as_stored();
+    let stats = ProfileStats::of(&profile);
+    (profile, stats)
 }
 
 /// The sea, band and timing lines shared by the wave generators.
