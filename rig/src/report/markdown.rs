@@ -79,8 +79,25 @@ fn error_row(name: &str, unit: &str, e: Option<ErrorStats>, digits: usize) -> Ve
     ]
 }
 
+/// The first 12 characters of a commit id (characters, not bytes: the id comes from the run's
+/// provenance file, which may hold anything).
+fn short_commit(commit: &str) -> String {
+    commit.chars().take(12).collect()
+}
+
 /// The whole page.
 pub fn summary_md(s: &Summary) -> String {
+    let mut out = run_header(s);
+    out += "## Targets\n\n";
+    out += &targets_table(&s.targets);
+    out += &errors_section(s);
+    out += &levels_section(s);
+    out += &controller_and_timing(s);
+    out
+}
+
+/// The title, how the run ended, what ran and the metric window.
+fn run_header(s: &Summary) -> String {
     let mut out = String::new();
     let r = &s.run;
     let _ = writeln!(out, "# Run `{}`\n", r.name);
@@ -102,7 +119,7 @@ pub fn summary_md(s: &Summary) -> String {
         r.seed.map_or("—".into(), |v| v.to_string()),
         r.git_commit
             .as_deref()
-            .map_or("—".into(), |c| format!("`{}`", &c[..c.len().min(12)])),
+            .map_or("—".into(), |c| format!("`{}`", short_commit(c))),
     );
     let w = &s.window;
     let _ = writeln!(
@@ -114,9 +131,12 @@ pub fn summary_md(s: &Summary) -> String {
         w.duration_s,
         w.settling_s
     );
-    out += "## Targets\n\n";
-    out += &targets_table(&s.targets);
-    out += "\n## Errors (measured − reference)\n\n";
+    out
+}
+
+/// Error statistics of every measured − reference pair, and the Kalman/FOH ratio.
+fn errors_section(s: &Summary) -> String {
+    let mut out = String::from("\n## Errors (measured − reference)\n\n");
     let rows = vec![
         error_row("tether length − model", "m", s.length.vs_model_m, 4),
         error_row(
@@ -152,7 +172,12 @@ pub fn summary_md(s: &Summary) -> String {
         "\nKalman RMSE / FOH RMSE: {}.\n",
         num(s.estimator.kalman_over_foh_rmse, 3)
     );
-    out += "## Levels\n\n";
+    out
+}
+
+/// Level statistics of tension, length and arrival angle.
+fn levels_section(s: &Summary) -> String {
+    let mut out = String::from("## Levels\n\n");
     let rows = vec![
         level_row("tension (load / sin β)", "N", s.tension.measured_n, 3),
         level_row("theory tension", "N", s.tension.theory_n, 3),
@@ -164,10 +189,10 @@ pub fn summary_md(s: &Summary) -> String {
         &["signal", "unit", "mean", "sd", "peak-to-peak", "min", "max"],
         &rows,
     );
-    out += &controller_and_timing(s);
     out
 }
 
+/// Controller, dGPS gate and tick timing figures, events, data quality and the plots.
 fn controller_and_timing(s: &Summary) -> String {
     let mut out = String::from("\n## Controller, dGPS and timing\n\n");
     let g = &s.dgps_gate;
@@ -229,4 +254,18 @@ fn controller_and_timing(s: &Summary) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn short_commit_cuts_at_characters_not_bytes() {
+        assert_eq!(short_commit("0cc3edb1234567890abc"), "0cc3edb12345");
+        assert_eq!(short_commit("0cc3"), "0cc3");
+        // 13 bytes; byte 12 falls inside the last `é`, where a byte slice would panic.
+        assert_eq!(short_commit("aéééééé"), "aéééééé");
+        assert_eq!(short_commit("ééééééééééééé"), "éééééééééééé");
+    }
 }
