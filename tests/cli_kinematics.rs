@@ -228,10 +228,7 @@ fn profile_check_reports_every_violation_first_one_first() {
     );
     // Long runs are grouped into one line each, with their extent and worst value.
     assert!(lines.len() < 40, "{text}");
-    assert!(
-        lines.iter().any(|l| l.contains("setpoints):")),
-        "{text}"
-    );
+    assert!(lines.iter().any(|l| l.contains("setpoints):")), "{text}");
     let times: Vec<f64> = lines
         .iter()
         .map(|l| {

@@ -1,0 +1,845 @@
+//! The CANopen master for CiA 402 drives, as a sans-I/O state machine: the caller feeds received
+//! frames with [`Master::handle_frame`], calls [`Master::poll`] regularly (every millisecond or
+//! so) with the current time, sends the frames it returns and acts on the events.
+//!
+//! Start-up per node ([`Master::start`]): NMT enter pre-operational; SDO read of 0x6502 (a node
+//! that does not support the configured mode fails with [`StartupError::ModeNotSupported`]);
+//! SDO writes of the producer heartbeat time 0x1017, the mode 0x6060 and the PDO mappings:
+//!
+//! | PDO | COB-ID | transmission | mapped |
+//! |---|---|---|---|
+//! | RPDO1 | 0x200 + node | 1 (on SYNC) | 0x6040 controlword u16, setpoint (0x60FF i32, 0x6071 i16 or 0x607A i32) |
+//! | TPDO1 | 0x180 + node | 1 (every SYNC) | 0x6041 statusword u16, 0x6064 position i32, 0x6077 torque i16 |
+//! | TPDO2 | 0x280 + node | 1 (every SYNC) | 0x606C velocity i32, 0x6078 current i16 |
+//!
+//! then NMT start. Every SYNC period the master sends each operational node its RPDO1
+//! (controlword from [`next_controlword`] towards the node's [`PowerTarget`], and the setpoint)
+//! and then SYNC. Heartbeats are consumed per node: silence longer than the node's
+//! `heartbeat_timeout_s` (counted from [`Master::start`]) raises [`MasterEvent::DriveLost`] once.
+//!
+//! Times are seconds on the caller's monotonic clock. Frames the master does not expect are
+//! counted ([`MasterStats`]) and dropped.
+
+use std::collections::VecDeque;
+
+use thiserror::Error;
+
+use super::cia402::{Cia402State, OperationMode, PowerTarget, next_controlword};
+use super::codec::{
+    self, AbortCode, CobKind, Emergency, NmtCommand, NmtState, PdoConfig, PdoDirection, PdoEntry,
+    SdoMessage, SdoWrite,
+};
+use super::frame::CanFrame;
+use super::scaling::DriveScaling;
+
+/// What a drive does on the rig.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DriveRole {
+    /// The spool motor in profile velocity (0x60FF) mode.
+    SpoolVelocity,
+    /// The spool motor in profile torque (0x6071) mode.
+    SpoolTorque,
+    /// A slider drive in cyclic synchronous position (0x607A) mode.
+    Slider,
+}
+
+impl DriveRole {
+    /// The mode of operation written to 0x6060.
+    pub fn mode(self) -> OperationMode {
+        match self {
+            DriveRole::SpoolVelocity => OperationMode::ProfileVelocity,
+            DriveRole::SpoolTorque => OperationMode::ProfileTorque,
+            DriveRole::Slider => OperationMode::CyclicSyncPosition,
+        }
+    }
+
+    fn setpoint_entry(self) -> PdoEntry {
+        match self {
+            DriveRole::SpoolVelocity => PdoEntry {
+                index: 0x60FF,
+                subindex: 0,
+                bits: 32,
+            },
+            DriveRole::SpoolTorque => PdoEntry {
+                index: 0x6071,
+                subindex: 0,
+                bits: 16,
+            },
+            DriveRole::Slider => PdoEntry {
+                index: 0x607A,
+                subindex: 0,
+                bits: 32,
+            },
+        }
+    }
+}
+
+/// One drive on the bus.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeConfig {
+    /// CANopen node id 1..=127.
+    pub node_id: u8,
+    /// What the drive does.
+    pub role: DriveRole,
+    /// SI ↔ drive unit scaling.
+    pub scaling: DriveScaling,
+    /// Producer heartbeat time written to the drive's 0x1017 (ms).
+    pub producer_heartbeat_ms: u16,
+    /// Silence after which the drive counts as lost (s); typically 3× the heartbeat period.
+    pub heartbeat_timeout_s: f64,
+}
+
+/// The master's configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MasterConfig {
+    /// The drives.
+    pub nodes: Vec<NodeConfig>,
+    /// SDO response timeout (s).
+    pub sdo_timeout_s: f64,
+    /// SYNC and RPDO period (s); 0 disables the SYNC producer.
+    pub sync_period_s: f64,
+}
+
+/// Why a configuration was refused.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum MasterConfigError {
+    /// Node id outside 1..=127.
+    #[error("node id {0} is outside 1..=127")]
+    BadNodeId(u8),
+    /// The same node id twice.
+    #[error("node id {0} appears twice")]
+    DuplicateNode(u8),
+    /// A time that must be positive and finite is not.
+    #[error("{what} must be positive and finite, got {value}")]
+    BadTime {
+        /// Which setting.
+        what: &'static str,
+        /// The value.
+        value: f64,
+    },
+}
+
+/// An expedited SDO value (1..=4 bytes, little-endian).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SdoValue {
+    /// The bytes; `bytes[len..]` are zero.
+    pub bytes: [u8; 4],
+    /// Number of bytes received.
+    pub len: u8,
+}
+
+impl SdoValue {
+    /// The value zero-extended to u32.
+    pub fn as_u32(&self) -> u32 {
+        u32::from_le_bytes(self.bytes)
+    }
+    /// The value sign-extended from its length to i32.
+    pub fn as_i32(&self) -> i32 {
+        let shift = 32 - 8 * u32::from(self.len.clamp(1, 4));
+        ((self.as_u32() << shift) as i32) >> shift
+    }
+}
+
+/// Why an SDO transfer failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+pub enum SdoError {
+    /// The drive aborted the transfer.
+    #[error("aborted with {0}")]
+    Aborted(AbortCode),
+    /// No answer within the SDO timeout.
+    #[error("no answer (timeout)")]
+    Timeout,
+    /// The drive answered with a segmented transfer (values longer than 4 bytes).
+    #[error("segmented transfer not supported")]
+    Segmented,
+}
+
+/// Why a node's start-up failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+pub enum StartupError {
+    /// 0x6502 says the drive does not support the configured mode.
+    #[error("drive does not support {mode:?} (0x6502 = 0x{supported:08X})")]
+    ModeNotSupported {
+        /// The configured mode.
+        mode: OperationMode,
+        /// The 0x6502 value read.
+        supported: u32,
+    },
+    /// A start-up SDO failed.
+    #[error("SDO 0x{index:04X}:{subindex:02X} {error}")]
+    Sdo {
+        /// Object index.
+        index: u16,
+        /// Sub-index.
+        subindex: u8,
+        /// What went wrong.
+        error: SdoError,
+    },
+}
+
+/// A handle for a user SDO request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct SdoRequestId(pub u64);
+
+/// Something the caller should know about.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MasterEvent {
+    /// The node's PDOs are mapped and NMT start was sent.
+    Started {
+        /// Node id.
+        node: u8,
+    },
+    /// Start-up failed; the node stays pre-operational and gets no PDOs.
+    StartupFailed {
+        /// Node id.
+        node: u8,
+        /// Why.
+        error: StartupError,
+    },
+    /// The CiA 402 state decoded from the statusword changed.
+    StateChanged {
+        /// Node id.
+        node: u8,
+        /// Previous state (None before the first statusword).
+        from: Option<Cia402State>,
+        /// New state.
+        to: Cia402State,
+    },
+    /// The NMT state in the node's heartbeat changed (boot-up included).
+    NmtChanged {
+        /// Node id.
+        node: u8,
+        /// The state reported.
+        state: NmtState,
+    },
+    /// No heartbeat for longer than the node's timeout: the runner must stop in a controlled way.
+    DriveLost {
+        /// Node id.
+        node: u8,
+        /// Seconds since the last heartbeat (or since start).
+        silent_s: f64,
+    },
+    /// An emergency message.
+    Emergency {
+        /// Node id.
+        node: u8,
+        /// Its content.
+        emcy: Emergency,
+    },
+    /// A user SDO request finished.
+    SdoDone {
+        /// The request.
+        id: SdoRequestId,
+        /// Node id.
+        node: u8,
+        /// Object index.
+        index: u16,
+        /// Sub-index.
+        subindex: u8,
+        /// The value read (writes give a zero-length value) or the error.
+        result: Result<SdoValue, SdoError>,
+    },
+}
+
+/// The latest TPDO feedback of a drive, in drive units.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DriveFeedback {
+    /// 0x6041.
+    pub statusword: u16,
+    /// 0x6064 (counts).
+    pub position_counts: i32,
+    /// 0x606C (velocity units).
+    pub velocity_units: i32,
+    /// 0x6077 (per mille of rated torque).
+    pub torque_per_mille: i16,
+    /// 0x6078 (per mille of rated current).
+    pub current_per_mille: i16,
+    /// When TPDO1 last arrived (s), None before.
+    pub updated_s: Option<f64>,
+}
+
+/// Frame counters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MasterStats {
+    /// Frames handed to the master.
+    pub frames_in: u64,
+    /// Frames for other nodes or services (normal bus traffic), dropped.
+    pub ignored: u64,
+    /// Frames for our nodes that could not be decoded or were unexpected, dropped.
+    pub malformed: u64,
+}
+
+/// The start-up and run phase of a node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NodePhase {
+    /// Before [`Master::start`].
+    Idle,
+    /// Start-up SDOs in progress.
+    Configuring,
+    /// NMT start sent; PDOs flow.
+    Running,
+    /// Start-up failed.
+    Failed,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum JobPurpose {
+    CheckModes,
+    Startup,
+    User(SdoRequestId),
+}
+
+#[derive(Debug, Clone, Copy)]
+struct SdoJob {
+    purpose: JobPurpose,
+    message: SdoMessage,
+}
+
+#[derive(Debug)]
+struct Node {
+    cfg: NodeConfig,
+    phase: NodePhase,
+    jobs: VecDeque<SdoJob>,
+    in_flight: Option<(SdoJob, f64)>,
+    rpdo: PdoConfig,
+    tpdo1: PdoConfig,
+    tpdo2: PdoConfig,
+    target: PowerTarget,
+    setpoint_si: f64,
+    hold_position: bool,
+    last_controlword: u16,
+    state: Option<Cia402State>,
+    nmt: Option<NmtState>,
+    last_heartbeat_s: Option<f64>,
+    lost: bool,
+    feedback: DriveFeedback,
+}
+
+/// The CANopen master (see the module docs).
+#[derive(Debug)]
+pub struct Master {
+    nodes: Vec<Node>,
+    sdo_timeout_s: f64,
+    sync_period_s: f64,
+    next_sync_s: Option<f64>,
+    next_request: u64,
+    stats: MasterStats,
+    events: Vec<MasterEvent>,
+}
+
+fn check_time(what: &'static str, value: f64) -> Result<(), MasterConfigError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(MasterConfigError::BadTime { what, value })
+    }
+}
+
+impl Node {
+    fn new(cfg: NodeConfig) -> Self {
+        let id = cfg.node_id;
+        let rpdo = PdoConfig {
+            direction: PdoDirection::Receive,
+            number: 1,
+            cob_id: codec::rpdo_cob_id(1, id),
+            transmission_type: 1,
+            entries: vec![
+                PdoEntry {
+                    index: 0x6040,
+                    subindex: 0,
+                    bits: 16,
+                },
+                cfg.role.setpoint_entry(),
+            ],
+        };
+        let tpdo1 = PdoConfig {
+            direction: PdoDirection::Transmit,
+            number: 1,
+            cob_id: codec::tpdo_cob_id(1, id),
+            transmission_type: 1,
+            entries: vec![
+                PdoEntry {
+                    index: 0x6041,
+                    subindex: 0,
+                    bits: 16,
+                },
+                PdoEntry {
+                    index: 0x6064,
+                    subindex: 0,
+                    bits: 32,
+                },
+                PdoEntry {
+                    index: 0x6077,
+                    subindex: 0,
+                    bits: 16,
+                },
+            ],
+        };
+        let tpdo2 = PdoConfig {
+            direction: PdoDirection::Transmit,
+            number: 2,
+            cob_id: codec::tpdo_cob_id(2, id),
+            transmission_type: 1,
+            entries: vec![
+                PdoEntry {
+                    index: 0x606C,
+                    subindex: 0,
+                    bits: 32,
+                },
+                PdoEntry {
+                    index: 0x6078,
+                    subindex: 0,
+                    bits: 16,
+                },
+            ],
+        };
+        Node {
+            cfg,
+            phase: NodePhase::Idle,
+            jobs: VecDeque::new(),
+            in_flight: None,
+            rpdo,
+            tpdo1,
+            tpdo2,
+            target: PowerTarget::Disabled,
+            setpoint_si: 0.0,
+            hold_position: true,
+            last_controlword: 0,
+            state: None,
+            nmt: None,
+            last_heartbeat_s: None,
+            lost: false,
+            feedback: DriveFeedback::default(),
+        }
+    }
+
+    fn startup_jobs(&self) -> Vec<SdoJob> {
+        let job = |w: SdoWrite| SdoJob {
+            purpose: JobPurpose::Startup,
+            message: w.message(),
+        };
+        let mut jobs = vec![SdoJob {
+            purpose: JobPurpose::CheckModes,
+            message: SdoMessage::UploadRequest {
+                index: 0x6502,
+                subindex: 0,
+            },
+        }];
+        jobs.push(job(SdoWrite::u16(
+            0x1017,
+            0,
+            self.cfg.producer_heartbeat_ms,
+        )));
+        jobs.push(job(SdoWrite::u8(
+            0x6060,
+            0,
+            self.cfg.role.mode().code() as u8,
+        )));
+        for pdo in [&self.rpdo, &self.tpdo1, &self.tpdo2] {
+            jobs.extend(pdo.sdo_writes().into_iter().map(job));
+        }
+        jobs
+    }
+
+    /// The raw setpoint for RPDO1, in drive units.
+    fn setpoint_raw(&self) -> u32 {
+        let enabled = self.state == Some(Cia402State::OperationEnabled);
+        let s = &self.cfg.scaling;
+        match self.cfg.role {
+            DriveRole::SpoolVelocity if enabled => s.velocity_to_units(self.setpoint_si) as u32,
+            DriveRole::SpoolTorque if enabled => s.torque_to_per_mille(self.setpoint_si) as u32,
+            DriveRole::SpoolVelocity | DriveRole::SpoolTorque => 0,
+            DriveRole::Slider if enabled && !self.hold_position => {
+                s.position_to_counts(self.setpoint_si) as u32
+            }
+            DriveRole::Slider => self.feedback.position_counts as u32,
+        }
+    }
+}
+
+impl Master {
+    /// A master for the configured nodes; nothing is sent until [`Master::start`].
+    pub fn new(config: MasterConfig) -> Result<Self, MasterConfigError> {
+        check_time("sdo_timeout_s", config.sdo_timeout_s)?;
+        if !(config.sync_period_s == 0.0
+            || config.sync_period_s.is_finite() && config.sync_period_s > 0.0)
+        {
+            return Err(MasterConfigError::BadTime {
+                what: "sync_period_s",
+                value: config.sync_period_s,
+            });
+        }
+        let mut nodes: Vec<Node> = Vec::new();
+        for n in config.nodes {
+            if !codec::is_valid_node(n.node_id) {
+                return Err(MasterConfigError::BadNodeId(n.node_id));
+            }
+            if nodes.iter().any(|m| m.cfg.node_id == n.node_id) {
+                return Err(MasterConfigError::DuplicateNode(n.node_id));
+            }
+            check_time("heartbeat_timeout_s", n.heartbeat_timeout_s)?;
+            nodes.push(Node::new(n));
+        }
+        Ok(Master {
+            nodes,
+            sdo_timeout_s: config.sdo_timeout_s,
+            sync_period_s: config.sync_period_s,
+            next_sync_s: None,
+            next_request: 0,
+            stats: MasterStats::default(),
+            events: Vec::new(),
+        })
+    }
+
+    fn node_mut(&mut self, node: u8) -> Option<&mut Node> {
+        self.nodes.iter_mut().find(|n| n.cfg.node_id == node)
+    }
+
+    fn node(&self, node: u8) -> Option<&Node> {
+        self.nodes.iter().find(|n| n.cfg.node_id == node)
+    }
+
+    /// Begins start-up of every node at time `now_s`: NMT pre-operational frames go to `out`, the
+    /// SDO sequence follows from [`Master::poll`]. Heartbeat supervision starts now.
+    pub fn start(&mut self, now_s: f64, out: &mut Vec<CanFrame>) {
+        for n in &mut self.nodes {
+            out.push(codec::nmt_frame(
+                NmtCommand::EnterPreOperational,
+                n.cfg.node_id,
+            ));
+            n.phase = NodePhase::Configuring;
+            let jobs = n.startup_jobs();
+            for j in jobs.into_iter().rev() {
+                n.jobs.push_front(j);
+            }
+            n.last_heartbeat_s.get_or_insert(now_s);
+            n.lost = false;
+        }
+        if self.sync_period_s > 0.0 {
+            self.next_sync_s = Some(now_s + self.sync_period_s);
+        }
+    }
+
+    /// Sends an NMT command to one node (or 0 = all) directly.
+    pub fn nmt(&self, command: NmtCommand, node: u8, out: &mut Vec<CanFrame>) {
+        out.push(codec::nmt_frame(command, node));
+    }
+
+    /// Queues an expedited SDO read; the answer comes as [`MasterEvent::SdoDone`]. Returns None for
+    /// an unknown node.
+    pub fn sdo_read(&mut self, node: u8, index: u16, subindex: u8) -> Option<SdoRequestId> {
+        self.queue_user(node, SdoMessage::UploadRequest { index, subindex })
+    }
+
+    /// Queues an expedited SDO write of 1..=4 bytes. Returns None for an unknown node or a bad
+    /// length.
+    pub fn sdo_write(
+        &mut self,
+        node: u8,
+        index: u16,
+        subindex: u8,
+        value: &[u8],
+    ) -> Option<SdoRequestId> {
+        let msg = SdoMessage::download(index, subindex, value).ok()?;
+        self.queue_user(node, msg)
+    }
+
+    fn queue_user(&mut self, node: u8, message: SdoMessage) -> Option<SdoRequestId> {
+        let id = SdoRequestId(self.next_request);
+        let n = self.node_mut(node)?;
+        n.jobs.push_back(SdoJob {
+            purpose: JobPurpose::User(id),
+            message,
+        });
+        self.next_request += 1;
+        Some(id)
+    }
+
+    /// Sets where a node's power state should go. Returns false for an unknown node.
+    pub fn set_power_target(&mut self, node: u8, target: PowerTarget) -> bool {
+        self.node_mut(node).map(|n| n.target = target).is_some()
+    }
+
+    /// Sets a node's setpoint in SI units: rad/s (spool velocity), N·m (spool torque) or m
+    /// (slider position; also ends a hold). Returns false for an unknown node.
+    pub fn set_setpoint(&mut self, node: u8, value_si: f64) -> bool {
+        self.node_mut(node)
+            .map(|n| {
+                n.setpoint_si = value_si;
+                n.hold_position = false;
+            })
+            .is_some()
+    }
+
+    /// Controlled stop: spool setpoints to zero, sliders hold their last reported position.
+    pub fn hold_all(&mut self) {
+        for n in &mut self.nodes {
+            n.setpoint_si = 0.0;
+            n.hold_position = true;
+        }
+    }
+
+    /// The node's phase, None for an unknown node.
+    pub fn phase(&self, node: u8) -> Option<NodePhase> {
+        self.node(node).map(|n| n.phase)
+    }
+
+    /// The node's last decoded CiA 402 state.
+    pub fn state(&self, node: u8) -> Option<Cia402State> {
+        self.node(node).and_then(|n| n.state)
+    }
+
+    /// The node's last TPDO feedback.
+    pub fn feedback(&self, node: u8) -> Option<DriveFeedback> {
+        self.node(node).map(|n| n.feedback)
+    }
+
+    /// The node's scaling.
+    pub fn scaling(&self, node: u8) -> Option<DriveScaling> {
+        self.node(node).map(|n| n.cfg.scaling)
+    }
+
+    /// True when the node has been declared lost.
+    pub fn is_lost(&self, node: u8) -> bool {
+        self.node(node).is_some_and(|n| n.lost)
+    }
+
+    /// Frame counters.
+    pub fn stats(&self) -> MasterStats {
+        self.stats
+    }
+
+    /// Takes the events raised since the last call.
+    pub fn drain_events(&mut self) -> Vec<MasterEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// Feeds one received frame. Unknown or malformed frames are counted and dropped.
+    pub fn handle_frame(&mut self, now_s: f64, frame: &CanFrame) {
+        self.stats.frames_in += 1;
+        let ok = match codec::classify(frame) {
+            CobKind::Heartbeat(id) => self.on_heartbeat(now_s, id, frame),
+            CobKind::SdoResponse(id) => self.on_sdo(now_s, id, frame),
+            CobKind::Tpdo(n @ 1..=2, id) => self.on_tpdo(now_s, n, id, frame),
+            CobKind::Emcy(id) => self.on_emcy(id, frame),
+            _ => None,
+        };
+        match ok {
+            Some(true) => {}
+            Some(false) => self.stats.malformed += 1,
+            None => self.stats.ignored += 1,
+        }
+    }
+
+    fn on_heartbeat(&mut self, now_s: f64, id: u8, frame: &CanFrame) -> Option<bool> {
+        let n = self.nodes.iter_mut().find(|n| n.cfg.node_id == id)?;
+        let Ok(state) = codec::decode_heartbeat(frame) else {
+            return Some(false);
+        };
+        n.last_heartbeat_s = Some(now_s);
+        if n.nmt != Some(state) {
+            n.nmt = Some(state);
+            self.events
+                .push(MasterEvent::NmtChanged { node: id, state });
+        }
+        Some(true)
+    }
+
+    fn on_emcy(&mut self, id: u8, frame: &CanFrame) -> Option<bool> {
+        self.node(id)?;
+        match codec::decode_emcy(frame) {
+            Ok(emcy) => {
+                self.events.push(MasterEvent::Emergency { node: id, emcy });
+                Some(true)
+            }
+            Err(_) => Some(false),
+        }
+    }
+
+    fn on_tpdo(&mut self, now_s: f64, number: u8, id: u8, frame: &CanFrame) -> Option<bool> {
+        let n = self.nodes.iter_mut().find(|n| n.cfg.node_id == id)?;
+        if n.phase != NodePhase::Running {
+            return Some(false);
+        }
+        let cfg = if number == 1 { &n.tpdo1 } else { &n.tpdo2 };
+        let Ok(v) = cfg.unpack(frame) else {
+            return Some(false);
+        };
+        if number == 1 {
+            n.feedback.statusword = v[0] as u16;
+            n.feedback.position_counts = v[1] as i32;
+            n.feedback.torque_per_mille = v[2] as u16 as i16;
+            n.feedback.updated_s = Some(now_s);
+            let to = Cia402State::from_statusword(n.feedback.statusword);
+            if n.state != Some(to) {
+                self.events.push(MasterEvent::StateChanged {
+                    node: id,
+                    from: n.state,
+                    to,
+                });
+                n.state = Some(to);
+            }
+        } else {
+            n.feedback.velocity_units = v[0] as i32;
+            n.feedback.current_per_mille = v[1] as u16 as i16;
+        }
+        Some(true)
+    }
+
+    fn on_sdo(&mut self, _now_s: f64, id: u8, frame: &CanFrame) -> Option<bool> {
+        let idx = self.nodes.iter().position(|n| n.cfg.node_id == id)?;
+        let Some((job, _)) = self.nodes[idx].in_flight else {
+            return Some(false);
+        };
+        let result = match SdoMessage::decode_response(frame) {
+            Ok(m) if m.object() != job.message.object() => return Some(false),
+            Ok(SdoMessage::UploadResponse { value, len, .. })
+                if matches!(job.message, SdoMessage::UploadRequest { .. }) =>
+            {
+                Ok(SdoValue { bytes: value, len })
+            }
+            Ok(SdoMessage::DownloadResponse { .. })
+                if matches!(job.message, SdoMessage::DownloadRequest { .. }) =>
+            {
+                Ok(SdoValue {
+                    bytes: [0; 4],
+                    len: 0,
+                })
+            }
+            Ok(SdoMessage::Abort { code, .. }) => Err(SdoError::Aborted(code)),
+            Err(codec::CodecError::SegmentedNotSupported { .. }) => Err(SdoError::Segmented),
+            _ => return Some(false),
+        };
+        self.nodes[idx].in_flight = None;
+        self.finish_job(idx, job, result);
+        Some(true)
+    }
+
+    fn finish_job(&mut self, idx: usize, job: SdoJob, result: Result<SdoValue, SdoError>) {
+        let n = &mut self.nodes[idx];
+        let node = n.cfg.node_id;
+        let (index, subindex) = job.message.object();
+        let fail = |n: &mut Node, error| {
+            n.phase = NodePhase::Failed;
+            n.jobs.retain(|j| matches!(j.purpose, JobPurpose::User(_)));
+            MasterEvent::StartupFailed { node, error }
+        };
+        match (job.purpose, result) {
+            (JobPurpose::User(id), result) => {
+                self.events.push(MasterEvent::SdoDone {
+                    id,
+                    node,
+                    index,
+                    subindex,
+                    result,
+                });
+            }
+            (_, Err(error)) => {
+                let e = fail(
+                    n,
+                    StartupError::Sdo {
+                        index,
+                        subindex,
+                        error,
+                    },
+                );
+                self.events.push(e);
+            }
+            (JobPurpose::CheckModes, Ok(v)) => {
+                let mode = n.cfg.role.mode();
+                if !mode.is_supported_by(v.as_u32()) {
+                    let e = fail(
+                        n,
+                        StartupError::ModeNotSupported {
+                            mode,
+                            supported: v.as_u32(),
+                        },
+                    );
+                    self.events.push(e);
+                }
+            }
+            (JobPurpose::Startup, Ok(_)) => {}
+        }
+    }
+
+    /// Advances timers at `now_s`: SDO timeouts and the next SDO request, start-up completion
+    /// (NMT start), heartbeat supervision, and the SYNC cycle (RPDO1 per running node, then SYNC).
+    /// Frames to send are appended to `out`.
+    pub fn poll(&mut self, now_s: f64, out: &mut Vec<CanFrame>) {
+        for idx in 0..self.nodes.len() {
+            self.poll_sdo(idx, now_s, out);
+            self.poll_heartbeat(idx, now_s);
+        }
+        let Some(next) = self.next_sync_s else {
+            return;
+        };
+        if now_s < next {
+            return;
+        }
+        for n in &mut self.nodes {
+            if n.phase != NodePhase::Running || n.lost {
+                continue;
+            }
+            let state = n.state.unwrap_or(Cia402State::Unknown);
+            let cw = next_controlword(state, n.target, n.last_controlword);
+            n.last_controlword = cw;
+            out.push(n.rpdo.pack(&[u32::from(cw), n.setpoint_raw()]));
+        }
+        out.push(codec::sync_frame());
+        let after = next + self.sync_period_s;
+        self.next_sync_s = Some(if after <= now_s {
+            now_s + self.sync_period_s
+        } else {
+            after
+        });
+    }
+
+    fn poll_sdo(&mut self, idx: usize, now_s: f64, out: &mut Vec<CanFrame>) {
+        let timeout = self.sdo_timeout_s;
+        let node = self.nodes[idx].cfg.node_id;
+        if let Some((job, deadline)) = self.nodes[idx].in_flight {
+            if now_s < deadline {
+                return;
+            }
+            self.nodes[idx].in_flight = None;
+            let (index, subindex) = job.message.object();
+            let abort = SdoMessage::Abort {
+                index,
+                subindex,
+                code: codec::ABORT_TIMEOUT,
+            };
+            out.push(abort.request_frame(node));
+            self.finish_job(idx, job, Err(SdoError::Timeout));
+        }
+        let n = &mut self.nodes[idx];
+        if let Some(job) = n.jobs.pop_front() {
+            out.push(job.message.request_frame(node));
+            n.in_flight = Some((job, now_s + timeout));
+            return;
+        }
+        if n.phase == NodePhase::Configuring {
+            n.phase = NodePhase::Running;
+            out.push(codec::nmt_frame(NmtCommand::Start, node));
+            self.events.push(MasterEvent::Started { node });
+        }
+    }
+
+    fn poll_heartbeat(&mut self, idx: usize, now_s: f64) {
+        let n = &mut self.nodes[idx];
+        let Some(last) = n.last_heartbeat_s else {
+            return;
+        };
+        let silent_s = now_s - last;
+        if !n.lost && silent_s > n.cfg.heartbeat_timeout_s {
+            n.lost = true;
+            self.events.push(MasterEvent::DriveLost {
+                node: n.cfg.node_id,
+                silent_s,
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+#[path = "master_tests.rs"]
+mod tests;
