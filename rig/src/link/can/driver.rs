@@ -1,0 +1,283 @@
+//! [`CanopenDriver`]: runs the sans-I/O [`Master`] over a [`CanBus`] on a monotonic clock, plus
+//! blocking helpers for diagnostics ([`sdo_read_blocking`], [`scan`]).
+
+use std::time::{Duration, Instant};
+
+use reel::drive::codec::{self, CobKind, NmtState, SdoMessage};
+use reel::drive::master::{SdoError, SdoValue};
+use reel::drive::{Master, MasterEvent};
+
+use super::{CanBus, CanFrame};
+
+/// The master bound to a bus and a clock.
+#[derive(Debug)]
+pub struct CanopenDriver<B: CanBus> {
+    bus: B,
+    master: Master,
+    epoch: Instant,
+    out: Vec<CanFrame>,
+}
+
+impl<B: CanBus> CanopenDriver<B> {
+    /// Binds `master` to `bus`; time 0 is now.
+    pub fn new(bus: B, master: Master) -> Self {
+        CanopenDriver {
+            bus,
+            master,
+            epoch: Instant::now(),
+            out: Vec::new(),
+        }
+    }
+
+    /// Seconds since the driver was created.
+    pub fn now_s(&self) -> f64 {
+        self.epoch.elapsed().as_secs_f64()
+    }
+
+    /// The master (setpoints, power targets, SDO requests, feedback).
+    pub fn master(&mut self) -> &mut Master {
+        &mut self.master
+    }
+
+    /// The bus.
+    pub fn bus(&mut self) -> &mut B {
+        &mut self.bus
+    }
+
+    fn flush(&mut self) -> Result<(), B::Error> {
+        for f in self.out.drain(..) {
+            self.bus.send(&f)?;
+        }
+        Ok(())
+    }
+
+    /// Starts every node (see [`Master::start`]).
+    pub fn start(&mut self) -> Result<(), B::Error> {
+        let now = self.now_s();
+        self.master.start(now, &mut self.out);
+        self.flush()
+    }
+
+    /// Runs for `duration`: polls the master every millisecond at most, sends what it asks,
+    /// feeds what arrives. Returns the events raised.
+    pub fn run_for(&mut self, duration: Duration) -> Result<Vec<MasterEvent>, B::Error> {
+        let end = Instant::now() + duration;
+        let mut events = Vec::new();
+        loop {
+            let now = self.now_s();
+            self.master.poll(now, &mut self.out);
+            self.flush()?;
+            events.extend(self.master.drain_events());
+            let left = end.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Ok(events);
+            }
+            if let Some(f) = self.bus.receive(left.min(Duration::from_millis(1)))? {
+                let now = self.now_s();
+                self.master.handle_frame(now, &f);
+            }
+        }
+    }
+
+    /// Runs until `done` says so for an event, or `timeout`. Returns all events and whether
+    /// `done` fired.
+    pub fn run_until(
+        &mut self,
+        timeout: Duration,
+        mut done: impl FnMut(&MasterEvent) -> bool,
+    ) -> Result<(Vec<MasterEvent>, bool), B::Error> {
+        let end = Instant::now() + timeout;
+        let mut all = Vec::new();
+        while Instant::now() < end {
+            let ev = self.run_for(Duration::from_millis(2))?;
+            let hit = ev.iter().any(&mut done);
+            all.extend(ev);
+            if hit {
+                return Ok((all, true));
+            }
+        }
+        Ok((all, false))
+    }
+}
+
+/// One expedited SDO read without a master: request, wait for the matching answer or `timeout`.
+/// Other frames are skipped.
+pub fn sdo_read_blocking<B: CanBus>(
+    bus: &mut B,
+    node: u8,
+    index: u16,
+    subindex: u8,
+    timeout: Duration,
+) -> Result<Result<SdoValue, SdoError>, B::Error> {
+    bus.send(&SdoMessage::UploadRequest { index, subindex }.request_frame(node))?;
+    let end = Instant::now() + timeout;
+    loop {
+        let left = end.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Ok(Err(SdoError::Timeout));
+        }
+        let Some(f) = bus.receive(left)? else {
+            continue;
+        };
+        if codec::classify(&f) != CobKind::SdoResponse(node) {
+            continue;
+        }
+        match SdoMessage::decode_response(&f) {
+            Ok(m) if m.object() != (index, subindex) => {}
+            Ok(SdoMessage::UploadResponse { value, len, .. }) => {
+                return Ok(Ok(SdoValue { bytes: value, len }));
+            }
+            Ok(SdoMessage::Abort { code, .. }) => return Ok(Err(SdoError::Aborted(code))),
+            Err(codec::CodecError::SegmentedNotSupported { .. }) => {
+                return Ok(Err(SdoError::Segmented));
+            }
+            _ => {}
+        }
+    }
+}
+
+/// A node found by [`scan`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FoundNode {
+    /// Node id.
+    pub node: u8,
+    /// 0x1000 device type, when the node answered the SDO.
+    pub device_type: Option<Result<u32, SdoError>>,
+    /// The NMT state of its last heartbeat, when one was heard.
+    pub heartbeat: Option<NmtState>,
+}
+
+enum ScanAnswer {
+    DeviceType(Result<u32, SdoError>),
+    Heartbeat(NmtState),
+}
+
+fn scan_answer(f: &CanFrame) -> Option<(u8, ScanAnswer)> {
+    match codec::classify(f) {
+        CobKind::SdoResponse(n) => match SdoMessage::decode_response(f).ok()? {
+            SdoMessage::UploadResponse {
+                index: 0x1000,
+                value,
+                ..
+            } => Some((n, ScanAnswer::DeviceType(Ok(u32::from_le_bytes(value))))),
+            SdoMessage::Abort {
+                index: 0x1000,
+                code,
+                ..
+            } => Some((n, ScanAnswer::DeviceType(Err(SdoError::Aborted(code))))),
+            _ => None,
+        },
+        CobKind::Heartbeat(n) => Some((n, ScanAnswer::Heartbeat(codec::decode_heartbeat(f).ok()?))),
+        _ => None,
+    }
+}
+
+/// NMT-less discovery: an SDO read of 0x1000 to every id 1..=127 at once, then listening for
+/// `listen` to answers and heartbeats. Ids appear in order.
+pub fn scan<B: CanBus>(bus: &mut B, listen: Duration) -> Result<Vec<FoundNode>, B::Error> {
+    for node in codec::MIN_NODE_ID..=codec::MAX_NODE_ID {
+        bus.send(
+            &SdoMessage::UploadRequest {
+                index: 0x1000,
+                subindex: 0,
+            }
+            .request_frame(node),
+        )?;
+    }
+    let mut found: Vec<FoundNode> = Vec::new();
+    let end = Instant::now() + listen;
+    loop {
+        let left = end.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            break;
+        }
+        let Some(f) = bus.receive(left)? else {
+            continue;
+        };
+        let Some((node, seen)) = scan_answer(&f) else {
+            continue;
+        };
+        let entry = match found.iter_mut().position(|e| e.node == node) {
+            Some(i) => &mut found[i],
+            None => {
+                found.push(FoundNode {
+                    node,
+                    device_type: None,
+                    heartbeat: None,
+                });
+                found.last_mut().unwrap()
+            }
+        };
+        match seen {
+            ScanAnswer::DeviceType(r) => entry.device_type = Some(r),
+            ScanAnswer::Heartbeat(s) => entry.heartbeat = Some(s),
+        }
+    }
+    found.sort_by_key(|e| e.node);
+    Ok(found)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::can::MemoryBus;
+    use reel::drive::codec::heartbeat_frame;
+
+    #[test]
+    fn scan_and_sdo_read_over_memory_bus() {
+        let (mut master_end, mut drive_end) = MemoryBus::pair();
+        let drive = std::thread::spawn(move || {
+            drive_end
+                .send(&heartbeat_frame(9, NmtState::PreOperational))
+                .unwrap();
+            while let Ok(Some(f)) = drive_end.receive(Duration::from_millis(300)) {
+                if codec::classify(&f) == CobKind::SdoRequest(3) {
+                    let Ok(SdoMessage::UploadRequest { index, subindex }) =
+                        SdoMessage::decode_request(&f)
+                    else {
+                        continue;
+                    };
+                    let reply = if index == 0x1000 {
+                        SdoMessage::UploadResponse {
+                            index,
+                            subindex,
+                            value: 0x0002_0192u32.to_le_bytes(),
+                            len: 4,
+                        }
+                    } else {
+                        SdoMessage::Abort {
+                            index,
+                            subindex,
+                            code: codec::ABORT_NO_OBJECT,
+                        }
+                    };
+                    drive_end.send(&reply.response_frame(3)).unwrap();
+                }
+            }
+        });
+        let found = scan(&mut master_end, Duration::from_millis(100)).unwrap();
+        assert_eq!(
+            found,
+            vec![
+                FoundNode {
+                    node: 3,
+                    device_type: Some(Ok(0x0002_0192)),
+                    heartbeat: None
+                },
+                FoundNode {
+                    node: 9,
+                    device_type: None,
+                    heartbeat: Some(NmtState::PreOperational)
+                },
+            ]
+        );
+        let r =
+            sdo_read_blocking(&mut master_end, 3, 0x2000, 0, Duration::from_millis(100)).unwrap();
+        assert_eq!(r, Err(SdoError::Aborted(codec::ABORT_NO_OBJECT)));
+        let r =
+            sdo_read_blocking(&mut master_end, 4, 0x1000, 0, Duration::from_millis(30)).unwrap();
+        assert_eq!(r, Err(SdoError::Timeout));
+        drop(master_end);
+        drive.join().unwrap();
+    }
+}

@@ -1,0 +1,49 @@
+//! CAN links: the [`CanBus`] trait, its three backends and the CANopen driver that runs
+//! [`reel::drive::Master`] over a bus.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`slcan`] | the SLCAN (Lawicel ASCII) line codec: pure, streaming, resynchronising |
+//! | [`slcan_bus`] | [`SlcanBus`]: the host side of an SLCAN adapter over a serial port |
+//! | [`socketcan_bus`] | [`SocketCanBus`]: Linux SocketCAN (`can0`, `vcan0`) |
+//! | [`memory`] | [`MemoryBus`]: a connected pair of in-process buses for tests |
+//! | [`driver`] | [`CanopenDriver`]: the master over a bus on the wall clock; blocking SDO helpers |
+//!
+//! Frames ([`CanFrame`]) come from `reel::drive`; they carry no timestamp: the driver stamps them
+//! with its monotonic clock on receipt.
+
+pub mod driver;
+pub mod memory;
+pub mod slcan;
+pub mod slcan_bus;
+pub mod socketcan_bus;
+
+use std::time::Duration;
+
+pub use driver::CanopenDriver;
+pub use memory::MemoryBus;
+pub use reel::drive::{CanFrame, CanId};
+pub use slcan_bus::SlcanBus;
+pub use socketcan_bus::SocketCanBus;
+
+/// A CAN bus: send a frame, receive one with a timeout.
+pub trait CanBus {
+    /// The backend's error (I/O, a closed peer, …).
+    type Error: std::error::Error + Send + Sync + 'static;
+
+    /// Queues one frame for transmission.
+    fn send(&mut self, frame: &CanFrame) -> Result<(), Self::Error>;
+
+    /// Waits at most `timeout` for a frame; `Ok(None)` when none arrived in time.
+    fn receive(&mut self, timeout: Duration) -> Result<Option<CanFrame>, Self::Error>;
+}
+
+impl<B: CanBus + ?Sized> CanBus for Box<B> {
+    type Error = B::Error;
+    fn send(&mut self, frame: &CanFrame) -> Result<(), Self::Error> {
+        (**self).send(frame)
+    }
+    fn receive(&mut self, timeout: Duration) -> Result<Option<CanFrame>, Self::Error> {
+        (**self).receive(timeout)
+    }
+}
