@@ -1,12 +1,184 @@
-//! `rig link can`.
+//! `rig link can --slcan PORT | --socketcan IFACE scan | status NODE`: CANopen bus diagnostics.
+//!
+//! * `scan`: NMT-less discovery. An SDO read of 0x1000 (device type) goes to every node id
+//!   1..=127 at once; the command then listens for `--listen-ms` to SDO answers and heartbeats
+//!   and prints one line per node heard. Nothing is started or stopped. Exit 1 when no node
+//!   answered.
+//! * `status NODE`: SDO reads of 0x1000 device type, 0x1017 heartbeat time, 0x6041 statusword
+//!   (decoded into the CiA 402 state), 0x6061 mode display, 0x6502 supported modes, 0x603F error
+//!   code and 0x1001 error register, each with `--timeout-ms`. An abort is printed with its
+//!   CiA 301 name. Exit 1 when the node does not answer the statusword read.
 
 use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::Context;
+use reel::drive::cia402::{Cia402State, mode_name, statusword};
+use reel::drive::codec::is_valid_node;
+use reel::drive::master::{SdoError, SdoValue};
+use rig::link::can::driver::{FoundNode, scan, sdo_read_blocking};
+use rig::link::can::{CanBus, SlcanBus, SocketCanBus};
+
+use super::{bad_input, exit};
 
 /// Arguments of `rig link can`.
 #[derive(Debug, clap::Args)]
-pub struct CanArgs {}
+#[command(group(clap::ArgGroup::new("bus").required(true).args(["slcan", "socketcan"])))]
+pub struct CanArgs {
+    /// An SLCAN (Lawicel) adapter's serial port, e.g. /dev/ttyACM0.
+    #[arg(long, value_name = "PORT")]
+    pub slcan: Option<String>,
+    /// A SocketCAN interface, e.g. can0.
+    #[arg(long, value_name = "IFACE")]
+    pub socketcan: Option<String>,
+    /// CAN bitrate in bit/s for SLCAN (SocketCAN interfaces are configured with `ip link`).
+    #[arg(long, default_value_t = 500_000)]
+    pub bitrate: u32,
+    /// Timeout of each SDO read in `status` (ms).
+    #[arg(long, default_value_t = 200)]
+    pub timeout_ms: u64,
+    /// How long `scan` listens for answers and heartbeats (ms).
+    #[arg(long, default_value_t = 1500)]
+    pub listen_ms: u64,
+    /// What to do.
+    #[command(subcommand)]
+    pub action: CanAction,
+}
+
+/// The diagnostic to run.
+#[derive(Debug, clap::Subcommand)]
+pub enum CanAction {
+    /// Find nodes: SDO read of 0x1000 to ids 1..=127, and heartbeats.
+    Scan,
+    /// Read and decode a node's statusword, mode and error objects.
+    Status {
+        /// Node id 1..=127.
+        node: u8,
+    },
+}
 
 /// Runs a CAN diagnostic.
-pub fn run(_args: CanArgs) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig link can"))
+pub fn run(args: CanArgs) -> anyhow::Result<ExitCode> {
+    if let CanAction::Status { node } = args.action
+        && !is_valid_node(node)
+    {
+        return Err(bad_input(format!("node id {node} is outside 1..=127")));
+    }
+    if let Some(port) = &args.slcan {
+        let bus = SlcanBus::open(port, args.bitrate).map_err(|e| match e {
+            rig::link::can::slcan_bus::SlcanBusError::UnsupportedBitrate(_) => bad_input(e),
+            e => anyhow::Error::new(e),
+        })?;
+        return run_on(bus, &args);
+    }
+    let iface = args.socketcan.as_deref().unwrap_or_default();
+    let bus = SocketCanBus::open(iface).context("opening the CAN interface")?;
+    run_on(bus, &args)
+}
+
+fn run_on<B: CanBus>(mut bus: B, args: &CanArgs) -> anyhow::Result<ExitCode> {
+    match args.action {
+        CanAction::Scan => {
+            let found = scan(&mut bus, Duration::from_millis(args.listen_ms))?;
+            for f in &found {
+                println!("{}", describe_found(f));
+            }
+            if found.is_empty() {
+                println!("no node answered within {} ms", args.listen_ms);
+                return Ok(ExitCode::from(exit::CHECK_FAILED));
+            }
+            Ok(ExitCode::from(exit::OK))
+        }
+        CanAction::Status { node } => {
+            status(&mut bus, node, Duration::from_millis(args.timeout_ms))
+        }
+    }
+}
+
+fn describe_found(f: &FoundNode) -> String {
+    let device = match f.device_type {
+        Some(Ok(v)) => format!("device_type=0x{v:08X} (profile {})", v & 0xFFFF),
+        Some(Err(e)) => format!("device_type: {e}"),
+        None => "device_type: no SDO answer".to_owned(),
+    };
+    let hb = match f.heartbeat {
+        Some(s) => format!("heartbeat={s:?}"),
+        None => "heartbeat: none heard".to_owned(),
+    };
+    format!("node {:3}  {device}  {hb}", f.node)
+}
+
+fn status<B: CanBus>(bus: &mut B, node: u8, timeout: Duration) -> anyhow::Result<ExitCode> {
+    let mut read = |index: u16| sdo_read_blocking(bus, node, index, 0, timeout);
+    let show =
+        |name: &str, r: &Result<SdoValue, SdoError>, fmt: &dyn Fn(SdoValue) -> String| match r {
+            Ok(v) => println!("{name:<22} {}", fmt(*v)),
+            Err(e) => println!("{name:<22} {e}"),
+        };
+    let sw = read(0x6041)?;
+    if sw == Err(SdoError::Timeout) {
+        println!(
+            "node {node} did not answer an SDO read of 0x6041 within {} ms",
+            timeout.as_millis()
+        );
+        return Ok(ExitCode::from(exit::CHECK_FAILED));
+    }
+    println!("node {node}");
+    show("statusword 0x6041", &sw, &|v| {
+        let w = v.as_u32() as u16;
+        let mut flags = Vec::new();
+        for (bit, name) in [
+            (statusword::VOLTAGE_ENABLED, "voltage_enabled"),
+            (statusword::WARNING, "warning"),
+            (statusword::REMOTE, "remote"),
+            (statusword::TARGET_REACHED, "target_reached"),
+            (statusword::INTERNAL_LIMIT, "internal_limit"),
+        ] {
+            if w & bit != 0 {
+                flags.push(name);
+            }
+        }
+        format!(
+            "0x{w:04X} {} [{}]",
+            Cia402State::from_statusword(w).name(),
+            flags.join(" ")
+        )
+    });
+    let mode = read(0x6061)?;
+    show("mode display 0x6061", &mode, &|v| {
+        let m = v.as_i32() as i8;
+        format!("{m} ({})", mode_name(m))
+    });
+    show("supported modes 0x6502", &read(0x6502)?, &|v| {
+        let bits = v.as_u32();
+        let names: Vec<&str> = [
+            (0, 1),
+            (1, 2),
+            (2, 3),
+            (3, 4),
+            (5, 6),
+            (6, 7),
+            (7, 8),
+            (8, 9),
+            (9, 10),
+        ]
+        .iter()
+        .filter(|(bit, _)| bits & (1 << bit) != 0)
+        .map(|(_, code)| mode_name(*code))
+        .collect();
+        format!("0x{bits:08X} ({})", names.join(", "))
+    });
+    show("error code 0x603F", &read(0x603F)?, &|v| {
+        format!("0x{:04X}", v.as_u32())
+    });
+    show("error register 0x1001", &read(0x1001)?, &|v| {
+        format!("0x{:02X}", v.as_u32())
+    });
+    show("device type 0x1000", &read(0x1000)?, &|v| {
+        format!("0x{:08X}", v.as_u32())
+    });
+    show("heartbeat time 0x1017", &read(0x1017)?, &|v| {
+        format!("{} ms", v.as_u32())
+    });
+    Ok(ExitCode::from(exit::OK))
 }
