@@ -390,7 +390,10 @@ fn master_refuses_a_mode_the_peer_does_not_support() {
 }
 
 fn rig_cmd(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_rig")).args(args).output().expect("rig runs")
+    Command::new(env!("CARGO_BIN_EXE_rig"))
+        .args(args)
+        .output()
+        .expect("rig runs")
 }
 
 #[test]
@@ -405,21 +408,52 @@ fn rig_link_can_scan_and_status_against_peer() {
     let peer = Peer::spawn(&path, 0x0D, dir.join("report.json"));
     peer.expect_line("READY", Duration::from_secs(15));
 
-    let out = rig_cmd(&["link", "can", "--slcan", &host_path, "--listen-ms", "800", "scan"]);
+    let out = rig_cmd(&[
+        "link",
+        "can",
+        "--slcan",
+        &host_path,
+        "--listen-ms",
+        "800",
+        "scan",
+    ]);
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "scan: {text} {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "scan: {text} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(text.contains("node   5  device_type=0x00020192"), "{text}");
     assert_eq!(text.lines().count(), 1, "{text}");
 
     let out = rig_cmd(&["link", "can", "--slcan", &host_path, "status", "5"]);
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "status: {text} {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "status: {text} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(text.contains("0x0240 switch_on_disabled"), "{text}");
-    assert!(text.contains("mode display 0x6061    0 (no mode)"), "{text}");
-    assert!(text.contains("0x0000000D (profile position, profile velocity, profile torque)"), "{text}");
+    assert!(
+        text.contains("mode display 0x6061    0 (no mode)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("0x0000000D (profile position, profile velocity, profile torque)"),
+        "{text}"
+    );
     assert!(text.contains("heartbeat time 0x1017  0 ms"), "{text}");
 
-    let out = rig_cmd(&["link", "can", "--slcan", &host_path, "--timeout-ms", "100", "status", "9"]);
+    let out = rig_cmd(&[
+        "link",
+        "can",
+        "--slcan",
+        &host_path,
+        "--timeout-ms",
+        "100",
+        "status",
+        "9",
+    ]);
     assert_eq!(out.status.code(), Some(1), "absent node");
     drop(peer.quit());
     stop.store(true, Ordering::Relaxed);
@@ -430,11 +464,23 @@ fn rig_link_can_bad_arguments() {
     let out = rig_cmd(&["link", "can", "--slcan", "/dev/null", "status", "0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("node id 0"));
-    let out = rig_cmd(&["link", "can", "--slcan", "/dev/null", "--bitrate", "33000", "scan"]);
+    let out = rig_cmd(&[
+        "link",
+        "can",
+        "--slcan",
+        "/dev/null",
+        "--bitrate",
+        "33000",
+        "scan",
+    ]);
     assert_eq!(out.status.code(), Some(2));
     let out = rig_cmd(&["link", "can", "--socketcan", "nosuchcan0", "scan"]);
     assert_eq!(out.status.code(), Some(5));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nosuchcan0"));
     let out = rig_cmd(&["link", "can", "scan"]);
-    assert_eq!(out.status.code(), Some(2), "one of --slcan/--socketcan is required");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "one of --slcan/--socketcan is required"
+    );
 }
