@@ -7,11 +7,13 @@
 //! | [`slcan_bus`] | [`SlcanBus`]: the host side of an SLCAN adapter over a serial port |
 //! | [`socketcan_bus`] | [`SocketCanBus`]: Linux SocketCAN (`can0`, `vcan0`) |
 //! | [`memory`] | [`MemoryBus`]: a connected pair of in-process buses for tests |
+//! | [`config`] | the `[can]` table of a devices file → [`reel::drive::MasterConfig`] |
 //! | [`driver`] | [`CanopenDriver`]: the master over a bus on the wall clock; blocking SDO helpers |
 //!
 //! Frames ([`CanFrame`]) come from `reel::drive`; they carry no timestamp: the driver stamps them
 //! with its monotonic clock on receipt.
 
+pub mod config;
 pub mod driver;
 pub mod memory;
 pub mod slcan;
