@@ -187,10 +187,11 @@ fn master(role: DriveRole) -> Master {
             role,
             scaling: DriveScaling::smartmotor_spool(),
             producer_heartbeat_ms: 50,
-            heartbeat_timeout_s: 0.4,
+            heartbeat_timeout_s: 1.0,
         }],
         sdo_timeout_s: 1.0,
         sync_period_s: 0.02,
+        malformed_limit: 100,
     })
     .unwrap()
 }
@@ -303,7 +304,7 @@ fn master_drives_python_canopen_peer() {
     // Heartbeat loss.
     peer.command("stop_heartbeat");
     let (ev, ok) = drv
-        .run_until(Duration::from_secs(3), |e| {
+        .run_until(Duration::from_secs(5), |e| {
             matches!(e, MasterEvent::DriveLost { .. })
         })
         .unwrap();

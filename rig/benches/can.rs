@@ -61,6 +61,7 @@ fn running_master() -> Master {
         ],
         sdo_timeout_s: 1.0,
         sync_period_s: 0.001,
+        malformed_limit: 0,
     })
     .unwrap();
     let mut out = Vec::new();

@@ -15,7 +15,9 @@
 //! then NMT start. Every SYNC period the master sends each operational node its RPDO1
 //! (controlword from [`next_controlword`] towards the node's [`PowerTarget`], and the setpoint)
 //! and then SYNC. Heartbeats are consumed per node: silence longer than the node's
-//! `heartbeat_timeout_s` (counted from [`Master::start`]) raises [`MasterEvent::DriveLost`] once.
+//! `heartbeat_timeout_s` (counted from [`Master::start`]) raises [`MasterEvent::DriveLost`] once;
+//! from then on the node is sent hold set-points (spool 0, slider at its last reported position)
+//! in case it still listens, and [`Master::set_setpoint`] no longer moves it.
 //!
 //! Times are seconds on the caller's monotonic clock. Frames the master does not expect are
 //! counted ([`MasterStats`]) and dropped.
@@ -98,6 +100,8 @@ pub struct MasterConfig {
     pub sdo_timeout_s: f64,
     /// SYNC and RPDO period (s); 0 disables the SYNC producer.
     pub sync_period_s: f64,
+    /// Undecodable frames from one node past which it counts as lost (0 = no limit).
+    pub malformed_limit: u64,
 }
 
 /// Why a configuration was refused.
@@ -219,6 +223,13 @@ pub enum MasterEvent {
         /// Seconds since the last heartbeat (or since start).
         silent_s: f64,
     },
+    /// The node sent more than `malformed_limit` undecodable frames: treated as lost.
+    DriveGarbage {
+        /// Node id.
+        node: u8,
+        /// Undecodable frames counted from it.
+        malformed: u64,
+    },
     /// An emergency message.
     Emergency {
         /// Node id.
@@ -312,6 +323,7 @@ struct Node {
     nmt: Option<NmtState>,
     last_heartbeat_s: Option<f64>,
     lost: bool,
+    malformed: u64,
     feedback: DriveFeedback,
 }
 
@@ -321,6 +333,7 @@ pub struct Master {
     nodes: Vec<Node>,
     sdo_timeout_s: f64,
     sync_period_s: f64,
+    malformed_limit: u64,
     next_sync_s: Option<f64>,
     next_request: u64,
     stats: MasterStats,
@@ -409,6 +422,7 @@ impl Node {
             nmt: None,
             last_heartbeat_s: None,
             lost: false,
+            malformed: 0,
             feedback: DriveFeedback::default(),
         }
     }
@@ -484,6 +498,7 @@ impl Master {
             nodes,
             sdo_timeout_s: config.sdo_timeout_s,
             sync_period_s: config.sync_period_s,
+            malformed_limit: config.malformed_limit,
             next_sync_s: None,
             next_request: 0,
             stats: MasterStats::default(),
@@ -565,8 +580,10 @@ impl Master {
     pub fn set_setpoint(&mut self, node: u8, value_si: f64) -> bool {
         self.node_mut(node)
             .map(|n| {
-                n.setpoint_si = value_si;
-                n.hold_position = false;
+                if !n.lost {
+                    n.setpoint_si = value_si;
+                    n.hold_position = false;
+                }
             })
             .is_some()
     }
@@ -617,17 +634,34 @@ impl Master {
     /// Feeds one received frame. Unknown or malformed frames are counted and dropped.
     pub fn handle_frame(&mut self, now_s: f64, frame: &CanFrame) {
         self.stats.frames_in += 1;
-        let ok = match codec::classify(frame) {
-            CobKind::Heartbeat(id) => self.on_heartbeat(now_s, id, frame),
-            CobKind::SdoResponse(id) => self.on_sdo(now_s, id, frame),
-            CobKind::Tpdo(n @ 1..=2, id) => self.on_tpdo(now_s, n, id, frame),
-            CobKind::Emcy(id) => self.on_emcy(id, frame),
-            _ => None,
+        let (ok, id) = match codec::classify(frame) {
+            CobKind::Heartbeat(id) => (self.on_heartbeat(now_s, id, frame), id),
+            CobKind::SdoResponse(id) => (self.on_sdo(now_s, id, frame), id),
+            CobKind::Tpdo(n @ 1..=2, id) => (self.on_tpdo(now_s, n, id, frame), id),
+            CobKind::Emcy(id) => (self.on_emcy(id, frame), id),
+            _ => (None, 0),
         };
         match ok {
             Some(true) => {}
-            Some(false) => self.stats.malformed += 1,
+            Some(false) => {
+                self.stats.malformed += 1;
+                self.count_garbage(id);
+            }
             None => self.stats.ignored += 1,
+        }
+    }
+
+    fn count_garbage(&mut self, id: u8) {
+        let limit = self.malformed_limit;
+        let Some(n) = self.node_mut(id) else { return };
+        n.malformed += 1;
+        if limit > 0 && n.malformed > limit && !n.lost {
+            n.lost = true;
+            let malformed = n.malformed;
+            self.events.push(MasterEvent::DriveGarbage {
+                node: id,
+                malformed,
+            });
         }
     }
 
@@ -777,8 +811,13 @@ impl Master {
             return;
         }
         for n in &mut self.nodes {
-            if n.phase != NodePhase::Running || n.lost {
+            if n.phase != NodePhase::Running {
                 continue;
+            }
+            if n.lost {
+                // A lost drive may still listen: command it to hold.
+                n.setpoint_si = 0.0;
+                n.hold_position = true;
             }
             let state = n.state.unwrap_or(Cia402State::Unknown);
             let cw = next_controlword(state, n.target, n.last_controlword);

@@ -201,6 +201,7 @@ fn config(role: DriveRole) -> MasterConfig {
         }],
         sdo_timeout_s: 0.05,
         sync_period_s: 0.01,
+        malformed_limit: 3,
     }
 }
 
@@ -297,8 +298,12 @@ fn heartbeat_loss_raises_drive_lost_once() {
     let mut d = SimDrive::new(5, 0x80);
     let mut ev = Vec::new();
     m.start(0.0, &mut Vec::new());
+    m.set_power_target(5, PowerTarget::Enabled);
+    m.set_setpoint(5, 0.3);
     let t = run(&mut m, &mut d, 0.0, 0.5, &mut ev);
     assert!(!m.is_lost(5));
+    let counts = DriveScaling::smartmotor_spool().position_to_counts(0.3) as u32;
+    assert_eq!(d.od[&(0x607A, 0)], counts);
     d.heartbeats = false;
     run(&mut m, &mut d, t, 0.5, &mut ev);
     let lost: Vec<_> = ev
@@ -307,6 +312,10 @@ fn heartbeat_loss_raises_drive_lost_once() {
         .collect();
     assert_eq!(lost.len(), 1, "{ev:?}");
     assert!(m.is_lost(5));
+    // The lost drive is told to hold, and new set-points are refused.
+    m.set_setpoint(5, 0.7);
+    run(&mut m, &mut d, t + 0.5, 0.05, &mut ev);
+    assert_eq!(d.od[&(0x607A, 0)], 1234);
 }
 
 #[test]
@@ -388,6 +397,17 @@ fn bad_frames_are_counted_not_fatal() {
     assert_eq!(s.frames_in, 5);
     assert_eq!(s.malformed, 3);
     assert_eq!(s.ignored, 2);
+    assert!(!m.is_lost(5), "3 bad frames are within the limit");
+    m.handle_frame(0.0, &CanFrame::standard(0x705, &[0x44]));
+    assert!(m.is_lost(5));
+    let ev = m.drain_events();
+    assert_eq!(
+        ev,
+        vec![MasterEvent::DriveGarbage {
+            node: 5,
+            malformed: 4
+        }]
+    );
 }
 
 #[test]

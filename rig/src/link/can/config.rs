@@ -8,6 +8,7 @@
 //! bitrate = 500000            # bit/s (SLCAN S-code; SocketCAN is set up with `ip link`)
 //! sync_period_ms = 10         # SYNC + RPDO period
 //! sdo_timeout_ms = 200
+//! malformed_limit = 100       # undecodable frames from one drive → drive lost
 //!
 //! [[can.node]]
 //! node_id = 1
@@ -48,6 +49,9 @@ pub struct CanConfig {
     /// SDO timeout (ms).
     #[serde(default = "default_sdo_ms")]
     pub sdo_timeout_ms: f64,
+    /// Undecodable frames from one drive past which it counts as lost (0 = no limit).
+    #[serde(default = "default_malformed_limit")]
+    pub malformed_limit: u64,
     /// The drives.
     #[serde(rename = "node")]
     pub nodes: Vec<CanNodeConfig>,
@@ -97,6 +101,9 @@ fn default_sync_ms() -> f64 {
 }
 fn default_sdo_ms() -> f64 {
     200.0
+}
+fn default_malformed_limit() -> u64 {
+    100
 }
 fn default_heartbeat_ms() -> u16 {
     50
@@ -185,6 +192,7 @@ impl CanConfig {
                 .collect(),
             sdo_timeout_s: self.sdo_timeout_ms / 1000.0,
             sync_period_s: self.sync_period_ms / 1000.0,
+            malformed_limit: self.malformed_limit,
         }
     }
 }
