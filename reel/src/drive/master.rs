@@ -693,7 +693,8 @@ impl Master {
     fn on_tpdo(&mut self, now_s: f64, number: u8, id: u8, frame: &CanFrame) -> Option<bool> {
         let n = self.nodes.iter_mut().find(|n| n.cfg.node_id == id)?;
         if n.phase != NodePhase::Running {
-            return Some(false);
+            // PDOs still in flight from before start-up: normal traffic, not garbage.
+            return None;
         }
         let cfg = if number == 1 { &n.tpdo1 } else { &n.tpdo2 };
         let Ok(v) = cfg.unpack(frame) else {
@@ -722,11 +723,13 @@ impl Master {
 
     fn on_sdo(&mut self, _now_s: f64, id: u8, frame: &CanFrame) -> Option<bool> {
         let idx = self.nodes.iter().position(|n| n.cfg.node_id == id)?;
+        let decoded = SdoMessage::decode_response(frame);
         let Some((job, _)) = self.nodes[idx].in_flight else {
-            return Some(false);
+            // A late answer (after a timeout) or another client's: ignored unless undecodable.
+            return decoded.is_err().then_some(false);
         };
-        let result = match SdoMessage::decode_response(frame) {
-            Ok(m) if m.object() != job.message.object() => return Some(false),
+        let result = match decoded {
+            Ok(m) if m.object() != job.message.object() => return None,
             Ok(SdoMessage::UploadResponse { value, len, .. })
                 if matches!(job.message, SdoMessage::UploadRequest { .. }) =>
             {

@@ -395,8 +395,12 @@ fn bad_frames_are_counted_not_fatal() {
     m.handle_frame(0.0, &CanFrame::standard(0x706, &[0x05]));
     let s = m.stats();
     assert_eq!(s.frames_in, 5);
-    assert_eq!(s.malformed, 3);
-    assert_eq!(s.ignored, 2);
+    assert_eq!(s.malformed, 2, "bad heartbeat, short SDO answer");
+    assert_eq!(
+        s.ignored, 3,
+        "TPDO before start-up, unknown COB-ID, unknown node"
+    );
+    m.handle_frame(0.0, &CanFrame::standard(0x705, &[0x44]));
     assert!(!m.is_lost(5), "3 bad frames are within the limit");
     m.handle_frame(0.0, &CanFrame::standard(0x705, &[0x44]));
     assert!(m.is_lost(5));
