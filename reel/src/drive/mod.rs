@@ -10,6 +10,7 @@
 //! | [`cia402`] | statusword → state, controlword commands, modes of operation, 0x6502 bits |
 //! | [`scaling`] | SI ↔ drive units (counts, SmartMotor velocity units, per mille torque) |
 //! | [`master`] | the sans-I/O CANopen master: start-up, PDOs, SYNC, heartbeat consumer |
+//! | [`sim`] | a simulated CiA 402 drive over frames (tests, simulated plant) |
 //!
 //! Signs: a positive spool velocity or torque pays out (tether length grows); slider positions
 //! are metres along the rail, up positive, as in the kinematics.
@@ -19,6 +20,7 @@ pub mod codec;
 pub mod frame;
 pub mod master;
 pub mod scaling;
+pub mod sim;
 
 pub use cia402::{Cia402State, OperationMode, PowerTarget};
 pub use frame::{CanFrame, CanId, FrameError};
