@@ -172,17 +172,21 @@ fn scan_answer(f: &CanFrame) -> Option<(u8, ScanAnswer)> {
     }
 }
 
-/// NMT-less discovery: an SDO read of 0x1000 to every id 1..=127 at once, then listening for
-/// `listen` to answers and heartbeats. Ids appear in order.
+/// The pause between two scan requests.
+pub const SCAN_PACING: Duration = Duration::from_micros(300);
+
+/// NMT-less discovery: an SDO read of 0x1000 to every id 1..=127 (paced by [`SCAN_PACING`]),
+/// then listening for `listen` to answers and heartbeats. Ids appear in order.
 pub fn scan<B: CanBus>(bus: &mut B, listen: Duration) -> Result<Vec<FoundNode>, B::Error> {
     for node in codec::MIN_NODE_ID..=codec::MAX_NODE_ID {
-        bus.send(
-            &SdoMessage::UploadRequest {
-                index: 0x1000,
-                subindex: 0,
-            }
-            .request_frame(node),
-        )?;
+        let request = SdoMessage::UploadRequest {
+            index: 0x1000,
+            subindex: 0,
+        };
+        bus.send(&request.request_frame(node))?;
+        // Pace the requests (~0.3 ms each, the bus time of two frames at 500 kbit/s) so that an
+        // adapter's transmit queue does not overflow; answers wait in the receive buffer.
+        std::thread::sleep(SCAN_PACING);
     }
     let mut found: Vec<FoundNode> = Vec::new();
     let end = Instant::now() + listen;
