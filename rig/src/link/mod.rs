@@ -14,6 +14,7 @@
 //! checksums share [`fletcher`]; [`ubx_csv`] writes decoded fixes exactly as the golden fixtures.
 //! Decoders never panic on bytes: damaged or foreign input is counted and dropped.
 
+pub mod can;
 pub mod datagram;
 pub mod fletcher;
 pub mod loadstar;

@@ -1,0 +1,250 @@
+//! Master tests against a small simulated CiA 402 drive written independently of the master: an
+//! object dictionary, an SDO server, NMT, PDOs mapped from its own 0x1600/0x1A00 entries, and the
+//! CiA 402 transitions on controlword writes.
+
+use super::*;
+use crate::drive::cia402::controlword as cw;
+use crate::drive::sim::SimDrive;
+
+fn config(role: DriveRole) -> MasterConfig {
+    MasterConfig {
+        nodes: vec![NodeConfig {
+            node_id: 5,
+            role,
+            scaling: DriveScaling::smartmotor_spool(),
+            producer_heartbeat_ms: 50,
+            heartbeat_timeout_s: 0.2,
+        }],
+        sdo_timeout_s: 0.05,
+        sync_period_s: 0.01,
+        malformed_limit: 3,
+    }
+}
+
+/// Runs master and drive in lock step with 1 ms ticks for `duration_s`, collecting events.
+fn run(
+    master: &mut Master,
+    drive: &mut SimDrive,
+    t0: f64,
+    duration_s: f64,
+    events: &mut Vec<MasterEvent>,
+) -> f64 {
+    let mut t = t0;
+    let mut to_drive = Vec::new();
+    while t < t0 + duration_s {
+        master.poll(t, &mut to_drive);
+        let mut to_master = Vec::new();
+        for f in to_drive.drain(..) {
+            drive.handle(&f, &mut to_master);
+        }
+        drive.tick(t, &mut to_master);
+        for f in &to_master {
+            master.handle_frame(t, f);
+        }
+        events.extend(master.drain_events());
+        t += 0.001;
+    }
+    t
+}
+
+#[test]
+fn starts_maps_pdos_and_enables_a_velocity_spool() {
+    let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
+    let mut d = SimDrive::new(5, 0b1101);
+    let mut out = Vec::new();
+    m.start(0.0, &mut out);
+    for f in &out {
+        d.handle(f, &mut Vec::new());
+    }
+    let mut ev = Vec::new();
+    let t = run(&mut m, &mut d, 0.0, 0.5, &mut ev);
+    assert!(ev.contains(&MasterEvent::Started { node: 5 }), "{ev:?}");
+    assert_eq!(d.od[&(0x6060, 0)], 3);
+    assert_eq!(d.od[&(0x1017, 0)], 50);
+    assert_eq!(d.od[&(0x1600, 2)], 0x60FF_0020);
+    assert_eq!(d.nmt, NmtState::Operational);
+    assert_eq!(m.phase(5), Some(NodePhase::Running));
+    assert_eq!(m.state(5), Some(Cia402State::SwitchOnDisabled));
+    assert_eq!(m.feedback(5).unwrap().position_counts, 1234);
+    assert_eq!(m.feedback(5).unwrap().velocity_units, -50);
+
+    assert!(m.set_power_target(5, PowerTarget::Enabled));
+    assert!(m.set_setpoint(5, std::f64::consts::TAU));
+    run(&mut m, &mut d, t, 0.2, &mut ev);
+    assert_eq!(
+        d.states_seen,
+        vec![
+            Cia402State::SwitchOnDisabled,
+            Cia402State::ReadyToSwitchOn,
+            Cia402State::SwitchedOn,
+            Cia402State::OperationEnabled
+        ]
+    );
+    assert_eq!(m.state(5), Some(Cia402State::OperationEnabled));
+    assert_eq!(d.od[&(0x60FF, 0)], 65536, "1 rev/s in SmartMotor units");
+    assert!(
+        !ev.iter()
+            .any(|e| matches!(e, MasterEvent::DriveLost { .. }))
+    );
+    assert_eq!(m.stats().malformed, 0);
+}
+
+#[test]
+fn refuses_a_mode_the_drive_does_not_support() {
+    let mut m = Master::new(config(DriveRole::SpoolTorque)).unwrap();
+    let mut d = SimDrive::new(5, 0b0101);
+    let mut ev = Vec::new();
+    m.start(0.0, &mut Vec::new());
+    run(&mut m, &mut d, 0.0, 0.1, &mut ev);
+    assert!(ev.iter().any(|e| matches!(
+        e,
+        MasterEvent::StartupFailed {
+            node: 5,
+            error: StartupError::ModeNotSupported { .. }
+        }
+    )));
+    assert_eq!(m.phase(5), Some(NodePhase::Failed));
+    assert_eq!(d.od[&(0x6060, 0)], 0, "mode never written");
+    assert_eq!(d.nmt, NmtState::PreOperational);
+}
+
+#[test]
+fn heartbeat_loss_raises_drive_lost_once() {
+    let mut m = Master::new(config(DriveRole::Slider)).unwrap();
+    let mut d = SimDrive::new(5, 0x80);
+    let mut ev = Vec::new();
+    m.start(0.0, &mut Vec::new());
+    m.set_power_target(5, PowerTarget::Enabled);
+    m.set_setpoint(5, 0.3);
+    let t = run(&mut m, &mut d, 0.0, 0.5, &mut ev);
+    assert!(!m.is_lost(5));
+    let counts = DriveScaling::smartmotor_spool().position_to_counts(0.3) as u32;
+    assert_eq!(d.od[&(0x607A, 0)], counts);
+    d.heartbeats = false;
+    run(&mut m, &mut d, t, 0.5, &mut ev);
+    let lost: Vec<_> = ev
+        .iter()
+        .filter(|e| matches!(e, MasterEvent::DriveLost { node: 5, .. }))
+        .collect();
+    assert_eq!(lost.len(), 1, "{ev:?}");
+    assert!(m.is_lost(5));
+    // The lost drive is told to hold, and new set-points are refused.
+    m.set_setpoint(5, 0.7);
+    run(&mut m, &mut d, t + 0.5, 0.05, &mut ev);
+    assert_eq!(d.od[&(0x607A, 0)], 1234);
+}
+
+#[test]
+fn fault_is_reset_and_slider_holds_position() {
+    let mut m = Master::new(config(DriveRole::Slider)).unwrap();
+    let mut d = SimDrive::new(5, 0x80);
+    let mut ev = Vec::new();
+    m.start(0.0, &mut Vec::new());
+    let t = run(&mut m, &mut d, 0.0, 0.4, &mut ev);
+    d.state = Cia402State::Fault;
+    m.set_power_target(5, PowerTarget::Enabled);
+    m.hold_all();
+    let t = run(&mut m, &mut d, t, 0.2, &mut ev);
+    assert_eq!(d.state, Cia402State::OperationEnabled);
+    assert_eq!(d.od[&(0x607A, 0)], 1234, "held at the reported position");
+    assert!(ev.contains(&MasterEvent::StateChanged {
+        node: 5,
+        from: Some(Cia402State::Fault),
+        to: Cia402State::SwitchOnDisabled
+    }));
+    m.set_setpoint(5, 0.5);
+    run(&mut m, &mut d, t, 0.05, &mut ev);
+    let counts = DriveScaling::smartmotor_spool().position_to_counts(0.5) as u32;
+    assert_eq!(d.od[&(0x607A, 0)], counts);
+    let _ = cw::FAULT_RESET;
+}
+
+#[test]
+fn user_sdo_abort_and_timeout() {
+    let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
+    let mut d = SimDrive::new(5, 0b101);
+    let mut ev = Vec::new();
+    m.start(0.0, &mut Vec::new());
+    let t = run(&mut m, &mut d, 0.0, 0.3, &mut ev);
+    let missing = m.sdo_read(5, 0x2345, 0).unwrap();
+    let read = m.sdo_read(5, 0x1000, 0).unwrap();
+    let write = m.sdo_write(5, 0x6071, 0, &[0x10, 0x00]).unwrap();
+    assert!(m.sdo_read(9, 0x1000, 0).is_none());
+    let t = run(&mut m, &mut d, t, 0.05, &mut ev);
+    let result = |id| {
+        ev.iter().find_map(|e| match e {
+            MasterEvent::SdoDone { id: i, result, .. } if *i == id => Some(*result),
+            _ => None,
+        })
+    };
+    assert_eq!(
+        result(missing),
+        Some(Err(SdoError::Aborted(codec::ABORT_NO_OBJECT)))
+    );
+    assert_eq!(result(read).unwrap().unwrap().as_u32(), 0x0002_0192);
+    assert_eq!(result(write).unwrap().unwrap().len, 0);
+    assert_eq!(d.od[&(0x6071, 0)], 0x10);
+    // A node that never answers: timeout after sdo_timeout_s.
+    let mut m2 = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
+    let id = m2.sdo_read(5, 0x1000, 0).unwrap();
+    let mut out = Vec::new();
+    m2.poll(t, &mut out);
+    m2.poll(t + 0.06, &mut out);
+    let ev2 = m2.drain_events();
+    assert!(ev2.contains(&MasterEvent::SdoDone {
+        id,
+        node: 5,
+        index: 0x1000,
+        subindex: 0,
+        result: Err(SdoError::Timeout)
+    }));
+    assert_eq!(out.last().unwrap().data()[0], 0x80, "abort sent on timeout");
+}
+
+#[test]
+fn bad_frames_are_counted_not_fatal() {
+    let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
+    m.handle_frame(0.0, &CanFrame::standard(0x705, &[0x33]));
+    m.handle_frame(0.0, &CanFrame::standard(0x585, &[0x60, 0, 0]));
+    m.handle_frame(0.0, &CanFrame::standard(0x185, &[1]));
+    m.handle_frame(0.0, &CanFrame::standard(0x123, &[1]));
+    m.handle_frame(0.0, &CanFrame::standard(0x706, &[0x05]));
+    let s = m.stats();
+    assert_eq!(s.frames_in, 5);
+    assert_eq!(s.malformed, 2, "bad heartbeat, short SDO answer");
+    assert_eq!(
+        s.ignored, 3,
+        "TPDO before start-up, unknown COB-ID, unknown node"
+    );
+    m.handle_frame(0.0, &CanFrame::standard(0x705, &[0x44]));
+    assert!(!m.is_lost(5), "3 bad frames are within the limit");
+    m.handle_frame(0.0, &CanFrame::standard(0x705, &[0x44]));
+    assert!(m.is_lost(5));
+    let ev = m.drain_events();
+    assert_eq!(
+        ev,
+        vec![MasterEvent::DriveGarbage {
+            node: 5,
+            malformed: 4
+        }]
+    );
+}
+
+#[test]
+fn config_is_validated() {
+    let mut c = config(DriveRole::Slider);
+    c.nodes[0].node_id = 0;
+    assert_eq!(
+        Master::new(c.clone()).unwrap_err(),
+        MasterConfigError::BadNodeId(0)
+    );
+    c.nodes[0].node_id = 5;
+    c.nodes.push(c.nodes[0].clone());
+    assert_eq!(
+        Master::new(c.clone()).unwrap_err(),
+        MasterConfigError::DuplicateNode(5)
+    );
+    c.nodes.pop();
+    c.sdo_timeout_s = f64::NAN;
+    assert!(Master::new(c).is_err());
+}
