@@ -13,6 +13,9 @@
 //! | [`plant`] | the simulated plant: mechanism, reel and motor, tether, sensors, faults |
 //! | [`experiment`] | experiment and campaign specs, the runner, logging, results folders |
 //! | [`report`] | summaries, tables and plots |
+//! | [`rt`] | real-time loops: absolute deadlines, lateness, misses, watchdogs, shutdown |
+//! | [`devices`] | the devices file (`devices.toml`): where every hardware link is |
+//! | [`plant_process`] | `rig plant`: the simulated plant in real time over the real wires |
 //!
 //! ## Frames, signs and units
 //!
@@ -22,10 +25,13 @@
 //! tether exit.
 
 pub mod config;
+pub mod devices;
 pub mod experiment;
 pub mod link;
 pub mod plant;
+pub mod plant_process;
 pub mod profile;
 pub mod psr;
 pub mod report;
 pub mod rigfile;
+pub mod rt;

@@ -1,0 +1,170 @@
+use std::path::Path;
+
+use super::*;
+use crate::config::{ConfigError, parse_toml};
+
+const FULL: &str = r#"
+[surrogate]
+listen = "0.0.0.0:9870"
+
+[mocap]
+listen = "0.0.0.0:1511"
+multicast_group = "239.255.42.99"
+interface = "192.168.1.20"
+
+[dgps]
+port = "/dev/ttyACM0"
+baud = 38400
+
+[imu2]
+port = "/dev/ttyUSB0"
+baud = 115200
+
+[imu1]
+path = "/sys/bus/iio/devices/iio:device1"
+
+[can]
+backend = "slcan"
+port = "/dev/ttyACM1"
+bitrate = 1000000
+nodes = { spool = 1, sliders = [2, 3, 4] }
+
+[watchdog.dgps]
+max_age_s = 2.0
+"#;
+
+fn parse(text: &str) -> Result<DevicesFile, ConfigError> {
+    let path = Path::new("devices.toml");
+    let d: DevicesFile = parse_toml(text, path)?;
+    d.validate().map_err(|e| ConfigError::Invalid {
+        path: path.to_owned(),
+        key: e.key,
+        reason: e.reason,
+    })?;
+    Ok(d)
+}
+
+fn error(text: &str) -> String {
+    parse(text).unwrap_err().to_string()
+}
+
+#[test]
+fn a_full_file_parses() {
+    let d = parse(FULL).unwrap();
+    assert_eq!(d.surrogate.unwrap().listen, "0.0.0.0:9870".parse().unwrap());
+    let m = d.mocap.unwrap();
+    assert_eq!(m.multicast_group, Some(Ipv4Addr::new(239, 255, 42, 99)));
+    assert_eq!((m.uav_body_id, m.reel_body_id), (1, 2));
+    assert_eq!(d.dgps.unwrap().baud, 38400);
+    let can = d.can.unwrap();
+    assert_eq!(can.backend, CanBackend::Slcan);
+    assert_eq!(can.nodes.sliders, [2, 3, 4]);
+    // File value over the default, defaults elsewhere.
+    assert_eq!(d.watchdog.limits(Stream::Dgps).max_age_ns, 2_000_000_000);
+    assert_eq!(d.watchdog.limits(Stream::Dgps).garbage_limit, 1024);
+    assert_eq!(d.watchdog.limits(Stream::Mocap).max_age_ns, 100_000_000);
+}
+
+#[test]
+fn it_round_trips_through_toml() {
+    let d = parse(FULL).unwrap();
+    let again = parse(&d.to_toml()).unwrap();
+    assert_eq!(again, d);
+}
+
+#[test]
+fn the_documented_example_parses() {
+    let doc = include_str!("../../../docs/realtime.md");
+    let start = doc
+        .find("```toml\n# devices.toml")
+        .expect("docs/realtime.md has the example");
+    let body = &doc[start + "```toml\n".len()..];
+    let end = body.find("```").unwrap();
+    let d = parse(&body[..end]).unwrap();
+    assert!(d.surrogate.is_some() && d.mocap.is_some() && d.can.is_some());
+}
+
+#[test]
+fn an_empty_file_is_valid_and_require_names_the_section() {
+    let d = parse("").unwrap();
+    let e = d.require(Stream::Dgps).unwrap_err();
+    assert_eq!(e.key, "dgps");
+}
+
+#[test]
+fn unknown_keys_are_rejected_with_their_name() {
+    let e = error("[dgps]\nport = \"/dev/x\"\nbaud = 9600\nparity = \"even\"\n");
+    assert!(e.contains("parity"), "{e}");
+    let e = error("[gps]\nport = \"/dev/x\"\n");
+    assert!(e.contains("gps"), "{e}");
+    let e = error("[watchdog.mocap]\nmax_age = 1.0\n");
+    assert!(e.contains("max_age"), "{e}");
+}
+
+#[test]
+fn bad_values_name_their_key() {
+    let cases = [
+        ("[dgps]\nport = \"\"\nbaud = 9600\n", "dgps.port"),
+        ("[imu2]\nport = \"/dev/x\"\nbaud = 0\n", "imu2.baud"),
+        (
+            "[mocap]\nlisten = \"0.0.0.0:1511\"\nmulticast_group = \"10.0.0.1\"\ninterface = \"127.0.0.1\"\n",
+            "mocap.multicast_group",
+        ),
+        (
+            "[mocap]\nlisten = \"0.0.0.0:1511\"\nmulticast_group = \"239.255.42.99\"\n",
+            "mocap.interface",
+        ),
+        (
+            "[can]\nbackend = \"slcan\"\nport = \"/dev/x\"\nbitrate = 1234\nnodes = { spool = 1, sliders = [2, 3, 4] }\n",
+            "can.bitrate",
+        ),
+        (
+            "[can]\nbackend = \"slcan\"\nbitrate = 500000\nnodes = { spool = 1, sliders = [2, 3, 4] }\n",
+            "can.port",
+        ),
+        (
+            "[can]\nbackend = \"socketcan\"\nnodes = { spool = 1, sliders = [2, 3, 4] }\n",
+            "can.interface",
+        ),
+        (
+            "[can]\nbackend = \"socketcan\"\ninterface = \"can0\"\nnodes = { spool = 1, sliders = [2, 3, 1] }\n",
+            "can.nodes.sliders[2]",
+        ),
+        (
+            "[can]\nbackend = \"socketcan\"\ninterface = \"can0\"\nnodes = { spool = 0, sliders = [2, 3, 4] }\n",
+            "can.nodes.spool",
+        ),
+        (
+            "[watchdog.surrogate]\nmax_age_s = -1.0\n",
+            "watchdog.surrogate.max_age_s",
+        ),
+    ];
+    for (text, key) in cases {
+        let e = error(text);
+        assert!(
+            e.contains(&format!("`{key}`")),
+            "expected key {key} in: {e}"
+        );
+        assert!(e.starts_with("devices.toml"), "{e}");
+    }
+}
+
+#[test]
+fn malformed_values_are_syntax_errors_naming_the_key() {
+    let e = error("[surrogate]\nlisten = \"not an address\"\n");
+    assert!(e.contains("listen"), "{e}");
+    let e = error("[can]\nbackend = \"usb\"\nnodes = { spool = 1, sliders = [2, 3, 4] }\n");
+    assert!(e.contains("backend"), "{e}");
+}
+
+#[test]
+fn write_is_atomic_and_loadable() {
+    let dir = std::env::temp_dir().join(format!("rig-devices-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("devices.toml");
+    let d = parse(FULL).unwrap();
+    d.write(&path).unwrap();
+    assert_eq!(DevicesFile::load(&path).unwrap(), d);
+    assert!(!dir.join("devices.toml.tmp").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,305 @@
+//! What the plant process puts on the wires: a [`SampleSource`] advanced by the real-time loop
+//! emits sensor samples into a reused [`WireBatch`].
+//!
+//! The seam between the simulation and the wires: [`FakeSource`] is a small deterministic source
+//! (smooth motion, exact rates) that tests the process end to end; `PlantSource` (when the
+//! simulated plant `rig::plant` is available) wraps the real plant. Times are source time, s
+//! since the source started; positions world frame (z up, m); dGPS in NED (north = world +x,
+//! east = world −y, down = world −z), UAV − mast antenna.
+
+/// One surrogate datagram's content.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurrogateOut {
+    /// Sampling time, s (source time).
+    pub t_s: f64,
+    /// Load-cell reading: vertical tension component at the UAV, N (positive pulling down).
+    pub load_n: f64,
+    /// Arrival angle β above the horizontal, rad.
+    pub arrival_angle_rad: f64,
+}
+
+/// One motion-capture frame: the UAV attachment and the reel exit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MocapOut {
+    /// Exposure time, s (source time).
+    pub t_s: f64,
+    /// UAV attachment, world, m.
+    pub uav_m: [f64; 3],
+    /// Reel tether exit, world, m.
+    pub reel_exit_m: [f64; 3],
+}
+
+/// One dGPS relative-position message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DgpsOut {
+    /// Time the message leaves the receiver, s (source time).
+    pub t_s: f64,
+    /// GPS time of week, ms.
+    pub itow_ms: u32,
+    /// UAV − mast antenna, north/east/down, m.
+    pub rel_ned_m: [f64; 3],
+    /// The receiver's validity flags (fix OK, differential, relative position valid).
+    pub valid: bool,
+}
+
+/// One accelerometer sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuOut {
+    /// Sampling time, s (source time).
+    pub t_s: f64,
+    /// Specific force in the sensor frame, m/s² (≈ +9.81 on z at rest).
+    pub specific_force_mps2: [f64; 3],
+}
+
+/// The samples of one advance, per sensor in time order. Reused: cleared, never shrunk.
+#[derive(Debug, Clone, Default)]
+pub struct WireBatch {
+    /// Surrogate datagrams (100 Hz).
+    pub surrogate: Vec<SurrogateOut>,
+    /// Motion-capture frames (120 Hz).
+    pub mocap: Vec<MocapOut>,
+    /// dGPS messages (4 Hz).
+    pub dgps: Vec<DgpsOut>,
+    /// IMU 2 samples (100 Hz).
+    pub imu2: Vec<ImuOut>,
+}
+
+impl WireBatch {
+    /// Empties every list, keeping the allocations.
+    pub fn clear(&mut self) {
+        self.surrogate.clear();
+        self.mocap.clear();
+        self.dgps.clear();
+        self.imu2.clear();
+    }
+
+    /// The number of samples in the batch.
+    pub fn len(&self) -> usize {
+        self.surrogate.len() + self.mocap.len() + self.dgps.len() + self.imu2.len()
+    }
+
+    /// Whether the batch is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// Why a source cannot go on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the simulated plant stopped at t = {t_s:.3} s: {reason}")]
+pub struct SourceError {
+    /// Source time, s.
+    pub t_s: f64,
+    /// Why.
+    pub reason: String,
+}
+
+/// A simulation that the plant process advances in real time.
+pub trait SampleSource {
+    /// Advances by `dt_s` and appends the samples taken in that interval to `out` (which the
+    /// caller has cleared). Must not allocate once `out` has grown to its working size.
+    fn advance(&mut self, dt_s: f64, out: &mut WireBatch) -> Result<(), SourceError>;
+    /// Source time, s.
+    fn time_s(&self) -> f64;
+}
+
+/// Sample rates of the fake source (and of the real sensors), Hz.
+pub mod rates {
+    /// Surrogate datagrams.
+    pub const SURROGATE_HZ: f64 = 100.0;
+    /// Motion capture.
+    pub const MOCAP_HZ: f64 = 120.0;
+    /// dGPS.
+    pub const DGPS_HZ: f64 = 4.0;
+    /// IMU 2.
+    pub const IMU2_HZ: f64 = 100.0;
+}
+
+/// A deterministic stand-in for the plant: the platform heaves sinusoidally (amplitude 0.8 m,
+/// period 10 s, phase from the seed) under a UAV attachment fixed 5 m above the platform's mean
+/// height at Δr/Δz = 0.46; load 2.4 N ± 0.3 N, arrival angle 0.9 rad ± 0.05 rad; each sensor at
+/// its exact rate ([`rates`]). For tests of the process and its wires, not physics.
+#[derive(Debug, Clone)]
+pub struct FakeSource {
+    t_s: f64,
+    phase_rad: f64,
+    next_k: [u64; 4],
+}
+
+/// Mean height of the reel exit, m.
+const REEL_Z_M: f64 = 1.2;
+/// Δz at mean heave, m.
+const DZ_M: f64 = 5.0;
+/// Δr/Δz.
+const DR_OVER_DZ: f64 = 0.46;
+/// Heave amplitude, m.
+const HEAVE_M: f64 = 0.8;
+/// Heave period, s.
+const HEAVE_PERIOD_S: f64 = 10.0;
+/// The dGPS mast top above the reel exit, m.
+const MAST_ABOVE_REEL_M: f64 = 0.5;
+
+impl FakeSource {
+    /// A fake source whose phase follows from `seed`.
+    pub fn new(seed: u64) -> Self {
+        // A fixed odd multiplier spreads seeds over the circle; any seed is fine.
+        let frac = (seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as f64 / (1u64 << 53) as f64;
+        Self {
+            t_s: 0.0,
+            phase_rad: frac * std::f64::consts::TAU,
+            next_k: [0; 4],
+        }
+    }
+
+    fn heave_m(&self, t_s: f64) -> f64 {
+        HEAVE_M * (std::f64::consts::TAU * t_s / HEAVE_PERIOD_S + self.phase_rad).sin()
+    }
+
+    fn reel_exit_m(&self, t_s: f64) -> [f64; 3] {
+        [0.0, 0.0, REEL_Z_M + self.heave_m(t_s)]
+    }
+
+    fn uav_m() -> [f64; 3] {
+        [DZ_M * DR_OVER_DZ, 0.0, REEL_Z_M + DZ_M]
+    }
+
+    fn emit(&self, sensor: usize, t_s: f64, out: &mut WireBatch) {
+        let reel = self.reel_exit_m(t_s);
+        let uav = Self::uav_m();
+        let swing = self.heave_m(t_s) / HEAVE_M;
+        match sensor {
+            0 => out.surrogate.push(SurrogateOut {
+                t_s,
+                load_n: 2.4 + 0.3 * swing,
+                arrival_angle_rad: 0.9 - 0.05 * swing,
+            }),
+            1 => out.mocap.push(MocapOut {
+                t_s,
+                uav_m: uav,
+                reel_exit_m: reel,
+            }),
+            2 => {
+                let mast = [reel[0], reel[1], reel[2] + MAST_ABOVE_REEL_M];
+                let d = [uav[0] - mast[0], uav[1] - mast[1], uav[2] - mast[2]];
+                out.dgps.push(DgpsOut {
+                    t_s,
+                    itow_ms: 345_600_000 + (t_s * 1000.0).round() as u32,
+                    rel_ned_m: [d[0], -d[1], -d[2]],
+                    valid: true,
+                });
+            }
+            _ => {
+                let w = std::f64::consts::TAU / HEAVE_PERIOD_S;
+                let accel_z = -HEAVE_M * w * w * (w * t_s + self.phase_rad).sin();
+                out.imu2.push(ImuOut {
+                    t_s,
+                    specific_force_mps2: [
+                        0.0,
+                        0.0,
+                        crate::link::mip::STANDARD_GRAVITY_MPS2 + accel_z,
+                    ],
+                });
+            }
+        }
+    }
+}
+
+impl SampleSource for FakeSource {
+    fn advance(&mut self, dt_s: f64, out: &mut WireBatch) -> Result<(), SourceError> {
+        if !(dt_s.is_finite() && dt_s >= 0.0) {
+            return Err(SourceError {
+                t_s: self.t_s,
+                reason: format!("time step {dt_s} s"),
+            });
+        }
+        let end_s = self.t_s + dt_s;
+        let rate_hz = [
+            rates::SURROGATE_HZ,
+            rates::MOCAP_HZ,
+            rates::DGPS_HZ,
+            rates::IMU2_HZ,
+        ];
+        for (sensor, rate) in rate_hz.iter().enumerate() {
+            // Sample k is due at k / rate; emit those in (t, end].
+            loop {
+                let k = self.next_k[sensor];
+                let due_s = k as f64 / rate;
+                if due_s > end_s {
+                    break;
+                }
+                self.emit(sensor, due_s, out);
+                self.next_k[sensor] = k + 1;
+            }
+        }
+        self.t_s = end_s;
+        Ok(())
+    }
+
+    fn time_s(&self) -> f64 {
+        self.t_s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fake_source_emits_each_sensor_at_its_rate() {
+        let mut src = FakeSource::new(7);
+        let mut batch = WireBatch::default();
+        let mut counts = [0usize; 4];
+        // 10 s in 1 ms steps; samples at t = 0 included.
+        for _ in 0..10_000 {
+            batch.clear();
+            src.advance(0.001, &mut batch).unwrap();
+            counts[0] += batch.surrogate.len();
+            counts[1] += batch.mocap.len();
+            counts[2] += batch.dgps.len();
+            counts[3] += batch.imu2.len();
+        }
+        assert!((src.time_s() - 10.0).abs() < 1e-9);
+        // k/rate ≤ 10 s, with float rounding at the end allowed either way.
+        assert!((1000..=1001).contains(&counts[0]), "{counts:?}");
+        assert!((1200..=1201).contains(&counts[1]), "{counts:?}");
+        assert!((40..=41).contains(&counts[2]), "{counts:?}");
+        assert!((1000..=1001).contains(&counts[3]), "{counts:?}");
+    }
+
+    #[test]
+    fn same_seed_same_samples_other_seed_other_phase() {
+        let run = |seed| {
+            let mut src = FakeSource::new(seed);
+            let mut batch = WireBatch::default();
+            src.advance(1.0, &mut batch).unwrap();
+            batch.mocap
+        };
+        assert_eq!(run(3), run(3));
+        assert_ne!(run(3), run(4));
+    }
+
+    #[test]
+    fn fake_geometry_is_the_papers() {
+        let mut src = FakeSource::new(0);
+        let mut batch = WireBatch::default();
+        src.advance(0.5, &mut batch).unwrap();
+        for m in &batch.mocap {
+            let dz = m.uav_m[2] - m.reel_exit_m[2];
+            assert!((dz - 5.0).abs() <= 0.8 + 1e-12);
+        }
+        for d in &batch.dgps {
+            assert!(d.rel_ned_m[2] < 0.0, "the UAV is above the mast: down < 0");
+        }
+        for s in &batch.surrogate {
+            assert!(s.load_n > 2.0 && s.load_n < 2.8);
+        }
+    }
+
+    #[test]
+    fn a_bad_step_is_an_error() {
+        let mut src = FakeSource::new(0);
+        let mut batch = WireBatch::default();
+        assert!(src.advance(f64::NAN, &mut batch).is_err());
+        assert!(src.advance(-1.0, &mut batch).is_err());
+    }
+}

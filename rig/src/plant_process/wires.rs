@@ -1,0 +1,335 @@
+//! The plant process's wires: pseudo-terminals for the serial devices (dGPS UBX, IMU 2 MIP) and
+//! loopback UDP for the datagram devices (surrogate, NatNet), with the `rig::link` encoders.
+//!
+//! - Each pseudo-terminal is a master (kept and written by the plant) and a raw-mode slave whose
+//!   path goes into the devices file; the plant keeps one slave descriptor open so the terminal
+//!   lives while readers come and go. Writes to the master are non-blocking: when no reader
+//!   drains the slave and the terminal's buffer is full, bytes are dropped and counted (the
+//!   real-time loop never blocks on a wire).
+//! - UDP: unicast to a loopback port chosen here (or given), or to a multicast group on an
+//!   interface (NatNet's usual mode). A send error is counted, never fatal.
+//! - Surrogate datagram `sender_time_ns` is the plant's CLOCK_REALTIME at the sample's time;
+//!   NatNet `timestamp_s` is the sample's source time and the transmit stamp CLOCK_MONOTONIC ns.
+
+use std::io;
+use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4, UdpSocket};
+use std::os::fd::AsRawFd;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use serde::Serialize;
+use serialport::{SerialPort, TTYPort};
+
+use super::source::{DgpsOut, ImuOut, MocapOut, SurrogateOut, WireBatch};
+use crate::devices::{DevicesFile, MocapLink, SerialLink, SurrogateLink};
+use crate::link::{datagram, mip, natnet, ubx, udp};
+use crate::rt::{Clock, MonotonicClock};
+
+/// Baud rates written into the devices file (a pseudo-terminal ignores them): the receivers'
+/// usual settings.
+pub const DGPS_BAUD: u32 = 38_400;
+/// IMU 2's usual baud rate.
+pub const IMU2_BAUD: u32 = 115_200;
+
+/// Where the UDP streams go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct WireSetup {
+    /// Surrogate datagrams to this address (None: a free loopback port).
+    pub surrogate_to: Option<SocketAddr>,
+    /// NatNet frames to this address (None: a free loopback port); ignored with multicast.
+    pub mocap_to: Option<SocketAddr>,
+    /// NatNet by multicast: (group, port, interface address).
+    pub mocap_multicast: Option<(Ipv4Addr, u16, Ipv4Addr)>,
+    /// NatNet rigid-body id of the UAV attachment.
+    pub uav_body_id: i32,
+    /// NatNet rigid-body id of the reel exit.
+    pub reel_body_id: i32,
+}
+
+/// What went over the wires.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct WireCounters {
+    /// Surrogate datagrams sent.
+    pub surrogate_sent: u64,
+    /// NatNet frames sent.
+    pub mocap_sent: u64,
+    /// UBX frames written.
+    pub dgps_sent: u64,
+    /// MIP packets written.
+    pub imu2_sent: u64,
+    /// UDP sends that failed (counted, then carried on).
+    pub udp_errors: u64,
+    /// Bytes dropped because a pseudo-terminal was full (nobody reading).
+    pub pty_dropped_bytes: u64,
+}
+
+/// One pseudo-terminal: the master the plant writes, a slave kept open, the slave's path.
+struct Pty {
+    master: TTYPort,
+    _slave: TTYPort,
+    path: String,
+}
+
+impl Pty {
+    fn open() -> io::Result<Pty> {
+        let (master, slave) = TTYPort::pair().map_err(io::Error::other)?;
+        let path = slave
+            .name()
+            .ok_or_else(|| io::Error::other("the pseudo-terminal has no slave path"))?;
+        set_nonblocking(master.as_raw_fd())?;
+        Ok(Pty {
+            master,
+            _slave: slave,
+            path,
+        })
+    }
+
+    /// Writes as much of `bytes` as fits; returns the number dropped.
+    fn write_or_drop(&mut self, bytes: &[u8]) -> u64 {
+        let mut done = 0;
+        while done < bytes.len() {
+            let rest = &bytes[done..];
+            // SAFETY: a valid descriptor and a pointer/length pair into a live slice.
+            let n =
+                unsafe { libc::write(self.master.as_raw_fd(), rest.as_ptr().cast(), rest.len()) };
+            if n > 0 {
+                done += n as usize;
+                continue;
+            }
+            let interrupted =
+                n < 0 && io::Error::last_os_error().kind() == io::ErrorKind::Interrupted;
+            if !interrupted {
+                break; // EAGAIN (full) or an error: drop the rest
+            }
+        }
+        (bytes.len() - done) as u64
+    }
+}
+
+fn set_nonblocking(fd: i32) -> io::Result<()> {
+    // SAFETY: fcntl on a descriptor we own, with integer arguments.
+    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
+    // SAFETY: as above.
+    if flags < 0 || unsafe { libc::fcntl(fd, libc::F_SETFL, flags | libc::O_NONBLOCK) } < 0 {
+        return Err(io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// A free loopback UDP port, found by binding port 0 and letting it go. Another program could
+/// take it before the receiver binds it; on loopback in a test that is unlikely.
+fn free_loopback_addr() -> io::Result<SocketAddr> {
+    UdpSocket::bind(SocketAddrV4::new(Ipv4Addr::LOCALHOST, 0))?.local_addr()
+}
+
+/// The open wires.
+pub struct Wires {
+    surrogate_tx: UdpSocket,
+    surrogate_to: SocketAddr,
+    mocap_tx: UdpSocket,
+    mocap_to: SocketAddr,
+    mocap_link: MocapLink,
+    dgps: Pty,
+    imu2: Pty,
+    sequence: u32,
+    frame_number: i32,
+    /// CLOCK_REALTIME ns at source time 0.
+    realtime_epoch_ns: u64,
+    mocap_frame: natnet::MocapFrame,
+    buf: Vec<u8>,
+    counters: WireCounters,
+}
+
+impl std::fmt::Debug for Wires {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Wires")
+            .field("surrogate_to", &self.surrogate_to)
+            .field("mocap_to", &self.mocap_to)
+            .field("dgps", &self.dgps.path)
+            .field("imu2", &self.imu2.path)
+            .finish()
+    }
+}
+
+fn body(id: i32) -> natnet::RigidBody {
+    natnet::RigidBody {
+        id,
+        position_m: [0.0; 3],
+        orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+        mean_error_m: 0.0002,
+        tracking_valid: true,
+    }
+}
+
+impl Wires {
+    /// Opens the pseudo-terminals and sockets.
+    pub fn open(setup: &WireSetup) -> io::Result<Wires> {
+        let loopback = SocketAddrV4::new(Ipv4Addr::LOCALHOST, 0);
+        let surrogate_to = match setup.surrogate_to {
+            Some(a) => a,
+            None => free_loopback_addr()?,
+        };
+        let (mocap_tx, mocap_to, mocap_link) = match setup.mocap_multicast {
+            Some((group, port, interface)) => (
+                udp::multicast_sender(interface)?,
+                SocketAddr::from(SocketAddrV4::new(group, port)),
+                MocapLink {
+                    listen: SocketAddrV4::new(Ipv4Addr::UNSPECIFIED, port).into(),
+                    multicast_group: Some(group),
+                    interface: Some(interface),
+                    uav_body_id: setup.uav_body_id,
+                    reel_body_id: setup.reel_body_id,
+                },
+            ),
+            None => {
+                let to = match setup.mocap_to {
+                    Some(a) => a,
+                    None => free_loopback_addr()?,
+                };
+                let link = MocapLink {
+                    listen: to,
+                    multicast_group: None,
+                    interface: None,
+                    uav_body_id: setup.uav_body_id,
+                    reel_body_id: setup.reel_body_id,
+                };
+                (UdpSocket::bind(loopback)?, to, link)
+            }
+        };
+        let realtime_epoch_ns = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        Ok(Wires {
+            surrogate_tx: UdpSocket::bind(loopback)?,
+            surrogate_to,
+            mocap_tx,
+            mocap_to,
+            mocap_frame: natnet::MocapFrame {
+                frame_number: 0,
+                rigid_bodies: vec![body(setup.uav_body_id), body(setup.reel_body_id)],
+                timestamp_s: 0.0,
+                transmit_ticks: 0,
+            },
+            mocap_link,
+            dgps: Pty::open()?,
+            imu2: Pty::open()?,
+            sequence: 0,
+            frame_number: 0,
+            realtime_epoch_ns,
+            buf: Vec::with_capacity(256),
+            counters: WireCounters::default(),
+        })
+    }
+
+    /// The devices file that points at these wires (CAN: none yet, see the module docs of
+    /// [`crate::plant_process`]).
+    pub fn devices(&self) -> DevicesFile {
+        DevicesFile {
+            surrogate: Some(SurrogateLink {
+                listen: self.surrogate_to,
+            }),
+            mocap: Some(self.mocap_link.clone()),
+            dgps: Some(SerialLink {
+                port: self.dgps.path.clone(),
+                baud: DGPS_BAUD,
+            }),
+            imu2: Some(SerialLink {
+                port: self.imu2.path.clone(),
+                baud: IMU2_BAUD,
+            }),
+            ..DevicesFile::default()
+        }
+    }
+
+    /// The counters so far.
+    pub fn counters(&self) -> WireCounters {
+        self.counters
+    }
+
+    /// Encodes and sends every sample of `batch`.
+    pub fn send(&mut self, batch: &WireBatch) {
+        for s in &batch.surrogate {
+            self.send_surrogate(s);
+        }
+        for m in &batch.mocap {
+            self.send_mocap(m);
+        }
+        for d in &batch.dgps {
+            self.send_dgps(d);
+        }
+        for i in &batch.imu2 {
+            self.send_imu2(i);
+        }
+    }
+
+    fn send_surrogate(&mut self, s: &SurrogateOut) {
+        let sample = datagram::SurrogateSample {
+            sequence: self.sequence,
+            sender_time_ns: self.realtime_epoch_ns + (s.t_s * 1e9).round() as u64,
+            load_n: s.load_n,
+            arrival_angle_rad: s.arrival_angle_rad,
+            status: datagram::status::LOAD_OK | datagram::status::ANGLE_OK,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        match self
+            .surrogate_tx
+            .send_to(&datagram::encode(&sample), self.surrogate_to)
+        {
+            Ok(_) => self.counters.surrogate_sent += 1,
+            Err(_) => self.counters.udp_errors += 1,
+        }
+    }
+
+    fn send_mocap(&mut self, m: &MocapOut) {
+        self.frame_number = self.frame_number.wrapping_add(1);
+        let frame = &mut self.mocap_frame;
+        frame.frame_number = self.frame_number;
+        frame.timestamp_s = m.t_s;
+        frame.transmit_ticks = MonotonicClock::new().now();
+        frame.rigid_bodies[0].position_m = m.uav_m;
+        frame.rigid_bodies[1].position_m = m.reel_exit_m;
+        // natnet::encode returns a fresh Vec (one small allocation per frame, 120 Hz).
+        match self.mocap_tx.send_to(&natnet::encode(frame), self.mocap_to) {
+            Ok(_) => self.counters.mocap_sent += 1,
+            Err(_) => self.counters.udp_errors += 1,
+        }
+    }
+
+    fn send_dgps(&mut self, d: &DgpsOut) {
+        let msg = ubx::RelPosNed {
+            version: 0,
+            ref_station_id: 0,
+            itow_ms: d.itow_ms,
+            rel_n_m: d.rel_ned_m[0],
+            rel_e_m: d.rel_ned_m[1],
+            rel_d_m: d.rel_ned_m[2],
+            acc_n_m: 0.014,
+            acc_e_m: 0.014,
+            acc_d_m: 0.02,
+            gnss_fix_ok: d.valid,
+            diff_soln: d.valid,
+            rel_pos_valid: d.valid,
+            carr_soln: if d.valid { 2 } else { 0 },
+            is_moving: true,
+            ref_pos_miss: false,
+            ref_obs_miss: false,
+            v1: None,
+        };
+        self.buf.clear();
+        ubx::encode_relposned_into(&msg, &mut self.buf);
+        let dropped = self.dgps.write_or_drop(&self.buf);
+        self.counters.pty_dropped_bytes += dropped;
+        self.counters.dgps_sent += 1;
+    }
+
+    fn send_imu2(&mut self, i: &ImuOut) {
+        self.buf.clear();
+        mip::encode_packet_into(
+            mip::SET_IMU,
+            &[mip::accel_field(i.specific_force_mps2)],
+            &mut self.buf,
+        );
+        let dropped = self.imu2.write_or_drop(&self.buf);
+        self.counters.pty_dropped_bytes += dropped;
+        self.counters.imu2_sent += 1;
+    }
+}
