@@ -38,7 +38,7 @@ pub struct DevicesFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub can: Option<CanLink>,
     /// Watchdog limits per stream (defaults where absent).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "WatchdogTable::is_default")]
     pub watchdog: WatchdogTable,
 }
 
@@ -236,6 +236,11 @@ pub fn default_limits(stream: Stream) -> (f64, u64) {
 }
 
 impl WatchdogTable {
+    /// Whether every stream takes its defaults.
+    pub fn is_default(&self) -> bool {
+        *self == WatchdogTable::default()
+    }
+
     fn entry(&self, stream: Stream) -> Option<WatchdogEntry> {
         match stream {
             Stream::Surrogate => self.surrogate,

@@ -1,12 +1,214 @@
-//! `rig plant`: the simulated plant as a real-time process.
+//! `rig plant`: the simulated plant as a real-time process that speaks the real wire protocols
+//! (see `rig::plant_process` and docs/realtime.md).
 
+use std::io::IsTerminal;
+use std::net::{Ipv4Addr, SocketAddr, SocketAddrV4};
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::Context;
+
+use super::{CodedError, bad_input, exit};
+use rig::config::Validate;
+use rig::plant_process::{
+    self, FakeSource, PlantProcessConfig, PlantProcessReport, WireSetup, Wires,
+};
+use rig::rt::{LoopEnd, RealtimeOptions, ShutdownFlag};
+
+/// Which simulation feeds the wires.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SourceKind {
+    /// A deterministic stand-in: smooth heave, every sensor at its exact rate (tests the wires).
+    Fake,
+    /// The simulated plant (`rig::plant`), open loop until the CAN drives are simulated.
+    Plant,
+}
 
 /// Arguments of `rig plant`.
 #[derive(Debug, clap::Args)]
-pub struct PlantArgs {}
+pub struct PlantArgs {
+    /// Where to write the devices file that points at this process's wires.
+    #[arg(long = "devices-out", value_name = "FILE.toml")]
+    pub devices_out: PathBuf,
+    /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
+    #[arg(long = "duration", value_name = "S")]
+    pub duration_s: Option<f64>,
+    /// Loop rate, Hz (10..=2000; 1000 or 100 in practice).
+    #[arg(long = "rate", value_name = "HZ", default_value_t = 1000.0)]
+    pub rate_hz: f64,
+    /// Seed of the simulation.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Which simulation feeds the wires.
+    #[arg(long, value_enum, default_value_t = SourceKind::Fake)]
+    pub source: SourceKind,
+    /// Experiment file whose plant overrides apply (with `--source plant`).
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// The rig file (with `--source plant`).
+    #[arg(long, value_name = "FILE.toml", default_value = "profiles/rig.toml")]
+    pub rig: PathBuf,
+    /// Send the surrogate datagrams here (default: a free loopback port).
+    #[arg(long = "surrogate-to", value_name = "ADDR")]
+    pub surrogate_to: Option<SocketAddr>,
+    /// Send the NatNet frames here (default: a free loopback port).
+    #[arg(
+        long = "mocap-to",
+        value_name = "ADDR",
+        conflicts_with = "mocap_multicast"
+    )]
+    pub mocap_to: Option<SocketAddr>,
+    /// Send the NatNet frames to this multicast group and port instead, e.g. 239.255.42.99:1511.
+    #[arg(long = "mocap-multicast", value_name = "GROUP:PORT")]
+    pub mocap_multicast: Option<SocketAddrV4>,
+    /// The interface address for multicast.
+    #[arg(long, value_name = "IP", default_value_t = Ipv4Addr::LOCALHOST)]
+    pub interface: Ipv4Addr,
+    /// Ask for SCHED_FIFO at this priority (1..=99) for the loop thread.
+    #[arg(long = "sched-fifo", value_name = "PRIO")]
+    pub sched_fifo: Option<u8>,
+    /// Ask to lock the process's memory (mlockall).
+    #[arg(long = "lock-memory")]
+    pub lock_memory: bool,
+    /// Also write the final report (timing, wire counters) as JSON here.
+    #[arg(long, value_name = "FILE.json")]
+    pub report: Option<PathBuf>,
+}
+
+fn validate(args: &PlantArgs) -> anyhow::Result<RealtimeOptions> {
+    if !(args.rate_hz.is_finite() && (10.0..=2000.0).contains(&args.rate_hz)) {
+        return Err(bad_input(format!(
+            "--rate {}: must be in [10, 2000] Hz",
+            args.rate_hz
+        )));
+    }
+    if let Some(d) = args.duration_s
+        && !(d.is_finite() && d > 0.0)
+    {
+        return Err(bad_input(format!("--duration {d}: must be > 0 seconds")));
+    }
+    if let Some(m) = args.mocap_multicast
+        && !m.ip().is_multicast()
+    {
+        return Err(bad_input(format!(
+            "--mocap-multicast {m}: {} is not an IPv4 multicast group",
+            m.ip()
+        )));
+    }
+    if args.source == SourceKind::Fake && args.config.is_some() {
+        return Err(bad_input("--config applies to --source plant only"));
+    }
+    let realtime = RealtimeOptions {
+        sched_fifo_priority: args.sched_fifo,
+        lock_memory: args.lock_memory,
+    };
+    realtime
+        .validate()
+        .map_err(|e| bad_input(format!("--sched-fifo: {}", e.reason)))?;
+    Ok(realtime)
+}
+
+fn wait_with_progress(
+    handle: std::thread::JoinHandle<PlantProcessReport>,
+    progress: &plant_process::Progress,
+    total_ticks: Option<u64>,
+    show: bool,
+) -> anyhow::Result<PlantProcessReport> {
+    let bar = match total_ticks {
+        Some(total) if show => Some(indicatif::ProgressBar::new(total)),
+        _ => None,
+    };
+    while !handle.is_finished() {
+        if let Some(bar) = &bar {
+            bar.set_position(progress.periods());
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    handle
+        .join()
+        .map_err(|_| anyhow::anyhow!("the plant loop thread panicked"))
+}
 
 /// Runs the plant process.
-pub fn run(_args: PlantArgs, _quiet: bool) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig plant"))
+pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
+    let realtime = validate(&args)?;
+    let shutdown = ShutdownFlag::on_signals().context("installing the signal handlers")?;
+    let setup = WireSetup {
+        surrogate_to: args.surrogate_to,
+        mocap_to: args.mocap_to,
+        mocap_multicast: args
+            .mocap_multicast
+            .map(|m| (*m.ip(), m.port(), args.interface)),
+        uav_body_id: 1,
+        reel_body_id: 2,
+    };
+    let wires = Wires::open(&setup).context("opening the plant's pseudo-terminals and sockets")?;
+    let devices = wires.devices();
+    devices
+        .write(&args.devices_out)
+        .with_context(|| format!("writing {}", args.devices_out.display()))?;
+    let config = PlantProcessConfig {
+        rate_hz: args.rate_hz,
+        duration_s: args.duration_s,
+        realtime,
+    };
+    let (handle, progress) = match args.source {
+        SourceKind::Fake => {
+            plant_process::spawn(config, FakeSource::new(args.seed), wires, shutdown)?
+        }
+        SourceKind::Plant => {
+            return Err(super::not_yet(
+                "rig plant --source plant (the simulated plant lands with wt-G1)",
+            ));
+        }
+    };
+    if !quiet {
+        eprintln!(
+            "rig plant: devices file {} (surrogate → {}, dGPS {}, IMU2 {})",
+            args.devices_out.display(),
+            devices
+                .surrogate
+                .as_ref()
+                .map_or(String::new(), |s| s.listen.to_string()),
+            devices.dgps.as_ref().map_or("", |d| d.port.as_str()),
+            devices.imu2.as_ref().map_or("", |d| d.port.as_str()),
+        );
+    }
+    let total = args
+        .duration_s
+        .map(|d| (d * args.rate_hz).round() as u64 + 1);
+    let show = !quiet && std::io::stderr().is_terminal();
+    let report = wait_with_progress(handle, &progress, total, show)?;
+    if let Some(path) = &args.report {
+        let json = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))?;
+    }
+    if !quiet {
+        let w = report.wires;
+        eprintln!("rig plant: loop {}", report.timing);
+        eprintln!(
+            "rig plant: sent {} surrogate, {} mocap, {} dGPS, {} IMU2; {} UDP errors, {} pty bytes dropped",
+            w.surrogate_sent,
+            w.mocap_sent,
+            w.dgps_sent,
+            w.imu2_sent,
+            w.udp_errors,
+            w.pty_dropped_bytes
+        );
+    }
+    if let Some(reason) = &report.source_error {
+        return Err(CodedError {
+            code: exit::FAULT_STOP,
+            message: reason.clone(),
+        }
+        .into());
+    }
+    Ok(ExitCode::from(match report.end() {
+        LoopEnd::Shutdown => exit::INTERRUPTED,
+        LoopEnd::Finished | LoopEnd::TickLimit => exit::OK,
+    }))
 }

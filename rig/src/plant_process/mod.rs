@@ -69,13 +69,13 @@ impl PlantProcessReport {
     }
 }
 
-/// Ticks done so far, readable from another thread (for progress display).
+/// The loop's progress, readable from another thread (for progress display).
 #[derive(Debug, Clone, Default)]
 pub struct Progress(Arc<AtomicU64>);
 
 impl Progress {
-    /// Ticks run so far.
-    pub fn ticks(&self) -> u64 {
+    /// The deadline index of the latest tick (periods since the start).
+    pub fn periods(&self) -> u64 {
         self.0.load(Ordering::Relaxed)
     }
 }
@@ -90,9 +90,10 @@ pub fn spawn<S: SampleSource + Send + 'static>(
 ) -> std::io::Result<(std::thread::JoinHandle<PlantProcessReport>, Progress)> {
     let mut loop_config = LoopConfig::at_rate_hz(config.rate_hz);
     loop_config.overrun = Overrun::Skip;
-    loop_config.max_ticks = config
+    // The duration is wall time: stop at the first tick at or past it (skipped deadlines count).
+    let end_ns = config
         .duration_s
-        .map(|d| (d * loop_config.rate_hz()).round() as u64 + 1);
+        .map(|d| (d * rt::NANOS_PER_S as f64).round() as u64);
     let period_s = loop_config.period_ns as f64 / rt::NANOS_PER_S as f64;
     let progress = Progress::default();
     let ticks = progress.clone();
@@ -103,7 +104,7 @@ pub fn spawn<S: SampleSource + Send + 'static>(
             let mut batch = WireBatch::default();
             let mut error = None;
             let report = rt::run_loop(&MonotonicClock::new(), loop_config, &shutdown, |tick| {
-                ticks.0.fetch_add(1, Ordering::Relaxed);
+                ticks.0.store(tick.index, Ordering::Relaxed);
                 batch.clear();
                 // Tick 0 emits the samples due at t = 0; later ticks advance by elapsed periods.
                 let dt_s = if tick.index == 0 {
@@ -116,7 +117,11 @@ pub fn spawn<S: SampleSource + Send + 'static>(
                     return TickControl::Stop;
                 }
                 wires.send(&batch);
-                TickControl::Continue
+                if end_ns.is_some_and(|end| tick.since_start_ns >= end) {
+                    TickControl::Stop
+                } else {
+                    TickControl::Continue
+                }
             });
             PlantProcessReport {
                 timing: report.summary(),
@@ -157,14 +162,14 @@ mod tests {
         let first = datagram::decode(&buf[..n]).unwrap();
         assert_eq!(first.sequence, 0);
         let report = handle.join().unwrap();
-        assert_eq!(report.end(), LoopEnd::TickLimit);
-        assert_eq!(report.timing.ticks, 201);
+        assert_eq!(report.end(), LoopEnd::Finished);
+        assert!(report.timing.ticks + report.timing.skipped_periods >= 201);
         // 0.2 s of 100 Hz, t = 0 included.
         assert!(
             (20..=21).contains(&report.wires.surrogate_sent),
             "{report:?}"
         );
-        assert!((0.19..=0.21).contains(&report.source_time_s));
+        assert!((0.2..=0.21).contains(&report.source_time_s), "{report:?}");
         assert!(report.source_error.is_none());
     }
 }
