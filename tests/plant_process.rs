@@ -262,3 +262,43 @@ fn bad_arguments_exit_2() {
         assert!(stderr.contains("error:"), "{stderr}");
     }
 }
+
+#[test]
+fn natnet_by_multicast_on_loopback() {
+    use rig::link::udp;
+    use std::net::Ipv4Addr;
+    let group = Ipv4Addr::new(239, 255, 42, 99);
+    let port = UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let rx = match udp::bind_multicast(group, port, Ipv4Addr::LOCALHOST) {
+        Ok(rx) => rx,
+        Err(e) => {
+            eprintln!("SKIPPED: cannot join {group} on loopback here: {e}");
+            return;
+        }
+    };
+    let dir = common::scratch("plant_process_multicast");
+    let devices = dir.join("devices.toml");
+    let child = Command::new(env!("CARGO_BIN_EXE_rig"))
+        .args(["plant", "--quiet", "--duration", "1.5", "--mocap-multicast"])
+        .arg(format!("{group}:{port}"))
+        .args(["--interface", "127.0.0.1", "--devices-out"])
+        .arg(&devices)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut child = ChildGuard(Some(child));
+    let d = wait_for_devices(&devices);
+    let mocap = d.mocap.unwrap();
+    assert_eq!(mocap.multicast_group, Some(group));
+    assert_eq!(mocap.interface, Some(Ipv4Addr::LOCALHOST));
+    assert_eq!(mocap.listen.port(), port);
+    let frames = collect_udp(rx, Instant::now(), Instant::now() + Duration::from_secs(1));
+    assert!(frames.len() >= 80, "{} frames in 1 s", frames.len());
+    assert!(frames.iter().all(|f| natnet::decode(f).is_ok()));
+    assert_eq!(child.wait(Duration::from_secs(10)), 0);
+}

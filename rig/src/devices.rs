@@ -252,6 +252,11 @@ impl WatchdogTable {
         }
     }
 
+    /// A watchdog for `stream` with the limits in force, started at `now_ns`.
+    pub fn watchdog(&self, stream: Stream, now_ns: crate::rt::Nanos) -> crate::rt::StreamWatchdog {
+        crate::rt::StreamWatchdog::new(self.limits(stream), now_ns)
+    }
+
     /// The limits in force for `stream` (file values over defaults).
     pub fn limits(&self, stream: Stream) -> WatchdogLimits {
         let (age_s, garbage) = default_limits(stream);

@@ -66,6 +66,21 @@ fn a_full_file_parses() {
 }
 
 #[test]
+fn a_watchdog_from_the_file_uses_its_limits() {
+    use crate::rt::{LostReason, StreamHealth};
+    let d = parse(FULL).unwrap();
+    let mut w = d.watchdog.watchdog(Stream::Dgps, 0);
+    w.good(0);
+    assert_eq!(w.check(2_000_000_000), StreamHealth::Good);
+    assert_eq!(
+        w.check(2_000_000_001),
+        StreamHealth::Lost(LostReason::Stale {
+            age_ns: 2_000_000_001
+        })
+    );
+}
+
+#[test]
 fn it_round_trips_through_toml() {
     let d = parse(FULL).unwrap();
     let again = parse(&d.to_toml()).unwrap();

@@ -333,3 +333,60 @@ impl Wires {
         self.counters.imu2_sent += 1;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant_process::source::{FakeSource, SampleSource};
+    use std::io::Read;
+    use std::time::Duration;
+
+    fn setup() -> WireSetup {
+        WireSetup {
+            uav_body_id: 1,
+            reel_body_id: 2,
+            ..WireSetup::default()
+        }
+    }
+
+    #[test]
+    fn a_full_pseudo_terminal_drops_bytes_instead_of_blocking() {
+        let mut wires = Wires::open(&setup()).unwrap();
+        let mut src = FakeSource::new(0);
+        let mut batch = WireBatch::default();
+        // 2000 s of dGPS and IMU 2 (≈ 8 000 UBX frames, 200 000 MIP packets, MBs) with no reader.
+        for _ in 0..2000 {
+            batch.clear();
+            src.advance(1.0, &mut batch).unwrap();
+            batch.surrogate.clear();
+            batch.mocap.clear();
+            wires.send(&batch);
+        }
+        let c = wires.counters();
+        assert_eq!(c.imu2_sent, 200_001);
+        assert!(c.pty_dropped_bytes > 1_000_000, "{c:?}");
+    }
+
+    #[test]
+    fn the_devices_file_points_at_readable_terminals() {
+        let mut wires = Wires::open(&setup()).unwrap();
+        let devices = wires.devices();
+        let dgps = devices.dgps.unwrap();
+        let mut port = serialport::new(&dgps.port, dgps.baud)
+            .timeout(Duration::from_millis(500))
+            .open()
+            .unwrap();
+        let mut batch = WireBatch::default();
+        FakeSource::new(0).advance(0.0, &mut batch).unwrap();
+        assert_eq!(batch.dgps.len(), 1);
+        wires.send(&batch);
+        let mut buf = [0u8; 128];
+        let n = port.read(&mut buf).unwrap();
+        let (fixes, counters) = ubx::UbxDecoder::decode_all(&buf[..n]);
+        assert_eq!(fixes.len(), 1, "{counters:?}");
+        assert_eq!(
+            fixes[0].rel_n_m,
+            (batch.dgps[0].rel_ned_m[0] * 1e4).round() / 1e4
+        );
+    }
+}
