@@ -311,14 +311,62 @@ pub fn synthesize(
     responses: &[ComponentResponse],
     timing: &Timing,
 ) -> Vec<Vec<f64>> {
-    const ANCHOR: usize = 1024;
     let n = timing.sample_count();
     let mut out = vec![vec![0.0; n]; responses.len()];
-    let dt = 1.0 / timing.rate_hz;
-    for i in 0..components.freq_hz.len() {
+    let mut oscillators: Vec<Oscillator> = (0..components.freq_hz.len())
+        .map(|i| Oscillator::new(components, responses, i, timing.rate_hz))
+        .collect();
+    // Four independent rotations per sample keep the processor busy; every output sample still
+    // receives the components' terms in ascending order, so the result does not depend on this.
+    for block in oscillators.chunks_mut(4) {
+        for k in 0..n {
+            if k % ANCHOR == 0 {
+                for o in block.iter_mut() {
+                    o.anchor(timing.time_s(k));
+                }
+            }
+            for o in block.iter_mut() {
+                for (series, &(c_re, c_im)) in out.iter_mut().zip(&o.coefficients) {
+                    series[k] += c_re * o.z_re - c_im * o.z_im;
+                }
+                o.advance();
+            }
+        }
+    }
+    for series in &mut out {
+        for (k, x) in series.iter_mut().enumerate() {
+            // `+ 0.0` turns the −0 of a negative value times a zero weight into +0.
+            *x = *x * timing.ramp_weight(k) + 0.0;
+        }
+    }
+    out
+}
+
+/// Samples between exact re-anchorings of each rotating phasor.
+const ANCHOR: usize = 1024;
+
+/// One sinusoid as a rotating phasor z = exp(i(ωt + φ)) and its per-DOF complex coefficients.
+struct Oscillator {
+    omega: f64,
+    phase_rad: f64,
+    rot_re: f64,
+    rot_im: f64,
+    z_re: f64,
+    z_im: f64,
+    coefficients: Vec<(f64, f64)>,
+}
+
+impl Oscillator {
+    fn new(
+        components: &Components,
+        responses: &[ComponentResponse],
+        i: usize,
+        rate_hz: f64,
+    ) -> Oscillator {
         let omega = 2.0 * PI * components.freq_hz[i];
+        let dt = 1.0 / rate_hz;
         let (rot_im, rot_re) = (omega * dt).sin_cos();
-        let coefficients: Vec<(f64, f64)> = responses
+        let coefficients = responses
             .iter()
             .map(|r| {
                 let (s, c) = r.phase_rad[i].sin_cos();
@@ -326,23 +374,27 @@ pub fn synthesize(
                 (g * c, g * s)
             })
             .collect();
-        let (mut z_im, mut z_re) = (0.0, 1.0);
-        for k in 0..n {
-            if k % ANCHOR == 0 {
-                (z_im, z_re) = (omega * timing.time_s(k) + components.phase_rad[i]).sin_cos();
-            }
-            for (series, &(c_re, c_im)) in out.iter_mut().zip(&coefficients) {
-                series[k] += c_re * z_re - c_im * z_im;
-            }
-            (z_re, z_im) = (z_re * rot_re - z_im * rot_im, z_re * rot_im + z_im * rot_re);
+        Oscillator {
+            omega,
+            phase_rad: components.phase_rad[i],
+            rot_re,
+            rot_im,
+            z_re: 1.0,
+            z_im: 0.0,
+            coefficients,
         }
     }
-    for series in &mut out {
-        for (k, x) in series.iter_mut().enumerate() {
-            *x *= timing.ramp_weight(k);
-        }
+
+    fn anchor(&mut self, t_s: f64) {
+        (self.z_im, self.z_re) = (self.omega * t_s + self.phase_rad).sin_cos();
     }
-    out
+
+    fn advance(&mut self) {
+        (self.z_re, self.z_im) = (
+            self.z_re * self.rot_re - self.z_im * self.rot_im,
+            self.z_re * self.rot_im + self.z_im * self.rot_re,
+        );
+    }
 }
 
 /// The largest absolute value of a series (0 for an empty one).
@@ -448,6 +500,33 @@ mod tests {
         assert!(((x[1] - x[0]) / dt).abs() < 1e-3);
         assert!(((x[n - 1] - x[n - 2]) / dt).abs() < 1e-3);
         assert!(max_abs(&x[n / 3..2 * n / 3]) > 0.3);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+        /// Any valid sea, band and timing: exact Hs, rest at both ends, finite samples.
+        #[test]
+        fn any_valid_options_give_a_ramped_finite_series(
+            hs_m in 0.1f64..5.0,
+            tp_s in 3.0f64..15.0,
+            gamma in 1.0f64..7.0,
+            components in 1usize..200,
+            seed in proptest::prelude::any::<u64>(),
+            duration_s in 20.0f64..90.0,
+            ramp_fraction in 0.01f64..0.5,
+        ) {
+            let spectrum = Jonswap { hs_m, tp_s, gamma };
+            let band = Band::default_for(tp_s, components);
+            let c = Components::jonswap(&spectrum, &band, seed).unwrap();
+            proptest::prop_assert!((4.0 * c.variance_m2().sqrt() - hs_m).abs() < 1e-9 * hs_m);
+            let timing = Timing { duration_s, rate_hz: 20.0, ramp_s: ramp_fraction * duration_s };
+            timing.validate().unwrap();
+            let x = &synthesize(&c, &[ComponentResponse::identity(components)], &timing)[0];
+            proptest::prop_assert_eq!(x.len(), timing.sample_count());
+            proptest::prop_assert!(x.iter().all(|v| v.is_finite()));
+            proptest::prop_assert_eq!(x[0], 0.0);
+            proptest::prop_assert!(x[x.len() - 1].abs() < 1e-9 * hs_m);
+        }
     }
 
     #[test]
