@@ -466,5 +466,7 @@ impl DevicesFile {
     }
 }
 
+pub mod receive;
+
 #[cfg(test)]
 mod tests;

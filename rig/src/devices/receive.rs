@@ -1,0 +1,397 @@
+//! Receiving the devices of a devices file: one thread per input link decodes its wire with
+//! `rig::link` and hands each good sample, stamped with its monotonic receive time, to the control
+//! loop through one bounded channel; garbage counts go to shared counters for the watchdogs.
+//!
+//! The control loop drains [`Receivers::try_next`] every tick (never blocks) and feeds one
+//! [`crate::rt::StreamWatchdog`] per stream with [`Input::stream`], the receive time and
+//! [`Receivers::garbage_since_good`]. Samples are small `Copy` values (no heap in the channel), so
+//! draining does not allocate or free. A full channel (the loop stalled) drops the newest sample
+//! and counts it ([`Receivers::dropped`]).
+//!
+//! Times: [`Received::t_ns`] is `CLOCK_MONOTONIC` ns ([`crate::rt::MonotonicClock`]) taken right
+//! after the read returned. NatNet frames are reduced here to the two rigid bodies the devices file
+//! names. Not yet: IMU 1 (IIO) and CAN (the drives' master comes with the CAN work).
+
+use std::io::{self, Read};
+use std::net::UdpSocket;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use super::{DevicesFile, MocapLink, SerialLink, Stream};
+use crate::link::datagram::{self, Arrival, SequenceTracker};
+use crate::link::mip::{MipDecoder, MipEvent};
+use crate::link::ubx::{RelPosNed, UbxDecoder, UbxEvent};
+use crate::link::{natnet, udp};
+use crate::rt::{Clock, MonotonicClock, Nanos};
+
+/// One motion-capture frame reduced to the rig's two rigid bodies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MocapInput {
+    /// NatNet frame number.
+    pub frame_number: i32,
+    /// Motive's timestamp, s.
+    pub timestamp_s: f64,
+    /// UAV attachment, world, m (None when the body is missing or not tracked).
+    pub uav_m: Option<[f64; 3]>,
+    /// Reel exit, world, m (None when missing or not tracked).
+    pub reel_exit_m: Option<[f64; 3]>,
+}
+
+/// A decoded sample of one stream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Input {
+    /// A surrogate datagram (duplicates already dropped).
+    Surrogate(datagram::SurrogateSample),
+    /// A motion-capture frame.
+    Mocap(MocapInput),
+    /// A dGPS relative position.
+    Dgps(RelPosNed),
+    /// An IMU 2 specific force, sensor frame, m/s².
+    Imu2([f64; 3]),
+}
+
+impl Input {
+    /// The stream it came on.
+    pub fn stream(&self) -> Stream {
+        match self {
+            Input::Surrogate(_) => Stream::Surrogate,
+            Input::Mocap(_) => Stream::Mocap,
+            Input::Dgps(_) => Stream::Dgps,
+            Input::Imu2(_) => Stream::Imu2,
+        }
+    }
+}
+
+/// A sample and its receive time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Received {
+    /// Monotonic receive time, ns.
+    pub t_ns: Nanos,
+    /// The sample.
+    pub input: Input,
+}
+
+/// Counters shared between a receiver thread and the loop.
+#[derive(Debug, Default)]
+struct Shared {
+    stop: AtomicBool,
+    garbage_since_good: [AtomicU64; Stream::ALL.len()],
+    dropped: AtomicU64,
+    errors: AtomicU64,
+}
+
+fn index(stream: Stream) -> usize {
+    Stream::ALL.iter().position(|s| *s == stream).unwrap_or(0)
+}
+
+/// The running receivers.
+#[derive(Debug)]
+pub struct Receivers {
+    rx: Receiver<Received>,
+    shared: Arc<Shared>,
+    threads: Vec<JoinHandle<()>>,
+}
+
+/// How often a blocked read wakes up to notice a stop.
+const POLL: Duration = Duration::from_millis(20);
+
+struct Sink {
+    tx: SyncSender<Received>,
+    shared: Arc<Shared>,
+    clock: MonotonicClock,
+}
+
+impl Sink {
+    fn send(&self, input: Input) {
+        let item = Received {
+            t_ns: self.clock.now(),
+            input,
+        };
+        if let Err(TrySendError::Full(_)) = self.tx.try_send(item) {
+            self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    fn garbage(&self, stream: Stream, since_good: u64) {
+        self.shared.garbage_since_good[index(stream)].store(since_good, Ordering::Relaxed);
+    }
+
+    fn stopped(&self) -> bool {
+        self.shared.stop.load(Ordering::Relaxed)
+    }
+}
+
+fn mocap_socket(link: &MocapLink) -> io::Result<UdpSocket> {
+    match (link.multicast_group, link.interface) {
+        (Some(group), Some(interface)) => udp::bind_multicast(group, link.listen.port(), interface),
+        _ => udp::bind_unicast(link.listen),
+    }
+}
+
+fn receive_surrogate(socket: UdpSocket, sink: Sink) {
+    let mut tracker = SequenceTracker::new();
+    let mut buf = vec![0u8; udp::MAX_DATAGRAM];
+    while !sink.stopped() {
+        let Ok(n) = socket.recv(&mut buf) else {
+            continue;
+        };
+        if let Ok((sample, arrival)) = tracker.receive(&buf[..n])
+            && arrival != Arrival::Duplicate
+        {
+            sink.send(Input::Surrogate(sample));
+        }
+        sink.garbage(Stream::Surrogate, tracker.counters().bad_since_good);
+    }
+}
+
+fn body_position(frame: &natnet::MocapFrame, id: i32) -> Option<[f64; 3]> {
+    frame
+        .rigid_bodies
+        .iter()
+        .find(|b| b.id == id && b.tracking_valid)
+        .map(|b| b.position_m)
+}
+
+fn receive_mocap(socket: UdpSocket, link: MocapLink, sink: Sink) {
+    let mut buf = vec![0u8; udp::MAX_DATAGRAM];
+    let mut bad_since_good = 0u64;
+    while !sink.stopped() {
+        let Ok(n) = socket.recv(&mut buf) else {
+            continue;
+        };
+        match natnet::decode(&buf[..n]) {
+            Ok(frame) => {
+                bad_since_good = 0;
+                sink.send(Input::Mocap(MocapInput {
+                    frame_number: frame.frame_number,
+                    timestamp_s: frame.timestamp_s,
+                    uav_m: body_position(&frame, link.uav_body_id),
+                    reel_exit_m: body_position(&frame, link.reel_body_id),
+                }));
+            }
+            Err(_) => bad_since_good += 1,
+        }
+        sink.garbage(Stream::Mocap, bad_since_good);
+    }
+}
+
+fn open_serial(link: &SerialLink) -> io::Result<Box<dyn serialport::SerialPort>> {
+    serialport::new(&link.port, link.baud)
+        .timeout(POLL)
+        .open()
+        .map_err(|e| io::Error::other(format!("{}: {e}", link.port)))
+}
+
+fn read_serial(
+    mut port: Box<dyn serialport::SerialPort>,
+    sink: &Sink,
+    mut push: impl FnMut(&[u8], &Sink),
+) {
+    let mut buf = [0u8; 4096];
+    while !sink.stopped() {
+        match port.read(&mut buf) {
+            Ok(n) => push(&buf[..n], sink),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut | io::ErrorKind::Interrupted
+                ) => {}
+            Err(_) => {
+                sink.shared.errors.fetch_add(1, Ordering::Relaxed);
+                std::thread::sleep(POLL);
+            }
+        }
+    }
+}
+
+fn receive_dgps(port: Box<dyn serialport::SerialPort>, sink: Sink) {
+    let mut decoder = UbxDecoder::new();
+    read_serial(port, &sink, |bytes, sink| {
+        decoder.push(bytes, &mut |e| {
+            if let UbxEvent::RelPosNed(r) = e {
+                sink.send(Input::Dgps(r));
+            }
+        });
+        let c = decoder.counters();
+        sink.garbage(
+            Stream::Dgps,
+            c.garbage_bytes_since_good + c.bad_frames_since_good,
+        );
+    });
+}
+
+fn receive_imu2(port: Box<dyn serialport::SerialPort>, sink: Sink) {
+    let mut decoder = MipDecoder::new();
+    read_serial(port, &sink, |bytes, sink| {
+        decoder.push(bytes, &mut |e| {
+            if let MipEvent::ScaledAccel { accel_mps2 } = e {
+                sink.send(Input::Imu2(accel_mps2));
+            }
+        });
+        let c = decoder.counters();
+        sink.garbage(
+            Stream::Imu2,
+            c.garbage_bytes_since_good + c.bad_frames_since_good,
+        );
+    });
+}
+
+impl Receivers {
+    /// Opens every link of `streams` (each must be in `devices`: the error names the missing
+    /// section) and starts its thread; `capacity` bounds the channel (samples).
+    pub fn open(devices: &DevicesFile, streams: &[Stream], capacity: usize) -> io::Result<Self> {
+        let (tx, rx) = sync_channel(capacity.max(1));
+        let shared = Arc::new(Shared::default());
+        let mut receivers = Receivers {
+            rx,
+            shared: Arc::clone(&shared),
+            threads: Vec::new(),
+        };
+        let missing = |s: Stream| {
+            io::Error::new(
+                io::ErrorKind::NotFound,
+                devices
+                    .require(s)
+                    .err()
+                    .map_or(String::new(), |e| e.to_string()),
+            )
+        };
+        for &stream in streams {
+            let sink = Sink {
+                tx: tx.clone(),
+                shared: Arc::clone(&shared),
+                clock: MonotonicClock::new(),
+            };
+            let name = format!("rx-{}", stream.key());
+            let builder = std::thread::Builder::new().name(name);
+            let handle = match stream {
+                Stream::Surrogate => {
+                    let link = devices.surrogate.as_ref().ok_or_else(|| missing(stream))?;
+                    let socket = udp::bind_unicast(link.listen)?;
+                    socket.set_read_timeout(Some(POLL))?;
+                    builder.spawn(move || receive_surrogate(socket, sink))?
+                }
+                Stream::Mocap => {
+                    let link = devices.mocap.clone().ok_or_else(|| missing(stream))?;
+                    let socket = mocap_socket(&link)?;
+                    socket.set_read_timeout(Some(POLL))?;
+                    builder.spawn(move || receive_mocap(socket, link, sink))?
+                }
+                Stream::Dgps => {
+                    let port = open_serial(devices.dgps.as_ref().ok_or_else(|| missing(stream))?)?;
+                    builder.spawn(move || receive_dgps(port, sink))?
+                }
+                Stream::Imu2 => {
+                    let port = open_serial(devices.imu2.as_ref().ok_or_else(|| missing(stream))?)?;
+                    builder.spawn(move || receive_imu2(port, sink))?
+                }
+                Stream::Imu1 | Stream::Can => {
+                    return Err(io::Error::new(
+                        io::ErrorKind::Unsupported,
+                        format!("receiving `{}` is not implemented yet", stream.key()),
+                    ));
+                }
+            };
+            receivers.threads.push(handle);
+        }
+        Ok(receivers)
+    }
+
+    /// The next received sample, if any (never blocks).
+    pub fn try_next(&self) -> Option<Received> {
+        self.rx.try_recv().ok()
+    }
+
+    /// The decoder's garbage count since the last good sample of `stream`.
+    pub fn garbage_since_good(&self, stream: Stream) -> u64 {
+        self.shared.garbage_since_good[index(stream)].load(Ordering::Relaxed)
+    }
+
+    /// Samples dropped because the channel was full.
+    pub fn dropped(&self) -> u64 {
+        self.shared.dropped.load(Ordering::Relaxed)
+    }
+
+    /// Read errors on serial links (the thread retries).
+    pub fn read_errors(&self) -> u64 {
+        self.shared.errors.load(Ordering::Relaxed)
+    }
+
+    /// Stops and joins every thread (within about one poll interval, 20 ms).
+    pub fn stop(mut self) {
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        self.shared.stop.store(true, Ordering::SeqCst);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for Receivers {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::devices::SurrogateLink;
+
+    #[test]
+    fn surrogate_datagrams_arrive_and_garbage_is_counted() {
+        let port = UdpSocket::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap();
+        let devices = DevicesFile {
+            surrogate: Some(SurrogateLink { listen: port }),
+            ..DevicesFile::default()
+        };
+        let rx = Receivers::open(&devices, &[Stream::Surrogate], 64).unwrap();
+        let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let sample = datagram::SurrogateSample {
+            sequence: 5,
+            sender_time_ns: 1,
+            load_n: 2.5,
+            arrival_angle_rad: 0.9,
+            status: 3,
+        };
+        tx.send_to(b"garbage", port).unwrap();
+        tx.send_to(b"more garbage", port).unwrap();
+        let deadline = std::time::Instant::now() + Duration::from_secs(2);
+        while rx.garbage_since_good(Stream::Surrogate) < 2 {
+            assert!(std::time::Instant::now() < deadline, "garbage not counted");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        tx.send_to(&datagram::encode(&sample), port).unwrap();
+        let got = loop {
+            if let Some(r) = rx.try_next() {
+                break r;
+            }
+            assert!(std::time::Instant::now() < deadline, "nothing received");
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        assert_eq!(got.input, Input::Surrogate(sample));
+        assert_eq!(got.input.stream(), Stream::Surrogate);
+        assert!(got.t_ns > 0);
+        // The decoder's since-good count was reset by the good datagram.
+        while rx.garbage_since_good(Stream::Surrogate) != 0 {
+            assert!(std::time::Instant::now() < deadline);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        rx.stop();
+    }
+
+    #[test]
+    fn a_missing_section_is_named() {
+        let e = Receivers::open(&DevicesFile::default(), &[Stream::Dgps], 8).unwrap_err();
+        assert!(e.to_string().contains("`dgps`"), "{e}");
+    }
+}
