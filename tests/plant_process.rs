@@ -49,12 +49,14 @@ impl ChildGuard {
     }
 }
 
-fn start_plant(dir: &Path, duration_s: &str) -> (ChildGuard, PathBuf) {
+fn start_plant(dir: &Path, source: &str, duration_s: &str) -> (ChildGuard, PathBuf) {
     let devices = dir.join("devices.toml");
     let child = Command::new(env!("CARGO_BIN_EXE_rig"))
         .args([
             "plant",
             "--quiet",
+            "--source",
+            source,
             "--duration",
             duration_s,
             "--devices-out",
@@ -129,7 +131,7 @@ fn assert_rate(what: &str, count: usize, window_s: f64, rate_hz: f64) {
 #[test]
 fn plant_process_speaks_every_wire_at_its_rate() {
     let dir = common::scratch("plant_process_rates");
-    let (mut child, devices_path) = start_plant(&dir, "6");
+    let (mut child, devices_path) = start_plant(&dir, "fake", "6");
     let devices = wait_for_devices(&devices_path);
     let surrogate = UdpSocket::bind(devices.surrogate.as_ref().unwrap().listen).unwrap();
     let mocap_link = devices.mocap.clone().unwrap();
@@ -230,7 +232,7 @@ fn plant_process_speaks_every_wire_at_its_rate() {
 #[test]
 fn sigterm_stops_the_plant_with_the_interrupted_code() {
     let dir = common::scratch("plant_process_sigterm");
-    let (mut child, devices_path) = start_plant(&dir, "60");
+    let (mut child, devices_path) = start_plant(&dir, "fake", "60");
     wait_for_devices(&devices_path);
     thread::sleep(Duration::from_millis(300));
     let pid = child.0.as_ref().unwrap().id() as i32;
@@ -248,6 +250,13 @@ fn bad_arguments_exit_2() {
         vec!["plant", "--devices-out", "x.toml", "--rate", "0"],
         vec!["plant", "--devices-out", "x.toml", "--duration", "-1"],
         vec!["plant", "--devices-out", "x.toml", "--sched-fifo", "0"],
+        vec![
+            "plant",
+            "--devices-out",
+            "x.toml",
+            "--rig",
+            "no/such/rig.toml",
+        ],
         vec![
             "plant",
             "--devices-out",
@@ -283,7 +292,8 @@ fn natnet_by_multicast_on_loopback() {
     let dir = common::scratch("plant_process_multicast");
     let devices = dir.join("devices.toml");
     let child = Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(["plant", "--quiet", "--duration", "1.5", "--mocap-multicast"])
+        .args(["plant", "--quiet", "--source", "fake", "--duration", "1.5"])
+        .arg("--mocap-multicast")
         .arg(format!("{group}:{port}"))
         .args(["--interface", "127.0.0.1", "--devices-out"])
         .arg(&devices)
@@ -301,4 +311,44 @@ fn natnet_by_multicast_on_loopback() {
     assert!(frames.len() >= 80, "{} frames in 1 s", frames.len());
     assert!(frames.iter().all(|f| natnet::decode(f).is_ok()));
     assert_eq!(child.wait(Duration::from_secs(10)), 0);
+}
+
+#[test]
+fn the_simulated_plant_on_the_wires() {
+    let dir = common::scratch("plant_process_plant");
+    let (mut child, devices_path) = start_plant(&dir, "plant", "5");
+    let devices = wait_for_devices(&devices_path);
+    let surrogate = UdpSocket::bind(devices.surrogate.as_ref().unwrap().listen).unwrap();
+    let mocap = UdpSocket::bind(devices.mocap.as_ref().unwrap().listen).unwrap();
+    let dgps = devices.dgps.clone().unwrap();
+    let window_s = 3.0;
+    let start = Instant::now() + Duration::from_millis(300);
+    let end = start + Duration::from_secs_f64(window_s);
+    let s = thread::spawn(move || collect_udp(surrogate, start, end));
+    let m = thread::spawn(move || collect_udp(mocap, start, end));
+    let g = thread::spawn(move || collect_serial(&dgps.port, dgps.baud, start, end));
+    let (s, m, g) = (s.join().unwrap(), m.join().unwrap(), g.join().unwrap());
+
+    let mut tracker = SequenceTracker::new();
+    let mut loads = Vec::new();
+    for d in &s {
+        let (sample, _) = tracker.receive(d).expect("an intact datagram");
+        loads.push(sample.load_n);
+        assert!(sample.arrival_angle_rad.is_finite());
+    }
+    assert_rate("surrogate", s.len(), window_s, 100.0);
+    // The tether hangs at the reference length: a few newtons at the UAV (paper: ≈ 2.4 N).
+    let mean = loads.iter().sum::<f64>() / loads.len() as f64;
+    assert!((0.5..10.0).contains(&mean), "mean load {mean} N");
+    for d in &m {
+        let f = natnet::decode(d).unwrap();
+        let dz = f.rigid_bodies[0].position_m[2] - f.rigid_bodies[1].position_m[2];
+        assert!((2.0..8.0).contains(&dz), "Δz {dz}");
+    }
+    assert_rate("mocap", m.len(), window_s, 120.0);
+    let (fixes, _) = UbxDecoder::decode_all(&g);
+    // 4 Hz, some missed, stale or erroneous on purpose (paper sec. 4.4): loosely.
+    assert!((8..=15).contains(&fixes.len()), "{} fixes", fixes.len());
+    assert!(fixes.iter().all(|f| f.rel_d_m.is_finite()));
+    assert_eq!(child.wait(Duration::from_secs(15)), 0);
 }

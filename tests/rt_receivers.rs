@@ -68,8 +68,10 @@ fn watchdogs_see_every_plant_stream_good_then_stale() {
     let dir = common::scratch("rt_receivers");
     let devices_path = dir.join("devices.toml");
     let child = Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(["plant", "--quiet", "--duration", "30", "--devices-out"])
+        .args(["plant", "--quiet", "--source", "fake", "--duration", "30"])
+        .arg("--devices-out")
         .arg(&devices_path)
+        .current_dir(common::repo_root())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()

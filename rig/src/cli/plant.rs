@@ -12,8 +12,9 @@ use anyhow::Context;
 use super::{CodedError, bad_input, exit};
 use rig::config::Validate;
 use rig::plant_process::{
-    self, FakeSource, PlantProcessConfig, PlantProcessReport, WireSetup, Wires,
+    self, FakeSource, PlantProcessConfig, PlantProcessReport, PlantSource, WireSetup, Wires,
 };
+use rig::rigfile::RigConfig;
 use rig::rt::{LoopEnd, RealtimeOptions, ShutdownFlag};
 
 /// Which simulation feeds the wires.
@@ -21,7 +22,8 @@ use rig::rt::{LoopEnd, RealtimeOptions, ShutdownFlag};
 pub enum SourceKind {
     /// A deterministic stand-in: smooth heave, every sensor at its exact rate (tests the wires).
     Fake,
-    /// The simulated plant (`rig::plant`), open loop until the CAN drives are simulated.
+    /// The simulated plant (`rig::plant`), open loop (neutral pose, spool holding) until the CAN
+    /// drives are simulated.
     Plant,
 }
 
@@ -41,7 +43,7 @@ pub struct PlantArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Which simulation feeds the wires.
-    #[arg(long, value_enum, default_value_t = SourceKind::Fake)]
+    #[arg(long, value_enum, default_value_t = SourceKind::Plant)]
     pub source: SourceKind,
     /// Experiment file whose plant overrides apply (with `--source plant`).
     #[arg(long, value_name = "FILE.toml")]
@@ -96,8 +98,10 @@ fn validate(args: &PlantArgs) -> anyhow::Result<RealtimeOptions> {
             m.ip()
         )));
     }
-    if args.source == SourceKind::Fake && args.config.is_some() {
-        return Err(bad_input("--config applies to --source plant only"));
+    if args.config.is_some() {
+        return Err(super::not_yet(
+            "rig plant --config (plant overrides from an experiment file come with the runner)",
+        ));
     }
     let realtime = RealtimeOptions {
         sched_fifo_priority: args.sched_fifo,
@@ -133,6 +137,12 @@ fn wait_with_progress(
         .map_err(|_| anyhow::anyhow!("the plant loop thread panicked"))
 }
 
+fn plant_source(args: &PlantArgs) -> anyhow::Result<PlantSource> {
+    let rig = RigConfig::load(&args.rig).map_err(bad_input)?;
+    let mechanism = rig.mechanism(&args.rig).map_err(bad_input)?;
+    PlantSource::new(&mechanism, &rig.plant, args.seed).map_err(bad_input)
+}
+
 /// Runs the plant process.
 pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let realtime = validate(&args)?;
@@ -146,6 +156,11 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         uav_body_id: 1,
         reel_body_id: 2,
     };
+    // Build the source first: a bad rig file is bad input, before any wire exists.
+    let plant_source = match args.source {
+        SourceKind::Fake => None,
+        SourceKind::Plant => Some(plant_source(&args)?),
+    };
     let wires = Wires::open(&setup).context("opening the plant's pseudo-terminals and sockets")?;
     let devices = wires.devices();
     devices
@@ -156,15 +171,9 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         duration_s: args.duration_s,
         realtime,
     };
-    let (handle, progress) = match args.source {
-        SourceKind::Fake => {
-            plant_process::spawn(config, FakeSource::new(args.seed), wires, shutdown)?
-        }
-        SourceKind::Plant => {
-            return Err(super::not_yet(
-                "rig plant --source plant (the simulated plant lands with wt-G1)",
-            ));
-        }
+    let (handle, progress) = match plant_source {
+        None => plant_process::spawn(config, FakeSource::new(args.seed), wires, shutdown)?,
+        Some(source) => plant_process::spawn(config, source, wires, shutdown)?,
     };
     if !quiet {
         eprintln!(

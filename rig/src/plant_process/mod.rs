@@ -1,6 +1,6 @@
 //! # `rig plant`: the simulated plant as a real-time process
 //!
-//! A [`SampleSource`] (the simulated plant, or the deterministic [`FakeSource`]) is advanced on
+//! A [`SampleSource`] (the simulated plant, [`PlantSource`], or the deterministic [`FakeSource`]) is advanced on
 //! a periodic loop ([`crate::rt`]: absolute deadlines, 1 kHz by default) on its own thread; each
 //! tick advances the source by the periods elapsed since the previous tick and puts every sample
 //! it produced on its wire ([`Wires`]): surrogate datagrams and NatNet frames over loopback UDP,
@@ -17,9 +17,11 @@
 //!   simulated here yet. They will add a `[can]` section to [`Wires::devices`] and, every tick,
 //!   read the drive commands from the bus into the source's actuator command before
 //!   [`SampleSource::advance`]. Until then the source runs open loop (the fake source ignores
-//!   commands; a plant source holds its sliders at neutral and its spool at zero command).
+//!   commands; [`PlantSource`] holds its sliders at neutral and balances the tether's pull on the
+//!   spool, and takes commands through [`PlantSource::set_command`]).
 //! - IMU 1 (Linux IIO) is not produced.
 
+pub mod plant_source;
 pub mod source;
 pub mod wires;
 
@@ -28,6 +30,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::Serialize;
 
+pub use plant_source::PlantSource;
 pub use source::{FakeSource, SampleSource, SourceError, WireBatch};
 pub use wires::{WireCounters, WireSetup, Wires};
 

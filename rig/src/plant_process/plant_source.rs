@@ -1,0 +1,178 @@
+//! The simulated plant ([`crate::plant::Plant`]) as a [`SampleSource`] for `rig plant`.
+//!
+//! Open loop until the CAN drives are simulated: the sliders hold the neutral pose (platform
+//! target 0, 0, 0) and the spool holds its length with a torque that balances the tether's pull
+//! at the drum, `τ = −r·T_bottom` from the previous tick's state (positive torque pays out; the
+//! plant's stiction holds the rest). The tether starts at the paper's reference length
+//! (`reel::reference::reference_length_m`) for the neutral pose. When the CAN nodes come, they
+//! set [`PlantSource::set_command`] every tick from the drives' RPDOs instead.
+
+use reel::control::SpoolCommand;
+
+use super::source::{
+    DgpsOut, ImuOut, MocapOut, SampleSource, SourceError, SurrogateOut, WireBatch,
+};
+use crate::plant::{
+    ActuatorCommand, Plant, PlantConfig, PlantError, PlantSetup, SensorBatch, Site,
+};
+use crate::psr::{Mechanism, PlatformTarget};
+
+/// The plant and its open-loop hold command.
+#[derive(Debug)]
+pub struct PlantSource {
+    plant: Plant,
+    command: Option<ActuatorCommand>,
+    hold_sliders_m: [f64; 3],
+    batch: SensorBatch,
+}
+
+fn reference_length_m(mechanism: &Mechanism, config: &PlantConfig) -> Result<f64, PlantError> {
+    let site = Site::place(mechanism, &config.site)?;
+    let ik = mechanism
+        .inverse(&PlatformTarget::default())
+        .map_err(|e| PlantError::Setup(format!("neutral pose unreachable: {e}")))?;
+    let exit = mechanism.reel_exit_world_m(&ik.pose);
+    let a = site.attachment_m;
+    let dz = a[2] - exit.z;
+    let dr = ((a[0] - exit.x).powi(2) + (a[1] - exit.y).powi(2)).sqrt();
+    reel::reference::reference_length_m(dr, dz)
+        .map_err(|e| PlantError::Setup(format!("reference length at the neutral pose: {e}")))
+}
+
+impl PlantSource {
+    /// A plant for `mechanism` and `config`, seeded, at the neutral pose.
+    pub fn new(mechanism: &Mechanism, config: &PlantConfig, seed: u64) -> Result<Self, PlantError> {
+        let setup = PlantSetup {
+            mechanism,
+            config,
+            initial_target: PlatformTarget::default(),
+            initial_length_m: reference_length_m(mechanism, config)?,
+        };
+        let plant = Plant::new(&setup, seed)?;
+        Ok(Self {
+            hold_sliders_m: plant.truth().sliders_m,
+            plant,
+            command: None,
+            batch: SensorBatch::default(),
+        })
+    }
+
+    /// Commands the plant from now on (None: back to the open-loop hold).
+    pub fn set_command(&mut self, command: Option<ActuatorCommand>) {
+        self.command = command;
+    }
+
+    /// The plant (ground truth, configuration).
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    fn hold(&self) -> ActuatorCommand {
+        let truth = self.plant.truth();
+        ActuatorCommand {
+            slider_setpoints_m: self.hold_sliders_m,
+            spool: SpoolCommand::Torque {
+                newton_metres: -self.plant.config().reel.drum_radius_m * truth.tension_bottom_n,
+            },
+        }
+    }
+}
+
+impl SampleSource for PlantSource {
+    fn advance(&mut self, dt_s: f64, out: &mut WireBatch) -> Result<(), SourceError> {
+        if dt_s == 0.0 {
+            return Ok(());
+        }
+        let command = self.command.unwrap_or_else(|| self.hold());
+        self.plant
+            .advance(dt_s, &command, &mut self.batch)
+            .map_err(|e| SourceError {
+                t_s: self.plant.time_s(),
+                reason: e.to_string(),
+            })?;
+        let b = &self.batch;
+        out.surrogate
+            .extend(b.surrogate.iter().map(|s| SurrogateOut {
+                t_s: s.sender_time_s,
+                load_n: s.load_n,
+                arrival_angle_rad: s.arrival_angle_rad,
+            }));
+        out.mocap.extend(b.mocap.iter().map(|m| MocapOut {
+            t_s: m.capture_time_s,
+            uav_m: m.uav_m,
+            reel_exit_m: m.reel_exit_m,
+        }));
+        out.dgps.extend(b.dgps.iter().map(|d| DgpsOut {
+            t_s: d.arrival_time_s,
+            itow_ms: d.itow_ms,
+            rel_ned_m: d.rel_ned_m,
+            valid: d.valid,
+        }));
+        out.imu2.extend(b.imu2.iter().map(|i| ImuOut {
+            t_s: i.t_s,
+            specific_force_mps2: i.specific_force_mps2,
+        }));
+        Ok(())
+    }
+
+    fn time_s(&self) -> f64 {
+        self.plant.time_s()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rigfile::RigConfig;
+
+    fn source(seed: u64) -> PlantSource {
+        let path =
+            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/rig.toml"));
+        let rig = RigConfig::load(path).unwrap();
+        PlantSource::new(&rig.mechanism(path).unwrap(), &rig.plant, seed).unwrap()
+    }
+
+    #[test]
+    fn the_plant_source_emits_plausible_samples_at_the_sensor_rates() {
+        let mut src = source(3);
+        let mut batch = WireBatch::default();
+        let mut n = [0usize; 4];
+        let length0 = src.plant().truth().length_m;
+        // 5 s in 1 ms steps, as `rig plant` at 1 kHz.
+        for _ in 0..5000 {
+            batch.clear();
+            src.advance(0.001, &mut batch).unwrap();
+            n[0] += batch.surrogate.len();
+            n[1] += batch.mocap.len();
+            n[2] += batch.dgps.len();
+            n[3] += batch.imu2.len();
+            for s in &batch.surrogate {
+                assert!(s.load_n.is_finite() && s.arrival_angle_rad.is_finite());
+            }
+            for m in &batch.mocap {
+                let dz = m.uav_m[2] - m.reel_exit_m[2];
+                assert!((2.0..8.0).contains(&dz), "Δz {dz}");
+            }
+        }
+        assert!((5.0 - src.time_s()).abs() < 1e-6);
+        let near = |got: usize, want: f64| (got as f64 - want).abs() <= 0.1 * want + 2.0;
+        assert!(
+            near(n[0], 500.0) && near(n[1], 600.0) && near(n[3], 500.0),
+            "{n:?}"
+        );
+        // 4 Hz with the plant's 1.35 % missed messages.
+        assert!((17..=21).contains(&n[2]), "{n:?}");
+        // The hold command holds the length (stiction and the balancing torque): within 5 cm.
+        let drift = (src.plant().truth().length_m - length0).abs();
+        assert!(drift < 0.05, "length drifted {drift} m");
+    }
+
+    #[test]
+    fn a_zero_step_is_a_no_op() {
+        let mut src = source(1);
+        let mut batch = WireBatch::default();
+        src.advance(0.0, &mut batch).unwrap();
+        assert!(batch.is_empty());
+        assert_eq!(src.time_s(), 0.0);
+    }
+}
