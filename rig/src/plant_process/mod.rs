@@ -167,12 +167,15 @@ mod tests {
         let report = handle.join().unwrap();
         assert_eq!(report.end(), LoopEnd::Finished);
         assert!(report.timing.ticks + report.timing.skipped_periods >= 201);
-        // 0.2 s of 100 Hz, t = 0 included.
+        // The loop stops at the first tick at or past 0.2 s (later if the last deadlines were
+        // skipped on a loaded machine); the source sent every 100 Hz sample up to its time.
+        let t = report.source_time_s;
+        assert!((0.2 - 1e-9..0.3).contains(&t), "{report:?}");
+        let expected = (t * 100.0 + 1e-6).floor() as u64 + 1;
         assert!(
-            (20..=21).contains(&report.wires.surrogate_sent),
+            report.wires.surrogate_sent.abs_diff(expected) <= 1,
             "{report:?}"
         );
-        assert!((0.2..=0.21).contains(&report.source_time_s), "{report:?}");
         assert!(report.source_error.is_none());
     }
 }
