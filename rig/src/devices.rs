@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{self, ConfigError, InvalidValue, Validate};
+use crate::link::can::config::CanConfig;
 use crate::rt::WatchdogLimits;
 
 /// The devices file.
@@ -34,9 +35,11 @@ pub struct DevicesFile {
     /// IMU 1, the BeagleBone Blue's MPU-9250 (Linux IIO).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub imu1: Option<IioLink>,
-    /// The CAN bus of the spool and slider drives.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub can: Option<CanLink>,
+    /// The CAN bus of the spool and slider drives: the `[can]` table of
+    /// [`crate::link::can::config`] (bus, timing, `[[can.node]]` drives). Not written by
+    /// [`DevicesFile::to_toml`] yet (that type is read-only; the plant's CAN nodes will need it).
+    #[serde(default, skip_serializing)]
+    pub can: Option<CanConfig>,
     /// Watchdog limits per stream (defaults where absent).
     #[serde(default, skip_serializing_if = "WatchdogTable::is_default")]
     pub watchdog: WatchdogTable,
@@ -95,50 +98,6 @@ pub struct IioLink {
     /// The IIO device folder, e.g. `/sys/bus/iio/devices/iio:device1` (holds `in_accel_*_raw`).
     pub path: PathBuf,
 }
-
-/// Which CAN backend.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum CanBackend {
-    /// Serial-line CAN (Lawicel ASCII) over a serial port: needs `port` and `bitrate`.
-    Slcan,
-    /// Linux SocketCAN: needs `interface` (the bitrate is the interface's, set with `ip link`).
-    Socketcan,
-}
-
-/// The CAN bus.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CanLink {
-    /// The backend.
-    pub backend: CanBackend,
-    /// SLCAN: the serial port of the adapter.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub port: Option<String>,
-    /// SLCAN: the bus bitrate, bit/s (one of the Lawicel `S0`–`S8` rates).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub bitrate: Option<u32>,
-    /// SocketCAN: the interface, e.g. `can0`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub interface: Option<String>,
-    /// CANopen node ids of the drives.
-    pub nodes: CanNodes,
-}
-
-/// CANopen node ids (1–127, distinct).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CanNodes {
-    /// The spool motor's drive.
-    pub spool: u8,
-    /// The three slider drives, rails 1, 2, 3.
-    pub sliders: [u8; 3],
-}
-
-/// The bitrates of the Lawicel `S0`…`S8` commands, bit/s.
-pub const SLCAN_BITRATES: [u32; 9] = [
-    10_000, 20_000, 50_000, 100_000, 125_000, 250_000, 500_000, 800_000, 1_000_000,
-];
 
 /// The input streams that have a watchdog.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -306,82 +265,6 @@ fn check_mocap(m: &MocapLink) -> Result<(), InvalidValue> {
     Ok(())
 }
 
-fn check_can(c: &CanLink) -> Result<(), InvalidValue> {
-    match c.backend {
-        CanBackend::Slcan => {
-            match &c.port {
-                Some(p) if !p.trim().is_empty() => {}
-                _ => {
-                    return Err(invalid(
-                        "can.port".into(),
-                        "required with backend = \"slcan\"",
-                    ));
-                }
-            }
-            match c.bitrate {
-                Some(b) if SLCAN_BITRATES.contains(&b) => {}
-                Some(b) => {
-                    return Err(invalid(
-                        "can.bitrate".into(),
-                        format!("{b} is not an SLCAN rate (one of {SLCAN_BITRATES:?})"),
-                    ));
-                }
-                None => {
-                    return Err(invalid(
-                        "can.bitrate".into(),
-                        "required with backend = \"slcan\"",
-                    ));
-                }
-            }
-            if c.interface.is_some() {
-                return Err(invalid(
-                    "can.interface".into(),
-                    "only with backend = \"socketcan\"",
-                ));
-            }
-        }
-        CanBackend::Socketcan => {
-            match &c.interface {
-                Some(i) if !i.trim().is_empty() => {}
-                _ => {
-                    return Err(invalid(
-                        "can.interface".into(),
-                        "required with backend = \"socketcan\"",
-                    ));
-                }
-            }
-            if c.port.is_some() || c.bitrate.is_some() {
-                let key = if c.port.is_some() { "port" } else { "bitrate" };
-                return Err(invalid(
-                    format!("can.{key}"),
-                    "only with backend = \"slcan\" (set a SocketCAN bitrate with `ip link`)",
-                ));
-            }
-        }
-    }
-    let ids = [
-        ("can.nodes.spool", c.nodes.spool),
-        ("can.nodes.sliders[0]", c.nodes.sliders[0]),
-        ("can.nodes.sliders[1]", c.nodes.sliders[1]),
-        ("can.nodes.sliders[2]", c.nodes.sliders[2]),
-    ];
-    for (i, (key, id)) in ids.iter().enumerate() {
-        if !(1..=127).contains(id) {
-            return Err(invalid(
-                (*key).into(),
-                format!("node id {id}: must be 1..=127"),
-            ));
-        }
-        if let Some((other, _)) = ids[..i].iter().find(|(_, o)| o == id) {
-            return Err(invalid(
-                (*key).into(),
-                format!("node id {id} is already used by {other}"),
-            ));
-        }
-    }
-    Ok(())
-}
-
 fn check_watchdog(w: &WatchdogTable) -> Result<(), InvalidValue> {
     for stream in Stream::ALL {
         if let Some(age) = w.entry(stream).and_then(|e| e.max_age_s) {
@@ -417,7 +300,7 @@ impl Validate for DevicesFile {
             ));
         }
         if let Some(c) = &self.can {
-            check_can(c)?;
+            c.validate()?;
         }
         check_watchdog(&self.watchdog)
     }
