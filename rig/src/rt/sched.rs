@@ -31,6 +31,26 @@ impl Validate for RealtimeOptions {
     }
 }
 
+/// SCHED_FIFO priority used when an experiment asks for SCHED_FIFO without a priority: high
+/// enough to preempt ordinary real-time helpers (IRQ threads run at 50), below the kernel's
+/// watchdog threads (99).
+pub const DEFAULT_FIFO_PRIORITY: u8 = 80;
+
+impl From<&crate::experiment::spec::RealtimeConfig> for RealtimeOptions {
+    /// The experiment file's `[realtime]` table (`sched_fifo`, `priority` with 0 = default,
+    /// `mlockall`) as loop options.
+    fn from(c: &crate::experiment::spec::RealtimeConfig) -> Self {
+        RealtimeOptions {
+            sched_fifo_priority: c.sched_fifo.then_some(if c.priority == 0 {
+                DEFAULT_FIFO_PRIORITY
+            } else {
+                c.priority
+            }),
+            lock_memory: c.mlockall,
+        }
+    }
+}
+
 /// The outcome of asking for one privilege.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case", tag = "outcome", content = "message")]
@@ -141,6 +161,26 @@ mod tests {
             }
             Privilege::NotRequested => panic!("asked for"),
         }
+    }
+
+    #[test]
+    fn the_experiment_files_realtime_table_maps_to_options() {
+        use crate::experiment::spec::RealtimeConfig;
+        let off = RealtimeOptions::from(&RealtimeConfig::default());
+        assert_eq!(off, RealtimeOptions::default());
+        let on = RealtimeOptions::from(&RealtimeConfig {
+            sched_fifo: true,
+            priority: 0,
+            mlockall: true,
+        });
+        assert_eq!(on.sched_fifo_priority, Some(DEFAULT_FIFO_PRIORITY));
+        assert!(on.lock_memory);
+        let chosen = RealtimeOptions::from(&RealtimeConfig {
+            sched_fifo: true,
+            priority: 42,
+            mlockall: false,
+        });
+        assert_eq!(chosen.sched_fifo_priority, Some(42));
     }
 
     #[test]
