@@ -45,7 +45,7 @@ pub struct PlantArgs {
     /// Which simulation feeds the wires.
     #[arg(long, value_enum, default_value_t = SourceKind::Plant)]
     pub source: SourceKind,
-    /// Experiment file whose plant overrides apply (with `--source plant`).
+    /// Experiment file whose plant overrides apply (not available yet: exits with an error).
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
     /// The rig file (with `--source plant`).
