@@ -43,3 +43,23 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// Whether `python3` can import `modules` (comma-separated, e.g. `"pyubx2, pynmeagps"`), for the
+/// interop tests against Python peers. When it cannot, prints `SKIPPED: {what} not available` and
+/// returns false (the test then passes), unless the environment variable RIG_REQUIRE_PEERS=1
+/// (set by CI), in which case it panics.
+pub fn require_peer(modules: &str, what: &str) -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", &format!("import {modules}")])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        if std::env::var("RIG_REQUIRE_PEERS").as_deref() == Ok("1") {
+            panic!("RIG_REQUIRE_PEERS=1 but python3 with {modules} is missing");
+        }
+        println!("SKIPPED: {what} not available");
+    }
+    ok
+}

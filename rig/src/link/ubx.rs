@@ -163,10 +163,14 @@ pub fn decode_relposned(p: &[u8]) -> Result<RelPosNed, RelPosNedError> {
     })
 }
 
-/// Metres → (cm, 0.1 mm) with both parts of the same sign, rounded to 0.1 mm and saturated.
+/// Metres → (cm, 0.1 mm) with both parts of the same sign, rounded to 0.1 mm and saturated at
+/// the largest representable magnitude, cm = i32::MIN/MAX with the 0.1 mm part at ∓99/+99.
 fn split_metres(m: f64) -> (i32, i8) {
+    const HP_MAX: f64 = 99.0;
     let total = (m * 10_000.0).round();
-    let total = total.clamp(f64::from(i32::MIN) * 100.0, f64::from(i32::MAX) * 100.0) as i64;
+    let lowest = f64::from(i32::MIN) * 100.0 - HP_MAX;
+    let highest = f64::from(i32::MAX) * 100.0 + HP_MAX;
+    let total = total.clamp(lowest, highest) as i64;
     let cm = total / 100;
     ((cm as i32), (total - cm * 100) as i8)
 }

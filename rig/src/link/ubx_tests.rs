@@ -197,6 +197,25 @@ fn version_1_decodes() {
 }
 
 #[test]
+fn extreme_positions_keep_their_high_precision_part() {
+    // relPos = i32::MIN/MAX cm with the 0.1 mm part at ∓99/+99 is on the wire's grid; the
+    // encoder's saturation used to stop at ±i32::MAX cm and drop the HP part (found by the
+    // pyubx2 interop test, tests/interop_ubx.rs).
+    for (cm, hp) in [
+        (i32::MAX, 99i8),
+        (i32::MIN, -99),
+        (i32::MAX, 0),
+        (i32::MIN, -1),
+    ] {
+        let m = (f64::from(cm) + f64::from(hp) * 0.01) / 100.0;
+        assert_eq!(split_metres(m), (cm, hp), "{m} m");
+    }
+    assert_eq!(split_metres(1e300), (i32::MAX, 99));
+    assert_eq!(split_metres(-1e300), (i32::MIN, -99));
+    assert_eq!(split_metres(-0.00016), (0, -2));
+}
+
+#[test]
 fn wrong_length_for_version_is_refused() {
     let mut p = encode_relposned_payload(&sample(1));
     p[0] = 1; // claims version 1 in a 40-byte payload
