@@ -1,16 +1,39 @@
 //! `rig run` and `rig summarize`.
 
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use rig::report as crate_report;
 use rig::report::targets::Verdict;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::SystemTime;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rig::config::load_validated;
+use rig::experiment::ExperimentFile;
+use rig::experiment::campaign::{PlannedRun, expand, is_campaign};
+use rig::experiment::execute::{
+    ExecOptions, ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunRecord, execute, resolve,
+};
+use rig::experiment::results::{create_run_folder, utc_stamp};
+use rig::experiment::sim::SimBuilder;
+
+use super::{CodedError, exit};
 
 /// Arguments of `rig run`.
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// An experiment or campaign file.
+    /// An experiment or campaign file (TOML; a campaign has a `[campaign]` table).
     pub file: PathBuf,
+    /// The results root: each run writes `<out>/<UTC time>-<name>/`.
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+    /// Overrides the seed (a campaign's repeats use seed, seed+1, …).
+    #[arg(long)]
+    pub seed: Option<u64>,
 }
 
 /// Arguments of `rig summarize`.
@@ -33,8 +56,192 @@ pub struct SummarizeArgs {
 }
 
 /// Runs an experiment or campaign.
-pub fn run(_args: RunArgs, _quiet: bool) -> anyhow::Result<ExitCode> {
-    Err(super::not_yet("rig run"))
+pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
+    let campaign = is_campaign(&args.file).map_err(super::bad_input)?;
+    let (campaign_name, mut planned) = if campaign {
+        let (file, runs) = expand(&args.file).map_err(super::bad_input)?;
+        (Some(file.campaign.name), runs)
+    } else {
+        let experiment: ExperimentFile = load_validated(&args.file).map_err(super::bad_input)?;
+        let run = PlannedRun {
+            run_name: experiment.name.clone(),
+            source: args.file.clone(),
+            experiment,
+            repeat: 0,
+        };
+        (None, vec![run])
+    };
+    if let Some(seed) = args.seed {
+        for p in &mut planned {
+            p.experiment.seed = seed.wrapping_add(u64::from(p.repeat));
+        }
+    }
+    // Everything is read, resolved and checked before anything moves.
+    let builder = SimBuilder;
+    let mut prepared: Vec<(ResolvedRun, PreparedRun)> = Vec::with_capacity(planned.len());
+    for p in &planned {
+        let run = resolve(p, campaign_name.as_deref()).map_err(map_error)?;
+        let parts = builder.prepare(&run).map_err(map_error)?;
+        prepared.push((run, parts));
+    }
+
+    let stop_flag = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop_flag))
+            .context("installing the SIGINT/SIGTERM handler")?;
+    }
+    let command_line: Vec<String> = std::env::args().collect();
+    let stamp = utc_stamp(SystemTime::now());
+    let show_progress = !quiet && std::io::stderr().is_terminal();
+    let (run_root, campaign_dir) = match &campaign_name {
+        Some(name) => {
+            let dir = create_run_folder(&args.out, &stamp, name).with_context(|| {
+                format!("creating the campaign folder in {}", args.out.display())
+            })?;
+            (dir.clone(), Some(dir))
+        }
+        None => (args.out.clone(), None),
+    };
+
+    let mut records: Vec<RunRecord> = Vec::new();
+    let total = prepared.len();
+    for (index, (run, parts)) in prepared.into_iter().enumerate() {
+        if stop_flag.load(Ordering::Relaxed) {
+            break;
+        }
+        let options = ExecOptions {
+            out_dir: &run_root,
+            stamp: campaign_dir.is_none().then_some(stamp.as_str()),
+            command_line: &command_line,
+            stop_flag: &stop_flag,
+        };
+        let bar = progress_bar(show_progress, &run.run_name, index, total);
+        let mut on_progress = |fraction: f64| bar.set_position((fraction * 1000.0) as u64);
+        let record = execute(&run, parts, &options, &mut on_progress).map_err(map_error)?;
+        bar.finish_and_clear();
+        let summary = summarize_run(&record.dir, quiet);
+        if !quiet {
+            print_record(&record, summary.as_ref());
+        }
+        records.push(record);
+    }
+    if let Some(dir) = &campaign_dir {
+        compare(dir, &records, quiet);
+        if !quiet {
+            println!("campaign: {}", dir.display());
+        }
+    }
+    Ok(ExitCode::from(exit_code(&records)))
+}
+
+/// The exit code of a set of runs: interrupted (4) over fault (3) over success (0).
+fn exit_code(records: &[RunRecord]) -> u8 {
+    let outcomes: Vec<&str> = records.iter().map(|r| r.result.stop.outcome()).collect();
+    if outcomes.contains(&"interrupted") {
+        exit::INTERRUPTED
+    } else if outcomes.contains(&"fault") {
+        exit::FAULT_STOP
+    } else {
+        exit::OK
+    }
+}
+
+fn map_error(e: ExperimentError) -> anyhow::Error {
+    let code = match &e {
+        ExperimentError::Infeasible { .. } => exit::CHECK_FAILED,
+        e if e.is_bad_input() => exit::BAD_INPUT,
+        _ => exit::IO_ERROR,
+    };
+    CodedError {
+        code,
+        message: e.to_string(),
+    }
+    .into()
+}
+
+fn progress_bar(show: bool, name: &str, index: usize, total: usize) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
+    let style = ProgressStyle::with_template("{prefix} [{bar:40}] {percent:>3}% {elapsed}")
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> ");
+    bar.set_style(style);
+    bar.set_prefix(if total > 1 {
+        format!("{name} ({}/{total})", index + 1)
+    } else {
+        name.to_owned()
+    });
+    bar
+}
+
+fn print_record(record: &RunRecord, summary: Option<&crate_report::Summary>) {
+    let p = &record.provenance;
+    println!("results: {}", record.dir.display());
+    println!("  end: {}", p.stop_reason.as_deref().unwrap_or("unknown"));
+    if let Some(t) = &p.timing {
+        println!(
+            "  {} ticks, {:.1} s simulated in {:.3} s wall ({:.0}× real time)",
+            t.ticks, t.run_time_s, t.wall_time_s, t.real_time_factor
+        );
+    }
+    let Some(s) = summary else { return };
+    if let Some(e) = s.length.vs_model_m {
+        println!(
+            "  length vs model: mean |e| {:.4} m, RMSE {:.4} m",
+            e.mean_abs, e.rmse
+        );
+    }
+    if let Some(t) = s.tension.measured_n {
+        println!(
+            "  tension: mean {:.2} N, sd {:.2} N, peak-to-peak {:.2} N",
+            t.mean,
+            t.sd,
+            t.max - t.min
+        );
+    }
+    if let Some(e) = s.tension.error_vs_theory_n {
+        println!("  tension − theory: mean {:.3} N, sd {:.3} N", e.mean, e.sd);
+    }
+    if let (Some(k), Some(f)) = (s.estimator.kalman_m, s.estimator.foh_m) {
+        println!(
+            "  estimator RMSE: Kalman {:.4} m, first-order hold {:.4} m",
+            k.rmse, f.rmse
+        );
+    }
+    for t in &s.targets {
+        println!("  [{}] {}: {}", t.verdict.label(), t.name, t.detail);
+    }
+}
+
+/// Writes the run's summary (the report module) — a failure there is reported, not fatal: the
+/// samples are on disk and `rig summarize` can redo it.
+fn summarize_run(dir: &Path, quiet: bool) -> Option<crate_report::Summary> {
+    match crate_report::summarize_dir(dir) {
+        Ok(s) => Some(s),
+        Err(e) => {
+            if !quiet {
+                eprintln!("warning: {}: no summary: {e}", dir.display());
+            }
+            None
+        }
+    }
+}
+
+fn compare(dir: &Path, records: &[RunRecord], quiet: bool) {
+    let runs: Vec<PathBuf> = records.iter().map(|r| r.dir.clone()).collect();
+    if let Err(e) = report_comparison(dir, &runs) {
+        if !quiet {
+            eprintln!("warning: {}: no comparison: {e}", dir.display());
+        }
+    }
+}
+
+fn report_comparison(dir: &Path, runs: &[PathBuf]) -> Result<(), String> {
+    crate_report::compare_campaign(dir, runs)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
 }
 
 /// Re-derives every summary (and a campaign's comparison) from the folders' samples.csv.
