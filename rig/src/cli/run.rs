@@ -13,13 +13,16 @@ use std::time::SystemTime;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rig::config::load_validated;
+use rig::devices::DevicesFile;
 use rig::experiment::ExperimentFile;
 use rig::experiment::campaign::{PlannedRun, expand, is_campaign};
 use rig::experiment::execute::{
     ExecOptions, ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunRecord, execute, resolve,
 };
+use rig::experiment::hw::HwBuilder;
 use rig::experiment::results::{create_run_folder, utc_stamp};
 use rig::experiment::sim::SimBuilder;
+use rig::experiment::spec::BackendKind;
 
 use super::{CodedError, exit};
 
@@ -34,6 +37,22 @@ pub struct RunArgs {
     /// Overrides the seed (a campaign's repeats use seed, seed+1, …).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Overrides the experiment's `backend`: `sim` (lock step) or `hw` (real devices in real
+    /// time; needs --devices).
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendArg>,
+    /// The devices file of the `hw` backend (docs/realtime.md; `rig plant --devices-out` writes one).
+    #[arg(long, value_name = "FILE.toml")]
+    pub devices: Option<PathBuf>,
+}
+
+/// `rig run --backend`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendArg {
+    /// The simulated plant in lock step.
+    Sim,
+    /// Real devices (a devices file) in real time.
+    Hw,
 }
 
 /// Arguments of `rig summarize`.
@@ -76,8 +95,18 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
             p.experiment.seed = seed.wrapping_add(u64::from(p.repeat));
         }
     }
+    if let Some(b) = args.backend {
+        let kind = match b {
+            BackendArg::Sim => BackendKind::Sim,
+            BackendArg::Hw => BackendKind::Hw,
+        };
+        for p in &mut planned {
+            p.experiment.backend = kind;
+        }
+    }
     // Everything is read, resolved and checked before anything moves.
-    let builder = SimBuilder;
+    let builder = builder(&planned, args.devices.as_deref())?;
+    let builder = builder.as_ref();
     let mut prepared: Vec<(ResolvedRun, PreparedRun)> = Vec::with_capacity(planned.len());
     for p in &planned {
         let run = resolve(p, campaign_name.as_deref()).map_err(map_error)?;
@@ -132,6 +161,35 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::from(exit_code(&records)))
+}
+
+/// The builder of the runs' backend: the simulation, or the hardware over `--devices`.
+fn builder(planned: &[PlannedRun], devices: Option<&Path>) -> anyhow::Result<Box<dyn RigBuilder>> {
+    let hw = planned
+        .iter()
+        .find(|p| p.experiment.backend == BackendKind::Hw);
+    match (hw, devices) {
+        (None, _) => Ok(Box::new(SimBuilder)),
+        (Some(p), None) => Err(super::bad_input(format!(
+            "{}: `backend` = \"hw\" needs --devices FILE (a devices file, docs/realtime.md)",
+            p.source.display()
+        ))),
+        (Some(_), Some(path)) => {
+            if planned
+                .iter()
+                .any(|p| p.experiment.backend != BackendKind::Hw)
+            {
+                return Err(super::bad_input(
+                    "a campaign cannot mix `backend` = \"sim\" and \"hw\" runs",
+                ));
+            }
+            let devices = DevicesFile::load(path).map_err(super::bad_input)?;
+            Ok(Box::new(HwBuilder {
+                devices,
+                devices_path: path.to_owned(),
+            }))
+        }
+    }
 }
 
 /// The exit code of a set of runs: interrupted (4) over fault (3) over success (0).

@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::SystemTime;
 
 use super::campaign::PlannedRun;
-use super::clock::{Clock, SimClock};
+use super::clock::{Clock, MonotonicClock, SimClock};
 use super::logger::{EventDetail, EventKind, Logger};
 use super::results::{Provenance, RunTiming, create_run_folder, git_commit, utc_rfc3339};
 use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
@@ -97,21 +97,12 @@ pub struct ResolvedRun {
     pub profile_s: f64,
 }
 
-/// Reads the profile and resolves paths; rejects what this build cannot run.
+/// Reads the profile and resolves paths.
 pub fn resolve(
     planned: &PlannedRun,
     campaign: Option<&str>,
 ) -> Result<ResolvedRun, ExperimentError> {
     let e = &planned.experiment;
-    if e.backend == BackendKind::Hw {
-        return Err(ConfigError::Invalid {
-            path: planned.source.clone(),
-            key: "backend".into(),
-            reason: "the `hw` backend (real devices in real time) is not available yet; use `sim`"
-                .into(),
-        }
-        .into());
-    }
     let profile_path = e.profile_path(&planned.source);
     let rig_path = e.rig_path(&planned.source);
     let profile = Profile::read(&profile_path)?;
@@ -237,10 +228,16 @@ pub fn execute(
         uses_relative_position: e.controller == ControllerKind::Catenary,
         gravity_mps2: prepared.gravity_mps2,
     };
-    let mut clock = SimClock;
+    // The hardware backend runs in real time (absolute deadlines); the simulation in lock step.
+    let mut sim_clock = SimClock;
+    let mut real_clock = MonotonicClock::new();
+    let clock: &mut dyn Clock = match e.backend {
+        BackendKind::Sim => &mut sim_clock,
+        BackendKind::Hw => &mut real_clock,
+    };
     let parts = LoopParts {
         backend: prepared.backend.as_mut(),
-        clock: &mut clock as &mut dyn Clock,
+        clock,
         kinematics: prepared.kinematics.as_mut(),
         controller: prepared.controller.as_mut(),
         filter: prepared.filter.as_mut(),

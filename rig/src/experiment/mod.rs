@@ -9,6 +9,7 @@
 //! | [`feedback`] | readings → feedback and filter inputs |
 //! | [`supervisor`] | safety limits and stop reasons |
 //! | [`clock`] | simulated and monotonic clocks |
+//! | [`hw`] | the hardware backend over a devices file (real time) |
 //! | [`sample`] | the `samples.csv` row and its formatting |
 //! | [`logger`] | the logger thread (`samples.csv`, `events.csv`) |
 //! | [`results`] | results folders, provenance |
@@ -21,6 +22,7 @@ pub mod campaign;
 pub mod clock;
 pub mod execute;
 pub mod feedback;
+pub mod hw;
 pub mod logger;
 pub mod results;
 pub mod runner;

@@ -8,7 +8,7 @@
 //! feedback = "mocap"                    # mocap | mocap-derated-kf | dgps-kf
 //! duration_s = 240.0                    # default: the profile's duration
 //! seed = 1
-//! backend = "sim"                       # sim | hw (hw: not available yet)
+//! backend = "sim"                       # sim | hw (hw: needs `rig run --devices FILE`)
 //! [catenary]  # reel::control::CatenaryParams, every key optional
 //! [taut]      # reel::control::TautParams
 //! [filter]    # sigma_z, sigma_zdot, sigma_zddot, sigma_mu1, sigma_mu2, sigma_acc1, sigma_acc2, sigma_dgps
@@ -60,7 +60,7 @@ pub enum BackendKind {
     /// The simulated plant in lock step (default).
     #[default]
     Sim,
-    /// Real devices in real time (a later issue: parsed but not available yet).
+    /// Real devices in real time (`rig run --devices FILE`, see `experiment::hw`).
     Hw,
 }
 
