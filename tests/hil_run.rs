@@ -1,0 +1,169 @@
+//! HIL over loopback: `rig plant --devices-out F` plus `rig run --backend hw --devices F` on a
+//! short surrogate experiment (10 s of the heave-only profile, catenary control on full-rate
+//! MoCap). Checks that the run completes, that samples.csv holds finite sensor values at the
+//! streams' rates (surrogate 100 Hz, MoCap 120 Hz, IMU 2 100 Hz: nearly every 100 Hz tick; dGPS
+//! 4 Hz), and that the summary reports the loop timing. Bounded: the plant stops by itself
+//! after 40 s and is killed when the test ends.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Kills the plant when the test ends, however it ends.
+struct Plant(Child);
+
+impl Drop for Plant {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn start_plant(devices: &Path) -> Plant {
+    let child = Command::new(env!("CARGO_BIN_EXE_rig"))
+        .args(["plant", "--duration", "40", "--devices-out"])
+        .arg(devices)
+        .current_dir(common::repo_root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("rig plant starts");
+    let plant = Plant(child);
+    let t0 = Instant::now();
+    while !devices.is_file() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(15),
+            "rig plant wrote no devices file"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    plant
+}
+
+fn write_experiment(dir: &Path) -> std::path::PathBuf {
+    let root = common::repo_root();
+    let text = format!(
+        "name = \"hil\"\nprofile = \"{}\"\nrig = \"{}\"\ncontroller = \"catenary\"\n\
+         feedback = \"mocap\"\nseed = 101\nduration_s = 10.0\n",
+        root.join("profiles/waves/heave-only.csv").display(),
+        root.join("profiles/rig.toml").display()
+    );
+    let path = dir.join("hil.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The rows of a CSV file as (header, rows of cells).
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect();
+    (header, rows)
+}
+
+/// How many rows have a finite number in `column`.
+fn finite_count(header: &[String], rows: &[Vec<String>], column: &str) -> usize {
+    let i = header
+        .iter()
+        .position(|h| h == column)
+        .unwrap_or_else(|| panic!("no column {column}"));
+    rows.iter()
+        .filter(|r| {
+            r.get(i)
+                .and_then(|c| c.parse::<f64>().ok())
+                .is_some_and(f64::is_finite)
+        })
+        .count()
+}
+
+#[test]
+fn hw_run_against_rig_plant_completes_with_live_sensors_and_loop_timing() {
+    let dir = common::scratch("hil_run");
+    let devices = dir.join("devices.toml");
+    let plant = start_plant(&devices);
+    let experiment = write_experiment(&dir);
+    let out = dir.join("results");
+    let run = common::rig(&[
+        "run",
+        experiment.to_str().unwrap(),
+        "--backend",
+        "hw",
+        "--devices",
+        devices.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    drop(plant);
+    let stdout = common::stdout(&run);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        common::stderr(&run)
+    );
+    assert!(stdout.contains("end: completed"), "{stdout}");
+    let run_dir = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.join("samples.csv").is_file())
+        .expect("a run folder");
+
+    let (header, rows) = read_csv(&run_dir.join("samples.csv"));
+    let ticks = rows.len();
+    // 10 s of profile plus the ramp in, at 100 Hz.
+    assert!(ticks >= 1000, "{ticks} ticks");
+    let nearly_every_tick = ticks * 95 / 100;
+    for column in ["load_n", "arrival_angle_deg", "mocap_dz_m", "acc2_mps2"] {
+        let n = finite_count(&header, &rows, column);
+        assert!(n >= nearly_every_tick, "{column}: {n} of {ticks} ticks");
+    }
+    // dGPS at 4 Hz: about 4 per 100 ticks.
+    let dgps = finite_count(&header, &rows, "dgps_raw_dz_m");
+    let expected = ticks * 4 / 100;
+    assert!(
+        dgps >= expected * 8 / 10 && dgps <= expected * 12 / 10 + 2,
+        "dGPS {dgps} messages in {ticks} ticks (expected about {expected})"
+    );
+    let lateness = finite_count(&header, &rows, "tick_lateness_s");
+    assert_eq!(lateness, ticks, "every tick's lateness is logged");
+
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
+            .unwrap();
+    let text = summary.to_string();
+    for key in ["lateness_p99_s", "lateness_max_s"] {
+        assert!(text.contains(key), "summary has {key}: {text}");
+    }
+    let provenance = std::fs::read_to_string(run_dir.join("provenance.json")).unwrap();
+    assert!(provenance.contains("\"deadline_misses\""), "{provenance}");
+    assert!(provenance.contains("\"backend\": \"hw\""), "{provenance}");
+}
+
+#[test]
+fn hw_backend_without_devices_is_bad_input() {
+    let dir = common::scratch("hil_run_no_devices");
+    let experiment = write_experiment(&dir);
+    let out = dir.join("results");
+    let run = common::rig(&[
+        "run",
+        experiment.to_str().unwrap(),
+        "--backend",
+        "hw",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(common::stderr(&run).contains("--devices"));
+    assert!(!out.exists());
+}
