@@ -113,7 +113,7 @@ fn initial_reel(sim: &mut dyn Backend, run: &ResolvedRun) -> Result<ReelState, E
     })
 }
 
-/// One stream's watchdog and whether losing it ends the run.
+/// One opened stream and its watchdog.
 #[derive(Debug)]
 struct Watched {
     stream: Stream,
@@ -328,5 +328,60 @@ mod tests {
         assert_eq!(got.capture_time_s, 0.2);
         assert_eq!(got.uav_m, [1.0, 0.0, 2.0]);
         assert_eq!(got.reel_exit_m, [0.0, 0.0, 0.5]);
+    }
+
+    fn loopback_devices() -> DevicesFile {
+        let any = "127.0.0.1:0".parse().unwrap();
+        DevicesFile {
+            surrogate: Some(crate::devices::SurrogateLink { listen: any }),
+            mocap: Some(crate::devices::MocapLink {
+                listen: any,
+                multicast_group: None,
+                interface: None,
+                uav_body_id: 1,
+                reel_body_id: 2,
+            }),
+            ..DevicesFile::default()
+        }
+    }
+
+    fn backend(streams: &[Stream]) -> HwBackend {
+        let devices = loopback_devices();
+        let receivers = Receivers::open(&devices, streams, 16).expect("loopback sockets");
+        let reel = ReelState {
+            length_m: 4.5,
+            ..ReelState::default()
+        };
+        HwBackend::new(receivers, &devices, streams, reel)
+    }
+
+    #[test]
+    fn a_silent_surrogate_ends_the_run_once_its_watchdog_expires() {
+        let mut hw = backend(&[Stream::Surrogate]);
+        let command = Actuation {
+            slider_setpoints_m: [2.0, 2.1, 2.2],
+            ..Actuation::default()
+        };
+        let mut out = Readings::default();
+        hw.advance(0.01, &command, &mut out)
+            .expect("waiting, not lost");
+        assert_eq!(out.reel.length_m, 4.5);
+        assert_eq!(out.sliders_m, [2.0, 2.1, 2.2]);
+        assert_eq!(hw.commands_logged(), 1);
+        // The default surrogate limit is 0.1 s.
+        std::thread::sleep(std::time::Duration::from_millis(150));
+        let err = hw.advance(0.01, &command, &mut out).unwrap_err();
+        assert!(err.contains("surrogate"), "{err}");
+        assert!(hw.truth().is_none());
+    }
+
+    #[test]
+    fn a_silent_mocap_only_drops_its_readings() {
+        let mut hw = backend(&[Stream::Mocap]);
+        let mut out = Readings::default();
+        std::thread::sleep(std::time::Duration::from_millis(150));
+        hw.advance(0.01, &Actuation::default(), &mut out)
+            .expect("the supervisor stops on stale MoCap, not the backend");
+        assert_eq!(out.mocap, None);
     }
 }
