@@ -148,6 +148,12 @@ pub struct TetherConfig {
     pub weight_n_per_m: f64,
     /// Axial stiffness EA [N].
     pub ea_n: f64,
+    /// Axial damping: the Kelvin–Voigt retardation time τ [s] of the tether material, a dashpot
+    /// EA·τ on the strain rate in parallel with EA (T_d = EA·τ·ε̇; 0 = undamped). Default 1 ms:
+    /// a loss factor ωτ ≈ 0.09 (damping ratio ≈ 4 %) at the ≈ 14 Hz spool–tether mode, within
+    /// the 0.05–0.2 loss factors of polyethylene-insulated, polymer-jacketed cable (see
+    /// docs/plant.md); the stiffness-proportional damping it adds rises with frequency.
+    pub axial_damping_s: f64,
 }
 
 impl Default for TetherConfig {
@@ -155,6 +161,7 @@ impl Default for TetherConfig {
         TetherConfig {
             weight_n_per_m: 0.40,
             ea_n: 1e5,
+            axial_damping_s: 1e-3,
         }
     }
 }
@@ -410,6 +417,7 @@ impl Validate for PlantConfig {
         self.motor.validate()?;
         positive("plant.tether.weight_n_per_m", self.tether.weight_n_per_m)?;
         positive("plant.tether.ea_n", self.tether.ea_n)?;
+        non_negative("plant.tether.axial_damping_s", self.tether.axial_damping_s)?;
         self.site.validate()?;
         self.surrogate.validate()?;
         self.mocap.validate()?;

@@ -53,6 +53,13 @@ fn sensor_index(sensor: SensorId) -> usize {
     }
 }
 
+/// End tensions with the axial dashpot (see [`Plant::damped`]).
+struct Damped {
+    tension_top_n: f64,
+    tension_bottom_n: f64,
+    v_top_n: f64,
+}
+
 /// The simulated plant. Deterministic for a seed; see the module docs of [`super`].
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -65,6 +72,9 @@ pub struct Plant {
     initial_length_m: f64,
     tether: TetherProperties,
     catenary: CatenarySolution,
+    /// Elastic stretch (stretched − unstretched length) of the last sub-step [m], for the
+    /// tether's axial dashpot.
+    previous_stretch_m: f64,
     pose: Pose,
     /// The pose one sub-step earlier (for the forward-kinematics predictor).
     previous_pose: Pose,
@@ -196,6 +206,7 @@ impl Plant {
             initial_length_m: setup.initial_length_m,
             tether,
             catenary: placeholder_solution(),
+            previous_stretch_m: 0.0,
             pose,
             previous_pose: pose,
             site,
@@ -306,8 +317,9 @@ impl Plant {
         for (k, drive) in self.sliders.iter_mut().enumerate() {
             drive.step(h, setpoints_m[k], speeds_mps[k]);
         }
+        // The tension at the reel exit, the axial dashpot included (truth holds the damped one).
         self.reel
-            .step(h, demand, self.catenary.tension_bottom_n.max(0.0));
+            .step(h, demand, self.truth.tension_bottom_n.max(0.0));
         self.time_s += h;
         self.previous_reel_exit_m = self.truth.reel_exit_m;
         self.previous_mast_top_m = self.truth.mast_top_m;
@@ -368,6 +380,7 @@ impl Plant {
                     .map_err(|e| self.diverged(format!("catenary {span:?}: {e}")))?,
             };
         self.catenary = solution;
+        let damped = self.damped(&solution, span.length_m, h);
         let previous_dz = self.truth.dz_m;
         let out = self.reel.drive_output();
         self.truth = GroundTruth {
@@ -382,9 +395,9 @@ impl Plant {
             dz_dot_mps: h.map_or(0.0, |h| (span.dz_m - previous_dz) / h),
             length_m: span.length_m,
             stretched_length_m: solution.stretched_length_m,
-            tension_top_n: solution.tension_top_n,
-            tension_bottom_n: solution.tension_bottom_n,
-            v_top_n: solution.v_top_n,
+            tension_top_n: damped.tension_top_n,
+            tension_bottom_n: damped.tension_bottom_n,
+            v_top_n: damped.v_top_n,
             arrival_angle_rad: solution.arrival_angle_rad,
             departure_angle_rad: solution.departure_angle_rad,
             spool_speed_mps: self.reel.speed_mps(),
@@ -395,6 +408,30 @@ impl Plant {
             slider_drive_fault: self.sliders.each_ref().map(SliderDrive::faulted),
         };
         self.check_finite()
+    }
+
+    /// The static solution with the tether's axial dashpot (Kelvin–Voigt, `docs/plant.md`):
+    /// T_d = EA·τ·ε̇ with the mean strain rate ε̇ = d(stretched − unstretched length)/dt / L,
+    /// added along the tether at both ends (the arrival and departure angles stay the static
+    /// ones); a tether cannot push, so each end's tension stays ≥ 0. `h` is the sub-step (`None`
+    /// at set-up: no rate yet, no damping).
+    fn damped(&mut self, solution: &CatenarySolution, length_m: f64, h: Option<f64>) -> Damped {
+        let stretch_m = solution.stretched_length_m - length_m;
+        let rate_mps = h.map_or(0.0, |h| (stretch_m - self.previous_stretch_m) / h);
+        self.previous_stretch_m = stretch_m;
+        let tau_s = self.config.tether.axial_damping_s;
+        let damping_n = self.tether.ea_n * tau_s * rate_mps / length_m;
+        let top_n = (solution.tension_top_n + damping_n).max(0.0);
+        let scale = if solution.tension_top_n > 0.0 {
+            top_n / solution.tension_top_n
+        } else {
+            1.0
+        };
+        Damped {
+            tension_top_n: top_n,
+            tension_bottom_n: (solution.tension_bottom_n + damping_n).max(0.0),
+            v_top_n: solution.v_top_n * scale,
+        }
     }
 
     fn check_finite(&self) -> Result<(), PlantError> {

@@ -72,9 +72,12 @@ pub const NUMERIC_COLUMNS: [&str; 52] = [
     "tick_lateness_s",
 ];
 
-/// The numeric columns that must hold a value in every row (plant truth, encoder, model, timing).
-/// Sensor, estimator and controller channels may be empty in a tick.
-pub const REQUIRED_COLUMNS: [&str; 28] = [
+/// The numeric columns that must hold a value in every row (plant truth, encoder, motor, model,
+/// theory, timing). Sensor, estimator and controller channels may be empty in a tick: an empty
+/// cell there is the contract's "no sample this tick" (e.g. the surrogate's 100 Hz load cell
+/// drifts against the 100 Hz tick, so a tick occasionally receives none). Such a cell is left out
+/// of the statistics without failing the data-quality target; a NaN in any column still fails it.
+pub const REQUIRED_COLUMNS: [&str; 27] = [
     "t_s",
     "cmd_heave_m",
     "cmd_pitch_deg",
@@ -102,7 +105,6 @@ pub const REQUIRED_COLUMNS: [&str; 28] = [
     "theory_arrival_angle_deg",
     "geometric_angle_deg",
     "tick_lateness_s",
-    "load_n",
 ];
 
 /// The run phase of a row.
@@ -381,8 +383,8 @@ mod tests {
         assert_eq!(s.col("length_m"), &[Some(5.5), None]);
         assert!(s.col("tension_n").iter().all(Option::is_none));
         assert!(s.missing_columns.contains(&"tension_n".to_string()));
-        // length_m empty once, and every other required column (27) missing in both rows.
-        assert_eq!(s.empty_required_cells, 1 + 26 * 2);
+        // length_m empty once, and every other required column (26) missing in both rows.
+        assert_eq!(s.empty_required_cells, 1 + 25 * 2);
     }
 
     #[test]
@@ -414,6 +416,30 @@ mod tests {
         assert_eq!(s.non_finite_cells, 2);
         assert_eq!(s.col("tension_n"), &[None, None, Some(2.0)]);
         assert!(s.first_problem.unwrap().contains("line 2"));
+    }
+
+    /// Regression: a tick without a load-cell sample (the surrogate's 100 Hz drifts against the
+    /// 100 Hz tick) is an empty `load_n` cell, the contract's "no sample", not a bad cell; a NaN
+    /// in a sensor channel stays bad.
+    #[test]
+    fn empty_sensor_cell_is_no_sample_but_nan_is_bad() {
+        let header = format!("{},mode\n", REQUIRED_COLUMNS.join(","));
+        let full = vec!["1"; REQUIRED_COLUMNS.len()].join(",");
+        let text = format!("{header}{full},run\n{full},run\n");
+        let with_load = |cells: [&str; 2]| {
+            let mut t = format!("load_n,{header}");
+            for (line, cell) in text.lines().skip(1).zip(cells) {
+                t += &format!("{cell},{line}\n");
+            }
+            parse(&t).unwrap()
+        };
+        let empty = with_load(["2.5", ""]);
+        assert_eq!(empty.empty_required_cells, 0);
+        assert_eq!(empty.non_finite_cells, 0);
+        assert_eq!(empty.col("load_n"), &[Some(2.5), None]);
+        let nan = with_load(["2.5", "NaN"]);
+        assert_eq!(nan.non_finite_cells, 1);
+        assert!(nan.first_problem.unwrap().contains("load_n"));
     }
 
     #[test]
