@@ -17,6 +17,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
+use rig::report::paper;
 use serde_json::Value;
 
 const CAMPAIGN: &str = "profiles/experiments/test/paper-surrogate-short.toml";
@@ -69,12 +70,17 @@ fn check_comparison(comparison: &Value, runs_expected: usize) {
     let passed = |prefix: &str, profile: &str| {
         targets.iter().any(|t| {
             let name = t["name"].as_str().unwrap();
-            name.starts_with(prefix) && name.contains(&format!("({profile},")) && t["verdict"] == "pass"
+            name.starts_with(prefix)
+                && name.contains(&format!("({profile},"))
+                && t["verdict"] == "pass"
         })
     };
     for profile in WAVE_PROFILES {
         assert!(passed("taut/catenary p-p", profile), "p-p ratio {profile}");
-        assert!(passed("Kalman RMSE < FOH", profile), "Kalman vs FOH {profile}");
+        assert!(
+            passed("Kalman RMSE < FOH", profile),
+            "Kalman vs FOH {profile}"
+        );
     }
     assert!(passed("Kalman RMSE < FOH", "hpr-3"), "Kalman vs FOH hpr-3");
     for row in comparison["taut_vs_catenary"].as_array().unwrap() {
@@ -83,8 +89,31 @@ fn check_comparison(comparison: &Value, runs_expected: usize) {
         }
         let ratio = number(row, "/taut/peak_to_peak_n") / number(row, "/catenary/peak_to_peak_n");
         assert!(ratio >= 5.0, "{}: p-p ratio {ratio}", row["profile"]);
+        // The catenary tether is the longer and steeper "buffer" (sec. 4.1.1, 4.1.2): the
+        // taut − catenary offsets have the paper's sign (regression: it once had them positive).
+        for (key, paper) in [
+            (
+                "/length_taut_minus_catenary_m",
+                paper::TAUT_MINUS_CATENARY_LENGTH_M,
+            ),
+            (
+                "/angle_taut_minus_catenary_deg",
+                paper::TAUT_MINUS_CATENARY_ANGLE_DEG,
+            ),
+        ] {
+            let ours = number(row, key);
+            assert!(
+                ours * paper > 0.0,
+                "{}: {key} {ours} vs paper {paper}",
+                row["profile"]
+            );
+        }
         let error = number(row, "/catenary/error_vs_theory_n/mean");
-        assert!(error.abs() <= 0.2, "{}: tension − theory {error} N", row["profile"]);
+        assert!(
+            error.abs() <= 0.2,
+            "{}: tension − theory {error} N",
+            row["profile"]
+        );
     }
     for row in comparison["estimator"].as_array().unwrap() {
         if row["profile"] == "still" || row["profile"] == "Total" {
@@ -116,7 +145,11 @@ fn check_summaries(campaign: &Path) -> usize {
             .unwrap_or_else(|| panic!("{}: no data-quality target", dir.display()));
         assert_eq!(quality["verdict"], "pass", "{}: {quality}", dir.display());
         let samples = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
-        assert!(!samples.contains("NaN") && !samples.contains("inf"), "{}", dir.display());
+        assert!(
+            !samples.contains("NaN") && !samples.contains("inf"),
+            "{}",
+            dir.display()
+        );
     }
     runs
 }
@@ -143,7 +176,10 @@ fn the_short_campaign_meets_the_targets() {
     let page = std::fs::read_to_string(&paper).unwrap();
     // The paper's own figures beside ours: length RMSE 0.028 m, taut p-p 55.70 N, Table 2.
     for paper_figure in ["0.0280", "55.70", "0.00418"] {
-        assert!(page.contains(paper_figure), "{paper_figure} missing:\n{page}");
+        assert!(
+            page.contains(paper_figure),
+            "{paper_figure} missing:\n{page}"
+        );
     }
     // Re-deriving from samples.csv alone keeps the claims.
     check_comparison(&read_json(&campaign.join("comparison.json")), 12);
@@ -154,7 +190,10 @@ fn the_committed_reproduction_meets_the_targets() {
     let committed = common::repo_root().join("results/paper-surrogate");
     check_comparison(&read_json(&committed.join("comparison.json")), 12);
     let readme = std::fs::read_to_string(committed.join("README.md")).unwrap();
-    assert!(readme.contains("beside the paper"), "README.md is the --paper page");
+    assert!(
+        readme.contains("beside the paper"),
+        "README.md is the --paper page"
+    );
     for run in read_json(&committed.join("comparison.json"))["runs"]
         .as_array()
         .unwrap()

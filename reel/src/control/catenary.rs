@@ -78,9 +78,9 @@ impl Default for CatenaryParams {
             max_voltage_v: 24.0,
             feedforward_v_per_mps: 24.0 / (100.0 / 60.0 * std::f64::consts::TAU * 0.10),
             gains: vec![
-                stage(0.0, 120.0, 2.0),
-                stage(0.3, 200.0, 3.0),
-                stage(0.6, 250.0, 4.0),
+                stage(0.0, 240.0, 2.0),
+                stage(0.3, 400.0, 3.0),
+                stage(0.6, 500.0, 4.0),
             ],
         }
     }

@@ -391,3 +391,53 @@ fn taut_baseline_under_heave_stays_bounded() {
     assert!((mean - 30.0).abs() < 3.0, "mean {mean}");
     assert!(low > 0.0 && high < 150.0, "{low} … {high}");
 }
+
+/// Tension statistics (sd, p-p) at the reel exit under heave with a constant reel-in torque.
+fn taut_heave_tension(config: &PlantConfig) -> (f64, f64) {
+    let mut p = plant_with(config, 10);
+    let p0 = p.truth().sliders_m;
+    let mut batch = SensorBatch::default();
+    let mut tensions = Vec::new();
+    for k in 0..2000 {
+        let mut c = heave(p0, p.time_s());
+        c.spool = SpoolCommand::Torque {
+            newton_metres: -3.0,
+        };
+        p.advance(TICK_S, &c, &mut batch).unwrap();
+        if k > 300 {
+            tensions.push(p.truth().tension_bottom_n);
+        }
+    }
+    let n = tensions.len() as f64;
+    let mean = tensions.iter().sum::<f64>() / n;
+    let sd = (tensions.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let (low, high) = tensions
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), t| (l.min(*t), h.max(*t)));
+    (sd, high - low)
+}
+
+#[test]
+fn the_axial_dashpot_damps_the_spool_tether_mode() {
+    // The quasi-static tether alone leaves the ≈ 14 Hz spool–tether mode with ζ ≈ 0.002; the
+    // Kelvin–Voigt dashpot (default τ = 1 ms) must take the swings down, and τ = 0 must be the
+    // undamped plant.
+    let mut undamped = PlantConfig::default();
+    undamped.tether.axial_damping_s = 0.0;
+    let (sd_undamped, pp_undamped) = taut_heave_tension(&undamped);
+    let (sd_damped, pp_damped) = taut_heave_tension(&PlantConfig::default());
+    assert!(
+        sd_damped < 0.9 * sd_undamped && pp_damped < pp_undamped,
+        "damped sd {sd_damped} p-p {pp_damped} vs undamped sd {sd_undamped} p-p {pp_undamped}"
+    );
+}
+
+#[test]
+fn a_negative_axial_damping_is_refused() {
+    let mut config = PlantConfig::default();
+    config.tether.axial_damping_s = -1e-3;
+    let error = crate::config::Validate::validate(&config)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("plant.tether.axial_damping_s"), "{error}");
+}

@@ -94,9 +94,9 @@ pub struct TautCatenaryRow {
     pub sd_ratio: f64,
     /// Taut p-p / catenary p-p.
     pub peak_to_peak_ratio: f64,
-    /// Mean taut tether length − mean catenary tether length (m; paper: 0.52 m).
+    /// Mean taut tether length − mean catenary tether length (m; paper: −0.52 m, the catenary tether being the longer).
     pub length_taut_minus_catenary_m: Option<f64>,
-    /// Mean taut arrival angle − mean catenary arrival angle (deg; paper: 12.6°).
+    /// Mean taut arrival angle − mean catenary arrival angle (deg; paper: −12.6°, the catenary angle being the larger).
     pub angle_taut_minus_catenary_deg: Option<f64>,
 }
 

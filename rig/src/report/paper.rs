@@ -16,12 +16,16 @@ use super::targets::is_still_profile;
 pub const LENGTH_MEAN_ABS_M: f64 = 0.022;
 /// Sec. 4.1.1: the same, RMSE (m).
 pub const LENGTH_RMSE_M: f64 = 0.028;
-/// Sec. 4.1.1: taut − catenary tether length, mean difference (m).
-pub const TAUT_MINUS_CATENARY_LENGTH_M: f64 = 0.52;
+/// Sec. 4.1.1: taut − catenary tether length, mean difference (m). The paper gives the magnitude,
+/// 0.52 m, with the catenary tether the longer one ("a tether length buffer for taut control"),
+/// so taut − catenary is negative.
+pub const TAUT_MINUS_CATENARY_LENGTH_M: f64 = -0.52;
 /// Sec. 4.1.2: catenary arrival angle − theory, mean (deg).
 pub const ARRIVAL_ANGLE_ERROR_MEAN_DEG: f64 = 2.1;
-/// Sec. 4.1.2: taut − catenary arrival angle, mean (deg).
-pub const TAUT_MINUS_CATENARY_ANGLE_DEG: f64 = 12.6;
+/// Sec. 4.1.2: taut − catenary arrival angle, mean (deg). The paper gives the magnitude, 12.6°,
+/// with the catenary angle the larger (the sagging tether arrives steeper; the taut one is near
+/// the geometric angle), so taut − catenary is negative.
+pub const TAUT_MINUS_CATENARY_ANGLE_DEG: f64 = -12.6;
 /// Sec. 4.1.4: catenary tension mean (N).
 pub const CATENARY_TENSION_MEAN_N: f64 = 2.38;
 /// Sec. 4.1.4: catenary tension standard deviation (N).
@@ -528,6 +532,7 @@ fn estimator_section(c: &Comparison) -> String {
 
 #[cfg(test)]
 mod tests {
+
     use super::*;
 
     #[test]
