@@ -3,8 +3,8 @@
 
 use proptest::prelude::*;
 use reel::control::{
-    CatenaryController, CatenaryParams, ControlInput, HoldReason, SpoolCommand, TautParams,
-    paper_reference_length_m,
+    CatenaryController, CatenaryParams, ControlInput, GainStage, HoldReason, SpoolCommand,
+    TautParams, paper_reference_length_m,
 };
 
 fn volts(c: SpoolCommand) -> f64 {
@@ -26,8 +26,20 @@ fn input(dz_m: f64, dz_dot_mps: f64, length_m: f64) -> ControlInput {
 
 #[test]
 fn first_tick_is_proportional_and_pays_out_when_too_short() {
+    // Explicit gains: this test pins the mechanism (stage selection, P on the error, sign), not
+    // the tuned defaults, which docs/controller.md may change again.
+    let stage = |min_speed_mps, kp_v_per_m, kd_v_s_per_m| GainStage {
+        min_speed_mps,
+        kp_v_per_m,
+        kd_v_s_per_m,
+    };
     let p = CatenaryParams {
         feedforward_v_per_mps: 0.0,
+        gains: vec![
+            stage(0.0, 120.0, 2.0),
+            stage(0.3, 200.0, 3.0),
+            stage(0.6, 250.0, 4.0),
+        ],
         ..CatenaryParams::default()
     };
     let mut c = CatenaryController::new(&p).unwrap();
