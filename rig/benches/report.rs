@@ -8,67 +8,11 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rig::report::run_info::{EndStatus, RunInfo};
 use rig::report::{self, Samples, Summary};
 
-const COLUMNS: [&str; 54] = [
-    "t_s",
-    "cmd_heave_m",
-    "cmd_pitch_deg",
-    "cmd_roll_deg",
-    "slider1_set_m",
-    "slider2_set_m",
-    "slider3_set_m",
-    "slider1_m",
-    "slider2_m",
-    "slider3_m",
-    "true_dz_m",
-    "true_dr_m",
-    "true_dz_dot_mps",
-    "length_m",
-    "spool_speed_mps",
-    "motor_voltage_v",
-    "motor_torque_nm",
-    "motor_current_a",
-    "load_n",
-    "arrival_angle_deg",
-    "tension_n",
-    "true_tension_top_n",
-    "true_tension_bottom_n",
-    "true_arrival_angle_deg",
-    "true_departure_angle_deg",
-    "mocap_dz_m",
-    "mocap_dr_m",
-    "dgps_raw_dz_m",
-    "dgps_gate",
-    "dgps_dz_m",
-    "acc1_mps2",
-    "acc2_mps2",
-    "est_dz_m",
-    "est_dz_dot_mps",
-    "est_dz_ddot_mps2",
-    "est_mu1_mps2",
-    "est_mu2_mps2",
-    "foh_dz_m",
-    "feedback_dz_m",
-    "feedback_dz_dot_mps",
-    "feedback_dr_m",
-    "ref_length_m",
-    "cmd_length_m",
-    "length_error_m",
-    "alpha",
-    "low_pass_active",
-    "kp",
-    "kd",
-    "model_length_m",
-    "theory_tension_n",
-    "theory_arrival_angle_deg",
-    "geometric_angle_deg",
-    "mode",
-    "tick_lateness_s",
-];
-
 /// A plausible 240 s catenary run: waves of 10 s period, noise-like ripples, dGPS at 4 Hz.
 fn write_run(dir: &Path, rows: usize) {
     std::fs::create_dir_all(dir).unwrap();
-    let mut text = COLUMNS.join(",") + "\n";
+    // The runner's own header: the bench file follows the contract by construction.
+    let mut text = rig::experiment::sample::HEADER.to_owned() + "\n";
     for i in 0..rows {
         let t = i as f64 * 0.01;
         let w = (std::f64::consts::TAU * t / 10.0).sin();
