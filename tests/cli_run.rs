@@ -38,16 +38,22 @@ fn run(args: &[&str]) -> (Option<i32>, String, String) {
     )
 }
 
-fn expect_bad_input(dir: &Path, name: &str, extra: &str, key: &str) {
-    let file = write_experiment(dir, name, extra);
-    let out_dir = dir.join("results");
-    let (code, _, stderr) = run(&[
+/// `rig run FILE --out OUT_DIR EXTRA...`.
+fn run_into(file: &Path, out_dir: &Path, extra: &[&str]) -> (Option<i32>, String, String) {
+    let mut args = vec![
         "run",
         file.to_str().unwrap(),
         "--out",
         out_dir.to_str().unwrap(),
-        "--quiet",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+fn expect_bad_input(dir: &Path, name: &str, extra: &str, key: &str) {
+    let file = write_experiment(dir, name, extra);
+    let out_dir = dir.join("results");
+    let (code, _, stderr) = run_into(&file, &out_dir, &["--quiet"]);
     assert_eq!(code, Some(2), "{name}: {stderr}");
     assert!(
         stderr.contains(&format!("{name}.toml")),
@@ -115,12 +121,7 @@ fn a_campaign_with_a_bad_member_runs_nothing() {
     )
     .unwrap();
     let out_dir = dir.join("results");
-    let (code, _, stderr) = run(&[
-        "run",
-        campaign.to_str().unwrap(),
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let (code, _, stderr) = run_into(&campaign, &out_dir, &[]);
     assert_eq!(code, Some(2), "{stderr}");
     assert!(
         stderr.contains("bad.toml") && stderr.contains("`duration_s`"),
@@ -155,12 +156,7 @@ fn an_infeasible_profile_exits_1_and_nothing_moves() {
     std::fs::write(dir.join("wave.csv"), text).unwrap();
     let file = write_experiment(&dir, "too-high", "");
     let out_dir = dir.join("results");
-    let (code, stdout, stderr) = run(&[
-        "run",
-        file.to_str().unwrap(),
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let (code, stdout, stderr) = run_into(&file, &out_dir, &[]);
     assert_eq!(code, Some(1), "{stdout}{stderr}");
     assert!(
         stderr.contains("not feasible") && stderr.contains("t = "),
@@ -211,12 +207,7 @@ fn a_short_run_writes_every_file_without_nan_and_is_deterministic() {
     let mut samples = Vec::new();
     for attempt in ["a", "b"] {
         let out_dir = dir.join(attempt);
-        let (code, stdout, stderr) = run(&[
-            "run",
-            file.to_str().unwrap(),
-            "--out",
-            out_dir.to_str().unwrap(),
-        ]);
+        let (code, stdout, stderr) = run_into(&file, &out_dir, &[]);
         assert_eq!(code, Some(0), "{stdout}{stderr}");
         let run_dir = only_subfolder(&out_dir);
         let name = run_dir.file_name().unwrap().to_string_lossy().into_owned();
@@ -284,12 +275,7 @@ fn a_drive_fault_stops_in_a_controlled_way_with_exit_3() {
         "duration_s = 20.0\n[[faults]]\nat_s = 8.0\nkind = \"spool-drive\"\n",
     );
     let out_dir = dir.join("results");
-    let (code, stdout, stderr) = run(&[
-        "run",
-        file.to_str().unwrap(),
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let (code, stdout, stderr) = run_into(&file, &out_dir, &[]);
     assert_eq!(code, Some(3), "{stdout}{stderr}");
     let run_dir = only_subfolder(&out_dir);
     let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
@@ -326,13 +312,7 @@ fn a_tiny_tension_limit_stops_with_exit_3() {
         "duration_s = 10.0\n[safety]\ntension_limit_n = 0.2\ntension_stop_n = 0.5\n",
     );
     let out_dir = dir.join("results");
-    let (code, stdout, stderr) = run(&[
-        "run",
-        file.to_str().unwrap(),
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let (code, stdout, stderr) = run_into(&file, &out_dir, &["--quiet"]);
     assert_eq!(code, Some(3), "{stdout}{stderr}");
     let run_dir = only_subfolder(&out_dir);
     let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
@@ -352,14 +332,7 @@ fn a_campaign_writes_its_runs_and_the_comparison() {
     )
     .unwrap();
     let out_dir = dir.join("results");
-    let (code, stdout, stderr) = run(&[
-        "run",
-        campaign.to_str().unwrap(),
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--seed",
-        "9",
-    ]);
+    let (code, stdout, stderr) = run_into(&campaign, &out_dir, &["--seed", "9"]);
     assert_eq!(code, Some(0), "{stdout}{stderr}");
     let campaign_dir = only_subfolder(&out_dir);
     assert!(campaign_dir.to_string_lossy().ends_with("Z-pair"));
