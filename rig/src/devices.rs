@@ -36,9 +36,8 @@ pub struct DevicesFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub imu1: Option<IioLink>,
     /// The CAN bus of the spool and slider drives: the `[can]` table of
-    /// [`crate::link::can::config`] (bus, timing, `[[can.node]]` drives). Not written by
-    /// [`DevicesFile::to_toml`] yet (that type is read-only; the plant's CAN nodes will need it).
-    #[serde(default, skip_serializing)]
+    /// [`crate::link::can::config`] (bus, timing, `[[can.node]]` drives).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub can: Option<CanConfig>,
     /// Watchdog limits per stream (defaults where absent).
     #[serde(default, skip_serializing_if = "WatchdogTable::is_default")]

@@ -34,6 +34,7 @@ role = "spool_velocity"
 [[can.node]]
 node_id = 2
 role = "slider"
+rail = 1
 
 [watchdog.dgps]
 max_age_s = 2.0
@@ -87,10 +88,9 @@ fn a_watchdog_from_the_file_uses_its_limits() {
 }
 
 #[test]
-fn it_round_trips_through_toml_except_can() {
-    let mut d = parse(FULL).unwrap();
+fn it_round_trips_through_toml() {
+    let d = parse(FULL).unwrap();
     let again = parse(&d.to_toml()).unwrap();
-    d.can = None; // not written yet (see DevicesFile::can)
     assert_eq!(again, d);
 }
 
