@@ -146,6 +146,11 @@ pub trait Backend {
     fn truth(&self) -> Option<Truth>;
     /// Injects a fault (simulation); `Err` says why it cannot.
     fn inject(&mut self, fault: &FaultSpec) -> Result<(), String>;
+    /// Real time only: the latency from a surrogate datagram's arrival to the spool command sent
+    /// after it, over the run so far (None where it is not measured, e.g. lock step).
+    fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
+        None
+    }
 }
 
 /// The commanded platform state (heave about neutral, radians).

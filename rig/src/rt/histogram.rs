@@ -6,7 +6,9 @@
 //! value and at most 1 µs above it); a percentile that falls in the overflow bin is reported as
 //! the exact maximum.
 
-use super::clock::Nanos;
+use serde::Serialize;
+
+use super::clock::{NANOS_PER_S, Nanos};
 
 /// Width of one bin, ns.
 const BIN_NS: u64 = 1_000;
@@ -92,6 +94,18 @@ impl LatenessHistogram {
         self.max_ns
     }
 
+    /// The summary figures (seconds), for reports.
+    pub fn summary(&self) -> LatencySummary {
+        let s = |ns: Nanos| ns as f64 / NANOS_PER_S as f64;
+        LatencySummary {
+            count: self.count,
+            mean_s: self.mean_ns() / NANOS_PER_S as f64,
+            p50_s: s(self.quantile_ns(0.5)),
+            p99_s: s(self.quantile_ns(0.99)),
+            max_s: s(self.max_ns),
+        }
+    }
+
     /// Adds another histogram's counts to this one.
     pub fn merge(&mut self, other: &LatenessHistogram) {
         for (a, b) in self.bins.iter_mut().zip(other.bins.iter()) {
@@ -102,6 +116,21 @@ impl LatenessHistogram {
         self.sum_ns += other.sum_ns;
         self.max_ns = self.max_ns.max(other.max_ns);
     }
+}
+
+/// A latency distribution in a report: count, mean and percentiles (s).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct LatencySummary {
+    /// Values recorded.
+    pub count: u64,
+    /// Mean (s).
+    pub mean_s: f64,
+    /// Median (s).
+    pub p50_s: f64,
+    /// 99th percentile (s).
+    pub p99_s: f64,
+    /// Largest (s).
+    pub max_s: f64,
 }
 
 #[cfg(test)]
@@ -116,6 +145,20 @@ mod tests {
         assert_eq!(h.quantile_ns(0.99), 0);
         assert_eq!(h.max_ns(), 0);
         assert_eq!(h.mean_ns(), 0.0);
+        assert_eq!(h.summary(), LatencySummary::default());
+    }
+
+    #[test]
+    fn the_summary_is_in_seconds() {
+        let mut h = LatenessHistogram::new();
+        for us in 1..=100u64 {
+            h.record(us * 1_000 - 500);
+        }
+        let s = h.summary();
+        assert_eq!(s.count, 100);
+        assert_eq!(s.p50_s, 50e-6);
+        assert_eq!(s.p99_s, 99e-6);
+        assert_eq!(s.max_s, 99.5e-6);
     }
 
     #[test]

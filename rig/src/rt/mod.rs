@@ -26,7 +26,7 @@ pub mod shutdown;
 pub mod watchdog;
 
 pub use clock::{Clock, MonotonicClock, NANOS_PER_S, Nanos, SimClock};
-pub use histogram::LatenessHistogram;
+pub use histogram::{LatencySummary, LatenessHistogram};
 pub use periodic::{
     LoopConfig, LoopEnd, LoopReport, LoopSummary, Overrun, Tick, TickControl, run_loop,
 };
