@@ -8,6 +8,9 @@
 //! - catenary runs: tether length RMSE against the model ≤ 0.03 m, |mean tension − theory| ≤ 0.2 N;
 //! - taut over catenary peak-to-peak tension ≥ 5× on every wave profile;
 //! - Kalman RMSE below the first-order hold on every wave profile (Table 2);
+//! - taut runs (sec. 4.1.4): mean tension within 3 % of the paper's 27.52 N (the reel-in torque
+//!   is calibrated to it, docs/controller.md), peak-to-peak below the paper's 55.70 N (no slack
+//!   snap), and no run trips a tension limit (the 120 N pay-out or the 200 N stop);
 //! - every target of every summary and of the comparison passes (or does not apply);
 //! - `rig summarize --paper` writes the page beside the paper's numbers;
 //! - the committed `results/paper-surrogate/comparison.json` (the full 240–300 s runs) meets the
@@ -89,6 +92,7 @@ fn check_comparison(comparison: &Value, runs_expected: usize) {
         }
         let ratio = number(row, "/taut/peak_to_peak_n") / number(row, "/catenary/peak_to_peak_n");
         assert!(ratio >= 5.0, "{}: p-p ratio {ratio}", row["profile"]);
+        check_taut_tension(row);
         // The catenary tether is the longer and steeper "buffer" (sec. 4.1.1, 4.1.2): the
         // taut − catenary offsets have the paper's sign (regression: it once had them positive).
         for (key, paper) in [
@@ -125,6 +129,37 @@ fn check_comparison(comparison: &Value, runs_expected: usize) {
     }
 }
 
+/// The taut baseline's tension on a wave profile against the paper's (sec. 4.1.4).
+fn check_taut_tension(row: &Value) {
+    let profile = &row["profile"];
+    let mean = number(row, "/taut/tension_n/mean");
+    let relative = (mean - paper::TAUT_TENSION_MEAN_N).abs() / paper::TAUT_TENSION_MEAN_N;
+    assert!(
+        relative <= 0.03,
+        "{profile}: taut mean {mean} N vs the paper's {} N",
+        paper::TAUT_TENSION_MEAN_N
+    );
+    let pp = number(row, "/taut/peak_to_peak_n");
+    assert!(
+        pp < paper::TAUT_TENSION_PP_N,
+        "{profile}: taut p-p {pp} N (a slack snap?)"
+    );
+}
+
+/// No run tripped a tension limit or stopped on a fault (events.csv).
+fn check_no_limits(run_dir: &Path) {
+    let events = std::fs::read_to_string(run_dir.join("events.csv"))
+        .unwrap_or_else(|e| panic!("{}: {e}", run_dir.display()));
+    for line in events.lines() {
+        let kind = line.split(',').nth(1).unwrap_or("");
+        assert!(
+            kind != "limit" && kind != "fault",
+            "{}: {line}",
+            run_dir.display()
+        );
+    }
+}
+
 /// Every run's own summary: no NaN and no empty required cell, and its targets.
 fn check_summaries(campaign: &Path) -> usize {
     let mut runs = 0;
@@ -134,6 +169,7 @@ fn check_summaries(campaign: &Path) -> usize {
             continue;
         }
         runs += 1;
+        check_no_limits(&dir);
         let summary = read_json(&dir.join("summary.json"));
         let quality = summary["targets"]
             .as_array()
@@ -199,5 +235,6 @@ fn the_committed_reproduction_meets_the_targets() {
         let name = run.pointer("/run/name").and_then(Value::as_str).unwrap();
         let summary = read_json(&committed.join(name).join("summary.json"));
         assert_eq!(summary["end"]["kind"], "completed", "{name}");
+        check_no_limits(&committed.join(name));
     }
 }

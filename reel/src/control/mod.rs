@@ -15,11 +15,13 @@
 //! | [`CatenaryController`] | reference length → Schmitt-scheduled low-pass → gain-scheduled PD → voltage |
 //! | [`LowPassScheduler`] | the Schmitt-trigger state machine that sets α (documented there) |
 //! | [`TautController`] | constant reel-in torque with an optional speed limit |
+//! | [`taut_equilibrium`] | a taut run's start length: the span's elastic catenary at the torque's static tension |
 
 mod catenary;
 mod paper_model;
 mod schedule;
 mod taut;
+mod taut_start;
 
 pub use catenary::{
     CatenaryController, CatenaryOutput, CatenaryParams, GainStage, HoldReason, ReferenceModel,
@@ -27,6 +29,7 @@ pub use catenary::{
 pub use paper_model::paper_reference_length_m;
 pub use schedule::{LowPassMode, LowPassScheduler};
 pub use taut::{TautController, TautParams};
+pub use taut_start::{TautEquilibrium, TautStart, TautStartError, taut_equilibrium};
 
 /// A command for the spool motor.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -5,8 +5,10 @@
 //! Setup: rig.toml is read as TOML, the experiment's `[plant]` table deep-merged over its
 //! `[plant]`, then deserialised into `RigConfig` and validated. The whole profile is checked
 //! against the mechanism (`psr::check_profile`): infeasible → nothing moves. The initial tether
-//! length is the paper's reference length at the initial relative position (a first plant is
-//! built to find where the surrogate sits, then the real one with that length). If the profile
+//! length (a first plant is built to find where the surrogate sits, then the real one with that
+//! length): for catenary control the paper's reference length at the initial relative position;
+//! for taut control the run's own equilibrium, the taut tether whose reel-exit tension is the
+//! reel-in torque's static tension `−torque_nm / drum_radius_m` (docs/controller.md). If the profile
 //! does not start at neutral the platform ramps there first (cosine, slow enough for half the
 //! slider speed limit, at least 2 s).
 
@@ -30,6 +32,7 @@ use crate::psr::{Mechanism, PlatformTarget, Pose, ProfileCheck, check_profile};
 use crate::rigfile::RigConfig;
 use reel::control::{
     CatenaryController, CatenaryParams, ControlInput, SpoolCommand, TautController, TautParams,
+    TautStart, taut_equilibrium,
 };
 use reel::estimate::{
     DgpsGate, FirstOrderHold, GateDecision, GateParams, KalmanSigmas, RelativeAltitudeFilter,
@@ -227,7 +230,7 @@ pub fn describe_check(check: &ProfileCheck) -> String {
 }
 
 /// The plant behind the [`Backend`] seam. A first plant tells where the surrogate sits; the
-/// run's plant then starts at the paper's reference length for that relative position.
+/// run's plant then starts at [`initial_length_m`] for that relative position.
 fn build_backend(
     run: &ResolvedRun,
     rig: &RigConfig,
@@ -250,8 +253,7 @@ fn build_backend(
     };
     let probe = Plant::new(&setup(8.0), seed).map_err(plant_error)?;
     let t = probe.truth();
-    let initial_length_m = reel::reference::reference_length_m(t.dr_m, t.dz_m)
-        .map_err(|err| setup_error(run, format!("initial reference length: {err}")))?;
+    let initial_length_m = initial_length_m(run, rig, t.dr_m, t.dz_m)?;
     let plant = Plant::new(&setup(initial_length_m), seed).map_err(plant_error)?;
     let tether = TetherProperties::new(rig.plant.tether.weight_n_per_m, rig.plant.tether.ea_n)
         .map_err(|err| setup_error(run, err))?;
@@ -262,6 +264,37 @@ fn build_backend(
         }),
         tether,
     ))
+}
+
+/// The tether length a run starts with, for the initial relative position (Δr, Δz): catenary
+/// runs at the paper's reference length; taut runs at their own static equilibrium, the elastic
+/// catenary whose reel-exit tension is the one the reel-in torque holds with the spool at rest
+/// (`reel::control::taut_equilibrium`), so the torque does not snap a slack tether taut.
+fn initial_length_m(
+    run: &ResolvedRun,
+    rig: &RigConfig,
+    dr_m: f64,
+    dz_m: f64,
+) -> Result<f64, ExperimentError> {
+    match run.experiment.controller {
+        ControllerKind::Catenary => reel::reference::reference_length_m(dr_m, dz_m)
+            .map_err(|err| setup_error(run, format!("initial reference length: {err}"))),
+        ControllerKind::Taut => {
+            let taut: TautParams = typed(&run.experiment_path, "taut", &run.experiment.taut)?;
+            let tether =
+                TetherProperties::new(rig.plant.tether.weight_n_per_m, rig.plant.tether.ea_n)
+                    .map_err(|err| setup_error(run, err))?;
+            let start = TautStart {
+                dr_m,
+                dz_m,
+                drum_radius_m: rig.plant.reel.drum_radius_m,
+                tether,
+            };
+            taut_equilibrium(&start, &taut)
+                .map(|e| e.length_m)
+                .map_err(|err| setup_error(run, format!("initial taut length: {err}")))
+        }
+    }
 }
 
 struct SimBackend {
