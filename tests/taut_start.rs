@@ -168,7 +168,7 @@ fn a_taut_run_has_no_start_up_snap() {
         let tension_n = tension_n.unwrap();
         assert!(tension_n < static_n + 15.0, "t = {t_s} s: {tension_n} N");
         // Then the stuck spool holds it inside the stiction band, ±breakaway/r = ±1.5 N.
-        if t_s >= 1.0 && t_s < 10.0 {
+        if (1.0..10.0).contains(&t_s) {
             assert!(
                 (tension_n - static_n).abs() <= 1.5 + 1e-6,
                 "t = {t_s} s: {tension_n} N"

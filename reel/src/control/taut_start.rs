@@ -112,7 +112,7 @@ pub fn taut_equilibrium(
     let bottom = |length_m: f64| -> Result<CatenarySolution, TautStartError> {
         Ok(tether::solve(&span(length_m), &start.tether)?)
     };
-    if !(target_n > 0.0) {
+    if target_n <= 0.0 {
         return Err(TautStartError::TooWeak {
             static_tension_n: target_n,
             least_tension_n: least_tension_n(&bottom, chord_m)?,
