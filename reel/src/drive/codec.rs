@@ -1,5 +1,5 @@
-//! CANopen (CiA 301) frame codecs: NMT, SYNC, heartbeat, EMCY, expedited SDO and PDO mapping
-//! records. Pure functions over [`CanFrame`]s; every decoder returns a typed error for a frame it
+//! CANopen (CiA 301) frame codecs: NMT, SYNC, heartbeat, EMCY, SDO (expedited and segmented,
+//! §7.2.4.3; block transfers are not spoken) and PDO mapping records. Pure functions over [`CanFrame`]s; every decoder returns a typed error for a frame it
 //! cannot read and never panics.
 //!
 //! COB-IDs use the CiA 301 predefined connection set: NMT 0x000, SYNC 0x080, EMCY 0x080 + node,
@@ -46,13 +46,12 @@ pub enum CodecError {
         /// The value received.
         value: u8,
     },
-    /// Segmented and block SDO transfers are not implemented (values here are ≤ 4 bytes).
-    #[error("SDO 0x{index:04X}:{subindex:02X}: segmented transfer not supported")]
-    SegmentedNotSupported {
-        /// Object index.
-        index: u16,
-        /// Object sub-index.
-        subindex: u8,
+    /// A block SDO transfer (command specifier 5 or 6): not spoken here (the CiA 402 objects the
+    /// rig uses need at most segmented transfers).
+    #[error("SDO block transfer (command byte 0x{command:02X}) not supported")]
+    BlockNotSupported {
+        /// The command byte.
+        command: u8,
     },
     /// An expedited value must have 1 to 4 bytes.
     #[error("expedited SDO value must be 1..=4 bytes, got {len}")]
@@ -261,7 +260,7 @@ fn bad_len(service: &'static str, frame: &CanFrame, expected: &'static str) -> C
 }
 
 // ---------------------------------------------------------------------------------------------
-// SDO (expedited only)
+// SDO (expedited and segmented)
 
 /// An SDO abort code (CiA 301 §7.2.4.3.17) with its standard name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -273,6 +272,16 @@ pub const ABORT_NO_OBJECT: AbortCode = AbortCode(0x0602_0000);
 pub const ABORT_BAD_COMMAND: AbortCode = AbortCode(0x0504_0001);
 /// SDO protocol timed out.
 pub const ABORT_TIMEOUT: AbortCode = AbortCode(0x0504_0000);
+/// Toggle bit not alternated (segmented transfers).
+pub const ABORT_TOGGLE: AbortCode = AbortCode(0x0503_0000);
+/// Out of memory: here, a value longer than the client's buffer.
+pub const ABORT_OUT_OF_MEMORY: AbortCode = AbortCode(0x0504_0005);
+/// Data type does not match, length of service parameter does not match: here, a segmented
+/// upload whose data does not add up to the size the server indicated.
+pub const ABORT_LENGTH_MISMATCH: AbortCode = AbortCode(0x0607_0010);
+
+/// Data bytes in one SDO segment.
+pub const SDO_SEGMENT_DATA_LEN: usize = 7;
 
 const ABORT_NAMES: &[(u32, &str)] = &[
     (0x0503_0000, "toggle bit not alternated"),
@@ -354,10 +363,65 @@ impl std::fmt::Display for AbortCode {
     }
 }
 
-/// An SDO frame between client (master) and server (drive), as far as this crate speaks it.
+/// One SDO segment's payload: 0..=7 data bytes, the toggle bit and the last-segment flag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SdoSegment {
+    /// The toggle bit (false for the first segment, alternating after).
+    pub toggle: bool,
+    /// Data bytes, `data[..len]` valid.
+    pub data: [u8; SDO_SEGMENT_DATA_LEN],
+    /// Number of valid bytes (0..=7).
+    pub len: u8,
+    /// The last segment of the transfer (bit `c`).
+    pub last: bool,
+}
+
+impl SdoSegment {
+    /// The segment carrying `chunk` (at most 7 bytes; longer input is cut).
+    pub fn new(toggle: bool, chunk: &[u8], last: bool) -> Self {
+        let n = chunk.len().min(SDO_SEGMENT_DATA_LEN);
+        let mut data = [0u8; SDO_SEGMENT_DATA_LEN];
+        data[..n].copy_from_slice(&chunk[..n]);
+        SdoSegment {
+            toggle,
+            data,
+            len: n as u8,
+            last,
+        }
+    }
+
+    /// The valid data bytes.
+    pub fn bytes(&self) -> &[u8] {
+        &self.data[..usize::from(self.len).min(SDO_SEGMENT_DATA_LEN)]
+    }
+
+    /// Command byte with specifier `cs`: `cs t nnn c`.
+    fn command(&self, cs: u8) -> u8 {
+        let unused = (SDO_SEGMENT_DATA_LEN as u8).saturating_sub(self.len) & 0x07;
+        (cs << 5) | (u8::from(self.toggle) << 4) | (unused << 1) | u8::from(self.last)
+    }
+
+    fn decode(d: &[u8; 8]) -> Self {
+        let len = SDO_SEGMENT_DATA_LEN as u8 - ((d[0] >> 1) & 0x07);
+        let mut data = [0u8; SDO_SEGMENT_DATA_LEN];
+        data.copy_from_slice(&d[1..8]);
+        for b in &mut data[usize::from(len)..] {
+            *b = 0;
+        }
+        SdoSegment {
+            toggle: d[0] & 0x10 != 0,
+            data,
+            len,
+            last: d[0] & 0x01 != 0,
+        }
+    }
+}
+
+/// An SDO frame between client (master) and server (drive): expedited and segmented transfers
+/// (CiA 301 §7.2.4.3) and aborts. Segment frames carry no object index.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SdoMessage {
-    /// Client asks to read `index:subindex` (initiate upload).
+    /// Client asks to read `index:subindex` (initiate upload, 0x40).
     UploadRequest {
         /// Object index.
         index: u16,
@@ -375,6 +439,23 @@ pub enum SdoMessage {
         /// Number of valid bytes.
         len: u8,
     },
+    /// Server answers an upload by starting a segmented transfer (0x41 with the size, 0x40
+    /// without).
+    UploadSegmented {
+        /// Object index.
+        index: u16,
+        /// Sub-index.
+        subindex: u8,
+        /// The value's size in bytes, when the server indicates it.
+        size: Option<u32>,
+    },
+    /// Client asks for the next upload segment (0x60 | toggle << 4).
+    UploadSegmentRequest {
+        /// The toggle bit.
+        toggle: bool,
+    },
+    /// Server sends one upload segment (0x00 | t n c).
+    UploadSegment(SdoSegment),
     /// Client writes an expedited value.
     DownloadRequest {
         /// Object index.
@@ -386,12 +467,28 @@ pub enum SdoMessage {
         /// Number of valid bytes.
         len: u8,
     },
-    /// Server confirms a download.
+    /// Client starts a segmented download (0x21 with the size, 0x20 without).
+    DownloadSegmented {
+        /// Object index.
+        index: u16,
+        /// Sub-index.
+        subindex: u8,
+        /// The value's size in bytes, when indicated.
+        size: Option<u32>,
+    },
+    /// Client sends one download segment (0x00 | t n c).
+    DownloadSegment(SdoSegment),
+    /// Server confirms a download (expedited, or the start of a segmented one; 0x60).
     DownloadResponse {
         /// Object index.
         index: u16,
         /// Sub-index.
         subindex: u8,
+    },
+    /// Server confirms one download segment (0x20 | toggle << 4).
+    DownloadSegmentResponse {
+        /// The toggle bit of the segment confirmed.
+        toggle: bool,
     },
     /// Either side aborts the transfer.
     Abort {
@@ -405,20 +502,30 @@ pub enum SdoMessage {
 }
 
 impl SdoMessage {
-    /// The object this message is about.
-    pub fn object(&self) -> (u16, u8) {
+    /// The object this message is about; None for segment frames, which carry no index.
+    pub fn object(&self) -> Option<(u16, u8)> {
         match *self {
             SdoMessage::UploadRequest { index, subindex }
             | SdoMessage::UploadResponse {
                 index, subindex, ..
             }
+            | SdoMessage::UploadSegmented {
+                index, subindex, ..
+            }
             | SdoMessage::DownloadRequest {
+                index, subindex, ..
+            }
+            | SdoMessage::DownloadSegmented {
                 index, subindex, ..
             }
             | SdoMessage::DownloadResponse { index, subindex }
             | SdoMessage::Abort {
                 index, subindex, ..
-            } => (index, subindex),
+            } => Some((index, subindex)),
+            SdoMessage::UploadSegmentRequest { .. }
+            | SdoMessage::UploadSegment(_)
+            | SdoMessage::DownloadSegment(_)
+            | SdoMessage::DownloadSegmentResponse { .. } => None,
         }
     }
 
@@ -439,10 +546,15 @@ impl SdoMessage {
 
     /// The 8 data bytes.
     pub fn encode(&self) -> [u8; 8] {
-        let (index, subindex) = self.object();
         let mut d = [0u8; 8];
-        d[1..3].copy_from_slice(&index.to_le_bytes());
-        d[3] = subindex;
+        if let Some((index, subindex)) = self.object() {
+            d[1..3].copy_from_slice(&index.to_le_bytes());
+            d[3] = subindex;
+        }
+        let sized = |d: &mut [u8; 8], base: u8, size: Option<u32>| {
+            d[0] = base | u8::from(size.is_some());
+            d[4..].copy_from_slice(&size.unwrap_or(0).to_le_bytes());
+        };
         match *self {
             SdoMessage::UploadRequest { .. } => d[0] = 0x40,
             SdoMessage::DownloadResponse { .. } => d[0] = 0x60,
@@ -453,6 +565,16 @@ impl SdoMessage {
             SdoMessage::DownloadRequest { value, len, .. } => {
                 d[0] = 0x23 | ((4 - len.clamp(1, 4)) << 2);
                 d[4..].copy_from_slice(&value);
+            }
+            SdoMessage::UploadSegmented { size, .. } => sized(&mut d, 0x40, size),
+            SdoMessage::DownloadSegmented { size, .. } => sized(&mut d, 0x20, size),
+            SdoMessage::UploadSegmentRequest { toggle } => d[0] = 0x60 | (u8::from(toggle) << 4),
+            SdoMessage::DownloadSegmentResponse { toggle } => {
+                d[0] = 0x20 | (u8::from(toggle) << 4);
+            }
+            SdoMessage::UploadSegment(seg) | SdoMessage::DownloadSegment(seg) => {
+                d[0] = seg.command(0);
+                d[1..].copy_from_slice(&seg.data);
             }
             SdoMessage::Abort { code, .. } => {
                 d[0] = 0x80;
@@ -476,14 +598,18 @@ impl SdoMessage {
     pub fn decode_response(frame: &CanFrame) -> Result<Self, CodecError> {
         let d = sdo_bytes(frame)?;
         let (index, subindex) = (u16::from_le_bytes([d[1], d[2]]), d[3]);
-        let ccs = d[0] >> 5;
-        match ccs {
+        match d[0] >> 5 {
+            0 => Ok(SdoMessage::UploadSegment(SdoSegment::decode(&d))),
+            1 => Ok(SdoMessage::DownloadSegmentResponse {
+                toggle: d[0] & 0x10 != 0,
+            }),
+            2 if d[0] & 0x02 == 0 => Ok(SdoMessage::UploadSegmented {
+                index,
+                subindex,
+                size: indicated_size(&d),
+            }),
             2 => {
-                let expedited = d[0] & 0x02 != 0;
                 let sized = d[0] & 0x01 != 0;
-                if !expedited {
-                    return Err(CodecError::SegmentedNotSupported { index, subindex });
-                }
                 let len = if sized { 4 - ((d[0] >> 2) & 0x03) } else { 4 };
                 Ok(SdoMessage::UploadResponse {
                     index,
@@ -493,11 +619,8 @@ impl SdoMessage {
                 })
             }
             3 => Ok(SdoMessage::DownloadResponse { index, subindex }),
-            4 => Ok(SdoMessage::Abort {
-                index,
-                subindex,
-                code: AbortCode(u32::from_le_bytes([d[4], d[5], d[6], d[7]])),
-            }),
+            4 => Ok(abort_message(&d)),
+            5 | 6 => Err(CodecError::BlockNotSupported { command: d[0] }),
             _ => Err(CodecError::BadField {
                 service: "SDO response",
                 field: "command specifier",
@@ -511,11 +634,13 @@ impl SdoMessage {
         let d = sdo_bytes(frame)?;
         let (index, subindex) = (u16::from_le_bytes([d[1], d[2]]), d[3]);
         match d[0] >> 5 {
-            2 => Ok(SdoMessage::UploadRequest { index, subindex }),
+            0 => Ok(SdoMessage::DownloadSegment(SdoSegment::decode(&d))),
+            1 if d[0] & 0x02 == 0 => Ok(SdoMessage::DownloadSegmented {
+                index,
+                subindex,
+                size: indicated_size(&d),
+            }),
             1 => {
-                if d[0] & 0x02 == 0 {
-                    return Err(CodecError::SegmentedNotSupported { index, subindex });
-                }
                 let len = if d[0] & 0x01 != 0 {
                     4 - ((d[0] >> 2) & 0x03)
                 } else {
@@ -528,17 +653,30 @@ impl SdoMessage {
                     len,
                 })
             }
-            4 => Ok(SdoMessage::Abort {
-                index,
-                subindex,
-                code: AbortCode(u32::from_le_bytes([d[4], d[5], d[6], d[7]])),
+            2 => Ok(SdoMessage::UploadRequest { index, subindex }),
+            3 => Ok(SdoMessage::UploadSegmentRequest {
+                toggle: d[0] & 0x10 != 0,
             }),
+            4 => Ok(abort_message(&d)),
+            5 | 6 => Err(CodecError::BlockNotSupported { command: d[0] }),
             _ => Err(CodecError::BadField {
                 service: "SDO request",
                 field: "command specifier",
                 value: d[0],
             }),
         }
+    }
+}
+
+fn indicated_size(d: &[u8; 8]) -> Option<u32> {
+    (d[0] & 0x01 != 0).then(|| u32::from_le_bytes([d[4], d[5], d[6], d[7]]))
+}
+
+fn abort_message(d: &[u8; 8]) -> SdoMessage {
+    SdoMessage::Abort {
+        index: u16::from_le_bytes([d[1], d[2]]),
+        subindex: d[3],
+        code: AbortCode(u32::from_le_bytes([d[4], d[5], d[6], d[7]])),
     }
 }
 
@@ -802,10 +940,19 @@ mod tests {
         );
         assert_eq!(AbortCode(0x1234_5678).name(), "unknown abort code");
         let seg = CanFrame::standard(0x585, &[0x41, 0x08, 0x10, 0, 20, 0, 0, 0]);
-        assert!(matches!(
+        assert_eq!(
             SdoMessage::decode_response(&seg),
-            Err(CodecError::SegmentedNotSupported { index: 0x1008, .. })
-        ));
+            Ok(SdoMessage::UploadSegmented {
+                index: 0x1008,
+                subindex: 0,
+                size: Some(20)
+            })
+        );
+        let block = CanFrame::standard(0x585, &[0xC4, 0x08, 0x10, 0, 0, 0, 0, 0]);
+        assert_eq!(
+            SdoMessage::decode_response(&block),
+            Err(CodecError::BlockNotSupported { command: 0xC4 })
+        );
         assert!(SdoMessage::decode_response(&CanFrame::standard(0x585, &[0x60])).is_err());
         assert!(SdoMessage::download(1, 0, &[]).is_err());
         assert!(SdoMessage::download(1, 0, &[0; 5]).is_err());

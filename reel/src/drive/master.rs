@@ -28,11 +28,15 @@ use thiserror::Error;
 
 use super::cia402::{Cia402State, OperationMode, PowerTarget, next_controlword};
 use super::codec::{
-    self, AbortCode, CobKind, Emergency, NmtCommand, NmtState, PdoConfig, PdoDirection, PdoEntry,
-    SdoMessage, SdoWrite,
+    self, CobKind, Emergency, NmtCommand, NmtState, PdoConfig, PdoDirection, PdoEntry, SdoMessage,
+    SdoWrite,
 };
 use super::frame::CanFrame;
 use super::scaling::DriveScaling;
+
+#[path = "sdo_transfer.rs"]
+mod transfer;
+pub use transfer::{SDO_MAX_VALUE_LEN, SdoError, SdoProgress, SdoTransfer, SdoValue};
 
 /// What a drive does on the rig.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -123,41 +127,6 @@ pub enum MasterConfigError {
     },
 }
 
-/// An expedited SDO value (1..=4 bytes, little-endian).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SdoValue {
-    /// The bytes; `bytes[len..]` are zero.
-    pub bytes: [u8; 4],
-    /// Number of bytes received.
-    pub len: u8,
-}
-
-impl SdoValue {
-    /// The value zero-extended to u32.
-    pub fn as_u32(&self) -> u32 {
-        u32::from_le_bytes(self.bytes)
-    }
-    /// The value sign-extended from its length to i32.
-    pub fn as_i32(&self) -> i32 {
-        let shift = 32 - 8 * u32::from(self.len.clamp(1, 4));
-        ((self.as_u32() << shift) as i32) >> shift
-    }
-}
-
-/// Why an SDO transfer failed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
-pub enum SdoError {
-    /// The drive aborted the transfer.
-    #[error("aborted with {0}")]
-    Aborted(AbortCode),
-    /// No answer within the SDO timeout.
-    #[error("no answer (timeout)")]
-    Timeout,
-    /// The drive answered with a segmented transfer (values longer than 4 bytes).
-    #[error("segmented transfer not supported")]
-    Segmented,
-}
-
 /// Why a node's start-up failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
 pub enum StartupError {
@@ -187,6 +156,10 @@ pub struct SdoRequestId(pub u64);
 
 /// Something the caller should know about.
 #[derive(Debug, Clone, PartialEq)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "SdoDone carries its value inline (no allocation per transfer); events are rare"
+)]
 pub enum MasterEvent {
     /// The node's PDOs are mapped and NMT start was sent.
     Started {
@@ -222,6 +195,21 @@ pub enum MasterEvent {
         node: u8,
         /// Seconds since the last heartbeat (or since start).
         silent_s: f64,
+    },
+    /// A node that had started (NMT start sent) sent a boot-up message: it has reset, lost its
+    /// PDO mapping and is back in switch on disabled. It is marked lost (controlled stop).
+    DriveRebooted {
+        /// Node id.
+        node: u8,
+    },
+    /// A running node's heartbeat says pre-operational or stopped after it had reported
+    /// operational (or longer than its heartbeat timeout after NMT start): its PDOs no longer
+    /// flow, so it is marked lost (controlled stop).
+    DriveLeftOperational {
+        /// Node id.
+        node: u8,
+        /// The NMT state reported.
+        state: NmtState,
     },
     /// The node sent more than `malformed_limit` undecodable frames: treated as lost.
     DriveGarbage {
@@ -303,7 +291,7 @@ enum JobPurpose {
 #[derive(Debug, Clone, Copy)]
 struct SdoJob {
     purpose: JobPurpose,
-    message: SdoMessage,
+    transfer: SdoTransfer,
 }
 
 #[derive(Debug)]
@@ -322,6 +310,8 @@ struct Node {
     state: Option<Cia402State>,
     nmt: Option<NmtState>,
     last_heartbeat_s: Option<f64>,
+    running_since_s: Option<f64>,
+    seen_operational: bool,
     lost: bool,
     malformed: u64,
     feedback: DriveFeedback,
@@ -338,6 +328,9 @@ pub struct Master {
     next_request: u64,
     stats: MasterStats,
     events: Vec<MasterEvent>,
+    /// Frames produced while handling received frames (SDO segments, client aborts), sent at the
+    /// next [`Master::poll`].
+    outbox: Vec<CanFrame>,
 }
 
 fn check_time(what: &'static str, value: f64) -> Result<(), MasterConfigError> {
@@ -421,6 +414,8 @@ impl Node {
             state: None,
             nmt: None,
             last_heartbeat_s: None,
+            running_since_s: None,
+            seen_operational: false,
             lost: false,
             malformed: 0,
             feedback: DriveFeedback::default(),
@@ -428,31 +423,74 @@ impl Node {
     }
 
     fn startup_jobs(&self) -> Vec<SdoJob> {
-        let job = |w: SdoWrite| SdoJob {
-            purpose: JobPurpose::Startup,
-            message: w.message(),
+        let id = self.cfg.node_id;
+        let job = |w: SdoWrite| {
+            let n = usize::from(w.len).min(4);
+            SdoTransfer::write(id, w.index, w.subindex, &w.value[..n]).map(|transfer| SdoJob {
+                purpose: JobPurpose::Startup,
+                transfer,
+            })
         };
+        let mut writes = vec![
+            SdoWrite::u16(0x1017, 0, self.cfg.producer_heartbeat_ms),
+            SdoWrite::u8(0x6060, 0, self.cfg.role.mode().code() as u8),
+        ];
+        for pdo in [&self.rpdo, &self.tpdo1, &self.tpdo2] {
+            writes.extend(pdo.sdo_writes());
+        }
         let mut jobs = vec![SdoJob {
             purpose: JobPurpose::CheckModes,
-            message: SdoMessage::UploadRequest {
-                index: 0x6502,
-                subindex: 0,
-            },
+            transfer: SdoTransfer::read(id, 0x6502, 0),
         }];
-        jobs.push(job(SdoWrite::u16(
-            0x1017,
-            0,
-            self.cfg.producer_heartbeat_ms,
-        )));
-        jobs.push(job(SdoWrite::u8(
-            0x6060,
-            0,
-            self.cfg.role.mode().code() as u8,
-        )));
-        for pdo in [&self.rpdo, &self.tpdo1, &self.tpdo2] {
-            jobs.extend(pdo.sdo_writes().into_iter().map(job));
-        }
+        jobs.extend(writes.into_iter().filter_map(job));
         jobs
+    }
+
+    /// Drops the start-up SDOs queued or in flight and queues them again from the start (a
+    /// boot-up while configuring). A user SDO in flight is queued again as well.
+    fn restart_configuration(&mut self) {
+        if let Some((job, _)) = self.in_flight.take()
+            && matches!(job.purpose, JobPurpose::User(_))
+        {
+            self.jobs.push_front(SdoJob {
+                purpose: job.purpose,
+                transfer: job.transfer.restarted(),
+            });
+        }
+        self.jobs
+            .retain(|j| matches!(j.purpose, JobPurpose::User(_)));
+        for j in self.startup_jobs().into_iter().rev() {
+            self.jobs.push_front(j);
+        }
+    }
+
+    /// NMT supervision of one heartbeat (see [`MasterEvent::DriveRebooted`] and
+    /// [`MasterEvent::DriveLeftOperational`]): returns the event to raise, if any.
+    fn supervise_nmt(&mut self, now_s: f64, state: NmtState) -> Option<MasterEvent> {
+        let node = self.cfg.node_id;
+        match (self.phase, state) {
+            (NodePhase::Configuring, NmtState::BootUp) => {
+                self.restart_configuration();
+                None
+            }
+            (NodePhase::Running, NmtState::BootUp) => {
+                self.lost = true;
+                Some(MasterEvent::DriveRebooted { node })
+            }
+            (NodePhase::Running, NmtState::Operational) => {
+                self.seen_operational = true;
+                None
+            }
+            (NodePhase::Running, NmtState::PreOperational | NmtState::Stopped) if !self.lost => {
+                let since = self.running_since_s.unwrap_or(now_s);
+                let late = now_s - since > self.cfg.heartbeat_timeout_s;
+                (self.seen_operational || late).then(|| {
+                    self.lost = true;
+                    MasterEvent::DriveLeftOperational { node, state }
+                })
+            }
+            _ => None,
+        }
     }
 
     /// The raw setpoint for RPDO1, in drive units.
@@ -503,6 +541,7 @@ impl Master {
             next_request: 0,
             stats: MasterStats::default(),
             events: Vec::new(),
+            outbox: Vec::new(),
         })
     }
 
@@ -540,14 +579,15 @@ impl Master {
         out.push(codec::nmt_frame(command, node));
     }
 
-    /// Queues an expedited SDO read; the answer comes as [`MasterEvent::SdoDone`]. Returns None for
-    /// an unknown node.
+    /// Queues an SDO read (expedited or segmented, whichever the drive answers; values up to
+    /// [`SDO_MAX_VALUE_LEN`] bytes); the answer comes as [`MasterEvent::SdoDone`]. Returns None
+    /// for an unknown node.
     pub fn sdo_read(&mut self, node: u8, index: u16, subindex: u8) -> Option<SdoRequestId> {
-        self.queue_user(node, SdoMessage::UploadRequest { index, subindex })
+        self.queue_user(node, SdoTransfer::read(node, index, subindex))
     }
 
-    /// Queues an expedited SDO write of 1..=4 bytes. Returns None for an unknown node or a bad
-    /// length.
+    /// Queues an SDO write of 1..=[`SDO_MAX_VALUE_LEN`] bytes: expedited up to 4 bytes,
+    /// segmented above. Returns None for an unknown node or a bad length.
     pub fn sdo_write(
         &mut self,
         node: u8,
@@ -555,16 +595,16 @@ impl Master {
         subindex: u8,
         value: &[u8],
     ) -> Option<SdoRequestId> {
-        let msg = SdoMessage::download(index, subindex, value).ok()?;
-        self.queue_user(node, msg)
+        let transfer = SdoTransfer::write(node, index, subindex, value)?;
+        self.queue_user(node, transfer)
     }
 
-    fn queue_user(&mut self, node: u8, message: SdoMessage) -> Option<SdoRequestId> {
+    fn queue_user(&mut self, node: u8, transfer: SdoTransfer) -> Option<SdoRequestId> {
         let id = SdoRequestId(self.next_request);
         let n = self.node_mut(node)?;
         n.jobs.push_back(SdoJob {
             purpose: JobPurpose::User(id),
-            message,
+            transfer,
         });
         self.next_request += 1;
         Some(id)
@@ -676,6 +716,8 @@ impl Master {
             self.events
                 .push(MasterEvent::NmtChanged { node: id, state });
         }
+        let event = n.supervise_nmt(now_s, state);
+        self.events.extend(event);
         Some(true)
     }
 
@@ -721,41 +763,36 @@ impl Master {
         Some(true)
     }
 
-    fn on_sdo(&mut self, _now_s: f64, id: u8, frame: &CanFrame) -> Option<bool> {
+    fn on_sdo(&mut self, now_s: f64, id: u8, frame: &CanFrame) -> Option<bool> {
         let idx = self.nodes.iter().position(|n| n.cfg.node_id == id)?;
-        let decoded = SdoMessage::decode_response(frame);
-        let Some((job, _)) = self.nodes[idx].in_flight else {
+        let timeout = self.sdo_timeout_s;
+        let Some((job, deadline)) = self.nodes[idx].in_flight.as_mut() else {
             // A late answer (after a timeout) or another client's: ignored unless undecodable.
-            return decoded.is_err().then_some(false);
+            return SdoMessage::decode_response(frame).is_err().then_some(false);
         };
-        let result = match decoded {
-            Ok(m) if m.object() != job.message.object() => return None,
-            Ok(SdoMessage::UploadResponse { value, len, .. })
-                if matches!(job.message, SdoMessage::UploadRequest { .. }) =>
-            {
-                Ok(SdoValue { bytes: value, len })
+        match job.transfer.on_frame(frame, &mut self.outbox) {
+            SdoProgress::Unrelated => None,
+            SdoProgress::Malformed => Some(false),
+            SdoProgress::Continue => {
+                *deadline = now_s + timeout;
+                Some(true)
             }
-            Ok(SdoMessage::DownloadResponse { .. })
-                if matches!(job.message, SdoMessage::DownloadRequest { .. }) =>
-            {
-                Ok(SdoValue {
-                    bytes: [0; 4],
-                    len: 0,
-                })
+            SdoProgress::Done(result) => {
+                let job = *job;
+                self.nodes[idx].in_flight = None;
+                // A protocol violation by the drive counts towards its garbage limit.
+                let violation = matches!(result, Err(SdoError::ClientAbort(c))
+                    if c != codec::ABORT_OUT_OF_MEMORY);
+                self.finish_job(idx, job, result);
+                Some(!violation)
             }
-            Ok(SdoMessage::Abort { code, .. }) => Err(SdoError::Aborted(code)),
-            Err(codec::CodecError::SegmentedNotSupported { .. }) => Err(SdoError::Segmented),
-            _ => return Some(false),
-        };
-        self.nodes[idx].in_flight = None;
-        self.finish_job(idx, job, result);
-        Some(true)
+        }
     }
 
     fn finish_job(&mut self, idx: usize, job: SdoJob, result: Result<SdoValue, SdoError>) {
         let n = &mut self.nodes[idx];
         let node = n.cfg.node_id;
-        let (index, subindex) = job.message.object();
+        let (index, subindex) = job.transfer.object();
         let fail = |n: &mut Node, error| {
             n.phase = NodePhase::Failed;
             n.jobs.retain(|j| matches!(j.purpose, JobPurpose::User(_)));
@@ -803,6 +840,7 @@ impl Master {
     /// (NMT start), heartbeat supervision, and the SYNC cycle (RPDO1 per running node, then SYNC).
     /// Frames to send are appended to `out`.
     pub fn poll(&mut self, now_s: f64, out: &mut Vec<CanFrame>) {
+        out.append(&mut self.outbox);
         for idx in 0..self.nodes.len() {
             self.poll_sdo(idx, now_s, out);
             self.poll_heartbeat(idx, now_s);
@@ -844,23 +882,19 @@ impl Master {
                 return;
             }
             self.nodes[idx].in_flight = None;
-            let (index, subindex) = job.message.object();
-            let abort = SdoMessage::Abort {
-                index,
-                subindex,
-                code: codec::ABORT_TIMEOUT,
-            };
-            out.push(abort.request_frame(node));
+            out.push(job.transfer.timeout_frame());
             self.finish_job(idx, job, Err(SdoError::Timeout));
         }
         let n = &mut self.nodes[idx];
         if let Some(job) = n.jobs.pop_front() {
-            out.push(job.message.request_frame(node));
+            out.push(job.transfer.initiate_frame());
             n.in_flight = Some((job, now_s + timeout));
             return;
         }
         if n.phase == NodePhase::Configuring {
             n.phase = NodePhase::Running;
+            n.running_since_s = Some(now_s);
+            n.seen_operational = false;
             out.push(codec::nmt_frame(NmtCommand::Start, node));
             self.events.push(MasterEvent::Started { node });
         }

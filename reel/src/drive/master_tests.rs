@@ -248,3 +248,289 @@ fn config_is_validated() {
     c.sdo_timeout_s = f64::NAN;
     assert!(Master::new(c).is_err());
 }
+
+/// Runs to Running with operational heartbeats seen; returns the time.
+fn running(role: DriveRole) -> (Master, SimDrive, f64, Vec<MasterEvent>) {
+    let mut m = Master::new(config(role)).unwrap();
+    let mut d = SimDrive::new(5, 0xFF);
+    let mut ev = Vec::new();
+    m.start(0.0, &mut Vec::new());
+    let t = run(&mut m, &mut d, 0.0, 0.4, &mut ev);
+    assert_eq!(m.phase(5), Some(NodePhase::Running));
+    (m, d, t, ev)
+}
+
+#[test]
+fn boot_up_of_a_running_drive_is_a_reboot() {
+    let (mut m, _d, t, ev) = running(DriveRole::SpoolVelocity);
+    assert!(!ev.iter().any(|e| matches!(
+        e,
+        MasterEvent::DriveRebooted { .. } | MasterEvent::DriveLeftOperational { .. }
+    )));
+    m.handle_frame(t, &codec::heartbeat_frame(5, NmtState::BootUp));
+    let ev = m.drain_events();
+    assert!(
+        ev.contains(&MasterEvent::DriveRebooted { node: 5 }),
+        "{ev:?}"
+    );
+    assert!(m.is_lost(5));
+    // Lost: set-points are refused, the spool is held at 0.
+    m.set_setpoint(5, 3.0);
+    let mut out = Vec::new();
+    m.poll(t + 0.02, &mut out);
+    let rpdo = out.iter().find(|f| f.cob_id() == Some(0x205)).unwrap();
+    assert_eq!(&rpdo.data()[2..6], &[0, 0, 0, 0]);
+}
+
+#[test]
+fn boot_up_while_configuring_restarts_configuration() {
+    let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
+    let mut d = SimDrive::new(5, 0xFF);
+    let mut out = Vec::new();
+    m.start(0.0, &mut out);
+    let mode_reads = |frames: &[CanFrame]| {
+        frames
+            .iter()
+            .filter(|f| f.data().starts_with(&[0x40, 0x02, 0x65, 0]))
+            .count()
+    };
+    let mut sent = Vec::new();
+    let mut t = 0.0;
+    let mut ev = Vec::new();
+    for i in 0..400 {
+        if i == 8 {
+            // The drive resets half-way through its configuration.
+            d = SimDrive::new(5, 0xFF);
+            m.handle_frame(t, &codec::heartbeat_frame(5, NmtState::BootUp));
+        }
+        let mut to_drive = Vec::new();
+        m.poll(t, &mut to_drive);
+        let mut back = Vec::new();
+        for f in &to_drive {
+            d.handle(f, &mut back);
+        }
+        d.tick(t, &mut back);
+        for f in &back {
+            m.handle_frame(t, f);
+        }
+        sent.extend(to_drive);
+        ev.extend(m.drain_events());
+        t += 0.001;
+    }
+    assert_eq!(mode_reads(&sent), 2, "0x6502 read again after the boot-up");
+    assert_eq!(m.phase(5), Some(NodePhase::Running));
+    assert!(!m.is_lost(5));
+    assert_eq!(
+        d.od[&(0x1600, 2)],
+        0x60FF_0020,
+        "the new drive got the mapping"
+    );
+    assert_eq!(d.od[&(0x1017, 0)], 50);
+    let started = ev
+        .iter()
+        .filter(|e| **e == MasterEvent::Started { node: 5 });
+    assert_eq!(started.count(), 1);
+    assert!(
+        !ev.iter()
+            .any(|e| matches!(e, MasterEvent::DriveRebooted { .. }))
+    );
+}
+
+#[test]
+fn falling_out_of_operational_marks_the_drive_lost() {
+    let (mut m, mut d, t, _) = running(DriveRole::Slider);
+    d.nmt = NmtState::PreOperational;
+    let mut ev = Vec::new();
+    run(&mut m, &mut d, t, 0.1, &mut ev);
+    assert!(
+        ev.contains(&MasterEvent::DriveLeftOperational {
+            node: 5,
+            state: NmtState::PreOperational
+        }),
+        "{ev:?}"
+    );
+    assert!(m.is_lost(5));
+    let left = ev
+        .iter()
+        .filter(|e| matches!(e, MasterEvent::DriveLeftOperational { .. }));
+    assert_eq!(left.count(), 1, "raised once");
+}
+
+#[test]
+fn a_stale_pre_operational_heartbeat_after_start_is_tolerated() {
+    let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
+    // A server that acknowledges every SDO write and answers 0x6502 with every mode.
+    let mut t = 0.0;
+    m.start(t, &mut Vec::new());
+    let mut started_at = None;
+    while started_at.is_none() && t < 1.0 {
+        let mut out = Vec::new();
+        m.poll(t, &mut out);
+        for f in &out {
+            if f.cob_id() != Some(0x605) {
+                continue;
+            }
+            let mut a = [0u8; 8];
+            a[1..4].copy_from_slice(&f.data()[1..4]);
+            a[0] = if f.data()[0] == 0x40 { 0x43 } else { 0x60 };
+            a[4] = 0xFF;
+            m.handle_frame(t, &CanFrame::standard(0x585, &a));
+        }
+        if m.drain_events().contains(&MasterEvent::Started { node: 5 }) {
+            started_at = Some(t);
+        }
+        t += 0.001;
+    }
+    let t0 = started_at.expect("started");
+    let pre_op = codec::heartbeat_frame(5, NmtState::PreOperational);
+    m.handle_frame(t0 + 0.01, &pre_op);
+    assert!(!m.is_lost(5), "sent before the node saw NMT start");
+    // Still pre-operational longer than the heartbeat timeout (0.2 s) after NMT start: the node
+    // never started.
+    m.handle_frame(t0 + 0.25, &pre_op);
+    assert!(m.is_lost(5));
+    assert!(
+        m.drain_events()
+            .contains(&MasterEvent::DriveLeftOperational {
+                node: 5,
+                state: NmtState::PreOperational
+            })
+    );
+}
+
+#[test]
+fn segmented_user_sdos_through_the_master() {
+    let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
+    let read = m.sdo_read(5, 0x1008, 0).unwrap();
+    let write = m.sdo_write(5, 0x2100, 0, b"0123456789").unwrap();
+    assert!(
+        m.sdo_write(5, 0x2100, 0, &[0; SDO_MAX_VALUE_LEN + 1])
+            .is_none()
+    );
+    let answer = |m: &mut Master, t: f64, b: [u8; 8]| {
+        m.handle_frame(t, &CanFrame::standard(0x585, &b));
+        let mut out = Vec::new();
+        m.poll(t, &mut out);
+        out.into_iter()
+            .map(|f| {
+                assert_eq!(f.cob_id(), Some(0x605));
+                f.data()[0]
+            })
+            .collect::<Vec<u8>>()
+    };
+    let mut out = Vec::new();
+    m.poll(0.0, &mut out);
+    assert_eq!(out[0].data(), &[0x40, 0x08, 0x10, 0, 0, 0, 0, 0]);
+    assert_eq!(
+        answer(&mut m, 0.04, [0x41, 0x08, 0x10, 0, 9, 0, 0, 0]),
+        [0x60]
+    );
+    // The timeout runs per answer: still waiting 0.08 s after the start (0.04 s after the
+    // last answer).
+    assert_eq!(
+        answer(
+            &mut m,
+            0.08,
+            [0x00, b'S', b'M', b'2', b'3', b'1', b'6', b'5']
+        ),
+        [0x70]
+    );
+    assert_eq!(
+        answer(&mut m, 0.09, [0x1B, b'M', b'T', 0, 0, 0, 0, 0]),
+        [0x21]
+    );
+    let done = m.drain_events();
+    let MasterEvent::SdoDone { id, result, .. } = &done[0] else {
+        panic!("{done:?}")
+    };
+    assert_eq!(*id, read);
+    assert_eq!(result.unwrap().to_text(), "SM23165MT");
+    assert_eq!(
+        answer(&mut m, 0.10, [0x60, 0x00, 0x21, 0, 0, 0, 0, 0]),
+        [0x00]
+    );
+    assert_eq!(answer(&mut m, 0.11, [0x20, 0, 0, 0, 0, 0, 0, 0]), [0x19]);
+    // No confirmation of the last segment: timeout 0.05 s after the last answer, abort sent.
+    let mut out = Vec::new();
+    m.poll(0.159, &mut out);
+    assert!(out.is_empty());
+    m.poll(0.161, &mut out);
+    assert_eq!(
+        out[0].data(),
+        &[0x80, 0x00, 0x21, 0, 0x00, 0x00, 0x04, 0x05]
+    );
+    assert!(m.drain_events().contains(&MasterEvent::SdoDone {
+        id: write,
+        node: 5,
+        index: 0x2100,
+        subindex: 0,
+        result: Err(SdoError::Timeout)
+    }));
+}
+
+#[test]
+fn a_toggle_error_counts_as_garbage() {
+    let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
+    let id = m.sdo_read(5, 0x1008, 0).unwrap();
+    let mut out = Vec::new();
+    m.poll(0.0, &mut out);
+    m.handle_frame(
+        0.0,
+        &CanFrame::standard(0x585, &[0x41, 0x08, 0x10, 0, 20, 0, 0, 0]),
+    );
+    m.handle_frame(
+        0.0,
+        &CanFrame::standard(0x585, &[0x10, 1, 2, 3, 4, 5, 6, 7]),
+    );
+    out.clear();
+    m.poll(0.001, &mut out);
+    assert_eq!(out[1].data(), &[0x80, 0x08, 0x10, 0, 0, 0, 0x03, 0x05]);
+    assert_eq!(m.stats().malformed, 1);
+    assert!(m.drain_events().contains(&MasterEvent::SdoDone {
+        id,
+        node: 5,
+        index: 0x1008,
+        subindex: 0,
+        result: Err(SdoError::ClientAbort(codec::ABORT_TOGGLE))
+    }));
+}
+
+mod random_replies {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Whatever the drive answers (SDO, heartbeat, PDO, EMCY frames with random bytes), the
+        /// master neither panics nor loses count.
+        #[test]
+        fn random_server_replies_never_panic(
+            replies in proptest::collection::vec(
+                (prop_oneof![Just(0x585u16), Just(0x705), Just(0x185), Just(0x285), Just(0x085)],
+                 proptest::collection::vec(any::<u8>(), 0..=8)),
+                0..200),
+            user_sdos in proptest::collection::vec((any::<bool>(), 1usize..=40), 0..4),
+        ) {
+            let mut m = Master::new(config(DriveRole::Slider)).unwrap();
+            let mut out = Vec::new();
+            m.start(0.0, &mut out);
+            for (write, len) in user_sdos {
+                if write {
+                    m.sdo_write(5, 0x2100, 0, &vec![7; len]).unwrap();
+                } else {
+                    m.sdo_read(5, 0x1008, 0).unwrap();
+                }
+            }
+            let mut t = 0.0;
+            let n = replies.len() as u64;
+            for (id, data) in replies {
+                m.handle_frame(t, &CanFrame::standard(id, &data));
+                m.poll(t, &mut out);
+                m.drain_events();
+                t += 0.003;
+            }
+            let s = m.stats();
+            prop_assert_eq!(s.frames_in, n);
+            prop_assert!(s.ignored + s.malformed <= n);
+        }
+    }
+}

@@ -6,8 +6,11 @@
 //!   answered.
 //! * `status NODE`: SDO reads of 0x1000 device type, 0x1017 heartbeat time, 0x6041 statusword
 //!   (decoded into the CiA 402 state), 0x6061 mode display, 0x6502 supported modes, 0x603F error
-//!   code and 0x1001 error register, each with `--timeout-ms`. An abort is printed with its
-//!   CiA 301 name. Exit 1 when the node does not answer the statusword read.
+//!   code, 0x1001 error register, the strings 0x1008 device name, 0x1009 hardware version and
+//!   0x100A software version (segmented SDO when longer than 4 bytes) and the identity 0x1018:01..04
+//!   (vendor, product, revision, serial), each with `--timeout-ms` per answer. An abort (a missing
+//!   object, say) is printed with its CiA 301 name. Exit 1 when the node does not answer the
+//!   statusword read.
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -109,7 +112,8 @@ fn describe_found(f: &FoundNode) -> String {
 }
 
 fn status<B: CanBus>(bus: &mut B, node: u8, timeout: Duration) -> anyhow::Result<ExitCode> {
-    let mut read = |index: u16| sdo_read_blocking(bus, node, index, 0, timeout);
+    let mut read_sub = |index: u16, sub: u8| sdo_read_blocking(bus, node, index, sub, timeout);
+    let mut read = |index: u16| read_sub(index, 0);
     let show =
         |name: &str, r: &Result<SdoValue, SdoError>, fmt: &dyn Fn(SdoValue) -> String| match r {
             Ok(v) => println!("{name:<22} {}", fmt(*v)),
@@ -180,5 +184,23 @@ fn status<B: CanBus>(bus: &mut B, node: u8, timeout: Duration) -> anyhow::Result
     show("heartbeat time 0x1017", &read(0x1017)?, &|v| {
         format!("{} ms", v.as_u32())
     });
+    show("device name 0x1008", &read(0x1008)?, &text);
+    show("hw version 0x1009", &read(0x1009)?, &text);
+    show("sw version 0x100A", &read(0x100A)?, &text);
+    for (sub, name) in [
+        (1, "vendor 0x1018:01"),
+        (2, "product 0x1018:02"),
+        (3, "revision 0x1018:03"),
+        (4, "serial 0x1018:04"),
+    ] {
+        show(name, &read_sub(0x1018, sub)?, &|v| {
+            format!("0x{:08X}", v.as_u32())
+        });
+    }
     Ok(ExitCode::from(exit::OK))
+}
+
+/// A VISIBLE_STRING value, quoted, with control characters escaped.
+fn text(v: SdoValue) -> String {
+    format!("{:?}", v.to_text())
 }

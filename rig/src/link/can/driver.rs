@@ -4,7 +4,7 @@
 use std::time::{Duration, Instant};
 
 use reel::drive::codec::{self, CobKind, NmtState, SdoMessage};
-use reel::drive::master::{SdoError, SdoValue};
+use reel::drive::master::{SdoError, SdoProgress, SdoTransfer, SdoValue};
 use reel::drive::{Master, MasterEvent};
 
 use super::{CanBus, CanFrame};
@@ -100,8 +100,10 @@ impl<B: CanBus> CanopenDriver<B> {
     }
 }
 
-/// One expedited SDO read without a master: request, wait for the matching answer or `timeout`.
-/// Other frames are skipped.
+/// One SDO read without a master (expedited or segmented, values up to
+/// [`reel::drive::master::SDO_MAX_VALUE_LEN`] bytes): request, follow the transfer to its end
+/// or until the node stays silent for `timeout` (then abort 0x05040000 is sent). The timeout
+/// runs per answer. Frames of other nodes and services are skipped.
 pub fn sdo_read_blocking<B: CanBus>(
     bus: &mut B,
     node: u8,
@@ -109,11 +111,39 @@ pub fn sdo_read_blocking<B: CanBus>(
     subindex: u8,
     timeout: Duration,
 ) -> Result<Result<SdoValue, SdoError>, B::Error> {
-    bus.send(&SdoMessage::UploadRequest { index, subindex }.request_frame(node))?;
-    let end = Instant::now() + timeout;
+    sdo_transfer_blocking(bus, SdoTransfer::read(node, index, subindex), timeout)
+}
+
+/// One SDO write without a master: expedited for 1..=4 bytes, segmented above (see
+/// [`sdo_read_blocking`]). A value that is empty or too long is refused as an
+/// `SdoError::ClientAbort(0x05040005)` without touching the bus.
+pub fn sdo_write_blocking<B: CanBus>(
+    bus: &mut B,
+    node: u8,
+    index: u16,
+    subindex: u8,
+    value: &[u8],
+    timeout: Duration,
+) -> Result<Result<SdoValue, SdoError>, B::Error> {
+    let Some(transfer) = SdoTransfer::write(node, index, subindex, value) else {
+        return Ok(Err(SdoError::ClientAbort(codec::ABORT_OUT_OF_MEMORY)));
+    };
+    sdo_transfer_blocking(bus, transfer, timeout)
+}
+
+fn sdo_transfer_blocking<B: CanBus>(
+    bus: &mut B,
+    mut transfer: SdoTransfer,
+    timeout: Duration,
+) -> Result<Result<SdoValue, SdoError>, B::Error> {
+    let node = transfer.node();
+    bus.send(&transfer.initiate_frame())?;
+    let mut out = Vec::new();
+    let mut end = Instant::now() + timeout;
     loop {
         let left = end.saturating_duration_since(Instant::now());
         if left.is_zero() {
+            bus.send(&transfer.timeout_frame())?;
             return Ok(Err(SdoError::Timeout));
         }
         let Some(f) = bus.receive(left)? else {
@@ -122,16 +152,14 @@ pub fn sdo_read_blocking<B: CanBus>(
         if codec::classify(&f) != CobKind::SdoResponse(node) {
             continue;
         }
-        match SdoMessage::decode_response(&f) {
-            Ok(m) if m.object() != (index, subindex) => {}
-            Ok(SdoMessage::UploadResponse { value, len, .. }) => {
-                return Ok(Ok(SdoValue { bytes: value, len }));
-            }
-            Ok(SdoMessage::Abort { code, .. }) => return Ok(Err(SdoError::Aborted(code))),
-            Err(codec::CodecError::SegmentedNotSupported { .. }) => {
-                return Ok(Err(SdoError::Segmented));
-            }
-            _ => {}
+        let progress = transfer.on_frame(&f, &mut out);
+        for f in out.drain(..) {
+            bus.send(&f)?;
+        }
+        match progress {
+            SdoProgress::Done(result) => return Ok(result),
+            SdoProgress::Continue => end = Instant::now() + timeout,
+            SdoProgress::Unrelated | SdoProgress::Malformed => {}
         }
     }
 }
