@@ -20,30 +20,20 @@ use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
 use reel::drive::cia402::{Cia402State, PowerTarget};
-use reel::drive::codec::ABORT_NO_OBJECT;
-use reel::drive::master::{SdoError, SdoRequestId};
+use reel::drive::codec::{ABORT_NO_OBJECT, AbortCode, NmtCommand, nmt_frame};
+use reel::drive::master::{SDO_MAX_VALUE_LEN, SdoError, SdoRequestId, SdoValue};
 use reel::drive::{DriveRole, DriveScaling, Master, MasterConfig, MasterEvent, NodeConfig};
-use rig::link::can::{CanopenDriver, SlcanBus};
+use rig::link::can::{CanBus, CanopenDriver, SlcanBus};
 use serialport::{SerialPort, TTYPort};
 
 const NODE: u8 = 5;
 
+mod common;
+
+/// python3 with python-can, canopen and pyserial, or a skip message (a panic with
+/// RIG_REQUIRE_PEERS=1).
 fn peers_available() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import can, canopen, serial"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !ok {
-        if std::env::var("RIG_REQUIRE_PEERS").as_deref() == Ok("1") {
-            panic!(
-                "RIG_REQUIRE_PEERS=1 but python3 with python-can, canopen and pyserial is missing"
-            );
-        }
-        println!("SKIPPED: python-can/canopen not available");
-    }
-    ok
+    common::require_peer("can, canopen, serial", "python-can/canopen")
 }
 
 /// One direction of the relay: lines from `from` are answered (commands) or forwarded to `to`
@@ -361,6 +351,124 @@ fn master_drives_python_canopen_peer() {
     assert!(t0.elapsed() < Duration::from_secs(60));
 }
 
+/// Runs until every request in `ids` is done; returns their results in order.
+fn sdo_results(
+    drv: &mut CanopenDriver<SlcanBus>,
+    ids: &[SdoRequestId],
+) -> Vec<Result<SdoValue, SdoError>> {
+    let mut done = Vec::new();
+    let (ev, ok) = drv
+        .run_until(Duration::from_secs(10), |e| {
+            if let MasterEvent::SdoDone { id, .. } = e {
+                done.push(*id);
+            }
+            ids.iter().all(|i| done.contains(i))
+        })
+        .unwrap();
+    assert!(ok, "SDOs did not finish: {ev:?}");
+    ids.iter()
+        .map(|id| {
+            ev.iter()
+                .find_map(|e| match e {
+                    MasterEvent::SdoDone { id: i, result, .. } if i == id => Some(*result),
+                    _ => None,
+                })
+                .unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn segmented_sdo_and_reboot_against_peer() {
+    if !peers_available() {
+        return;
+    }
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("interop_canopen_segmented");
+    std::fs::create_dir_all(&dir).unwrap();
+    let (host, path, stop, _peer_host) = bridge();
+    let peer = Peer::spawn(&path, 0x0D, dir.join("report.json"));
+    peer.expect_line("READY", Duration::from_secs(15));
+    let bus = SlcanBus::from_port(Box::new(host), 500_000).unwrap();
+    let mut drv = CanopenDriver::new(bus, master(DriveRole::SpoolVelocity));
+    drv.start().unwrap();
+    let (ev, ok) = drv
+        .run_until(Duration::from_secs(10), |e| {
+            matches!(
+                e,
+                MasterEvent::Started { .. } | MasterEvent::StartupFailed { .. }
+            )
+        })
+        .unwrap();
+    assert!(
+        ok && ev.contains(&MasterEvent::Started { node: NODE }),
+        "{ev:?}"
+    );
+
+    // Segmented upload (39 bytes: 6 segments), a 5-byte one (1 segment), a DOMAIN written
+    // segmented (43 bytes: 7 segments) and read back, an empty DOMAIN before it.
+    let blob: Vec<u8> = (0u8..43).map(|i| i.wrapping_mul(37) ^ 0x5A).collect();
+    let m = drv.master();
+    let ids = [
+        m.sdo_read(NODE, 0x1008, 0).unwrap(),
+        m.sdo_read(NODE, 0x1009, 0).unwrap(),
+        m.sdo_read(NODE, 0x2100, 0).unwrap(),
+        m.sdo_write(NODE, 0x2100, 0, &blob).unwrap(),
+        m.sdo_read(NODE, 0x2100, 0).unwrap(),
+        m.sdo_write(NODE, 0x1008, 0, b"renamed drive").unwrap(),
+        m.sdo_read(NODE, 0x1018, 2).unwrap(),
+    ];
+    assert!(
+        m.sdo_write(NODE, 0x2100, 0, &[0; SDO_MAX_VALUE_LEN + 1])
+            .is_none()
+    );
+    let r = sdo_results(&mut drv, &ids);
+    assert_eq!(
+        r[0].unwrap().to_text(),
+        "SM23165MT CiA 402 peer (python-canopen)"
+    );
+    assert_eq!(r[1].unwrap().as_bytes(), b"rev B");
+    assert_eq!(
+        r[2],
+        Err(SdoError::Aborted(AbortCode(0x0800_0024))),
+        "no data"
+    );
+    assert_eq!(r[3].map(|v| v.len()), Ok(0));
+    assert_eq!(r[4].unwrap().as_bytes(), &blob[..]);
+    assert_eq!(
+        r[5],
+        Err(SdoError::Aborted(AbortCode(0x0601_0002))),
+        "read-only, aborted at the last segment"
+    );
+    assert_eq!(r[6].unwrap().as_u32(), 0x0002_3165);
+    assert_eq!(drv.master().stats().malformed, 0);
+
+    // Reboot: NMT reset node → boot-up → DriveRebooted, and the node counts as lost.
+    assert!(!drv.master().is_lost(NODE));
+    drv.bus()
+        .send(&nmt_frame(NmtCommand::ResetNode, NODE))
+        .unwrap();
+    let (ev, ok) = drv
+        .run_until(Duration::from_secs(5), |e| {
+            matches!(e, MasterEvent::DriveRebooted { .. })
+        })
+        .unwrap();
+    assert!(ok, "reboot not detected: {ev:?}");
+    assert!(ev.contains(&MasterEvent::DriveRebooted { node: NODE }));
+    assert!(drv.master().is_lost(NODE));
+
+    let report = peer.quit();
+    stop.store(true, Ordering::Relaxed);
+    println!("peer report: {report}");
+    let hex: String = blob.iter().map(|b| format!("{b:02x}")).collect();
+    let domain = report["domain_writes"].as_array().unwrap();
+    assert_eq!(domain.len(), 1, "{domain:?}");
+    assert_eq!(domain[0][0], 0x2100);
+    assert_eq!(domain[0][2], hex.as_str());
+    assert_eq!(report["reboots"], serde_json::json!([0x81]));
+    assert_eq!(report["final_nmt_state"], "PRE-OPERATIONAL");
+    assert!(report["errors"].as_array().unwrap().is_empty());
+}
+
 #[test]
 fn master_refuses_a_mode_the_peer_does_not_support() {
     if !peers_available() {
@@ -434,6 +542,7 @@ fn rig_link_can_scan_and_status_against_peer() {
         "status: {text} {}",
         String::from_utf8_lossy(&out.stderr)
     );
+    println!("{text}");
     assert!(text.contains("0x0240 switch_on_disabled"), "{text}");
     assert!(
         text.contains("mode display 0x6061    0 (no mode)"),
@@ -444,6 +553,22 @@ fn rig_link_can_scan_and_status_against_peer() {
         "{text}"
     );
     assert!(text.contains("heartbeat time 0x1017  0 ms"), "{text}");
+    // Strings over 4 bytes come segmented; the missing identity sub-index shows its abort.
+    assert!(
+        text.contains(r#"device name 0x1008     "SM23165MT CiA 402 peer (python-canopen)""#),
+        "{text}"
+    );
+    assert!(text.contains(r#"hw version 0x1009      "rev B""#), "{text}");
+    assert!(
+        text.contains(r#"sw version 0x100A      "cia402_peer.py / canopen 2.4.1""#),
+        "{text}"
+    );
+    assert!(text.contains("vendor 0x1018:01       0x000002A5"), "{text}");
+    assert!(text.contains("revision 0x1018:03     0x00010002"), "{text}");
+    assert!(
+        text.contains("serial 0x1018:04       aborted with 0x06090011 (sub-index does not exist)"),
+        "{text}"
+    );
 
     let out = rig_cmd(&[
         "link",

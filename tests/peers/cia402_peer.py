@@ -8,10 +8,24 @@ the object dictionary, a small CiA 402 power state machine driven by controlword
 RPDO), RPDO reception and TPDO transmission on SYNC, both decoded from the mapping objects
 (0x1400/0x1600, 0x1800/0x1A00) the master wrote.
 
+Objects for segmented SDO (canopen's SdoServer answers values over 4 bytes segmented, size
+indicated): 0x1008 device name, 0x1009 hardware and 0x100A software version (VISIBLE_STRING,
+read-only: canopen accepts the initiate of a segmented write to them and aborts 0x06010002 only
+at the last segment), 0x1018 identity (sub-indices 1..3; sub 4 is absent → 0x06090011) and
+0x2100, a writable DOMAIN (initially empty: a read aborts 0x08000024).
+
+An NMT reset node (0x81) or reset communication (0x82) reboots the peer like a drive: the object
+dictionary (all of it, or 0x1000..0x1FFF) returns to its defaults, the power state to switch on
+disabled, RPDOs are forgotten, and a boot-up message (0x700 + node, [0x00]) is sent before the
+node enters pre-operational. canopen's NmtSlave alone would only set its state to INITIALISING
+and keep sending heartbeats with 0x00 in them, and never send a boot-up for a command received
+over the bus; the default 0x1017 is 0, so after a reboot the peer is silent until configured.
+
 Usage: cia402_peer.py --channel /dev/pts/N [--node 5] [--supported 0x0D] [--report FILE]
 Prints READY on stdout once connected. Commands on stdin, one per line:
   stop_heartbeat   stop the heartbeat producer (the master must declare the drive lost)
   fault            enter Fault and send an EMCY 0x2310 (the master must reset it)
+  reboot           reboot as on NMT reset node (boot-up message)
   quit             write the JSON report and exit (also on EOF or SIGTERM)
 """
 
@@ -39,6 +53,10 @@ STATUSWORD = {
     "fault": 0x0218,
 }
 MODE_BITS = {1: 0, 3: 2, 4: 3, 8: 7}  # 0x6060 value -> 0x6502 bit
+DEVICE_NAME = "SM23165MT CiA 402 peer (python-canopen)"
+HARDWARE_VERSION = "rev B"
+SOFTWARE_VERSION = "cia402_peer.py / canopen 2.4.1"
+IDENTITY = {1: 0x000002A5, 2: 0x00023165, 3: 0x00010002}
 
 
 def var(index, sub, name, dtype, access="rw", default=0):
@@ -70,6 +88,18 @@ def build_od(supported):
         (0x6502, "supported_drive_modes", od.UNSIGNED32, "ro", supported),
     ]:
         d.add_object(var(index, 0, name, dtype, access, default))
+    for index, name, text in [
+        (0x1008, "manufacturer_device_name", DEVICE_NAME),
+        (0x1009, "manufacturer_hardware_version", HARDWARE_VERSION),
+        (0x100A, "manufacturer_software_version", SOFTWARE_VERSION),
+    ]:
+        d.add_object(var(index, 0, name, od.VISIBLE_STRING, "ro", text))
+    d.add_object(var(0x2100, 0, "scratch_domain", od.DOMAIN, "rw", b""))
+    ident = ODRecord("identity", 0x1018)
+    ident.add_member(var(0x1018, 0, "highest_subindex", od.UNSIGNED8, "ro", 3))
+    for sub, name in [(1, "vendor_id"), (2, "product_code"), (3, "revision_number")]:
+        ident.add_member(var(0x1018, sub, name, od.UNSIGNED32, "ro", IDENTITY[sub]))
+    d.add_object(ident)
     for n in range(4):
         for comm, kind, cob in [(0x1400 + n, "rpdo", 0x200 + 0x100 * n), (0x1800 + n, "tpdo", 0x180 + 0x100 * n)]:
             r = ODRecord(f"{kind}{n + 1}_communication", comm)
@@ -105,6 +135,8 @@ class Peer:
             "syncs": 0,
             "tpdos_sent": 0,
             "heartbeat_stopped": False,
+            "domain_writes": [],
+            "reboots": [],
             "errors": [],
         }
         self.rpdo_subscribed = set()
@@ -128,6 +160,9 @@ class Peer:
 
     def on_write(self, index, subindex, od, data):
         value = int.from_bytes(data, "little", signed=False)
+        if od.data_type in (canopen.objectdictionary.DOMAIN, canopen.objectdictionary.VISIBLE_STRING):
+            self.report["domain_writes"].append([index, subindex, bytes(data).hex()])
+            return
         if not self.in_rpdo:
             self.report["sdo_writes"].append([index, subindex, value])
         if index == 0x6060:
@@ -183,6 +218,25 @@ class Peer:
             self.report["nmt_commands"].append(data[0])
             if data[0] == 0x01:
                 self.subscribe_rpdos()
+            elif data[0] in (0x81, 0x82):
+                self.reboot(data[0])
+
+    def reboot(self, command):
+        """Reset node (0x81) or communication (0x82), then boot-up and pre-operational."""
+        with self.lock:
+            if command == 0x81:
+                self.node.data_store.clear()
+                self.set_state("switch_on_disabled")
+                self.prev_cw = 0
+            else:
+                for index in [i for i in self.node.data_store if 0x1000 <= i <= 0x1FFF]:
+                    del self.node.data_store[index]
+            for cob in self.rpdo_subscribed:
+                self.network.unsubscribe(cob)
+            self.rpdo_subscribed.clear()
+            self.report["reboots"].append(command)
+        self.node.nmt.send_command(0x81)  # INITIALISING: sends the boot-up message
+        self.node.nmt.send_command(0x80)  # pre-operational, heartbeat from the default 0x1017
 
     def raw(self, index, sub):
         try:
@@ -286,6 +340,8 @@ def main():
                 peer.report["heartbeat_stopped"] = True
             elif cmd == "fault":
                 peer.fault()
+            elif cmd == "reboot":
+                peer.reboot(0x81)
             elif cmd == "quit":
                 break
             print(f"OK {cmd}", flush=True)
