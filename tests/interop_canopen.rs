@@ -610,3 +610,60 @@ fn rig_link_can_bad_arguments() {
         "one of --slcan/--socketcan is required"
     );
 }
+
+/// The blocking diagnostic helpers over an in-memory bus against a scripted server thread that
+/// answers byte by byte: a 3-segment upload, a 2-segment download, and a silent server (abort
+/// 0x05040000 sent on the timeout).
+#[test]
+fn blocking_sdo_helpers_segmented_over_memory_bus() {
+    use rig::link::can::MemoryBus;
+    use rig::link::can::driver::{sdo_read_blocking, sdo_write_blocking};
+    let (mut ours, mut server) = MemoryBus::pair();
+    let script: Vec<([u8; 8], Option<[u8; 8]>)> = vec![
+        // Upload of 0x1008: 17 bytes in segments of 7, 7, 3.
+        (
+            [0x40, 0x08, 0x10, 0, 0, 0, 0, 0],
+            Some([0x41, 0x08, 0x10, 0, 17, 0, 0, 0]),
+        ),
+        ([0x60, 0, 0, 0, 0, 0, 0, 0], Some(*b"\x00SM23165")),
+        ([0x70, 0, 0, 0, 0, 0, 0, 0], Some(*b"\x10MT CANo")),
+        ([0x60, 0, 0, 0, 0, 0, 0, 0], Some(*b"\x09pen\0\0\0\0")),
+        // Download of 10 bytes to 0x2100.
+        (
+            [0x21, 0x00, 0x21, 0, 10, 0, 0, 0],
+            Some([0x60, 0x00, 0x21, 0, 0, 0, 0, 0]),
+        ),
+        (*b"\x000123456", Some([0x20, 0, 0, 0, 0, 0, 0, 0])),
+        (*b"\x19789\0\0\0\0", Some([0x30, 0, 0, 0, 0, 0, 0, 0])),
+        // A read nobody answers, then the client's timeout abort.
+        ([0x40, 0x09, 0x10, 0, 0, 0, 0, 0], None),
+        ([0x80, 0x09, 0x10, 0, 0x00, 0x00, 0x04, 0x05], None),
+    ];
+    let peer = std::thread::spawn(move || {
+        for (expect, answer) in script {
+            let f = server
+                .receive(Duration::from_secs(5))
+                .unwrap()
+                .expect("a request");
+            assert_eq!(f.cob_id(), Some(0x605));
+            assert_eq!(f.data(), &expect);
+            // Unrelated traffic in between is skipped by the helper.
+            server.send(&nmt_frame(NmtCommand::Start, 9)).unwrap();
+            if let Some(a) = answer {
+                server
+                    .send(&rig::link::can::CanFrame::standard(0x585, &a))
+                    .unwrap();
+            }
+        }
+    });
+    let t = Duration::from_millis(500);
+    let name = sdo_read_blocking(&mut ours, NODE, 0x1008, 0, t)
+        .unwrap()
+        .unwrap();
+    assert_eq!(name.to_text(), "SM23165MT CANopen");
+    let w = sdo_write_blocking(&mut ours, NODE, 0x2100, 0, b"0123456789", t).unwrap();
+    assert_eq!(w.map(|v| v.len()), Ok(0));
+    let r = sdo_read_blocking(&mut ours, NODE, 0x1009, 0, Duration::from_millis(50)).unwrap();
+    assert_eq!(r, Err(SdoError::Timeout));
+    peer.join().unwrap();
+}
