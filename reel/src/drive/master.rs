@@ -19,8 +19,27 @@
 //! from then on the node is sent hold set-points (spool 0, slider at its last reported position)
 //! in case it still listens, and [`Master::set_setpoint`] no longer moves it.
 //!
+//! NMT supervision from the heartbeats (boot-up included):
+//! * a boot-up (0x700 + node, `[0x00]`) from a node that had started ([`NodePhase::Running`]):
+//!   the drive has reset, lost its PDO mapping and is back in switch on disabled →
+//!   [`MasterEvent::DriveRebooted`] and the node is lost ([`Master::is_lost`]; the runner stops in
+//!   a controlled way). It is not reconfigured behind the runner's back.
+//! * a boot-up while the node is still configuring: its start-up SDOs start again from the
+//!   0x6502 read (a user SDO in flight is queued again); no event beyond `NmtChanged`.
+//! * a heartbeat saying pre-operational or stopped from a running node, after it had reported
+//!   operational or more than its `heartbeat_timeout_s` after NMT start (a heartbeat sent just
+//!   before the node saw NMT start is tolerated) → [`MasterEvent::DriveLeftOperational`] and the
+//!   node is lost: its PDOs no longer flow. This includes an NMT stop/pre-operational sent with
+//!   [`Master::nmt`] to a running node.
+//!
+//! SDO transfers ([`SdoTransfer`]) are expedited or segmented, chosen from the value (writes)
+//! or the drive's answer (reads), up to [`SDO_MAX_VALUE_LEN`] bytes held inline; segment
+//! requests and client aborts produced while handling a frame are sent at the next
+//! [`Master::poll`]. The SDO timeout runs per answer.
+//!
 //! Times are seconds on the caller's monotonic clock. Frames the master does not expect are
-//! counted ([`MasterStats`]) and dropped.
+//! counted ([`MasterStats`]) and dropped; an SDO protocol violation (toggle, command specifier,
+//! size) counts as a malformed frame of that node.
 
 use std::collections::VecDeque;
 
