@@ -1005,6 +1005,30 @@ mod tests {
         }
 
         #[test]
+        fn segmented_sdo_messages_round_trip(
+            index in any::<u16>(), sub in any::<u8>(), toggle in any::<bool>(), last in any::<bool>(),
+            size in proptest::option::of(any::<u32>()),
+            chunk in proptest::collection::vec(any::<u8>(), 0..=7),
+        ) {
+            let seg = SdoSegment::new(toggle, &chunk, last);
+            prop_assert_eq!(seg.bytes(), &chunk[..]);
+            for m in [
+                SdoMessage::DownloadSegmented { index, subindex: sub, size },
+                SdoMessage::DownloadSegment(seg),
+                SdoMessage::UploadSegmentRequest { toggle },
+            ] {
+                prop_assert_eq!(SdoMessage::decode_request(&m.request_frame(3)), Ok(m));
+            }
+            for m in [
+                SdoMessage::UploadSegmented { index, subindex: sub, size },
+                SdoMessage::UploadSegment(seg),
+                SdoMessage::DownloadSegmentResponse { toggle },
+            ] {
+                prop_assert_eq!(SdoMessage::decode_response(&m.response_frame(3)), Ok(m));
+            }
+        }
+
+        #[test]
         fn sdo_round_trip(index in any::<u16>(), sub in any::<u8>(), v in proptest::collection::vec(any::<u8>(), 1..=4)) {
             let w = SdoMessage::download(index, sub, &v).unwrap();
             let back = SdoMessage::decode_request(&w.request_frame(9)).unwrap();

@@ -37,7 +37,7 @@ pub struct CanArgs {
     /// CAN bitrate in bit/s for SLCAN (SocketCAN interfaces are configured with `ip link`).
     #[arg(long, default_value_t = 500_000)]
     pub bitrate: u32,
-    /// Timeout of each SDO read in `status` (ms).
+    /// SDO timeout in `status` (ms), per answer (each segment of a long value restarts it).
     #[arg(long, default_value_t = 200)]
     pub timeout_ms: u64,
     /// How long `scan` listens for answers and heartbeats (ms).
