@@ -735,6 +735,11 @@ impl Master {
             self.events
                 .push(MasterEvent::NmtChanged { node: id, state });
         }
+        if state == NmtState::BootUp && n.phase == NodePhase::Configuring {
+            // Segment requests of the transfer the reset cut short must not reach the new drive.
+            let sdo_cob = 0x600 + u16::from(id);
+            self.outbox.retain(|f| f.cob_id() != Some(sdo_cob));
+        }
         let event = n.supervise_nmt(now_s, state);
         self.events.extend(event);
         Some(true)

@@ -534,3 +534,56 @@ mod random_replies {
         }
     }
 }
+
+#[test]
+fn boot_up_mid_segmented_transfer_drops_its_segment_requests() {
+    let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
+    m.start(0.0, &mut Vec::new());
+    let user = m.sdo_read(5, 0x1008, 0).unwrap();
+    // Acknowledge the start-up SDOs until the user read (behind them) goes out.
+    let mut t = 0.0;
+    loop {
+        let mut out = Vec::new();
+        m.poll(t, &mut out);
+        let Some(f) = out.iter().find(|f| f.cob_id() == Some(0x605)) else {
+            t += 0.001;
+            continue;
+        };
+        if f.data()[..4] == [0x40, 0x08, 0x10, 0] {
+            break;
+        }
+        let mut a = [0u8; 8];
+        a[1..4].copy_from_slice(&f.data()[1..4]);
+        a[0] = if f.data()[0] == 0x40 { 0x43 } else { 0x60 };
+        a[4] = 0xFF;
+        m.handle_frame(t, &CanFrame::standard(0x585, &a));
+        t += 0.001;
+        assert!(t < 1.0);
+    }
+    assert_eq!(m.phase(5), Some(NodePhase::Configuring));
+    // The segmented answer queues a segment request; the drive resets before it goes out.
+    m.handle_frame(
+        t,
+        &CanFrame::standard(0x585, &[0x41, 0x08, 0x10, 0, 20, 0, 0, 0]),
+    );
+    m.handle_frame(t, &codec::heartbeat_frame(5, NmtState::BootUp));
+    let mut out = Vec::new();
+    m.poll(t + 0.001, &mut out);
+    let sdo: Vec<&[u8]> = out
+        .iter()
+        .filter(|f| f.cob_id() == Some(0x605))
+        .map(|f| f.data())
+        .collect();
+    assert_eq!(
+        sdo,
+        [&[0x40, 0x02, 0x65, 0, 0, 0, 0, 0][..]],
+        "start-up again"
+    );
+    assert!(!m.is_lost(5));
+    assert!(
+        !m.drain_events()
+            .iter()
+            .any(|e| matches!(e, MasterEvent::SdoDone { id, .. } if *id == user)),
+        "the user read is queued again, not failed"
+    );
+}
