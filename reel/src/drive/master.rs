@@ -901,11 +901,13 @@ impl Master {
     fn poll_sdo(&mut self, idx: usize, now_s: f64, out: &mut Vec<CanFrame>) {
         let timeout = self.sdo_timeout_s;
         let node = self.nodes[idx].cfg.node_id;
-        if let Some((job, deadline)) = self.nodes[idx].in_flight {
-            if now_s < deadline {
+        if let Some((_, deadline)) = &self.nodes[idx].in_flight {
+            if now_s < *deadline {
                 return;
             }
-            self.nodes[idx].in_flight = None;
+            let Some((job, _)) = self.nodes[idx].in_flight.take() else {
+                return;
+            };
             out.push(job.transfer.timeout_frame());
             self.finish_job(idx, job, Err(SdoError::Timeout));
         }
