@@ -6,7 +6,7 @@
 //! | module | what |
 //! |---|---|
 //! | [`frame`] | [`CanFrame`]: 11/29-bit id, data or RTR, 0–8 bytes |
-//! | [`codec`] | CiA 301 frames: NMT, SYNC, heartbeat, EMCY, expedited SDO + abort codes, PDO mapping |
+//! | [`codec`] | CiA 301 frames: NMT, SYNC, heartbeat, EMCY, expedited and segmented SDO + abort codes, PDO mapping |
 //! | [`cia402`] | statusword → state, controlword commands, modes of operation, 0x6502 bits |
 //! | [`scaling`] | SI ↔ drive units (counts, SmartMotor velocity units, per mille torque) |
 //! | [`master`] | the sans-I/O CANopen master: start-up, PDOs, SYNC, heartbeat consumer |
