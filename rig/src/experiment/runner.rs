@@ -25,7 +25,7 @@ use super::logger::{EventDetail, EventKind, Logger};
 use super::sample::{Mode, SampleRow};
 use super::seams::{
     Actuation, AltitudeFilter, Backend, ControlInputs, DgpsGateCheck, HoldEstimate, IkGeometry,
-    Kinematics, PoseCommand, Readings, SpoolController, SpoolDemand, TheoryModel,
+    Kinematics, NoteKind, PoseCommand, Readings, SpoolController, SpoolDemand, TheoryModel,
 };
 use super::spec::{FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
 use super::supervisor::{LimitKind, SafetyInputs, StopReason, Supervisor};
@@ -155,8 +155,13 @@ pub fn run_loop(
     let mut tick: u64 = 0;
     let mut diverged: Option<String> = None;
 
+    // Real time: links open and devices come up before tick 0 (the clock starts at tick 0).
+    if let Err(reason) = parts.backend.start() {
+        diverged = Some(reason);
+    }
+    log_notes(parts.backend, logger, 0.0);
     logger.event(0.0, EventKind::Mode, EventDetail::Mode(Mode::Run));
-    loop {
+    while diverged.is_none() {
         // k / rate rather than k·dt: 2999 / 100 prints as 29.99, not 29.990000000000002.
         let t_s = tick as f64 / plan.rates.tick_rate_hz;
         let t_end = (tick + 1) as f64 / plan.rates.tick_rate_hz;
@@ -217,7 +222,9 @@ pub fn run_loop(
             spool: demand,
         };
         readings.clear();
-        if let Err(reason) = parts.backend.advance(dt, &command, &mut readings) {
+        let advanced = parts.backend.advance(dt, &command, &mut readings);
+        log_notes(parts.backend, logger, t_s);
+        if let Err(reason) = advanced {
             diverged = Some(reason);
             break;
         }
@@ -378,6 +385,18 @@ pub fn run_loop(
         max_tick_lateness_s: max_late,
         dgps_dropped: feedback.dgps_dropped,
     }
+}
+
+/// Logs the backend's notes at `t_s` (device faults as `fault`, the rest as `info`).
+fn log_notes(backend: &mut dyn Backend, logger: &mut Logger, t_s: f64) {
+    backend.drain_notes(&mut |kind, text| {
+        let (kind, text) = match kind {
+            NoteKind::Info => (EventKind::Info, text.to_owned()),
+            NoteKind::Warning => (EventKind::Info, format!("warning: {text}")),
+            NoteKind::Fault => (EventKind::Fault, text.to_owned()),
+        };
+        logger.event(t_s, kind, EventDetail::Text(text));
+    });
 }
 
 fn begin_stop(

@@ -151,6 +151,26 @@ pub trait Backend {
     fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
         None
     }
+    /// Real time only: opens the links and brings the devices up, once, before tick 0 (the run
+    /// clock starts after it). `Err` says which device failed and why; nothing has moved.
+    fn start(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+    /// Hands the notes raised since the last call (device faults, warnings) to `sink`, oldest
+    /// first; the runner logs them as events. Notes are rare: formatting them is not on the
+    /// per-tick path.
+    fn drain_notes(&mut self, _sink: &mut dyn FnMut(NoteKind, &str)) {}
+}
+
+/// What kind of note a backend raises (see [`Backend::drain_notes`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoteKind {
+    /// Worth knowing (set-up, teardown): an `info` event.
+    Info,
+    /// The run is not what it seems (e.g. actuators log-only): an `info` event marked `warning:`.
+    Warning,
+    /// A device failed (a drive lost or faulted): a `fault` event.
+    Fault,
 }
 
 /// The commanded platform state (heave about neutral, radians).

@@ -51,7 +51,7 @@ pub enum StopReason {
         /// The allowed age (s).
         max_age_s: f64,
     },
-    /// The spool drive reported a fault.
+    /// A drive reported a fault (CiA 402 Fault) or was lost (heartbeat, garbage, reboot).
     DriveFault,
     /// The plant (simulation) diverged or a device failed.
     PlantDiverged {
@@ -120,7 +120,10 @@ impl std::fmt::Display for StopReason {
                 f,
                 "stale-relative-position: relative position {age_s:.3} s old (allowed {max_age_s} s)"
             ),
-            StopReason::DriveFault => write!(f, "drive-fault: the spool drive reported a fault"),
+            StopReason::DriveFault => write!(
+                f,
+                "drive-fault: a drive reported a fault or was lost (see the fault event before)"
+            ),
             StopReason::PlantDiverged { reason } => write!(f, "plant-diverged: {reason}"),
             StopReason::Unreachable { reason } => write!(f, "unreachable: {reason}"),
             StopReason::Interrupted => write!(f, "interrupted: SIGINT or SIGTERM"),

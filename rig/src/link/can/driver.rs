@@ -58,6 +58,34 @@ impl<B: CanBus> CanopenDriver<B> {
         self.flush()
     }
 
+    /// Feeds every frame already received, without waiting (at most `max` frames, so that a
+    /// flooding bus cannot hold the caller). Returns how many were handled.
+    pub fn receive_pending(&mut self, max: usize) -> Result<usize, B::Error> {
+        let mut handled = 0;
+        while handled < max {
+            let Some(f) = self.bus.receive(Duration::ZERO)? else {
+                break;
+            };
+            let now = self.now_s();
+            self.master.handle_frame(now, &f);
+            handled += 1;
+        }
+        Ok(handled)
+    }
+
+    /// Polls the master once now and sends what it asks, in order; `on_sent` sees every frame
+    /// after it was written. Returns how many were sent. Allocation-free once warmed up.
+    pub fn poll_and_send(&mut self, mut on_sent: impl FnMut(&CanFrame)) -> Result<usize, B::Error> {
+        let now = self.now_s();
+        self.master.poll(now, &mut self.out);
+        let sent = self.out.len();
+        for f in self.out.drain(..) {
+            self.bus.send(&f)?;
+            on_sent(&f);
+        }
+        Ok(sent)
+    }
+
     /// Runs for `duration`: polls the master every millisecond at most, sends what it asks,
     /// feeds what arrives. Returns the events raised.
     pub fn run_for(&mut self, duration: Duration) -> Result<Vec<MasterEvent>, B::Error> {

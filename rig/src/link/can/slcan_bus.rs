@@ -146,6 +146,17 @@ impl CanBus for SlcanBus {
             if let Some(f) = self.pending.pop_front() {
                 return Ok(Some(f));
             }
+            if timeout.is_zero() {
+                // Non-blocking: read only what the port already holds.
+                if self.port.bytes_to_read().map_err(io::Error::from)? == 0 {
+                    return Ok(None);
+                }
+                self.read_some(Duration::ZERO)?;
+                if self.pending.is_empty() {
+                    return Ok(None);
+                }
+                continue;
+            }
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 return Ok(None);

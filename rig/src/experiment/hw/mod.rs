@@ -15,22 +15,33 @@
 //! surrogate or IMU 2 stream ends the tick with an error: the runner stops with "plant diverged /
 //! device failed" and names the stream and reason.
 //!
-//! Not yet (issue 4): the actuators. `rig plant` does not provide CAN nodes yet, so the devices
-//! file's `[can]` section is optional and, when present, refused with a clear message (the
-//! CANopen master is not wired into this backend yet). Without `[can]` the slider setpoints and
-//! spool demand are recorded only (see [`HwBackend::commands_logged`]); the reel reports its
-//! initial length (the rig file's, as the simulated backend starts) and zero speed, the sliders
-//! report their setpoints, and there is no ground truth. IMU 1 (IIO) is not received yet; IMU 2's
-//! sensor frame is taken as the platform frame (mounted aligned).
+//! Actuators ([`can`]): with a `[can]` table the spool and the three slider drives are commanded
+//! over CANopen (CiA 402) every tick and read back (reel length, line speed, motor current,
+//! slider positions, drive faults); see the [`can`] module docs. Without `[can]` the slider
+//! setpoints and spool demand are recorded only (see [`HwBackend::commands_logged`]) and the run
+//! starts with the warning note "actuators log-only: the devices file has no [can]"; the reel then
+//! reports its initial length (the rig file's, as the simulated backend starts) and zero speed,
+//! and the sliders report their setpoints. There is no ground truth. The guide-arm departure
+//! angle γ has no wire: the backend reports NaN (not measured; no report column reads it).
+//! IMU 1 (IIO) is not received yet; IMU 2's sensor frame is taken as the platform frame.
+//!
+//! Links open when the run starts ([`Backend::start`], before tick 0: the CAN start-up first,
+//! then the receivers) and close when the backend is dropped at the run's end (the drives are
+//! left disabled first), so the runs of a campaign, all prepared before the first starts, each
+//! bind the ports in turn.
 //!
 //! Frames and units: world z up, metres, radians, seconds; dGPS NED as received (north = world
 //! +x, east = world −y, down = world −z, converted by the feedback stage).
 
+pub mod can;
+
 use std::path::PathBuf;
 
+use self::can::{AnyBus, CanActuators, CanPlan, TickStamp};
 use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
 use super::seams::{
-    Actuation, Backend, DgpsReading, MocapReading, Readings, ReelState, SurrogateReading, Truth,
+    Actuation, Backend, DgpsReading, MocapReading, NoteKind, Readings, ReelState, SurrogateReading,
+    Truth,
 };
 use super::sim::SimBuilder;
 use super::spec::FaultSpec;
@@ -43,6 +54,9 @@ const CHANNEL_CAPACITY: usize = 1024;
 
 /// The streams the backend receives, in the order they are opened.
 const RECEIVED: [Stream; 4] = [Stream::Surrogate, Stream::Mocap, Stream::Dgps, Stream::Imu2];
+
+/// The warning note of a run without `[can]`.
+pub const LOG_ONLY_WARNING: &str = "actuators log-only: the devices file has no [can]";
 
 /// Builds a run's parts for the hardware backend: the models and controllers as
 /// [`SimBuilder`] builds them, the backend over the devices file's links.
@@ -64,32 +78,33 @@ fn setup(run: &ResolvedRun, reason: String) -> ExperimentError {
 impl RigBuilder for HwBuilder {
     fn prepare(&self, run: &ResolvedRun) -> Result<PreparedRun, ExperimentError> {
         let devices = self.devices_path.display();
-        if self.devices.can.is_some() {
-            return Err(setup(
-                run,
-                format!(
-                    "{devices}: [can]: the hw backend does not drive the CAN actuators yet; \
-                     remove the section to run with the actuators logged only"
-                ),
-            ));
-        }
         self.devices
             .require(Stream::Surrogate)
             .map_err(|e| setup(run, format!("{devices}: {e}")))?;
+        let can = match &self.devices.can {
+            Some(c) => Some(
+                CanPlan::new(
+                    c,
+                    run.experiment.controller,
+                    run.experiment.rates.tick_period_s(),
+                )
+                .map_err(|e| setup(run, format!("{devices}: {e}")))?,
+            ),
+            None => None,
+        };
         let mut prepared = SimBuilder.prepare(run)?;
         let initial_reel = initial_reel(prepared.backend.as_mut(), run)?;
         let streams: Vec<Stream> = RECEIVED
             .into_iter()
             .filter(|s| self.devices.require(*s).is_ok())
             .collect();
-        let receivers = Receivers::open(&self.devices, &streams, CHANNEL_CAPACITY)
-            .map_err(|e| setup(run, format!("{devices}: opening the device links: {e}")))?;
-        prepared.backend = Box::new(HwBackend::new(
-            receivers,
-            &self.devices,
-            &streams,
-            initial_reel,
-        ));
+        let links = HwLinks {
+            devices: self.devices.clone(),
+            devices_path: self.devices_path.clone(),
+            streams,
+            can,
+        };
+        prepared.backend = Box::new(HwBackend::new(links, initial_reel));
         if let Ok(table) = toml::Table::try_from(&self.devices) {
             prepared
                 .resolved
@@ -113,6 +128,19 @@ fn initial_reel(sim: &mut dyn Backend, run: &ResolvedRun) -> Result<ReelState, E
     })
 }
 
+/// What a hardware run opens when it starts.
+#[derive(Debug, Clone)]
+pub struct HwLinks {
+    /// The devices file (validated).
+    pub devices: DevicesFile,
+    /// Where it was read from (messages).
+    pub devices_path: PathBuf,
+    /// The sensor streams to receive.
+    pub streams: Vec<Stream>,
+    /// The actuators' plan, when the file has `[can]`.
+    pub can: Option<CanPlan>,
+}
+
 /// One opened stream and its watchdog.
 #[derive(Debug)]
 struct Watched {
@@ -123,41 +151,46 @@ struct Watched {
 /// The runner's backend over real device links (see the module docs).
 #[derive(Debug)]
 pub struct HwBackend {
+    links: HwLinks,
+    bus: Option<AnyBus>,
+    started: bool,
     receivers: Option<Receivers>,
+    can: Option<CanActuators<AnyBus>>,
     clock: MonotonicClock,
     start_ns: Option<Nanos>,
     watched: Vec<Watched>,
     reel: ReelState,
     commands_logged: u64,
     last_command: Actuation,
+    newest_datagram_ns: Option<Nanos>,
+    notes: Vec<(NoteKind, String)>,
 }
 
 impl HwBackend {
-    /// A backend over running `receivers` of `streams`, the reel held at `initial_reel`.
-    pub fn new(
-        receivers: Receivers,
-        devices: &DevicesFile,
-        streams: &[Stream],
-        initial_reel: ReelState,
-    ) -> Self {
-        let clock = MonotonicClock::new();
-        let now = clock.now();
-        let watched = streams
-            .iter()
-            .map(|&stream| Watched {
-                stream,
-                watchdog: devices.watchdog.watchdog(stream, now),
-            })
-            .collect();
+    /// A backend that opens `links` when the run starts; the reel (without CAN) is held at
+    /// `initial_reel`.
+    pub fn new(links: HwLinks, initial_reel: ReelState) -> Self {
         HwBackend {
-            receivers: Some(receivers),
-            clock,
+            links,
+            bus: None,
+            started: false,
+            receivers: None,
+            can: None,
+            clock: MonotonicClock::new(),
             start_ns: None,
-            watched,
+            watched: Vec::new(),
             reel: initial_reel,
             commands_logged: 0,
             last_command: Actuation::default(),
+            newest_datagram_ns: None,
+            notes: Vec::with_capacity(8),
         }
+    }
+
+    /// Uses `bus` for the drives instead of opening the `[can]` table's (tests).
+    pub fn with_bus(mut self, bus: AnyBus) -> Self {
+        self.bus = Some(bus);
+        self
     }
 
     /// Actuator commands recorded without a CAN bus (one per tick).
@@ -168,6 +201,55 @@ impl HwBackend {
     /// The last actuator command.
     pub fn last_command(&self) -> Actuation {
         self.last_command
+    }
+
+    /// The CAN actuators, once started.
+    pub fn can(&mut self) -> Option<&mut CanActuators<AnyBus>> {
+        self.can.as_mut()
+    }
+
+    fn open_can(&mut self) -> Result<(), String> {
+        let devices = self.links.devices_path.display().to_string();
+        let Some(plan) = &self.links.can else {
+            self.notes
+                .push((NoteKind::Warning, LOG_ONLY_WARNING.into()));
+            return Ok(());
+        };
+        let bus = match self.bus.take() {
+            Some(b) => b,
+            None => AnyBus::open(&plan.config)
+                .map_err(|e| format!("{devices}: can: opening the bus: {e}"))?,
+        };
+        let notes = &mut self.notes;
+        let can = CanActuators::start(bus, plan, &mut |k, t| notes.push((k, t.to_owned())))
+            .map_err(|e| format!("{devices}: {e}; nothing moved"))?;
+        self.can = Some(can);
+        Ok(())
+    }
+
+    fn open_receivers(&mut self) -> Result<(), String> {
+        if self.links.streams.is_empty() {
+            return Ok(());
+        }
+        let receivers = Receivers::open(&self.links.devices, &self.links.streams, CHANNEL_CAPACITY)
+            .map_err(|e| {
+                format!(
+                    "{}: opening the device links: {e}",
+                    self.links.devices_path.display()
+                )
+            })?;
+        self.receivers = Some(receivers);
+        let now = self.clock.now();
+        self.watched = self
+            .links
+            .streams
+            .iter()
+            .map(|&stream| Watched {
+                stream,
+                watchdog: self.links.devices.watchdog.watchdog(stream, now),
+            })
+            .collect();
+        Ok(())
     }
 
     fn run_time_s(&self, t_ns: Nanos) -> f64 {
@@ -188,6 +270,9 @@ impl HwBackend {
         if let Some(w) = self.watchdog(stream) {
             w.good(item.t_ns);
         }
+        if stream == Stream::Surrogate {
+            self.newest_datagram_ns = Some(item.t_ns);
+        }
         map_input(t_s, item.input, out);
     }
 
@@ -195,7 +280,7 @@ impl HwBackend {
     /// stream drops its readings this tick (the supervisor's stale-position stop).
     fn check(&mut self, now_ns: Nanos, out: &mut Readings) -> Result<(), String> {
         let Some(receivers) = self.receivers.as_ref() else {
-            return Err("the device links are closed".into());
+            return Ok(());
         };
         for w in &mut self.watched {
             w.watchdog
@@ -244,23 +329,50 @@ fn map_input(t_s: f64, input: Input, out: &mut Readings) {
 }
 
 impl Backend for HwBackend {
+    fn start(&mut self) -> Result<(), String> {
+        if self.started {
+            return Ok(());
+        }
+        self.started = true;
+        self.open_can()?;
+        self.open_receivers()
+    }
+
     fn advance(
         &mut self,
         _dt_s: f64,
         command: &Actuation,
         out: &mut Readings,
     ) -> Result<(), String> {
+        if !self.started {
+            self.start()?;
+        }
         let now = self.clock.now();
         self.start_ns.get_or_insert(now);
-        // Without CAN the command is recorded only (module docs).
         self.last_command = *command;
-        self.commands_logged += 1;
         out.clear();
+        self.newest_datagram_ns = None;
         while let Some(item) = self.receivers.as_ref().and_then(Receivers::try_next) {
             self.take(item, out);
         }
-        out.reel = self.reel;
-        out.sliders_m = command.slider_setpoints_m;
+        match self.can.as_mut() {
+            Some(can) => {
+                let notes = &mut self.notes;
+                let stamp = TickStamp {
+                    newest_datagram_ns: self.newest_datagram_ns,
+                    clock: &self.clock,
+                };
+                can.tick(command, stamp, out, &mut |k, t| {
+                    notes.push((k, t.to_owned()))
+                });
+            }
+            None => {
+                // Without CAN the command is recorded only (module docs).
+                self.commands_logged += 1;
+                out.reel = self.reel;
+                out.sliders_m = command.slider_setpoints_m;
+            }
+        }
         self.check(now, out)
     }
 
@@ -271,15 +383,30 @@ impl Backend for HwBackend {
     fn inject(&mut self, _fault: &FaultSpec) -> Result<(), String> {
         Err("faults are injected only into the simulated backend".into())
     }
+
+    fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
+        self.can.as_ref().map(|c| c.latency().summary())
+    }
+
+    fn drain_notes(&mut self, sink: &mut dyn FnMut(NoteKind, &str)) {
+        for (kind, text) in self.notes.drain(..) {
+            sink(kind, &text);
+        }
+    }
 }
 
 impl Drop for HwBackend {
     fn drop(&mut self) {
+        // The drives first (spool to zero, then disabled), then the sensor links.
+        drop(self.can.take());
         if let Some(r) = self.receivers.take() {
             r.stop();
         }
     }
 }
+
+#[cfg(test)]
+mod can_tests;
 
 #[cfg(test)]
 mod tests {
@@ -346,13 +473,19 @@ mod tests {
     }
 
     fn backend(streams: &[Stream]) -> HwBackend {
-        let devices = loopback_devices();
-        let receivers = Receivers::open(&devices, streams, 16).expect("loopback sockets");
+        let links = HwLinks {
+            devices: loopback_devices(),
+            devices_path: "devices.toml".into(),
+            streams: streams.to_vec(),
+            can: None,
+        };
         let reel = ReelState {
             length_m: 4.5,
             ..ReelState::default()
         };
-        HwBackend::new(receivers, &devices, streams, reel)
+        let mut hw = HwBackend::new(links, reel);
+        hw.start().expect("loopback sockets");
+        hw
     }
 
     #[test]
