@@ -210,6 +210,30 @@ mod tests {
     }
 
     #[test]
+    fn a_zero_timeout_receive_reads_what_is_there_without_waiting() {
+        let (mut adapter, host) = TTYPort::pair().expect("pty pair");
+        let mut bus = SlcanBus::from_port(Box::new(host), 500_000).unwrap();
+        assert_eq!(bus.receive(Duration::ZERO).unwrap(), None, "nothing yet");
+        adapter.write_all(b"t1232BEEF\rt08").unwrap();
+        let t0 = Instant::now();
+        let mut got = None;
+        while got.is_none() && t0.elapsed() < Duration::from_secs(2) {
+            got = bus.receive(Duration::ZERO).unwrap();
+        }
+        assert_eq!(got, Some(CanFrame::standard(0x123, &[0xBE, 0xEF])));
+        // Half a line is not a frame: still nothing, and no waiting for the rest.
+        std::thread::sleep(Duration::from_millis(20));
+        assert_eq!(bus.receive(Duration::ZERO).unwrap(), None);
+        adapter.write_all(b"00\r").unwrap();
+        let t0 = Instant::now();
+        let mut got = None;
+        while got.is_none() && t0.elapsed() < Duration::from_secs(2) {
+            got = bus.receive(Duration::ZERO).unwrap();
+        }
+        assert_eq!(got, Some(CanFrame::standard(0x080, &[])));
+    }
+
+    #[test]
     fn bad_bitrate_and_missing_port_are_clear_errors() {
         let e = SlcanBus::open("/dev/nonexistent-slcan", 500_000).unwrap_err();
         assert!(e.to_string().contains("/dev/nonexistent-slcan"), "{e}");
