@@ -8,8 +8,8 @@
 //!   `spool_velocity` / `spool_torque` that cannot take the demand is an error naming
 //!   `can.node[i].role`. The SYNC/RPDO cycle runs once per control tick (see [`sync_period_s`]).
 //! - **Start-up** ([`CanActuators::start`], before tick 0): NMT, SDO set-up (0x6502, 0x1017,
-//!   0x6060, PDO mappings), NMT start, then enable operation on every drive within
-//!   `startup_timeout_ms`. Sliders hold their reported position and the spool gets 0 until the
+//!   0x6060, PDO mappings), NMT start; once every drive is configured, enable operation on all,
+//!   everything within `startup_timeout_ms`. Sliders hold their reported position and the spool gets 0 until the
 //!   first tick, so nothing moves on enabling. A drive that does not come up fails the start
 //!   ([`StartupFailure`]: node, role, phase, CiA 402 state, the SDO abort code if any), and the
 //!   drives are left disabled.
@@ -288,7 +288,7 @@ pub struct CanActuators<B: CanBus> {
     plan: CanPlan,
     /// Per node (spool, rails 1..3): a fault was reported.
     faulted: [bool; 4],
-    last_torque_nm: f64,
+    last_torque_nm: Option<f64>,
     mismatch_noted: bool,
     latency: LatenessHistogram,
     shut: bool,
@@ -326,7 +326,7 @@ impl<B: CanBus> CanActuators<B> {
             driver: CanopenDriver::new(bus, master),
             plan: plan.clone(),
             faulted: [false; 4],
-            last_torque_nm: 0.0,
+            last_torque_nm: None,
             mismatch_noted: false,
             latency: LatenessHistogram::new(),
             shut: false,
@@ -357,12 +357,9 @@ impl<B: CanBus> CanActuators<B> {
         let bus = |e: B::Error| StartupFailure(format!("CAN bus: {e}"));
         self.driver.start().map_err(bus)?;
         let nodes: Vec<u8> = self.plan.nodes().collect();
-        for &n in &nodes {
-            self.driver
-                .master()
-                .set_power_target(n, PowerTarget::Enabled);
-        }
         let end = Instant::now() + self.plan.startup_timeout;
+        // Enable only once every drive is configured: a drive that fails leaves all disabled.
+        let mut enabling = false;
         while Instant::now() < end {
             let events = self.driver.run_for(Duration::from_millis(2)).map_err(bus)?;
             for e in &events {
@@ -371,6 +368,16 @@ impl<B: CanBus> CanActuators<B> {
                 }
             }
             let m = self.driver.master();
+            if !enabling
+                && nodes
+                    .iter()
+                    .all(|&n| m.phase(n) == Some(NodePhase::Running))
+            {
+                enabling = true;
+                for &n in &nodes {
+                    m.set_power_target(n, PowerTarget::Enabled);
+                }
+            }
             if nodes
                 .iter()
                 .all(|&n| m.state(n) == Some(Cia402State::OperationEnabled))
@@ -546,8 +553,12 @@ impl<B: CanBus> CanActuators<B> {
         let spool = self.plan.spool;
         let value = match (spool.role, command.spool) {
             (DriveRole::SpoolTorque, SpoolDemand::Torque(t)) => {
-                self.last_torque_nm = t;
+                self.last_torque_nm = Some(t);
                 t
+            }
+            // The runner's demand before the controller's first step is Voltage(0): 0 N·m.
+            (DriveRole::SpoolTorque, SpoolDemand::Voltage(_)) if self.last_torque_nm.is_none() => {
+                0.0
             }
             (DriveRole::SpoolTorque, SpoolDemand::Voltage(_)) => {
                 self.note_mismatch(
@@ -555,7 +566,7 @@ impl<B: CanBus> CanActuators<B> {
                      spool: the last torque is kept",
                     note,
                 );
-                self.last_torque_nm
+                self.last_torque_nm.unwrap_or(0.0)
             }
             (_, SpoolDemand::Voltage(v)) => v / spool.volts_per_rad_s,
             (_, SpoolDemand::Torque(_)) => {
