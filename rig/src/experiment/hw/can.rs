@@ -511,6 +511,9 @@ impl<B: CanBus> CanActuators<B> {
                     &format!("lost: {malformed} undecodable frames (past malformed_limit)"),
                     note,
                 ),
+                MasterEvent::DriveRebooted { node } => {
+                    self.fault(node, "rebooted (a boot-up heartbeat while running)", note)
+                }
                 MasterEvent::StateChanged {
                     node,
                     to: Cia402State::Fault | Cia402State::FaultReactionActive,

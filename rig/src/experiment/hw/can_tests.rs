@@ -519,3 +519,21 @@ fn campaign_runs_bind_the_receiver_ports_in_turn() {
         .start()
         .expect("second run binds the same port after the first ended");
 }
+
+#[test]
+fn a_rebooted_drive_faults_the_run() {
+    let (bus, drives) = Drives::four();
+    let (can, mut notes) = start(bus, &plan(ControllerKind::Catenary));
+    let mut can = can.expect("start-up");
+    // A reset drive sends the boot-up heartbeat (NMT state 0x00).
+    drives.with(2, |d| d.nmt = reel::drive::codec::NmtState::BootUp);
+    tick_until(&mut can, &Actuation::default(), &mut notes, |r, _| {
+        r.reel.drive_fault
+    });
+    assert!(
+        notes
+            .iter()
+            .any(|(k, t)| *k == NoteKind::Fault && t.contains("node 2 (slider (rail 1))")),
+        "{notes:?}"
+    );
+}
