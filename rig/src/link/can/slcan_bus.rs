@@ -146,6 +146,17 @@ impl CanBus for SlcanBus {
             if let Some(f) = self.pending.pop_front() {
                 return Ok(Some(f));
             }
+            if timeout.is_zero() {
+                // Non-blocking: read only what the port already holds.
+                if self.port.bytes_to_read().map_err(io::Error::from)? == 0 {
+                    return Ok(None);
+                }
+                self.read_some(Duration::ZERO)?;
+                if self.pending.is_empty() {
+                    return Ok(None);
+                }
+                continue;
+            }
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 return Ok(None);
@@ -196,6 +207,30 @@ mod tests {
         assert_eq!(bus.receive(Duration::from_millis(20)).unwrap(), None);
         assert_eq!(bus.stats().malformed, 1);
         assert_eq!(bus.stats().bells, 1);
+    }
+
+    #[test]
+    fn a_zero_timeout_receive_reads_what_is_there_without_waiting() {
+        let (mut adapter, host) = TTYPort::pair().expect("pty pair");
+        let mut bus = SlcanBus::from_port(Box::new(host), 500_000).unwrap();
+        assert_eq!(bus.receive(Duration::ZERO).unwrap(), None, "nothing yet");
+        adapter.write_all(b"t1232BEEF\rt08").unwrap();
+        let t0 = Instant::now();
+        let mut got = None;
+        while got.is_none() && t0.elapsed() < Duration::from_secs(2) {
+            got = bus.receive(Duration::ZERO).unwrap();
+        }
+        assert_eq!(got, Some(CanFrame::standard(0x123, &[0xBE, 0xEF])));
+        // Half a line is not a frame: still nothing, and no waiting for the rest.
+        std::thread::sleep(Duration::from_millis(20));
+        assert_eq!(bus.receive(Duration::ZERO).unwrap(), None);
+        adapter.write_all(b"00\r").unwrap();
+        let t0 = Instant::now();
+        let mut got = None;
+        while got.is_none() && t0.elapsed() < Duration::from_secs(2) {
+            got = bus.receive(Duration::ZERO).unwrap();
+        }
+        assert_eq!(got, Some(CanFrame::standard(0x080, &[])));
     }
 
     #[test]
