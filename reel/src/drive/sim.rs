@@ -3,13 +3,55 @@
 //! NMT, RPDO reception and TPDO-on-SYNC from its own mapping objects (0x1400/0x1600,
 //! 0x1800/0x1A00), heartbeats at its 0x1017 period, and the CiA 402 transitions on controlword
 //! writes. Written from CiA 301/402 independently of [`super::master`]; used by the master's
-//! tests and available to a simulated plant that serves drives on a bus. Bad frames are ignored.
+//! tests and by `rig plant`, which serves four of them on an SLCAN pseudo-terminal. Bad frames are
+//! ignored.
+//!
+//! For a simulated plant behind the drive: [`SimDrive::set_feedback`] writes the actual values
+//! (0x6064 position, 0x606C velocity, 0x6077 torque, 0x6078 current, in drive units) before the
+//! frames of a tick are handled, so a SYNC answers with the plant's present state;
+//! [`SimDrive::set_fault`] puts the drive in Fault while the plant's drive is faulted; and
+//! [`SimDrive::targets`] reads what the master commanded (mode, 0x60FF, 0x6071, 0x607A) and
+//! whether the drive may act on it ([`SimDrive::is_enabled`]: NMT operational and operation
+//! enabled). Objects the master reads for diagnostics are present too: 0x6061 (mode display,
+//! follows 0x6060), 0x603F (error code: 0x5441 "drive fault" while faulted), 0x1001 (error
+//! register). Steady-state operation (RPDO, SYNC → TPDOs, heartbeats) does not allocate: an RPDO
+//! writes only objects that exist, and PDO mappings are read into fixed arrays.
 
 use std::collections::HashMap;
 
 use super::cia402::Cia402State;
 use super::codec::{self, CobKind, NmtState, PdoEntry, SdoMessage};
 use super::frame::CanFrame;
+
+/// The actual values a plant writes into the drive (drive units, see
+/// [`super::scaling::DriveScaling`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SimFeedback {
+    /// 0x6064 position actual value (counts).
+    pub position_counts: i32,
+    /// 0x606C velocity actual value (drive velocity units).
+    pub velocity_units: i32,
+    /// 0x6077 torque actual value (per mille of rated torque).
+    pub torque_per_mille: i16,
+    /// 0x6078 current actual value (per mille of rated current).
+    pub current_per_mille: i16,
+}
+
+/// What the master has commanded, as the drive holds it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SimTargets {
+    /// 0x6060 modes of operation (3 profile velocity, 4 profile torque, 8 cyclic sync position).
+    pub mode: i8,
+    /// 0x60FF target velocity (drive velocity units).
+    pub velocity_units: i32,
+    /// 0x6071 target torque (per mille of rated torque).
+    pub torque_per_mille: i16,
+    /// 0x607A target position (counts).
+    pub position_counts: i32,
+}
+
+/// 0x603F error code while the plant's drive is faulted (CiA 402: 0x5441 "drive fault").
+pub const ERROR_CODE_DRIVE_FAULT: u16 = 0x5441;
 
 /// A simulated CiA 402 drive (see the module docs).
 #[derive(Debug, Clone, PartialEq)]
@@ -44,6 +86,9 @@ impl SimDrive {
             (0x6071, 0),
             (0x607A, 0),
             (0x1017, 0),
+            (0x6061, 0),
+            (0x603F, 0),
+            (0x1001, 0),
         ] {
             od.insert(k, 0);
         }
@@ -82,6 +127,57 @@ impl SimDrive {
         }
     }
 
+    /// Writes the actual values (0x6064, 0x606C, 0x6077, 0x6078) a SYNC will report.
+    pub fn set_feedback(&mut self, f: &SimFeedback) {
+        self.put(0x6064, f.position_counts as u32);
+        self.put(0x606C, f.velocity_units as u32);
+        self.put(0x6077, u32::from(f.torque_per_mille as u16));
+        self.put(0x6078, u32::from(f.current_per_mille as u16));
+    }
+
+    /// While `faulted`, the drive is in Fault (entered at once; 0x603F = drive fault, 0x1001
+    /// bit 0). A fault reset (controlword bit 7 rising) leaves Fault only once the plant's fault
+    /// has cleared; until then the drive falls back into Fault at the next call.
+    pub fn set_fault(&mut self, faulted: bool) {
+        if faulted {
+            self.put(0x603F, u32::from(ERROR_CODE_DRIVE_FAULT));
+            self.put(0x1001, 1);
+            self.enter(Cia402State::Fault);
+        } else if self.state != Cia402State::Fault {
+            self.put(0x603F, 0);
+            self.put(0x1001, 0);
+        }
+    }
+
+    /// The commanded mode and set-points.
+    pub fn targets(&self) -> SimTargets {
+        SimTargets {
+            mode: self.get(0x6060, 0) as u8 as i8,
+            velocity_units: self.get(0x60FF, 0) as i32,
+            torque_per_mille: self.get(0x6071, 0) as u16 as i16,
+            position_counts: self.get(0x607A, 0) as i32,
+        }
+    }
+
+    /// Whether the drive acts on its set-points: NMT operational and operation enabled.
+    pub fn is_enabled(&self) -> bool {
+        self.nmt == NmtState::Operational && self.state == Cia402State::OperationEnabled
+    }
+
+    /// Writes an existing sub-index-0 object (no new entries: the dictionary never grows).
+    fn put(&mut self, index: u16, value: u32) {
+        if let Some(slot) = self.od.get_mut(&(index, 0)) {
+            *slot = value;
+        }
+    }
+
+    fn enter(&mut self, next: Cia402State) {
+        if next != self.state {
+            self.state = next;
+            self.states_seen.push(next);
+        }
+    }
+
     fn on_controlword(&mut self, c: u16) {
         use Cia402State as S;
         let rising = c & 0x80 != 0 && self.prev_cw & 0x80 == 0;
@@ -96,22 +192,30 @@ impl SimDrive {
             (s, _) => s,
         };
         self.prev_cw = c;
-        if next != self.state {
-            self.state = next;
-            self.states_seen.push(next);
-        }
+        self.enter(next);
     }
 
     fn get(&self, index: u16, subindex: u8) -> u32 {
         self.od.get(&(index, subindex)).copied().unwrap_or(0)
     }
 
-    fn mapping(&self, map_index: u16) -> Vec<PdoEntry> {
+    /// The valid entries of a mapping object, in a fixed array (no allocation), and their count.
+    fn mapping(&self, map_index: u16) -> ([PdoEntry; 8], usize) {
+        let mut entries = [PdoEntry {
+            index: 0,
+            subindex: 0,
+            bits: 0,
+        }; 8];
+        let mut count = 0;
         let n = self.get(map_index, 0).min(8) as u8;
-        (1..=n)
-            .map(|s| PdoEntry::from_record(self.get(map_index, s)))
-            .filter(|e| matches!(e.bits, 8 | 16 | 32))
-            .collect()
+        for s in 1..=n {
+            let e = PdoEntry::from_record(self.get(map_index, s));
+            if matches!(e.bits, 8 | 16 | 32) {
+                entries[count] = e;
+                count += 1;
+            }
+        }
+        (entries, count)
     }
 
     /// Handles one frame from the bus; answers go to `out`.
@@ -129,9 +233,9 @@ impl SimDrive {
                 if self.get(0x1400, 1) & 0x8000_0000 != 0 {
                     return;
                 }
-                let entries = self.mapping(0x1600);
+                let (entries, count) = self.mapping(0x1600);
                 let mut at = 0;
-                for e in entries {
+                for e in &entries[..count] {
                     if at + e.bytes() > f.data().len() {
                         return;
                     }
@@ -139,7 +243,11 @@ impl SimDrive {
                     b[..e.bytes()].copy_from_slice(&f.data()[at..at + e.bytes()]);
                     at += e.bytes();
                     let v = u32::from_le_bytes(b);
-                    self.od.insert((e.index, e.subindex), v);
+                    // Only existing objects: a mapping to an unknown object writes nothing.
+                    match self.od.get_mut(&(e.index, e.subindex)) {
+                        Some(slot) => *slot = v,
+                        None => continue,
+                    }
                     if e.index == 0x6040 {
                         self.on_controlword(v as u16);
                     }
@@ -151,16 +259,22 @@ impl SimDrive {
                     if cob & 0x8000_0000 != 0 {
                         continue;
                     }
-                    let mut d = Vec::new();
-                    for e in self.mapping(map) {
+                    let (entries, count) = self.mapping(map);
+                    let mut d = [0u8; 8];
+                    let mut len = 0;
+                    for e in &entries[..count] {
                         let v = if e.index == 0x6041 {
                             u32::from(self.statusword())
                         } else {
                             self.get(e.index, e.subindex)
                         };
-                        d.extend_from_slice(&v.to_le_bytes()[..e.bytes()]);
+                        if len + e.bytes() > 8 {
+                            break;
+                        }
+                        d[len..len + e.bytes()].copy_from_slice(&v.to_le_bytes()[..e.bytes()]);
+                        len += e.bytes();
                     }
-                    out.push(CanFrame::standard(cob as u16, &d));
+                    out.push(CanFrame::standard(cob as u16, &d[..len]));
                 }
             }
             _ => {}
@@ -192,6 +306,10 @@ impl SimDrive {
             }) => {
                 if let Some(slot) = self.od.get_mut(&(index, subindex)) {
                     *slot = u32::from_le_bytes(value);
+                    if (index, subindex) == (0x6060, 0) {
+                        let mode = u32::from_le_bytes(value);
+                        self.put(0x6061, mode);
+                    }
                     SdoMessage::DownloadResponse { index, subindex }
                 } else {
                     SdoMessage::Abort {
@@ -221,7 +339,112 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// Configures TPDO1 (statusword, position, torque) and TPDO2 (velocity, current) by SDO, as
+    /// the master does, and makes the drive operational.
+    fn configured() -> SimDrive {
+        let mut d = SimDrive::new(1, 0b1100);
+        let mut out = Vec::new();
+        let writes = [
+            (0x1800, 1, 0x181),
+            (0x1A00, 1, 0x6041_0010),
+            (0x1A00, 2, 0x6064_0020),
+            (0x1A00, 3, 0x6077_0010),
+            (0x1A00, 0, 3),
+            (0x1801, 1, 0x281),
+            (0x1A01, 1, 0x606C_0020),
+            (0x1A01, 2, 0x6078_0010),
+            (0x1A01, 0, 2),
+            (0x6060, 0, 3),
+        ];
+        for (index, subindex, v) in writes {
+            let req = SdoMessage::DownloadRequest {
+                index,
+                subindex,
+                value: u32::to_le_bytes(v),
+                len: 4,
+            };
+            d.handle(&req.request_frame(1), &mut out);
+        }
+        d.handle(&CanFrame::standard(0, &[0x01, 1]), &mut out);
+        d
+    }
+
+    #[test]
+    fn feedback_goes_out_on_sync_and_targets_read_back() {
+        let mut d = configured();
+        assert_eq!(d.get(0x6061, 0), 3, "mode display follows 0x6060");
+        d.set_feedback(&SimFeedback {
+            position_counts: -70_000,
+            velocity_units: 5340,
+            torque_per_mille: -500,
+            current_per_mille: 250,
+        });
+        let mut out = Vec::new();
+        d.handle(&CanFrame::standard(0x80, &[]), &mut out);
+        assert_eq!(out.len(), 2);
+        let mut tpdo1 = vec![0x50, 0x02];
+        tpdo1.extend_from_slice(&(-70_000i32).to_le_bytes());
+        tpdo1.extend_from_slice(&(-500i16).to_le_bytes());
+        assert_eq!(out[0], CanFrame::standard(0x181, &tpdo1));
+        let mut tpdo2 = 5340i32.to_le_bytes().to_vec();
+        tpdo2.extend_from_slice(&250i16.to_le_bytes());
+        assert_eq!(out[1], CanFrame::standard(0x281, &tpdo2));
+        let t = d.targets();
+        assert_eq!(t.mode, 3);
+        assert!(!d.is_enabled(), "switch on disabled");
+    }
+
+    #[test]
+    fn a_plant_fault_holds_the_drive_in_fault_until_it_clears() {
+        let mut d = configured();
+        let mut out = Vec::new();
+        // Map RPDO1 = controlword, and enable.
+        for (index, subindex, v) in [(0x1400, 1, 0x201), (0x1600, 1, 0x6040_0010), (0x1600, 0, 1)] {
+            let req = SdoMessage::DownloadRequest {
+                index,
+                subindex,
+                value: u32::to_le_bytes(v),
+                len: 4,
+            };
+            d.handle(&req.request_frame(1), &mut out);
+        }
+        for cw in [0x06u16, 0x07, 0x0F] {
+            d.handle(&CanFrame::standard(0x201, &cw.to_le_bytes()), &mut out);
+        }
+        assert!(d.is_enabled());
+        d.set_fault(true);
+        assert_eq!(d.state, Cia402State::Fault);
+        assert_eq!(d.statusword() & 0x08, 0x08, "fault bit");
+        assert_eq!(d.get(0x603F, 0), u32::from(ERROR_CODE_DRIVE_FAULT));
+        assert!(!d.is_enabled());
+        // A reset while the plant is still faulted: back into Fault at the next update.
+        d.handle(&CanFrame::standard(0x201, &0x80u16.to_le_bytes()), &mut out);
+        assert_eq!(d.state, Cia402State::SwitchOnDisabled);
+        d.set_fault(true);
+        assert_eq!(d.state, Cia402State::Fault);
+        // Cleared: the next rising edge resets for good.
+        d.set_fault(false);
+        d.handle(&CanFrame::standard(0x201, &0x00u16.to_le_bytes()), &mut out);
+        d.handle(&CanFrame::standard(0x201, &0x80u16.to_le_bytes()), &mut out);
+        d.set_fault(false);
+        assert_eq!(d.state, Cia402State::SwitchOnDisabled);
+        assert_eq!(d.get(0x603F, 0), 0);
+    }
+
     proptest! {
+        #[test]
+        fn arbitrary_frames_never_grow_the_dictionary(
+            frames in proptest::collection::vec((0u16..0x800, proptest::collection::vec(any::<u8>(), 0..=8)), 0..64)
+        ) {
+            let mut d = configured();
+            let size = d.od.len();
+            let mut out = Vec::new();
+            for (id, data) in frames {
+                d.handle(&CanFrame::standard(id, &data), &mut out);
+            }
+            prop_assert_eq!(d.od.len(), size);
+        }
+
         #[test]
         fn arbitrary_frames_never_panic(
             frames in proptest::collection::vec((0u16..0x800, proptest::collection::vec(any::<u8>(), 0..=8)), 0..64)
