@@ -4,6 +4,7 @@
 //! | module | what |
 //! |---|---|
 //! | [`slcan`] | the SLCAN (Lawicel ASCII) line codec: pure, streaming, resynchronising |
+//! | [`slcan_adapter`] | [`slcan_adapter::SlcanAdapter`]: the adapter (device) side, for simulated buses |
 //! | [`slcan_bus`] | [`SlcanBus`]: the host side of an SLCAN adapter over a serial port |
 //! | [`socketcan_bus`] | [`SocketCanBus`]: Linux SocketCAN (`can0`, `vcan0`) |
 //! | [`memory`] | [`MemoryBus`]: a connected pair of in-process buses for tests |
@@ -17,6 +18,7 @@ pub mod config;
 pub mod driver;
 pub mod memory;
 pub mod slcan;
+pub mod slcan_adapter;
 pub mod slcan_bus;
 pub mod socketcan_bus;
 
