@@ -138,6 +138,7 @@ pub fn report_error(error: &anyhow::Error) -> ExitCode {
 }
 
 /// The error of a subcommand that this build does not provide yet.
+#[allow(dead_code)] // no subcommand needs it at the moment (`rig plant --config` was the last)
 pub fn not_yet(what: &str) -> anyhow::Error {
     CodedError {
         code: exit::IO_ERROR,

@@ -11,8 +11,15 @@ use anyhow::Context;
 
 use super::{CodedError, bad_input, exit};
 use rig::config::Validate;
+use rig::config::load_validated;
+use rig::experiment::campaign::{PlannedRun, is_campaign};
+use rig::experiment::execute::resolve;
+use rig::experiment::sim::initial_plant;
+use rig::experiment::spec::ExperimentFile;
+use rig::plant::{Plant, PlantConfig};
 use rig::plant_process::{
-    self, FakeSource, PlantProcessConfig, PlantProcessReport, PlantSource, WireSetup, Wires,
+    self, CanNodes, DriveUnits, FakeSource, PlantProcessConfig, PlantProcessReport, PlantSource,
+    WireSetup, Wires,
 };
 use rig::rigfile::RigConfig;
 use rig::rt::{LoopEnd, RealtimeOptions, ShutdownFlag};
@@ -22,8 +29,8 @@ use rig::rt::{LoopEnd, RealtimeOptions, ShutdownFlag};
 pub enum SourceKind {
     /// A deterministic stand-in: smooth heave, every sensor at its exact rate (tests the wires).
     Fake,
-    /// The simulated plant (`rig::plant`), open loop (neutral pose, spool holding) until the CAN
-    /// drives are simulated.
+    /// The simulated plant (`rig::plant`), commanded by its four CAN drives (holding until a
+    /// master enables them).
     Plant,
 }
 
@@ -39,16 +46,17 @@ pub struct PlantArgs {
     /// Loop rate, Hz (10..=2000; 1000 or 100 in practice).
     #[arg(long = "rate", value_name = "HZ", default_value_t = 1000.0)]
     pub rate_hz: f64,
-    /// Seed of the simulation.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Seed of the simulation (default: the experiment's with --config, else 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Which simulation feeds the wires.
     #[arg(long, value_enum, default_value_t = SourceKind::Plant)]
     pub source: SourceKind,
-    /// Experiment file whose plant overrides apply (not available yet: exits with an error).
+    /// Experiment file: serve its plant (its rig file with its `[plant]` overrides) in the same
+    /// initial state as the lock-step run of it, with its seed (unless --seed). Replaces --rig.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
-    /// The rig file (with `--source plant`).
+    /// The rig file (with `--source plant`, without --config).
     #[arg(long, value_name = "FILE.toml", default_value = "profiles/rig.toml")]
     pub rig: PathBuf,
     /// Send the surrogate datagrams here (default: a free loopback port).
@@ -98,9 +106,9 @@ fn validate(args: &PlantArgs) -> anyhow::Result<RealtimeOptions> {
             m.ip()
         )));
     }
-    if args.config.is_some() {
-        return Err(super::not_yet(
-            "rig plant --config (plant overrides from an experiment file come with the runner)",
+    if args.config.is_some() && args.source == SourceKind::Fake {
+        return Err(bad_input(
+            "--config needs --source plant (the fake source has no plant to configure)",
         ));
     }
     let realtime = RealtimeOptions {
@@ -137,10 +145,35 @@ fn wait_with_progress(
         .map_err(|_| anyhow::anyhow!("the plant loop thread panicked"))
 }
 
+/// The plant of an experiment file, as `rig run` resolves it and the lock-step run starts it.
+fn experiment_plant(path: &std::path::Path, seed: Option<u64>) -> anyhow::Result<Plant> {
+    if is_campaign(path).map_err(bad_input)? {
+        return Err(bad_input(format!(
+            "{}: a campaign; rig plant --config takes one experiment file",
+            path.display()
+        )));
+    }
+    let mut experiment: ExperimentFile = load_validated(path).map_err(bad_input)?;
+    if let Some(seed) = seed {
+        experiment.seed = seed;
+    }
+    let planned = PlannedRun {
+        run_name: experiment.name.clone(),
+        source: path.to_owned(),
+        experiment,
+        repeat: 0,
+    };
+    let run = resolve(&planned, None).map_err(bad_input)?;
+    initial_plant(&run).map_err(bad_input)
+}
+
 fn plant_source(args: &PlantArgs) -> anyhow::Result<PlantSource> {
+    if let Some(path) = &args.config {
+        return Ok(PlantSource::from_plant(experiment_plant(path, args.seed)?));
+    }
     let rig = RigConfig::load(&args.rig).map_err(bad_input)?;
     let mechanism = rig.mechanism(&args.rig).map_err(bad_input)?;
-    PlantSource::new(&mechanism, &rig.plant, args.seed).map_err(bad_input)
+    PlantSource::new(&mechanism, &rig.plant, args.seed.unwrap_or(1)).map_err(bad_input)
 }
 
 /// Runs the plant process.
@@ -161,7 +194,14 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         SourceKind::Fake => None,
         SourceKind::Plant => Some(plant_source(&args)?),
     };
-    let wires = Wires::open(&setup).context("opening the plant's pseudo-terminals and sockets")?;
+    let mut wires =
+        Wires::open(&setup).context("opening the plant's pseudo-terminals and sockets")?;
+    let plant_config = plant_source
+        .as_ref()
+        .map_or_else(PlantConfig::default, |s| s.plant().config().clone());
+    let can = CanNodes::open(DriveUnits::for_plant(&plant_config))
+        .context("opening the CAN drives' pseudo-terminal")?;
+    wires.attach_can(can);
     let devices = wires.devices();
     devices
         .write(&args.devices_out)
@@ -172,12 +212,17 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         realtime,
     };
     let (handle, progress) = match plant_source {
-        None => plant_process::spawn(config, FakeSource::new(args.seed), wires, shutdown)?,
+        None => plant_process::spawn(
+            config,
+            FakeSource::new(args.seed.unwrap_or(1)),
+            wires,
+            shutdown,
+        )?,
         Some(source) => plant_process::spawn(config, source, wires, shutdown)?,
     };
     if !quiet {
         eprintln!(
-            "rig plant: devices file {} (surrogate → {}, dGPS {}, IMU2 {})",
+            "rig plant: devices file {} (surrogate → {}, dGPS {}, IMU2 {}, CAN {})",
             args.devices_out.display(),
             devices
                 .surrogate
@@ -185,6 +230,11 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
                 .map_or(String::new(), |s| s.listen.to_string()),
             devices.dgps.as_ref().map_or("", |d| d.port.as_str()),
             devices.imu2.as_ref().map_or("", |d| d.port.as_str()),
+            devices
+                .can
+                .as_ref()
+                .and_then(|c| c.slcan.as_deref())
+                .unwrap_or(""),
         );
     }
     let total = args
@@ -207,6 +257,16 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
             w.imu2_sent,
             w.udp_errors,
             w.pty_dropped_bytes
+        );
+        let c = w.can.adapter;
+        eprintln!(
+            "rig plant: CAN {} frames in, {} out, {} SYNCs; {} refused, {} bad lines, {} pty bytes dropped",
+            c.frames_in,
+            c.frames_out,
+            w.can.syncs,
+            c.frames_refused,
+            c.malformed + c.resyncs,
+            w.can.pty_dropped_bytes
         );
     }
     if let Some(reason) = &report.source_error {

@@ -134,31 +134,7 @@ impl RigBuilder for SimBuilder {
                 report: describe_check(&check),
             });
         }
-        let first = run.profile.samples[0];
-        let first_target = PlatformTarget::from(&first);
-        let neutral = PlatformTarget {
-            heave_m: 0.0,
-            pitch_rad: 0.0,
-            roll_rad: 0.0,
-        };
-        let first_ik = mechanism
-            .inverse(&first_target)
-            .map_err(|err| setup_error(run, err))?;
-        let neutral_sliders = mechanism.neutral_sliders_m();
-        let travel = (0..3)
-            .map(|i| (first_ik.sliders_m[i] - neutral_sliders[i]).abs())
-            .fold(0.0, f64::max);
-        let max_speed = mechanism.limits().max_speed_mps;
-        let ramp_in_s = if travel < 1e-3 {
-            0.0
-        } else {
-            (std::f64::consts::PI * travel / max_speed).max(2.0)
-        };
-        let initial_target = if ramp_in_s > 0.0 {
-            neutral
-        } else {
-            first_target
-        };
+        let (initial_target, ramp_in_s) = initial_target(run, &mechanism)?;
         let (backend, tether) = build_backend(run, &rig, &mechanism, initial_target)?;
         let mut resolved = toml::Table::new();
         resolved.insert("rig".into(), toml::Value::Table(rig_table));
@@ -208,6 +184,50 @@ fn invalid(path: &Path, table: &str, err: impl std::fmt::Display) -> ExperimentE
     .into()
 }
 
+/// Where the platform starts and how long the ramp to the profile's first sample takes: at the
+/// first sample (no ramp) when it is within 1 mm of neutral slider travel, else at neutral.
+fn initial_target(
+    run: &ResolvedRun,
+    mechanism: &Mechanism,
+) -> Result<(PlatformTarget, f64), ExperimentError> {
+    let first = run.profile.samples[0];
+    let first_target = PlatformTarget::from(&first);
+    let neutral = PlatformTarget {
+        heave_m: 0.0,
+        pitch_rad: 0.0,
+        roll_rad: 0.0,
+    };
+    let first_ik = mechanism
+        .inverse(&first_target)
+        .map_err(|err| setup_error(run, err))?;
+    let neutral_sliders = mechanism.neutral_sliders_m();
+    let travel = (0..3)
+        .map(|i| (first_ik.sliders_m[i] - neutral_sliders[i]).abs())
+        .fold(0.0, f64::max);
+    let max_speed = mechanism.limits().max_speed_mps;
+    let ramp_in_s = if travel < 1e-3 {
+        0.0
+    } else {
+        (std::f64::consts::PI * travel / max_speed).max(2.0)
+    };
+    let initial_target = if ramp_in_s > 0.0 {
+        neutral
+    } else {
+        first_target
+    };
+    Ok((initial_target, ramp_in_s))
+}
+
+/// The plant of a resolved run exactly as the lock-step run starts it (rig file with the
+/// experiment's `[plant]` overrides, initial platform target, initial tether length, the
+/// experiment's seed): `rig plant --config` serves this plant in real time.
+pub fn initial_plant(run: &ResolvedRun) -> Result<Plant, ExperimentError> {
+    let (_, rig) = load_rig(run)?;
+    let mechanism = rig.mechanism(&run.rig_path)?;
+    let (target, _) = initial_target(run, &mechanism)?;
+    build_plant(run, &rig, &mechanism, target)
+}
+
 /// The feasibility report: one line per run of violations, first one first.
 pub fn describe_check(check: &ProfileCheck) -> String {
     let mut out = String::new();
@@ -234,6 +254,26 @@ fn build_backend(
     mechanism: &Mechanism,
     initial_target: PlatformTarget,
 ) -> Result<(Box<dyn Backend>, TetherProperties), ExperimentError> {
+    let plant = build_plant(run, rig, mechanism, initial_target)?;
+    let tether = TetherProperties::new(rig.plant.tether.weight_n_per_m, rig.plant.tether.ea_n)
+        .map_err(|err| setup_error(run, err))?;
+    Ok((
+        Box::new(SimBackend {
+            plant,
+            batch: SensorBatch::default(),
+        }),
+        tether,
+    ))
+}
+
+/// The run's plant: a first plant tells where the surrogate sits; the run's plant then starts
+/// at the paper's reference length for that relative position.
+fn build_plant(
+    run: &ResolvedRun,
+    rig: &RigConfig,
+    mechanism: &Mechanism,
+    initial_target: PlatformTarget,
+) -> Result<Plant, ExperimentError> {
     let seed = run.experiment.seed;
     let setup = |initial_length_m| PlantSetup {
         mechanism,
@@ -252,16 +292,7 @@ fn build_backend(
     let t = probe.truth();
     let initial_length_m = reel::reference::reference_length_m(t.dr_m, t.dz_m)
         .map_err(|err| setup_error(run, format!("initial reference length: {err}")))?;
-    let plant = Plant::new(&setup(initial_length_m), seed).map_err(plant_error)?;
-    let tether = TetherProperties::new(rig.plant.tether.weight_n_per_m, rig.plant.tether.ea_n)
-        .map_err(|err| setup_error(run, err))?;
-    Ok((
-        Box::new(SimBackend {
-            plant,
-            batch: SensorBatch::default(),
-        }),
-        tether,
-    ))
+    Plant::new(&setup(initial_length_m), seed).map_err(plant_error)
 }
 
 struct SimBackend {

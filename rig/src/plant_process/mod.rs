@@ -11,16 +11,18 @@
 //! whole elapsed time, so source time stays locked to the wall clock (samples due in the gap go
 //! out together, late).
 //!
-//! ## Seams for the next steps
+//! ## CAN drives
 //!
-//! - CAN: the spool and three slider drives (CiA 402 nodes on an SLCAN pseudo-terminal) are not
-//!   simulated here yet. They will add a `[can]` section to [`Wires::devices`] and, every tick,
-//!   read the drive commands from the bus into the source's actuator command before
-//!   [`SampleSource::advance`]. Until then the source runs open loop (the fake source ignores
-//!   commands; [`PlantSource`] holds its sliders at neutral and balances the tether's pull on the
-//!   spool, and takes commands through [`PlantSource::set_command`]).
-//! - IMU 1 (Linux IIO) is not produced.
+//! With [`CanNodes`] attached ([`Wires::attach_can`]), the spool and three slider drives are
+//! CiA 402 nodes on an SLCAN pseudo-terminal ([`can_nodes`]); the devices file gains `[can]`.
+//! Every tick, before [`SampleSource::advance`], the drives get the source's
+//! [`SampleSource::drive_state`], handle the host's frames, and their commands go to
+//! [`SampleSource::command_drives`]. A drive not enabled holds ([`PlantSource`]: sliders where
+//! they are, the spool with its balancing torque; the fake source ignores commands).
+//!
+//! IMU 1 (Linux IIO) is not produced.
 
+pub mod can_nodes;
 pub mod plant_source;
 pub mod source;
 pub mod wires;
@@ -30,8 +32,12 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::Serialize;
 
+pub use can_nodes::{CanNodes, DriveBus, DriveUnits};
 pub use plant_source::PlantSource;
-pub use source::{FakeSource, SampleSource, SourceError, WireBatch};
+pub use source::{
+    DriveCommands, DriveState, FakeSource, SampleSource, SliderTarget, SourceError, SpoolTarget,
+    WireBatch,
+};
 pub use wires::{WireCounters, WireSetup, Wires};
 
 use crate::rt::{
@@ -109,6 +115,11 @@ pub fn spawn<S: SampleSource + Send + 'static>(
             let report = rt::run_loop(&MonotonicClock::new(), loop_config, &shutdown, |tick| {
                 ticks.0.store(tick.index, Ordering::Relaxed);
                 batch.clear();
+                if let Some(can) = wires.can_mut() {
+                    let state = source.drive_state().unwrap_or_default();
+                    let commands = can.service(source.time_s(), &state);
+                    source.command_drives(&commands);
+                }
                 // Tick 0 emits the samples due at t = 0; later ticks advance by elapsed periods.
                 let dt_s = if tick.index == 0 {
                     0.0

@@ -1,19 +1,36 @@
 //! The simulated plant ([`crate::plant::Plant`]) as a [`SampleSource`] for `rig plant`.
 //!
-//! Open loop until the CAN drives are simulated: the sliders hold the neutral pose (platform
-//! target 0, 0, 0) and the spool holds its length with a torque that balances the tether's pull
-//! at the drum, `τ = −r·T_bottom` from the previous tick's state (positive torque pays out; the
-//! plant's stiction holds the rest). The tether starts at the paper's reference length
-//! (`reel::reference::reference_length_m`) for the neutral pose. When the CAN nodes come, they
-//! set [`PlantSource::set_command`] every tick from the drives' RPDOs instead.
+//! Commanded by the CAN drives ([`SampleSource::command_drives`], see
+//! [`super::can_nodes`]): a slider drive in operation enabled → its interpolated CSP set-point;
+//! the spool in profile velocity → the plant's **voltage** mode with `V = K·ω_target`
+//! (K = torque constant · gear ratio = the back-EMF constant at the spool shaft): a drive
+//! without a closed speed loop, so that `rig plant` driven by `rig run --backend hw` behaves as
+//! the lock-step run, whose controller voltage goes straight to the motor; the spool in profile
+//! torque → the plant's torque mode. A drive not enabled holds (brake): a slider at the position
+//! it had when it stopped being commanded, the spool with the hold torque below.
+//!
+//! Without drive commands (no CAN, or [`PlantSource::set_command`] for tests) the source runs
+//! open loop: the sliders hold the initial pose and the spool holds its length with a torque
+//! that balances the tether's pull at the drum, `τ = −r·T_bottom` from the previous tick's
+//! state (positive torque pays out; the plant's stiction holds the rest).
+//!
+//! [`PlantSource::new`] starts at the neutral pose with the paper's reference length
+//! (`reel::reference::reference_length_m`); [`PlantSource::from_plant`] takes a plant built
+//! elsewhere (`rig plant --config`: the experiment's plant as the lock-step run starts it).
+//!
+//! Drive feedback ([`SampleSource::drive_state`]): the reel's own readings of the last advance
+//! (encoder length, speed and current, with their noise, as the lock-step runner reads them;
+//! the truth before the first advance), the true motor torque, slider positions and their
+//! speed over the last advance, and the drive faults.
 
 use reel::control::SpoolCommand;
 
 use super::source::{
-    DgpsOut, ImuOut, MocapOut, SampleSource, SourceError, SurrogateOut, WireBatch,
+    DgpsOut, DriveCommands, DriveState, ImuOut, MocapOut, SampleSource, SliderTarget, SourceError,
+    SpoolTarget, SurrogateOut, WireBatch,
 };
 use crate::plant::{
-    ActuatorCommand, Plant, PlantConfig, PlantError, PlantSetup, SensorBatch, Site,
+    ActuatorCommand, Plant, PlantConfig, PlantError, PlantSetup, ReelReading, SensorBatch, Site,
 };
 use crate::psr::{Mechanism, PlatformTarget};
 
@@ -22,7 +39,10 @@ use crate::psr::{Mechanism, PlatformTarget};
 pub struct PlantSource {
     plant: Plant,
     command: Option<ActuatorCommand>,
+    drives: Option<DriveCommands>,
     hold_sliders_m: [f64; 3],
+    slider_speeds_mps: [f64; 3],
+    reel: Option<ReelReading>,
     batch: SensorBatch,
 }
 
@@ -48,18 +68,56 @@ impl PlantSource {
             initial_target: PlatformTarget::default(),
             initial_length_m: reference_length_m(mechanism, config)?,
         };
-        let plant = Plant::new(&setup, seed)?;
-        Ok(Self {
+        Ok(Self::from_plant(Plant::new(&setup, seed)?))
+    }
+
+    /// Serves `plant` as it is (its sliders hold where they are until commanded).
+    pub fn from_plant(plant: Plant) -> Self {
+        Self {
             hold_sliders_m: plant.truth().sliders_m,
             plant,
             command: None,
+            drives: None,
+            slider_speeds_mps: [0.0; 3],
+            reel: None,
             batch: SensorBatch::default(),
-        })
+        }
     }
 
-    /// Commands the plant from now on (None: back to the open-loop hold).
+    /// Commands the plant from now on (None: back to the open-loop hold). Drive commands
+    /// ([`SampleSource::command_drives`]) take precedence.
     pub fn set_command(&mut self, command: Option<ActuatorCommand>) {
         self.command = command;
+    }
+
+    /// The command for an advance to source time `t_end_s` under the drives' commands.
+    fn drive_command(&self, d: &DriveCommands, t_end_s: f64) -> ActuatorCommand {
+        let hold = self.hold();
+        let sliders = [0, 1, 2].map(|i| d.sliders[i].at(t_end_s).unwrap_or(self.hold_sliders_m[i]));
+        let k = self.plant.config().motor.spool_torque_constant_nm_per_a();
+        let spool = match d.spool {
+            SpoolTarget::Hold => hold.spool,
+            SpoolTarget::Velocity(rad_s) => SpoolCommand::Voltage { volts: k * rad_s },
+            SpoolTarget::Torque(newton_metres) => SpoolCommand::Torque { newton_metres },
+        };
+        ActuatorCommand {
+            slider_setpoints_m: sliders,
+            spool,
+        }
+    }
+
+    /// After an advance under drive commands: commanded sliders hold where they are when they
+    /// stop being commanded.
+    fn update_holds(&mut self) {
+        let Some(d) = self.drives else {
+            return;
+        };
+        let now = self.plant.truth().sliders_m;
+        for (i, target) in d.sliders.iter().enumerate() {
+            if matches!(target, SliderTarget::Ramp { .. }) {
+                self.hold_sliders_m[i] = now[i];
+            }
+        }
     }
 
     /// The plant (ground truth, configuration).
@@ -83,13 +141,21 @@ impl SampleSource for PlantSource {
         if dt_s == 0.0 {
             return Ok(());
         }
-        let command = self.command.unwrap_or_else(|| self.hold());
+        let before = self.plant.truth().sliders_m;
+        let command = match &self.drives {
+            Some(d) => self.drive_command(d, self.plant.time_s() + dt_s),
+            None => self.command.unwrap_or_else(|| self.hold()),
+        };
         self.plant
             .advance(dt_s, &command, &mut self.batch)
             .map_err(|e| SourceError {
                 t_s: self.plant.time_s(),
                 reason: e.to_string(),
             })?;
+        let after = self.plant.truth().sliders_m;
+        self.slider_speeds_mps = [0, 1, 2].map(|i| (after[i] - before[i]) / dt_s);
+        self.reel = Some(self.batch.reel);
+        self.update_holds();
         let b = &self.batch;
         out.surrogate
             .extend(b.surrogate.iter().map(|s| SurrogateOut {
@@ -117,6 +183,33 @@ impl SampleSource for PlantSource {
 
     fn time_s(&self) -> f64 {
         self.plant.time_s()
+    }
+
+    fn drive_state(&self) -> Option<DriveState> {
+        let t = self.plant.truth();
+        let r = self.plant.config().reel.drum_radius_m;
+        let (length_m, speed_mps, current_a) = match self.reel {
+            Some(reading) => (
+                reading.length_m,
+                reading.spool_speed_mps,
+                reading.motor_current_a,
+            ),
+            None => (t.length_m, t.spool_speed_mps, t.motor_current_a),
+        };
+        Some(DriveState {
+            spool_position_rad: length_m / r,
+            spool_speed_rad_s: speed_mps / r,
+            spool_torque_nm: t.motor_torque_nm,
+            spool_current_a: current_a,
+            spool_fault: t.spool_drive_fault,
+            sliders_m: t.sliders_m,
+            slider_speeds_mps: self.slider_speeds_mps,
+            slider_faults: t.slider_drive_fault,
+        })
+    }
+
+    fn command_drives(&mut self, commands: &DriveCommands) {
+        self.drives = Some(*commands);
     }
 }
 

@@ -94,6 +94,91 @@ pub struct SourceError {
     pub reason: String,
 }
 
+/// The actuators' present state, for the drives' feedback objects. Spool values at the spool
+/// shaft (rad, rad/s, N·m; positive pays out); slider positions in slider coordinates (m).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DriveState {
+    /// Spool angle of the paid-out length: length / drum radius (rad).
+    pub spool_position_rad: f64,
+    /// Spool speed (rad/s).
+    pub spool_speed_rad_s: f64,
+    /// Motor torque at the spool shaft (N·m).
+    pub spool_torque_nm: f64,
+    /// Motor current (A).
+    pub spool_current_a: f64,
+    /// The spool drive is faulted.
+    pub spool_fault: bool,
+    /// Slider positions (m).
+    pub sliders_m: [f64; 3],
+    /// Slider speeds (m/s).
+    pub slider_speeds_mps: [f64; 3],
+    /// Each slider drive is faulted.
+    pub slider_faults: [bool; 3],
+}
+
+/// What the spool drive does.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum SpoolTarget {
+    /// Not in operation enabled: the reel holds (brake).
+    #[default]
+    Hold,
+    /// Profile velocity: this spool speed (rad/s).
+    Velocity(f64),
+    /// Profile torque: this spool-shaft torque (N·m).
+    Torque(f64),
+}
+
+/// What one slider drive does.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum SliderTarget {
+    /// Not in operation enabled: the slider holds where it is (brake).
+    #[default]
+    Hold,
+    /// Cyclic synchronous position: the set-point moves linearly from `from_m` at `start_s`
+    /// (source time) to `to_m` over `duration_s` (one interpolation period), then stays.
+    Ramp {
+        /// Set-point at `start_s` (m).
+        from_m: f64,
+        /// The commanded position (m).
+        to_m: f64,
+        /// Source time of the SYNC that latched it (s).
+        start_s: f64,
+        /// Interpolation period (s).
+        duration_s: f64,
+    },
+}
+
+impl SliderTarget {
+    /// The set-point at source time `t_s` (None: hold).
+    pub fn at(&self, t_s: f64) -> Option<f64> {
+        match *self {
+            SliderTarget::Hold => None,
+            SliderTarget::Ramp {
+                from_m,
+                to_m,
+                start_s,
+                duration_s,
+            } => {
+                let f = if duration_s > 0.0 {
+                    ((t_s - start_s) / duration_s).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                Some(from_m + f * (to_m - from_m))
+            }
+        }
+    }
+}
+
+/// The drives' commands to the simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DriveCommands {
+    /// The spool drive.
+    pub spool: SpoolTarget,
+    /// The slider drives on rails 1, 2, 3.
+    pub sliders: [SliderTarget; 3],
+}
+
 /// A simulation that the plant process advances in real time.
 pub trait SampleSource {
     /// Advances by `dt_s` and appends the samples taken in that interval to `out` (which the
@@ -101,6 +186,12 @@ pub trait SampleSource {
     fn advance(&mut self, dt_s: f64, out: &mut WireBatch) -> Result<(), SourceError>;
     /// Source time, s.
     fn time_s(&self) -> f64;
+    /// The actuators' state for the CAN drives (default: none, the drives report zeros).
+    fn drive_state(&self) -> Option<DriveState> {
+        None
+    }
+    /// Takes the CAN drives' commands for the next advance (default: ignored).
+    fn command_drives(&mut self, _commands: &DriveCommands) {}
 }
 
 /// Sample rates of the fake source (and of the real sensors), Hz.

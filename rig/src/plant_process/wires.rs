@@ -19,6 +19,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use serde::Serialize;
 use serialport::{SerialPort, TTYPort};
 
+use super::can_nodes::{CanCounters, CanNodes};
 use super::source::{DgpsOut, ImuOut, MocapOut, SurrogateOut, WireBatch};
 use crate::devices::{DevicesFile, MocapLink, SerialLink, SurrogateLink};
 use crate::link::{datagram, mip, natnet, ubx, udp};
@@ -60,17 +61,20 @@ pub struct WireCounters {
     pub udp_errors: u64,
     /// Bytes dropped because a pseudo-terminal was full (nobody reading).
     pub pty_dropped_bytes: u64,
+    /// The CAN drives' pty (zero without CAN nodes).
+    pub can: CanCounters,
 }
 
-/// One pseudo-terminal: the master the plant writes, a slave kept open, the slave's path.
-struct Pty {
+/// One pseudo-terminal: the master the plant writes (and reads, for SLCAN), a slave kept open,
+/// the slave's path.
+pub(crate) struct Pty {
     master: TTYPort,
     _slave: TTYPort,
-    path: String,
+    pub(crate) path: String,
 }
 
 impl Pty {
-    fn open() -> io::Result<Pty> {
+    pub(crate) fn open() -> io::Result<Pty> {
         let (master, slave) = TTYPort::pair().map_err(io::Error::other)?;
         let path = slave
             .name()
@@ -83,8 +87,24 @@ impl Pty {
         })
     }
 
+    /// Reads what the slave's user wrote, without blocking: the bytes read (0 when none).
+    pub(crate) fn read_available(&mut self, buf: &mut [u8]) -> usize {
+        loop {
+            // SAFETY: a valid descriptor and a pointer/length pair into a live buffer.
+            let n =
+                unsafe { libc::read(self.master.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len()) };
+            if n > 0 {
+                return n as usize;
+            }
+            if n < 0 && io::Error::last_os_error().kind() == io::ErrorKind::Interrupted {
+                continue;
+            }
+            return 0; // EAGAIN (nothing), EIO (no slave) or end of file
+        }
+    }
+
     /// Writes as much of `bytes` as fits; returns the number dropped.
-    fn write_or_drop(&mut self, bytes: &[u8]) -> u64 {
+    pub(crate) fn write_or_drop(&mut self, bytes: &[u8]) -> u64 {
         let mut done = 0;
         while done < bytes.len() {
             let rest = &bytes[done..];
@@ -137,6 +157,7 @@ pub struct Wires {
     mocap_frame: natnet::MocapFrame,
     buf: Vec<u8>,
     counters: WireCounters,
+    can: Option<CanNodes>,
 }
 
 impl std::fmt::Debug for Wires {
@@ -217,11 +238,21 @@ impl Wires {
             realtime_epoch_ns,
             buf: Vec::with_capacity(256),
             counters: WireCounters::default(),
+            can: None,
         })
     }
 
-    /// The devices file that points at these wires (CAN: none yet, see the module docs of
-    /// [`crate::plant_process`]).
+    /// Adds the CAN drives (their pty goes into the devices file's `[can]`).
+    pub fn attach_can(&mut self, nodes: CanNodes) {
+        self.can = Some(nodes);
+    }
+
+    /// The CAN drives, when attached.
+    pub fn can_mut(&mut self) -> Option<&mut CanNodes> {
+        self.can.as_mut()
+    }
+
+    /// The devices file that points at these wires (`[can]` when the drives are attached).
     pub fn devices(&self) -> DevicesFile {
         DevicesFile {
             surrogate: Some(SurrogateLink {
@@ -236,13 +267,21 @@ impl Wires {
                 port: self.imu2.path.clone(),
                 baud: IMU2_BAUD,
             }),
+            can: self.can.as_ref().map(CanNodes::devices_section),
             ..DevicesFile::default()
         }
     }
 
     /// The counters so far.
     pub fn counters(&self) -> WireCounters {
-        self.counters
+        WireCounters {
+            can: self
+                .can
+                .as_ref()
+                .map(CanNodes::counters)
+                .unwrap_or_default(),
+            ..self.counters
+        }
     }
 
     /// Encodes and sends every sample of `batch`.
