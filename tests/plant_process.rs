@@ -5,7 +5,7 @@
 
 mod common;
 
-use std::io::Read;
+use std::io::{Read, Write};
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -351,4 +351,248 @@ fn the_simulated_plant_on_the_wires() {
     assert!((8..=15).contains(&fixes.len()), "{} fixes", fixes.len());
     assert!(fixes.iter().all(|f| f.rel_d_m.is_finite()));
     assert_eq!(child.wait(Duration::from_secs(15)), 0);
+}
+
+// ---- The CAN drives (node 1 spool, nodes 2–4 sliders) on the SLCAN pseudo-terminal ----
+
+use reel::drive::cia402::{Cia402State, PowerTarget};
+use reel::drive::{DriveRole, Master, MasterEvent};
+use rig::link::can::config::CanConfig;
+use rig::link::can::{CanopenDriver, SlcanBus};
+
+/// The experiment-free plant with its CAN drives, and its devices file's `[can]`.
+fn start_can_plant(dir: &Path, source: &str, duration_s: &str) -> (ChildGuard, CanConfig) {
+    let (child, devices_path) = start_plant(dir, source, duration_s);
+    let devices = wait_for_devices(&devices_path);
+    let can = devices.can.expect("the devices file has [can]");
+    (child, can)
+}
+
+/// Reads `port` until `pred` holds for the bytes so far, or `limit` passes.
+fn read_until(
+    port: &mut Box<dyn serialport::SerialPort>,
+    limit: Duration,
+    pred: impl Fn(&[u8]) -> bool,
+) -> Vec<u8> {
+    let end = Instant::now() + limit;
+    let mut got = Vec::new();
+    let mut buf = [0u8; 1024];
+    while Instant::now() < end && !pred(&got) {
+        match port.read(&mut buf) {
+            Ok(n) => got.extend_from_slice(&buf[..n]),
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+            Err(e) => panic!("reading the CAN pty: {e}"),
+        }
+    }
+    got
+}
+
+fn contains(hay: &[u8], needle: &[u8]) -> bool {
+    hay.windows(needle.len()).any(|w| w == needle)
+}
+
+#[test]
+fn the_can_pty_answers_as_an_slcan_adapter() {
+    let dir = common::scratch("plant_process_can_adapter");
+    let (mut child, can) = start_can_plant(&dir, "fake", "4");
+    let mut port = serialport::new(can.slcan.as_deref().unwrap(), 115_200)
+        .timeout(Duration::from_millis(20))
+        .open()
+        .unwrap();
+    // Closed: C is an error, S6 and O are ok (nothing else: no frames while closed).
+    port.write_all(b"C\rS6\rO\r").unwrap();
+    let got = read_until(&mut port, Duration::from_secs(2), |b| b.len() >= 3);
+    assert_eq!(
+        &got[..3],
+        b"\x07\r\r",
+        "{:?}",
+        String::from_utf8_lossy(&got)
+    );
+    // An SDO read of 0x1000 from node 1: queued (z) and answered 0x00020192 (CiA 402).
+    port.write_all(b"t60184000100000000000\r").unwrap();
+    let answer = b"t58184300100092010200\r";
+    let got = read_until(&mut port, Duration::from_secs(2), |b| contains(b, answer));
+    assert!(
+        contains(&got, answer),
+        "{:?}",
+        String::from_utf8_lossy(&got)
+    );
+    assert!(contains(&got, b"z\r"));
+    // Heartbeats of the four nodes (pre-operational, 0x7F) every 50 ms.
+    let got = read_until(&mut port, Duration::from_secs(2), |b| {
+        (1..=4).all(|n| contains(b, format!("t70{n}17F\r").as_bytes()))
+    });
+    for n in 1..=4 {
+        assert!(
+            contains(&got, format!("t70{n}17F\r").as_bytes()),
+            "node {n}"
+        );
+    }
+    // Garbage: a bell, counted in the report.
+    port.write_all(b"garbage\rt12\r").unwrap();
+    let got = read_until(&mut port, Duration::from_secs(2), |b| {
+        b.iter().filter(|&&c| c == 7).count() >= 2
+    });
+    assert!(got.iter().filter(|&&c| c == 7).count() >= 2);
+    assert_eq!(child.wait(Duration::from_secs(15)), 0);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let adapter = &report["wires"]["can"]["adapter"];
+    assert_eq!(adapter["malformed"], 2, "{report}");
+    assert_eq!(adapter["frames_in"], 1, "{report}");
+}
+
+/// Starts our master over `SlcanBus` on the plant's `[can]` and enables every drive.
+fn enabled_driver(can: &CanConfig, spool: DriveRole) -> CanopenDriver<SlcanBus> {
+    let bus = SlcanBus::open(can.slcan.as_deref().unwrap(), can.bitrate).unwrap();
+    let master = Master::new(can.master_config_with_spool(spool)).unwrap();
+    let mut driver = CanopenDriver::new(bus, master);
+    driver.start().unwrap();
+    let nodes: Vec<u8> = can.nodes.iter().map(|n| n.node_id).collect();
+    for &n in &nodes {
+        driver.master().set_power_target(n, PowerTarget::Enabled);
+    }
+    let mut enabled = std::collections::HashSet::new();
+    let (events, done) = driver
+        .run_until(Duration::from_secs(5), |e| {
+            if let MasterEvent::StateChanged {
+                node,
+                to: Cia402State::OperationEnabled,
+                ..
+            } = e
+            {
+                enabled.insert(*node);
+            }
+            enabled.len() == 4
+        })
+        .unwrap();
+    assert!(done, "not all drives enabled: {events:?}");
+    driver
+}
+
+/// Paid-out length from the spool's 0x6064 with the devices file's scaling (m).
+fn spool_length_m(driver: &mut CanopenDriver<SlcanBus>, can: &CanConfig) -> f64 {
+    let spool = can.spool().unwrap();
+    let f = driver.master().feedback(spool.node_id).unwrap();
+    spool.length_offset_m()
+        + spool.drum_radius_m() * spool.drive_scaling().counts_to_position(f.position_counts)
+}
+
+#[test]
+fn rig_plant_is_driven_by_our_master_in_profile_velocity() {
+    let dir = common::scratch("plant_process_can_velocity");
+    let (mut child, can) = start_can_plant(&dir, "plant", "20");
+    let mut driver = enabled_driver(&can, DriveRole::SpoolVelocity);
+    // Slider set-points 2–5 cm from where each slider is, a spool speed of 0.5 rad/s (5 cm/s).
+    let offsets = [0.05, -0.03, 0.02];
+    let mut targets = [0.0; 3];
+    for rail in 1..=3u8 {
+        let node = can.slider(rail).unwrap();
+        let f = driver.master().feedback(node.node_id).unwrap();
+        let now = node.drive_scaling().counts_to_position(f.position_counts);
+        targets[usize::from(rail - 1)] = now + offsets[usize::from(rail - 1)];
+        driver
+            .master()
+            .set_setpoint(node.node_id, now + offsets[usize::from(rail - 1)]);
+    }
+    let omega = 0.5;
+    let spool = can.spool().unwrap().clone();
+    driver.master().set_setpoint(spool.node_id, omega);
+    driver.run_for(Duration::from_millis(1500)).unwrap();
+    let (length_a, t_a) = (spool_length_m(&mut driver, &can), driver.now_s());
+    let mut current_sum = 0.0;
+    let mut samples = 0.0;
+    for _ in 0..20 {
+        driver.run_for(Duration::from_millis(50)).unwrap();
+        let f = driver.master().feedback(spool.node_id).unwrap();
+        current_sum += spool
+            .drive_scaling()
+            .per_mille_to_current(f.current_per_mille);
+        samples += 1.0;
+    }
+    let (length_b, t_b) = (spool_length_m(&mut driver, &can), driver.now_s());
+    // Sliders: within 0.2 mm of the set-point after 1.5 s (the plant's 20 ms lag settles in
+    // well under that; the drives report 1 µm counts).
+    for rail in 1..=3u8 {
+        let node = can.slider(rail).unwrap();
+        let f = driver.master().feedback(node.node_id).unwrap();
+        let got = node.drive_scaling().counts_to_position(f.position_counts);
+        let want = targets[usize::from(rail - 1)];
+        assert!(
+            (got - want).abs() < 2e-4,
+            "rail {rail}: {got} m, set-point {want} m"
+        );
+    }
+    // Spool: the drive applies V = K·ω_target without a speed loop, so the speed is
+    // ω_target − R·i/K (R = 0.6 Ω, K = 1 V·s/rad in profiles/rig.toml) with the reported
+    // current; within 10 % of the target speed (the 0.02 A current noise, timing jitter).
+    let current_a = current_sum / samples;
+    let expected = omega - 0.6 * current_a;
+    let measured = (length_b - length_a) / (t_b - t_a) / spool.drum_radius_m();
+    assert!(
+        (measured - expected).abs() < 0.1 * omega,
+        "spool {measured:.4} rad/s, expected {expected:.4} (i = {current_a:.3} A)"
+    );
+    assert!(
+        length_b > length_a + 0.04,
+        "pays out: {length_a} → {length_b}"
+    );
+    drop(driver);
+    assert_eq!(child.wait(Duration::from_secs(30)), 0);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let can_report = &report["wires"]["can"];
+    assert!(can_report["syncs"].as_u64().unwrap() > 200, "{can_report}");
+    assert_eq!(can_report["adapter"]["malformed"], 0, "{can_report}");
+    println!("CAN counters: {can_report}");
+}
+
+#[test]
+fn rig_plant_is_driven_by_our_master_in_profile_torque() {
+    let dir = common::scratch("plant_process_can_torque");
+    let (mut child, can) = start_can_plant(&dir, "plant", "10");
+    let mut driver = enabled_driver(&can, DriveRole::SpoolTorque);
+    let spool = can.spool().unwrap().clone();
+    let length0 = spool_length_m(&mut driver, &can);
+    driver.master().set_setpoint(spool.node_id, -0.5);
+    driver.run_for(Duration::from_millis(1000)).unwrap();
+    let f = driver.master().feedback(spool.node_id).unwrap();
+    // The plant's torque mode: exactly the commanded −0.5 N·m (−500 ‰ of the 1 N·m rating),
+    // and the current i = τ/K = −0.5 A (±0.1 A of noise).
+    assert_eq!(f.torque_per_mille, -500, "{f:?}");
+    let current = spool
+        .drive_scaling()
+        .per_mille_to_current(f.current_per_mille);
+    assert!((current + 0.5).abs() < 0.1, "{current} A");
+    let length1 = spool_length_m(&mut driver, &can);
+    assert!(length1 < length0 - 0.02, "reels in: {length0} → {length1}");
+    drop(driver);
+    assert_eq!(child.wait(Duration::from_secs(20)), 0);
+}
+
+#[test]
+fn python_can_and_canopen_read_the_plants_drives() {
+    if !common::require_peer("can, canopen, serial", "python-can/canopen") {
+        return;
+    }
+    let dir = common::scratch("plant_process_can_peer");
+    let (mut child, can) = start_can_plant(&dir, "fake", "8");
+    let script = common::repo_root().join("tests/peers/plant_can_peer.py");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(can.slcan.as_deref().unwrap())
+        .output()
+        .expect("python3 runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for n in 1..=4 {
+        assert!(text.contains(&format!("heartbeat {n} 127")), "{text}");
+    }
+    assert!(text.contains("device_type 00020192"), "{text}");
+    assert!(text.contains("done"));
+    assert_eq!(child.wait(Duration::from_secs(20)), 0);
 }
