@@ -596,3 +596,119 @@ fn python_can_and_canopen_read_the_plants_drives() {
     assert!(text.contains("done"));
     assert_eq!(child.wait(Duration::from_secs(20)), 0);
 }
+
+fn write_experiment(dir: &Path, extra: &str) -> PathBuf {
+    let root = common::repo_root();
+    let text = format!(
+        "name = \"plant-config\"\nprofile = \"{}\"\nrig = \"{}\"\ncontroller = \"catenary\"\n\
+         feedback = \"mocap\"\nseed = 77\n{extra}",
+        root.join("profiles/waves/hpr-1.csv").display(),
+        root.join("profiles/rig.toml").display()
+    );
+    let path = dir.join("experiment.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The plant the lock-step run of `experiment` starts with (the library's own set-up code).
+fn lock_step_plant(experiment: &Path) -> rig::plant::Plant {
+    use rig::experiment::campaign::PlannedRun;
+    let e: rig::experiment::ExperimentFile = rig::config::load_validated(experiment).unwrap();
+    let planned = PlannedRun {
+        run_name: e.name.clone(),
+        source: experiment.to_owned(),
+        experiment: e,
+        repeat: 0,
+    };
+    let run = rig::experiment::execute::resolve(&planned, None).unwrap();
+    rig::experiment::sim::initial_plant(&run).unwrap()
+}
+
+#[test]
+fn plant_config_serves_the_experiments_plant_in_its_initial_state() {
+    use rig::link::can::driver::sdo_read_blocking;
+    let dir = common::scratch("plant_process_config");
+    let experiment = write_experiment(&dir, "[plant.reel]\ndrum_radius_m = 0.12\n");
+    let devices = dir.join("devices.toml");
+    let child = Command::new(env!("CARGO_BIN_EXE_rig"))
+        .args(["plant", "--quiet", "--duration", "4", "--config"])
+        .arg(&experiment)
+        .arg("--devices-out")
+        .arg(&devices)
+        .current_dir(common::repo_root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut child = ChildGuard(Some(child));
+    let can = wait_for_devices(&devices).can.unwrap();
+    let spool = can.spool().unwrap().clone();
+    // The experiment's [plant] override reaches the devices file's scaling.
+    assert_eq!(spool.drum_radius_m(), 0.12);
+    let expected = lock_step_plant(&experiment);
+    let truth = expected.truth();
+    let mut bus = SlcanBus::open(can.slcan.as_deref().unwrap(), can.bitrate).unwrap();
+    let mut read_i32 = |node: u8| {
+        let v = sdo_read_blocking(&mut bus, node, 0x6064, 0, Duration::from_millis(500))
+            .unwrap()
+            .unwrap();
+        v.as_i32()
+    };
+    // Nothing commands the plant: it is still where the lock-step run starts (the hpr-1
+    // profile's first sample is not neutral: the platform starts at neutral and the tether at
+    // the reference length there). Spool length within one encoder count (0.15 mm on the
+    // 0.12 m drum), sliders within 1 µm.
+    let counts = read_i32(spool.node_id);
+    let length = spool.drum_radius_m() * spool.drive_scaling().counts_to_position(counts);
+    assert!(
+        (length - truth.length_m).abs() < 2e-4,
+        "{length} m vs the lock-step start {} m",
+        truth.length_m
+    );
+    for rail in 1..=3u8 {
+        let node = can.slider(rail).unwrap();
+        let got = node
+            .drive_scaling()
+            .counts_to_position(read_i32(node.node_id));
+        let want = truth.sliders_m[usize::from(rail - 1)];
+        assert!((got - want).abs() < 2e-6, "rail {rail}: {got} vs {want}");
+    }
+    drop(bus);
+    assert_eq!(child.wait(Duration::from_secs(20)), 0);
+}
+
+#[test]
+fn plant_config_errors_name_the_file_and_key() {
+    let dir = common::scratch("plant_process_config_bad");
+    let experiment = write_experiment(&dir, "[plant.reel]\ndrum_radius_mm = 0.12\n");
+    let out = common::rig(&[
+        "plant",
+        "--devices-out",
+        dir.join("d.toml").to_str().unwrap(),
+        "--config",
+        experiment.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let stderr = common::stderr(&out);
+    assert!(stderr.contains("drum_radius_mm"), "{stderr}");
+    assert!(stderr.contains("experiment.toml"), "{stderr}");
+    let out = common::rig(&[
+        "plant",
+        "--devices-out",
+        "x.toml",
+        "--source",
+        "fake",
+        "--config",
+        experiment.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let missing = common::rig(&[
+        "plant",
+        "--devices-out",
+        "x.toml",
+        "--config",
+        "no/such.toml",
+    ]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(common::stderr(&missing).contains("no/such.toml"));
+}
