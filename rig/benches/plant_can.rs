@@ -48,12 +48,18 @@ fn running_bus() -> (DriveBus, Vec<u8>, DriveState) {
                 master.handle_frame(t, &f);
             }
         });
-        if bytes.len() > 100 {
+        if bytes.windows(6).any(|w| w == b"t0800\r") {
             cycle = bytes; // the latest SYNC cycle (RPDOs + SYNC)
         }
         t += 0.001;
     }
-    assert!(cycle.ends_with(b"t0800\r"), "a SYNC cycle");
+    let text = String::from_utf8_lossy(&cycle).into_owned();
+    for rpdo in ["t201", "t202", "t203", "t204"] {
+        assert!(
+            text.contains(rpdo),
+            "a SYNC cycle with four RPDOs: {text:?}"
+        );
+    }
     (bus, cycle, state)
 }
 
