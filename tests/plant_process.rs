@@ -571,6 +571,26 @@ fn rig_plant_is_driven_by_our_master_in_profile_torque() {
 }
 
 #[test]
+fn no_can_leaves_the_drives_out() {
+    let dir = common::scratch("plant_process_no_can");
+    let devices = dir.join("devices.toml");
+    let out = common::rig(&[
+        "plant",
+        "--quiet",
+        "--source",
+        "fake",
+        "--duration",
+        "0.3",
+        "--no-can",
+        "--devices-out",
+        devices.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let d = DevicesFile::load(&devices).unwrap();
+    assert!(d.can.is_none() && d.surrogate.is_some());
+}
+
+#[test]
 fn python_can_and_canopen_read_the_plants_drives() {
     if !common::require_peer("can, canopen, serial", "python-can/canopen") {
         return;

@@ -81,6 +81,10 @@ pub struct PlantArgs {
     /// Ask to lock the process's memory (mlockall).
     #[arg(long = "lock-memory")]
     pub lock_memory: bool,
+    /// No CAN drives: no SLCAN pty and no `[can]` in the devices file (the plant holds, as
+    /// when no master enables its drives); for hosts that only read the sensors.
+    #[arg(long = "no-can")]
+    pub no_can: bool,
     /// Also write the final report (timing, wire counters) as JSON here.
     #[arg(long, value_name = "FILE.json")]
     pub report: Option<PathBuf>,
@@ -199,9 +203,11 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let plant_config = plant_source
         .as_ref()
         .map_or_else(PlantConfig::default, |s| s.plant().config().clone());
-    let can = CanNodes::open(DriveUnits::for_plant(&plant_config))
-        .context("opening the CAN drives' pseudo-terminal")?;
-    wires.attach_can(can);
+    if !args.no_can {
+        let can = CanNodes::open(DriveUnits::for_plant(&plant_config))
+            .context("opening the CAN drives' pseudo-terminal")?;
+        wires.attach_can(can);
+    }
     let devices = wires.devices();
     devices
         .write(&args.devices_out)
