@@ -52,10 +52,7 @@ fn lateness_on_this_machine() {
     println!("load average at start: {}", load.trim());
     for realtime in [
         RealtimeOptions::default(),
-        RealtimeOptions {
-            sched_fifo_priority: Some(80),
-            lock_memory: false,
-        },
+        RealtimeOptions::with_privileges(Some(80), false),
     ] {
         for rate_hz in [1000.0, 100.0] {
             measure(rate_hz, seconds, realtime);

@@ -103,10 +103,7 @@ fn validate(args: &PlantArgs) -> anyhow::Result<RealtimeOptions> {
             "rig plant --config (plant overrides from an experiment file come with the runner)",
         ));
     }
-    let realtime = RealtimeOptions {
-        sched_fifo_priority: args.sched_fifo,
-        lock_memory: args.lock_memory,
-    };
+    let realtime = RealtimeOptions::with_privileges(args.sched_fifo, args.lock_memory);
     realtime
         .validate()
         .map_err(|e| bad_input(format!("--sched-fifo: {}", e.reason)))?;

@@ -9,7 +9,9 @@
 //! and counts it ([`Receivers::dropped`]).
 //!
 //! Times: [`Received::t_ns`] is `CLOCK_MONOTONIC` ns ([`crate::rt::MonotonicClock`]) taken right
-//! after the read returned. NatNet frames are reduced here to the two rigid bodies the devices file
+//! after the read returned. The surrogate thread also publishes each new datagram's receive time
+//! in a lock-free [`ArrivalStamp`] ([`Receivers::surrogate_arrival`]) for the run clock's phase
+//! lock. NatNet frames are reduced here to the two rigid bodies the devices file
 //! names. Not yet: IMU 1 (IIO) and CAN (the drives' master comes with the CAN work).
 
 use std::io::{self, Read};
@@ -25,7 +27,7 @@ use crate::link::datagram::{self, Arrival, SequenceTracker};
 use crate::link::mip::{MipDecoder, MipEvent};
 use crate::link::ubx::{RelPosNed, UbxDecoder, UbxEvent};
 use crate::link::{natnet, udp};
-use crate::rt::{Clock, MonotonicClock, Nanos};
+use crate::rt::{ArrivalStamp, Clock, MonotonicClock, Nanos};
 
 /// One motion-capture frame reduced to the rig's two rigid bodies.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -81,6 +83,7 @@ struct Shared {
     garbage_since_good: [AtomicU64; Stream::ALL.len()],
     dropped: AtomicU64,
     errors: AtomicU64,
+    surrogate_arrival: ArrivalStamp,
 }
 
 fn index(stream: Stream) -> usize {
@@ -106,10 +109,11 @@ struct Sink {
 
 impl Sink {
     fn send(&self, input: Input) {
-        let item = Received {
-            t_ns: self.clock.now(),
-            input,
-        };
+        self.send_at(self.clock.now(), input);
+    }
+
+    fn send_at(&self, t_ns: Nanos, input: Input) {
+        let item = Received { t_ns, input };
         if let Err(TrySendError::Full(_)) = self.tx.try_send(item) {
             self.shared.dropped.fetch_add(1, Ordering::Relaxed);
         }
@@ -141,7 +145,10 @@ fn receive_surrogate(socket: UdpSocket, sink: Sink) {
         if let Ok((sample, arrival)) = tracker.receive(&buf[..n])
             && arrival != Arrival::Duplicate
         {
-            sink.send(Input::Surrogate(sample));
+            // The stamp first (the phase lock reads it), then the sample, with the same time.
+            let t_ns = sink.clock.now();
+            sink.shared.surrogate_arrival.publish(t_ns);
+            sink.send_at(t_ns, Input::Surrogate(sample));
         }
         sink.garbage(Stream::Surrogate, tracker.counters().bad_since_good);
     }
@@ -310,6 +317,13 @@ impl Receivers {
         self.shared.garbage_since_good[index(stream)].load(Ordering::Relaxed)
     }
 
+    /// The newest surrogate datagram's receive time (monotonic ns, the same as its
+    /// [`Received::t_ns`]) and the count of datagrams, published lock-free by the receiver thread
+    /// for the run clock's phase lock (duplicates and bad datagrams are not published).
+    pub fn surrogate_arrival(&self) -> ArrivalStamp {
+        self.shared.surrogate_arrival.clone()
+    }
+
     /// Samples dropped because the channel was full.
     pub fn dropped(&self) -> u64 {
         self.shared.dropped.load(Ordering::Relaxed)
@@ -381,6 +395,15 @@ mod tests {
         assert_eq!(got.input, Input::Surrogate(sample));
         assert_eq!(got.input.stream(), Stream::Surrogate);
         assert!(got.t_ns > 0);
+        // The arrival stamp: the good datagram only, at the sample's receive time.
+        let stamp = rx.surrogate_arrival().read().expect("published");
+        assert_eq!(stamp.newest_ns, got.t_ns);
+        assert_eq!(stamp.count, 1);
+        // A duplicate is neither sent nor published.
+        tx.send_to(&datagram::encode(&sample), port).unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+        assert_eq!(rx.surrogate_arrival().read().unwrap().count, 1);
+        assert!(rx.try_next().is_none());
         // The decoder's since-good count was reset by the good datagram.
         while rx.garbage_since_good(Stream::Surrogate) != 0 {
             assert!(std::time::Instant::now() < deadline);

@@ -10,9 +10,11 @@ use std::sync::atomic::AtomicBool;
 use std::time::SystemTime;
 
 use super::campaign::PlannedRun;
-use super::clock::{Clock, MonotonicClock, SimClock};
+use super::clock::{Clock, MonotonicClock, RealTimeSetup, SimClock};
 use super::logger::{EventDetail, EventKind, Logger};
-use super::results::{Provenance, RunTiming, create_run_folder, git_commit, utc_rfc3339};
+use super::results::{
+    Provenance, RealtimeRecord, RunTiming, create_run_folder, git_commit, utc_rfc3339,
+};
 use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
 use super::seams::{
     AltitudeFilter, Backend, DgpsGateCheck, HoldEstimate, Kinematics, SpoolController, TheoryModel,
@@ -20,6 +22,7 @@ use super::seams::{
 use super::spec::{BackendKind, ControllerKind, ExperimentFile};
 use crate::config::ConfigError;
 use crate::profile::{Profile, ProfileError};
+use crate::rt::{PhaseLockState, ThreadRealtime};
 
 /// Why a run could not be done (a run that starts and then faults is not an error: see
 /// [`RunRecord::result`]).
@@ -228,12 +231,19 @@ pub fn execute(
         uses_relative_position: e.controller == ControllerKind::Catenary,
         gravity_mps2: prepared.gravity_mps2,
     };
-    // The hardware backend runs in real time (absolute deadlines); the simulation in lock step.
+    // The hardware backend runs in real time (absolute deadlines, `[realtime]` applied to this
+    // thread for the loop); the simulation in lock step.
+    let real_time = e.backend == BackendKind::Hw;
+    let realtime_guard = real_time.then(|| apply_realtime(&e.realtime, &mut logger));
     let mut sim_clock = SimClock;
-    let mut real_clock = MonotonicClock::new();
-    let clock: &mut dyn Clock = match e.backend {
-        BackendKind::Sim => &mut sim_clock,
-        BackendKind::Hw => &mut real_clock,
+    let mut real_clock = MonotonicClock::with_setup(RealTimeSetup::from_options(
+        &e.realtime,
+        prepared.backend.surrogate_arrivals(),
+    ));
+    let clock: &mut dyn Clock = if real_time {
+        &mut real_clock
+    } else {
+        &mut sim_clock
     };
     let parts = LoopParts {
         backend: prepared.backend.as_mut(),
@@ -246,8 +256,20 @@ pub fn execute(
         theory: prepared.theory.as_mut(),
     };
     let result = run_loop(parts, &plan, &mut logger, options.stop_flag, progress);
-    let stats = logger.finish().map_err(io_error(&dir))?;
-    provenance.timing = Some(RunTiming {
+    // Back to normal scheduling and timer slack before the teardown.
+    let obtained = realtime_guard.map(|g| g.outcome().clone());
+    let phase_lock = real_clock.phase_lock();
+    if let Some(p) = &phase_lock {
+        if p.state != PhaseLockState::Locked {
+            tracing::warn!("phase lock: {}", p.message);
+        }
+        logger.event(
+            result.run_time_s,
+            EventKind::Info,
+            EventDetail::Text(format!("phase lock: {}", p.message)),
+        );
+    }
+    let timing = RunTiming {
         ticks: result.ticks,
         run_time_s: result.run_time_s,
         wall_time_s: result.wall_time_s,
@@ -258,9 +280,18 @@ pub fn execute(
         },
         deadline_misses: result.deadline_misses,
         max_tick_lateness_s: result.max_tick_lateness_s,
-    });
-    provenance.wall_time_s = provenance.timing.map(|t| t.wall_time_s);
-    provenance.real_time_factor = provenance.timing.map(|t| t.real_time_factor);
+        tick_lateness: real_time.then(|| real_clock.lateness().summary()),
+        datagram_to_command: prepared.backend.datagram_to_command(),
+        realtime: obtained.map(|obtained| RealtimeRecord {
+            requested: e.realtime,
+            obtained,
+        }),
+        phase_lock,
+    };
+    let stats = logger.finish().map_err(io_error(&dir))?;
+    provenance.wall_time_s = Some(timing.wall_time_s);
+    provenance.real_time_factor = Some(timing.real_time_factor);
+    provenance.timing = Some(timing);
     provenance.outcome = Some(result.stop.outcome().to_owned());
     provenance.stop_reason = Some(result.stop.to_string());
     provenance.logged_rows = Some(stats.rows);
@@ -271,6 +302,32 @@ pub fn execute(
         result,
         provenance,
     })
+}
+
+/// Applies `[realtime]` to the calling thread (the tick loop's) and logs what was refused as an
+/// `info` event (the warning itself also goes to the log output); the guard restores the thread.
+fn apply_realtime(options: &crate::rt::RealtimeOptions, logger: &mut Logger) -> ThreadRealtime {
+    let guard = ThreadRealtime::apply(options);
+    let o = guard.outcome();
+    for warning in o.warnings() {
+        logger.event(
+            0.0,
+            EventKind::Info,
+            EventDetail::Text(format!("realtime: {warning}")),
+        );
+    }
+    logger.event(
+        0.0,
+        EventKind::Info,
+        EventDetail::Text(format!(
+            "realtime: sched_fifo {}, lock_memory {}, timer slack {} ns, spin {} µs",
+            o.sched_fifo.label(),
+            o.lock_memory.label(),
+            o.timer_slack_ns,
+            options.spin_us
+        )),
+    );
+    guard
 }
 
 fn create_run_folder_plain(parent: &Path, name: &str) -> std::io::Result<PathBuf> {
@@ -346,3 +403,7 @@ fn write_config(
     let path = dir.join("config.toml");
     std::fs::write(&path, header + &body).map_err(io_error(&path))
 }
+
+#[cfg(test)]
+#[path = "execute_tests.rs"]
+mod tests;

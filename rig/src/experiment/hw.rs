@@ -271,6 +271,10 @@ impl Backend for HwBackend {
     fn inject(&mut self, _fault: &FaultSpec) -> Result<(), String> {
         Err("faults are injected only into the simulated backend".into())
     }
+
+    fn surrogate_arrivals(&self) -> Option<crate::rt::ArrivalStamp> {
+        self.receivers.as_ref().map(Receivers::surrogate_arrival)
+    }
 }
 
 impl Drop for HwBackend {

@@ -10,6 +10,8 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use serde::Serialize;
 
+use crate::rt::{LatencySummary, PhaseLockSummary, RealtimeOptions, RealtimeOutcome};
+
 /// A UTC time in the folder-name form `YYYYMMDDTHHMMSSZ`.
 pub fn utc_stamp(time: SystemTime) -> String {
     let (y, mo, d, h, mi, s) = civil_utc(time);
@@ -119,7 +121,7 @@ pub struct Provenance {
 }
 
 /// The run's own timing.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct RunTiming {
     /// Ticks run.
     pub ticks: u64,
@@ -133,6 +135,25 @@ pub struct RunTiming {
     pub deadline_misses: u64,
     /// The largest tick lateness (s).
     pub max_tick_lateness_s: f64,
+    /// Tick lateness (wake-up − deadline) over the run: count, mean, p50, p99, max (s), from the
+    /// run clock's histogram (1 µs bins, quantiles ≤ 1 µs above the truth). Real time only.
+    pub tick_lateness: Option<LatencySummary>,
+    /// The backend's surrogate datagram → spool command latency, where it measures it.
+    pub datagram_to_command: Option<LatencySummary>,
+    /// `[realtime]` as asked for and as obtained on the tick thread (real time only).
+    pub realtime: Option<RealtimeRecord>,
+    /// What the phase lock to the surrogate stream did (real time with a surrogate and
+    /// `phase_lock = true`).
+    pub phase_lock: Option<PhaseLockSummary>,
+}
+
+/// The `[realtime]` options of a run and what the system granted.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RealtimeRecord {
+    /// As in the experiment file (defaults filled in).
+    pub requested: RealtimeOptions,
+    /// SCHED_FIFO, memory locking and the timer slack on the tick thread.
+    pub obtained: RealtimeOutcome,
 }
 
 impl Provenance {

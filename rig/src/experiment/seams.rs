@@ -151,6 +151,11 @@ pub trait Backend {
     fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
         None
     }
+    /// Real time only: the surrogate datagrams' arrival stamp (published by the receiver
+    /// thread), which the run clock's phase lock follows; None where there is no such stream.
+    fn surrogate_arrivals(&self) -> Option<crate::rt::ArrivalStamp> {
+        None
+    }
 }
 
 /// The commanded platform state (heave about neutral, radians).

@@ -16,7 +16,8 @@
 //! [safety]    # SafetyConfig
 //! [rates]     # RatesConfig: tick 100 Hz, controller 50 Hz, de-rated MoCap 4 Hz
 //! [plant]     # deep-merged over rig.toml's [plant]
-//! [realtime]  # sched_fifo, mlockall (used by the real-time runner)
+//! [realtime]  # hw runs: sched_fifo, priority, lock_memory, timer slack, spin, phase lock
+//!             # (one schema with `rig plant`: crate::rt::RealtimeOptions)
 //! [[faults]]  # at_s, kind, duration_s, sensor, slider
 //! ```
 //!
@@ -278,27 +279,6 @@ impl Validate for RatesConfig {
     }
 }
 
-/// `[realtime]`: options of the real-time runner (parsed now, used with `backend = "hw"`).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RealtimeConfig {
-    /// Run the control thread under SCHED_FIFO.
-    pub sched_fifo: bool,
-    /// SCHED_FIFO priority (1–99; 0 = the runner's default).
-    pub priority: u8,
-    /// Lock the process's memory (mlockall).
-    pub mlockall: bool,
-}
-
-impl Validate for RealtimeConfig {
-    fn validate(&self) -> Result<(), InvalidValue> {
-        if self.priority > 99 {
-            return Err(InvalidValue::new("realtime.priority", "must be 0–99"));
-        }
-        Ok(())
-    }
-}
-
 /// The kinds of injected fault.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -454,9 +434,9 @@ pub struct ExperimentFile {
     /// Plant overrides, deep-merged over rig.toml's `[plant]`.
     #[serde(default)]
     pub plant: toml::Table,
-    /// Real-time options.
+    /// Real-time options of hw runs (`[realtime]`, the one schema of [`crate::rt::RealtimeOptions`]).
     #[serde(default)]
-    pub realtime: RealtimeConfig,
+    pub realtime: crate::rt::RealtimeOptions,
 }
 
 /// Checks that a run name is usable in a folder name.

@@ -229,7 +229,14 @@ fn controller_and_timing(s: &Summary) -> String {
         vec!["wall time (s)".into(), num(t.wall_time_s, 3)],
         vec!["real-time factor".into(), num(t.real_time_factor, 1)],
     ];
+    let mut rows = rows;
+    if let Some(recorded) = &t.recorded {
+        rows.extend(super::timing::rows(recorded));
+    }
     out += &table(&["quantity", "value"], &rows);
+    if let Some(recorded) = &t.recorded {
+        out += &super::timing::warnings(recorded);
+    }
     if !s.events.is_empty() {
         let list: Vec<String> = s.events.iter().map(|(k, n)| format!("{k} × {n}")).collect();
         let _ = writeln!(out, "\nEvents: {}.", list.join(", "));

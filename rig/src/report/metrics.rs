@@ -153,6 +153,10 @@ pub struct Timing {
     pub wall_time_s: Option<f64>,
     /// run_time_s / wall_time_s.
     pub real_time_factor: Option<f64>,
+    /// The real-time runner's own record (provenance `timing`: lateness histogram, datagram →
+    /// command latency, `[realtime]` outcome, phase lock); None for lock-step runs.
+    #[serde(default)]
+    pub recorded: Option<super::timing::RecordedTiming>,
 }
 
 /// Violations of the samples.csv contract.
@@ -332,6 +336,7 @@ fn timing(samples: &Samples, wall_time_s: Option<f64>) -> Timing {
         deadline_misses: lateness.iter().filter(|l| **l > period_s).count(),
         wall_time_s,
         real_time_factor: wall_time_s.map(|w| run_time_s / w),
+        recorded: None,
     }
 }
 

@@ -21,6 +21,7 @@ pub mod run_info;
 pub mod samples;
 pub mod stats;
 pub mod targets;
+pub mod timing;
 
 use std::path::{Path, PathBuf};
 
@@ -125,6 +126,7 @@ pub fn summarize_dir_with(dir: &Path, options: &SummaryOptions) -> Result<Summar
     let info = run_info::read_run_info(dir)?;
     let end = run_info::end_status(events.as_deref());
     let mut summary = Summary::compute(&samples, info, end, options.settling_s);
+    summary.timing.recorded = timing::read_recorded(dir);
     if let Some(events) = &events {
         summary.events = run_info::event_counts(events);
     }

@@ -75,6 +75,41 @@ impl Clock for MonotonicClock {
     }
 }
 
+impl MonotonicClock {
+    /// Sleeps (absolute, like [`Clock::sleep_until`]) to `deadline − spin_ns`, then spins on the
+    /// clock until `deadline`. The spin trades CPU (`spin_ns` per tick plus what the sleep woke
+    /// early) for the wake-up latency of the kernel timer; `spin_ns = 0` is a plain sleep.
+    pub fn sleep_until_spinning(&self, deadline: Nanos, spin_ns: Nanos) -> Nanos {
+        if spin_ns == 0 {
+            return self.sleep_until(deadline);
+        }
+        let mut now = self.sleep_until(deadline.saturating_sub(spin_ns));
+        while now < deadline {
+            std::hint::spin_loop();
+            now = self.now();
+        }
+        now
+    }
+}
+
+/// The monotonic clock with a spin before each deadline
+/// ([`MonotonicClock::sleep_until_spinning`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SpinningClock {
+    /// Spin this long before each deadline, ns (0: plain absolute sleep).
+    pub spin_ns: Nanos,
+}
+
+impl Clock for SpinningClock {
+    fn now(&self) -> Nanos {
+        MonotonicClock.now()
+    }
+
+    fn sleep_until(&self, deadline: Nanos) -> Nanos {
+        MonotonicClock.sleep_until_spinning(deadline, self.spin_ns)
+    }
+}
+
 /// A simulated clock: time moves only when someone sleeps or calls [`SimClock::advance`].
 ///
 /// Clones share one time line, so the tick code can hold a clone and "spend" time with
@@ -129,6 +164,19 @@ mod tests {
         // A deadline in the past returns at once, without going back in time.
         let again = clock.sleep_until(start);
         assert!(again >= woke);
+    }
+
+    #[test]
+    fn a_spinning_sleep_never_wakes_early() {
+        let clock = SpinningClock { spin_ns: 300_000 };
+        for _ in 0..5 {
+            let deadline = clock.now() + 1_000_000;
+            let woke = clock.sleep_until(deadline);
+            assert!(woke >= deadline, "woke {woke} before {deadline}");
+        }
+        // A spin longer than the wait: spins from now.
+        let deadline = clock.now() + 100_000;
+        assert!(MonotonicClock.sleep_until_spinning(deadline, 5_000_000) >= deadline);
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! value and at most 1 µs above it); a percentile that falls in the overflow bin is reported as
 //! the exact maximum.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::clock::{NANOS_PER_S, Nanos};
 
@@ -119,7 +119,7 @@ impl LatenessHistogram {
 }
 
 /// A latency distribution in a report: count, mean and percentiles (s).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct LatencySummary {
     /// Values recorded.
     pub count: u64,

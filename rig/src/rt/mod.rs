@@ -10,7 +10,8 @@
 //! | [`clock`] | [`Clock`]: the machine's monotonic clock and a simulated clock for tests |
 //! | [`periodic`] | [`run_loop`]: deadlines, lateness, misses, overrun handling, the report |
 //! | [`histogram`] | [`LatenessHistogram`]: 1 µs bins to 10 ms, no allocation when recording |
-//! | [`sched`] | [`RealtimeOptions`]: SCHED_FIFO priority and memory locking, EPERM tolerated |
+//! | [`sched`] | [`RealtimeOptions`] (`[realtime]`): SCHED_FIFO, mlockall (EPERM tolerated), timer slack, spin |
+//! | [`phase`] | [`PhaseLock`]: tick phase locked to a stream's arrivals ([`ArrivalStamp`]) |
 //! | [`shutdown`] | [`ShutdownFlag`]: SIGINT/SIGTERM or a request, one atomic load per tick |
 //! | [`watchdog`] | [`StreamWatchdog`]: stale or babbling input streams → lost |
 //!
@@ -21,16 +22,20 @@
 pub mod clock;
 pub mod histogram;
 pub mod periodic;
+pub mod phase;
 pub mod sched;
 pub mod shutdown;
 pub mod watchdog;
 
-pub use clock::{Clock, MonotonicClock, NANOS_PER_S, Nanos, SimClock};
+pub use clock::{Clock, MonotonicClock, NANOS_PER_S, Nanos, SimClock, SpinningClock};
 pub use histogram::{LatencySummary, LatenessHistogram};
 pub use periodic::{
     LoopConfig, LoopEnd, LoopReport, LoopSummary, Overrun, Tick, TickControl, run_loop,
 };
-pub use sched::{Privilege, RealtimeOptions, RealtimeOutcome};
+pub use phase::{
+    ArrivalStamp, Arrivals, PhaseLock, PhaseLockConfig, PhaseLockState, PhaseLockSummary,
+};
+pub use sched::{Privilege, RealtimeOptions, RealtimeOutcome, ThreadRealtime};
 pub use shutdown::ShutdownFlag;
 pub use watchdog::{LostReason, StreamHealth, StreamWatchdog, WatchdogLimits};
 
@@ -44,8 +49,9 @@ pub struct ThreadReport {
 }
 
 /// Starts a periodic loop on a new thread named `name`, on the machine's monotonic clock: the
-/// thread applies `realtime` (priority for itself, memory locking for the process), then runs
-/// [`run_loop`] with `tick` until it stops, and returns its [`ThreadReport`].
+/// thread applies `realtime` (priority and timer slack for itself, memory locking for the
+/// process), then runs [`run_loop`] with `tick` until it stops, spinning `realtime.spin_us`
+/// before each deadline, and returns its [`ThreadReport`].
 pub fn spawn_periodic<F>(
     name: &str,
     config: LoopConfig,
@@ -59,8 +65,11 @@ where
     std::thread::Builder::new()
         .name(name.to_owned())
         .spawn(move || {
+            let clock = SpinningClock {
+                spin_ns: realtime.spin_ns(),
+            };
             let realtime = sched::apply(&realtime);
-            let report = run_loop(&MonotonicClock::new(), config, &shutdown, tick);
+            let report = run_loop(&clock, config, &shutdown, tick);
             ThreadReport { report, realtime }
         })
 }

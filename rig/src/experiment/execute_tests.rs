@@ -1,0 +1,232 @@
+//! A `backend = "hw"` run through [`execute`] with a fake real-time backend: `[realtime]`
+//! applied and recorded, the run clock's lateness percentiles, the backend's datagram → command
+//! summary and the phase lock in provenance.json, summary.json and summary.md.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use super::*;
+use crate::experiment::campaign::PlannedRun;
+use crate::experiment::sample::GateLabel;
+use crate::experiment::seams::*;
+use crate::experiment::spec::FaultSpec;
+use crate::profile::ProfileSample;
+use crate::rt::{ArrivalStamp, LatencySummary};
+
+/// Readings that never change, a datagram → command summary, and the stamp of a 100 Hz
+/// "surrogate" published by a thread.
+struct FakeRealTime {
+    stamp: ArrivalStamp,
+}
+
+const D2C: LatencySummary = LatencySummary {
+    count: 42,
+    mean_s: 0.8e-3,
+    p50_s: 0.7e-3,
+    p99_s: 1.5e-3,
+    max_s: 2.5e-3,
+};
+
+impl Backend for FakeRealTime {
+    fn advance(&mut self, _dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
+        out.surrogate = Some(SurrogateReading {
+            load_n: 2.0,
+            arrival_angle_rad: 1.1,
+        });
+        out.mocap = Some(MocapReading {
+            capture_time_s: 0.0,
+            uav_m: [2.3, 0.0, 6.0],
+            reel_exit_m: [0.0, 0.0, 1.0],
+        });
+        out.reel.length_m = 5.6;
+        out.sliders_m = c.slider_setpoints_m;
+        Ok(())
+    }
+    fn truth(&self) -> Option<Truth> {
+        None
+    }
+    fn inject(&mut self, _fault: &FaultSpec) -> Result<(), String> {
+        Err("no".into())
+    }
+    fn datagram_to_command(&self) -> Option<LatencySummary> {
+        Some(D2C)
+    }
+    fn surrogate_arrivals(&self) -> Option<ArrivalStamp> {
+        Some(self.stamp.clone())
+    }
+}
+
+struct Ik;
+impl Kinematics for Ik {
+    fn inverse(&mut self, p: &PoseCommand) -> Result<IkGeometry, String> {
+        Ok(IkGeometry {
+            sliders_m: [1.0 + p.heave_m; 3],
+            mast_minus_reel_exit_m: [0.5, 0.0, 1.0],
+            world_z_in_platform: [0.0, 0.0, 1.0],
+        })
+    }
+}
+struct Hold0;
+impl SpoolController for Hold0 {
+    fn step(&mut self, _i: &ControlInputs) -> ControlReport {
+        ControlReport::default()
+    }
+}
+struct NoFilter;
+impl AltitudeFilter for NoFilter {
+    fn start(&mut self, _dz: f64) -> Result<(), String> {
+        Ok(())
+    }
+    fn step(&mut self, dz: Option<f64>, _a1: f64, _a2: f64) -> AltitudeState {
+        AltitudeState {
+            dz_m: dz.unwrap_or(5.0),
+            ..AltitudeState::default()
+        }
+    }
+}
+struct Accept;
+impl DgpsGateCheck for Accept {
+    fn check(&mut self, _t: f64, _itow: u32, _dz: f64) -> GateLabel {
+        GateLabel::Accepted
+    }
+}
+struct NoHold;
+impl HoldEstimate for NoHold {
+    fn update(&mut self, _t: f64, _dz: f64) {}
+    fn estimate(&self, _t: f64) -> Option<f64> {
+        None
+    }
+}
+struct NoTheory;
+impl TheoryModel for NoTheory {
+    fn reference_length_m(&self, _dr: f64, _dz: f64) -> Option<f64> {
+        None
+    }
+    fn catenary_at_uav(&mut self, _dr: f64, _dz: f64, _l: f64) -> Option<(f64, f64)> {
+        None
+    }
+}
+
+#[test]
+fn a_hw_run_records_its_timing_and_the_summary_shows_it() {
+    let dir = std::env::temp_dir().join(format!("rig-execute-rt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let profile = Profile {
+        metadata: vec![],
+        samples: (0..=20)
+            .map(|i| ProfileSample {
+                t_s: f64::from(i) * 0.1,
+                heave_m: 0.0,
+                pitch_rad: 0.0,
+                roll_rad: 0.0,
+            })
+            .collect(),
+    };
+    std::fs::write(dir.join("wave.csv"), profile.to_csv()).unwrap();
+    let source = dir.join("e.toml");
+    let text = "name = \"rt\"\nprofile = \"wave.csv\"\ncontroller = \"taut\"\nfeedback = \"mocap\"\n\
+                backend = \"hw\"\nduration_s = 1.5\n\
+                [safety]\nstopped_hold_s = 0.1\n\
+                [realtime]\nspin_us = 100\nsched_fifo = true\npriority = 5\n";
+    std::fs::write(&source, text).unwrap();
+    let experiment: ExperimentFile = crate::config::load_validated(&source).unwrap();
+    let planned = PlannedRun {
+        run_name: "rt".into(),
+        source,
+        experiment,
+        repeat: 0,
+    };
+    let run = resolve(&planned, None).unwrap();
+    // The "surrogate": 100 Hz arrivals from a thread, on the monotonic clock.
+    let stamp = ArrivalStamp::new();
+    let done = Arc::new(AtomicBool::new(false));
+    let sender = {
+        let (stamp, done) = (stamp.clone(), Arc::clone(&done));
+        std::thread::spawn(move || {
+            use crate::rt::Clock as _;
+            let clock = crate::rt::MonotonicClock::new();
+            let mut t = clock.now();
+            while !done.load(Ordering::Relaxed) {
+                t += 10_000_000;
+                stamp.publish(clock.sleep_until(t));
+            }
+        })
+    };
+    let prepared = PreparedRun {
+        backend: Box::new(FakeRealTime { stamp }),
+        kinematics: Box::new(Ik),
+        controller: Box::new(Hold0),
+        filter: Box::new(NoFilter),
+        gate: Box::new(Accept),
+        hold: Box::new(NoHold),
+        theory: Box::new(NoTheory),
+        ramp_in_s: 0.0,
+        gravity_mps2: 9.81,
+        resolved: toml::Table::new(),
+    };
+    let stop = AtomicBool::new(false);
+    let options = ExecOptions {
+        out_dir: &dir.join("results"),
+        stamp: Some("20260101T000000Z"),
+        command_line: &[],
+        stop_flag: &stop,
+    };
+    let record = execute(&run, prepared, &options, &mut |_| {}).unwrap();
+    done.store(true, Ordering::Relaxed);
+    sender.join().unwrap();
+
+    let timing = record.provenance.timing.clone().unwrap();
+    let lateness = timing.tick_lateness.expect("the run clock's histogram");
+    assert_eq!(lateness.count, timing.ticks);
+    assert!(lateness.p50_s <= lateness.p99_s && lateness.p99_s <= lateness.max_s);
+    assert!((lateness.max_s - timing.max_tick_lateness_s).abs() < 1e-6);
+    assert_eq!(timing.datagram_to_command, Some(D2C));
+    let realtime = timing.realtime.expect("[realtime] recorded");
+    assert_eq!(realtime.requested.spin_us, 100);
+    assert_eq!(realtime.requested.fifo_priority(), Some(5));
+    assert_ne!(
+        realtime.obtained.sched_fifo,
+        crate::rt::Privilege::NotRequested
+    );
+    let phase = timing
+        .phase_lock
+        .expect("a phase lock with a surrogate stream");
+    assert!(phase.arrivals > 50, "{phase:?}");
+    // The thread is back to normal scheduling after the run.
+    let mut policy = -1;
+    let mut param = libc::sched_param { sched_priority: -1 };
+    // SAFETY: own thread, live locals.
+    unsafe { libc::pthread_getschedparam(libc::pthread_self(), &mut policy, &mut param) };
+    assert_eq!(policy, libc::SCHED_OTHER);
+
+    // provenance.json → summary.json and summary.md.
+    let summary = crate::report::summarize_dir(&record.dir).unwrap();
+    let recorded = summary.timing.recorded.expect("the recorded timing");
+    // serde_json's default float parser may be 1 ulp off: compare to 1 ns.
+    let close = |a: &LatencySummary, b: &LatencySummary| {
+        a.count == b.count
+            && [
+                (a.p50_s, b.p50_s),
+                (a.p99_s, b.p99_s),
+                (a.max_s, b.max_s),
+                (a.mean_s, b.mean_s),
+            ]
+            .iter()
+            .all(|(x, y)| (x - y).abs() < 1e-9)
+    };
+    assert!(close(&recorded.datagram_to_command.unwrap(), &D2C));
+    assert!(close(&recorded.tick_lateness.unwrap(), &lateness));
+    let json = std::fs::read_to_string(record.dir.join("summary.json")).unwrap();
+    assert!(json.contains("datagram_to_command"), "{json}");
+    let md = std::fs::read_to_string(record.dir.join("summary.md")).unwrap();
+    assert!(
+        md.contains(
+            "surrogate datagram → spool command p50 / p99 / max (ms) | 0.700 / 1.500 / 2.500"
+        ),
+        "{md}"
+    );
+    assert!(md.contains("tick lateness (run clock)"), "{md}");
+    assert!(md.contains("phase lock"), "{md}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
