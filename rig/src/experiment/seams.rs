@@ -160,6 +160,11 @@ pub trait Backend {
     /// first; the runner logs them as events. Notes are rare: formatting them is not on the
     /// per-tick path.
     fn drain_notes(&mut self, _sink: &mut dyn FnMut(NoteKind, &str)) {}
+    /// Real time only: the surrogate datagrams' arrival stamp (published by the receiver
+    /// thread), which the run clock's phase lock follows; None where there is no such stream.
+    fn surrogate_arrivals(&self) -> Option<crate::rt::ArrivalStamp> {
+        None
+    }
 }
 
 /// What kind of note a backend raises (see [`Backend::drain_notes`]).

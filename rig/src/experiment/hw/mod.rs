@@ -164,6 +164,9 @@ pub struct HwBackend {
     last_command: Actuation,
     newest_datagram_ns: Option<Nanos>,
     notes: Vec<(NoteKind, String)>,
+    /// The surrogate's arrival stamp: made here, before the links open at the run's start, so
+    /// that the run clock (built before the run) can follow it.
+    surrogate_arrivals: crate::rt::ArrivalStamp,
 }
 
 impl HwBackend {
@@ -184,6 +187,7 @@ impl HwBackend {
             last_command: Actuation::default(),
             newest_datagram_ns: None,
             notes: Vec::with_capacity(8),
+            surrogate_arrivals: crate::rt::ArrivalStamp::default(),
         }
     }
 
@@ -231,13 +235,18 @@ impl HwBackend {
         if self.links.streams.is_empty() {
             return Ok(());
         }
-        let receivers = Receivers::open(&self.links.devices, &self.links.streams, CHANNEL_CAPACITY)
-            .map_err(|e| {
-                format!(
-                    "{}: opening the device links: {e}",
-                    self.links.devices_path.display()
-                )
-            })?;
+        let receivers = Receivers::open_with_stamp(
+            &self.links.devices,
+            &self.links.streams,
+            CHANNEL_CAPACITY,
+            self.surrogate_arrivals.clone(),
+        )
+        .map_err(|e| {
+            format!(
+                "{}: opening the device links: {e}",
+                self.links.devices_path.display()
+            )
+        })?;
         self.receivers = Some(receivers);
         let now = self.clock.now();
         self.watched = self
@@ -392,6 +401,13 @@ impl Backend for HwBackend {
         for (kind, text) in self.notes.drain(..) {
             sink(kind, &text);
         }
+    }
+
+    fn surrogate_arrivals(&self) -> Option<crate::rt::ArrivalStamp> {
+        self.links
+            .streams
+            .contains(&Stream::Surrogate)
+            .then(|| self.surrogate_arrivals.clone())
     }
 }
 
