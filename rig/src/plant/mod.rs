@@ -49,4 +49,6 @@ pub use types::{
 };
 
 #[cfg(test)]
+mod golden;
+#[cfg(test)]
 mod tests;
