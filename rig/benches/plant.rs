@@ -1,9 +1,14 @@
 //! `Plant::advance` per 10 ms tick: sliders, spool, forward kinematics, catenary and every sensor,
-//! with the platform heaving ±0.8 m and the spool under voltage control keeping the tether 3 %
-//! longer than the chord (slack, a few newtons: the catenary controller's regime). Also the warm
-//! catenary solve on its own, for comparison.
+//! with the platform heaving ±0.8 m (alone, or with pitch and roll) and the spool under voltage
+//! control keeping the tether 3 % longer than the chord (slack, a few newtons: the catenary
+//! controller's regime). Also the warm catenary solve on its own, for comparison. The `[cpu]` benchmarks report the thread's CPU time,
+//! so that they compare across load on a shared machine.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+
+#[path = "common/cpu_time.rs"]
+mod cpu_time;
+use cpu_time::cpu_time_of;
 use reel::control::SpoolCommand;
 use rig::plant::{ActuatorCommand, Plant, PlantConfig, PlantSetup, SensorBatch};
 use rig::psr::{Mechanism, PlatformTarget};
@@ -34,7 +39,43 @@ fn initial_length_m(mechanism: &Mechanism, config: &PlantConfig) -> f64 {
     1.03 * ((a[0] - exit.x).powi(2) + (a[1] - exit.y).powi(2) + (a[2] - exit.z).powi(2)).sqrt()
 }
 
-fn advance_at(c: &mut Criterion, substep_rate_hz: f64) {
+/// The platform motion of a benchmark: one 10 s cycle, repeated.
+#[derive(Clone, Copy)]
+enum Motion {
+    /// Heave ±0.8 m alone.
+    Heave,
+    /// Heave ±0.8 m with pitch ±15° and roll ±16° (periods 10, 5 and 3.33 s): the parasitic
+    /// x, y and yaw move too, as in the HPR runs.
+    HeavePitchRoll,
+}
+
+impl Motion {
+    fn target(self, t_s: f64) -> PlatformTarget {
+        let w = std::f64::consts::TAU / 10.0;
+        let heave_m = 0.8 * (w * t_s).sin();
+        match self {
+            Motion::Heave => PlatformTarget {
+                heave_m,
+                pitch_rad: 0.0,
+                roll_rad: 0.0,
+            },
+            Motion::HeavePitchRoll => PlatformTarget {
+                heave_m,
+                pitch_rad: 15f64.to_radians() * (2.0 * w * t_s).sin(),
+                roll_rad: 16f64.to_radians() * (3.0 * w * t_s + 1.0).sin(),
+            },
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Motion::Heave => "heave",
+            Motion::HeavePitchRoll => "heave-pitch-roll",
+        }
+    }
+}
+
+fn advance_at(c: &mut Criterion, substep_rate_hz: f64, motion: Motion) {
     let mechanism = mechanism();
     let config = PlantConfig {
         substep_rate_hz,
@@ -43,46 +84,47 @@ fn advance_at(c: &mut Criterion, substep_rate_hz: f64) {
     let setup = PlantSetup {
         mechanism: &mechanism,
         config: &config,
-        initial_target: PlatformTarget::default(),
+        initial_target: motion.target(0.0),
         initial_length_m: initial_length_m(&mechanism, &config),
     };
     let mut p = Plant::new(&setup, 1).expect("plant");
     let mut batch = SensorBatch::default();
-    // Setpoints for one 10 s heave cycle, solved before timing (IK is the runner's cost).
+    // Setpoints for one 10 s cycle, solved before timing (IK is the runner's cost).
     let setpoints: Vec<[f64; 3]> = (0..1000)
         .map(|k| {
-            let heave_m = 0.8 * (std::f64::consts::TAU * k as f64 * 0.01 / 10.0).sin();
-            let target = PlatformTarget {
-                heave_m,
-                pitch_rad: 0.0,
-                roll_rad: 0.0,
-            };
+            let target = motion.target(k as f64 * 0.01);
             mechanism.inverse(&target).expect("ik").sliders_m
         })
         .collect();
     let mut tick = 0usize;
     c.bench_function(
-        &format!("plant advance 10 ms ({substep_rate_hz} Hz sub-steps)"),
+        &format!(
+            "plant advance 10 ms, {} ({substep_rate_hz} Hz sub-steps) [cpu]",
+            motion.name()
+        ),
         |b| {
-            b.iter(|| {
-                let command = ActuatorCommand {
-                    slider_setpoints_m: setpoints[tick % setpoints.len()],
-                    spool: spool_command(&p),
-                };
-                tick += 1;
-                p.advance(0.01, &command, &mut batch).expect("advance");
-                std::hint::black_box(&batch);
+            b.iter_custom(|n| {
+                cpu_time_of(n, || {
+                    let command = ActuatorCommand {
+                        slider_setpoints_m: setpoints[tick % setpoints.len()],
+                        spool: spool_command(&p),
+                    };
+                    tick += 1;
+                    p.advance(0.01, &command, &mut batch).expect("advance");
+                    std::hint::black_box(&batch);
+                })
             })
         },
     );
 }
 
 fn advance_1000(c: &mut Criterion) {
-    advance_at(c, 1000.0);
+    advance_at(c, 1000.0, Motion::Heave);
+    advance_at(c, 1000.0, Motion::HeavePitchRoll);
 }
 
 fn advance_500(c: &mut Criterion) {
-    advance_at(c, 500.0);
+    advance_at(c, 500.0, Motion::Heave);
 }
 
 fn warm_catenary(c: &mut Criterion) {

@@ -1,10 +1,16 @@
-//! Benchmarks of the 3-PSR kinematics: IK per pose (cold and warm start), FK, and the check of a
-//! 4-minute 100 Hz profile (24,000 setpoints).
+//! Benchmarks of the 3-PSR kinematics: IK per pose (cold and warm start), FK (cold, warm, and one
+//! 1 ms sub-step of the plant from an extrapolated guess), and the check of a
+//! 4-minute 100 Hz profile (24,000 setpoints). The `[cpu]` benchmarks report the thread's CPU
+//! time, so that they compare across load on a shared machine.
 
 use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+
+#[path = "common/cpu_time.rs"]
+mod cpu_time;
+use cpu_time::cpu_time_of;
 use rig::profile::{Profile, ProfileSample};
 use rig::psr::{Mechanism, PlatformTarget, check_profile};
 use rig::rigfile::RigConfig;
@@ -61,11 +67,51 @@ fn bench(c: &mut Criterion) {
         })
     });
     let sliders = mech.inverse(&target).unwrap().sliders_m;
-    c.bench_function("fk_cold", |b| {
-        b.iter(|| mech.forward(black_box(sliders), None).unwrap())
+    c.bench_function("fk_cold [cpu]", |b| {
+        b.iter_custom(|n| {
+            cpu_time_of(n, || {
+                black_box(mech.forward(black_box(sliders), None).unwrap());
+            })
+        })
     });
-    c.bench_function("fk_warm", |b| {
-        b.iter(|| mech.forward(black_box(sliders), Some(&previous)).unwrap())
+    c.bench_function("fk_warm [cpu]", |b| {
+        b.iter_custom(|n| {
+            cpu_time_of(n, || {
+                black_box(mech.forward(black_box(sliders), Some(&previous)).unwrap());
+            })
+        })
+    });
+    // The plant's regime: one 1 ms sub-step along a heave-pitch-roll motion, guessed by linear
+    // extrapolation of the two previous poses (as `rig::plant` does).
+    let path: Vec<[f64; 3]> = hpr_profile(10.0, 1000.0)
+        .samples
+        .iter()
+        .map(|s| mech.inverse(&PlatformTarget::from(s)).unwrap().sliders_m)
+        .collect();
+    let mut poses = [mech.forward(path[0], None).unwrap(); 2];
+    let mut k = 1usize;
+    c.bench_function("fk_substep_extrapolated [cpu]", |b| {
+        b.iter_custom(|n| {
+            cpu_time_of(n, || {
+                let [a, p] = poses;
+                let guess = rig::psr::Pose {
+                    x_m: 2.0 * p.x_m - a.x_m,
+                    y_m: 2.0 * p.y_m - a.y_m,
+                    z_m: 2.0 * p.z_m - a.z_m,
+                    roll_rad: 2.0 * p.roll_rad - a.roll_rad,
+                    pitch_rad: 2.0 * p.pitch_rad - a.pitch_rad,
+                    yaw_rad: 2.0 * p.yaw_rad - a.yaw_rad,
+                };
+                let pose = mech.forward(black_box(path[k]), Some(&guess)).unwrap();
+                poses = [p, pose];
+                k += 1;
+                if k == path.len() {
+                    k = 1;
+                    poses = [mech.forward(path[0], None).unwrap(); 2];
+                }
+                black_box(pose);
+            })
+        })
     });
     let profile = hpr_profile(240.0, 100.0);
     c.bench_function("check_24000_setpoints", |b| {

@@ -50,17 +50,57 @@ fn initial_length_m(m: &Mechanism, config: &PlantConfig) -> f64 {
 /// The channels logged per row, in order.
 fn header() -> Vec<String> {
     let mut h: Vec<String> = [
-        "t_s", "x_m", "y_m", "z_m", "roll", "pitch", "yaw", "slider1", "slider2", "slider3",
-        "exit_x", "exit_y", "exit_z", "mast_z", "dz", "dr", "dz_dot", "length", "stretched",
-        "t_top", "t_bottom", "v_top", "arrival", "departure", "spool_speed", "torque", "voltage",
+        "t_s",
+        "x_m",
+        "y_m",
+        "z_m",
+        "roll",
+        "pitch",
+        "yaw",
+        "slider1",
+        "slider2",
+        "slider3",
+        "exit_x",
+        "exit_y",
+        "exit_z",
+        "mast_z",
+        "dz",
+        "dr",
+        "dz_dot",
+        "length",
+        "stretched",
+        "t_top",
+        "t_bottom",
+        "v_top",
+        "arrival",
+        "departure",
+        "spool_speed",
+        "torque",
+        "voltage",
         "current",
     ]
     .map(String::from)
     .to_vec();
     for s in [
-        "sur_load", "sur_angle", "mc_uav_z", "mc_exit_x", "mc_exit_y", "mc_exit_z", "gps_n",
-        "gps_e", "gps_d", "imu1_x", "imu1_y", "imu1_z", "imu2_x", "imu2_y", "imu2_z", "reel_len",
-        "reel_speed", "reel_current", "reel_departure",
+        "sur_load",
+        "sur_angle",
+        "mc_uav_z",
+        "mc_exit_x",
+        "mc_exit_y",
+        "mc_exit_z",
+        "gps_n",
+        "gps_e",
+        "gps_d",
+        "imu1_x",
+        "imu1_y",
+        "imu1_z",
+        "imu2_x",
+        "imu2_y",
+        "imu2_z",
+        "reel_len",
+        "reel_speed",
+        "reel_current",
+        "reel_departure",
     ] {
         h.push(s.to_string());
     }
@@ -151,7 +191,9 @@ fn trajectory() -> Vec<Vec<f64>> {
     let mut rows = Vec::new();
     let ticks = (DURATION_S / TICK_S).round() as usize;
     for k in 1..=ticks {
-        let ik = m.inverse_from(&target(k as f64 * TICK_S), &previous).unwrap();
+        let ik = m
+            .inverse_from(&target(k as f64 * TICK_S), &previous)
+            .unwrap();
         previous = ik.pose;
         let t = plant.truth();
         let wanted_m = 1.03 * t.dr_m.hypot(t.dz_m);
@@ -173,12 +215,7 @@ fn trajectory() -> Vec<Vec<f64>> {
 fn read_golden() -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(GOLDEN).expect("golden trajectory file");
     let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(String::from)
-        .collect();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
     let rows = lines
         .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
         .collect();

@@ -465,13 +465,15 @@ impl Mechanism {
             start.pitch_rad,
             start.yaw_rad,
         );
-        let mut r = self.fk_residual(&sliders_m, &q);
-        for _ in 0..FK_MAX_ITER {
+        let (mut r, mut j) = self.fk_linearise(&sliders_m, &q);
+        for iteration in 0..FK_MAX_ITER {
             let norm = r.amax();
             if norm <= RESIDUAL_TOL_M {
                 return Ok(pose_of(&q));
             }
-            let j = self.fk_jacobian(&sliders_m, &q);
+            if iteration > 0 {
+                j = self.fk_linearise(&sliders_m, &q).1;
+            }
             let Some(step) = j.lu().solve(&(-r)) else {
                 break;
             };
@@ -508,34 +510,47 @@ impl Mechanism {
     }
 
     /// The six constraints at pose `q` = (x, y, z, roll, pitch, yaw): per leg, the length error
-    /// (|d|² − L²)/(2L) and the plane residual d·u (both m).
+    /// (|d|² − L²)/(2L) and the plane residual d·u (both m), d = Sᵢ − Bᵢ the link vector.
     fn fk_residual(&self, sliders_m: &[f64; 3], q: &Vector6<f64>) -> Vector6<f64> {
-        let rot = Rotation3::from_euler_angles(q[3], q[4], q[5]);
-        let p = Vector3::new(q[0], q[1], q[2]);
+        let frame = FkFrame::at(q);
         let mut r = Vector6::zeros();
         for (i, leg) in self.legs.iter().enumerate() {
-            let s = Vector3::new(leg.rail[0], leg.rail[1], sliders_m[i]);
-            let d = s - (p + rot * leg.joint);
-            r[2 * i] = (d.norm_squared() - self.link_m * self.link_m) / (2.0 * self.link_m);
-            r[2 * i + 1] = d.dot(&(rot * leg.axis));
+            let lv = frame.leg(leg, sliders_m[i]);
+            r[2 * i] = (lv.d.norm_squared() - self.link_m * self.link_m) / (2.0 * self.link_m);
+            r[2 * i + 1] = lv.d.dot(&lv.u);
         }
         r
     }
 
-    /// Central-difference Jacobian of [`Mechanism::fk_residual`].
-    fn fk_jacobian(&self, sliders_m: &[f64; 3], q: &Vector6<f64>) -> Matrix6<f64> {
-        const H: f64 = 1e-6;
+    /// The constraints and their analytic Jacobian at `q` (one rotation, no differencing).
+    ///
+    /// With Rb = R·b and u = R·a, a small rotation by δθₖ about the world axis ωₖ moves them by
+    /// ωₖ × Rb and ωₖ × u; the axes of roll, pitch and yaw in R = Rz(ψ)·Ry(θ)·Rx(φ) are
+    /// ω_φ = Rz·Ry·x̂ (the first column of R), ω_θ = Rz·ŷ and ω_ψ = ẑ. Since d = S − p − Rb:
+    /// ∂d/∂p = −I, ∂d/∂θₖ = −ωₖ × Rb, and so for the length row ∂/∂p = −d/L,
+    /// ∂/∂θₖ = −d·(ωₖ × Rb)/L, and for the plane row ∂/∂p = −u,
+    /// ∂/∂θₖ = −u·(ωₖ × Rb) + d·(ωₖ × u).
+    fn fk_linearise(&self, sliders_m: &[f64; 3], q: &Vector6<f64>) -> (Vector6<f64>, Matrix6<f64>) {
+        let frame = FkFrame::at(q);
+        let axes = frame.angle_axes();
+        let mut r = Vector6::zeros();
         let mut j = Matrix6::zeros();
-        for c in 0..6 {
-            let mut plus = *q;
-            let mut minus = *q;
-            plus[c] += H;
-            minus[c] -= H;
-            let col = (self.fk_residual(sliders_m, &plus) - self.fk_residual(sliders_m, &minus))
-                / (2.0 * H);
-            j.set_column(c, &col);
+        for (i, leg) in self.legs.iter().enumerate() {
+            let lv = frame.leg(leg, sliders_m[i]);
+            let (row_len, row_plane) = (2 * i, 2 * i + 1);
+            r[row_len] = (lv.d.norm_squared() - self.link_m * self.link_m) / (2.0 * self.link_m);
+            r[row_plane] = lv.d.dot(&lv.u);
+            for c in 0..3 {
+                j[(row_len, c)] = -lv.d[c] / self.link_m;
+                j[(row_plane, c)] = -lv.u[c];
+            }
+            for (k, w) in axes.iter().enumerate() {
+                let moved_joint = w.cross(&lv.rb);
+                j[(row_len, 3 + k)] = -lv.d.dot(&moved_joint) / self.link_m;
+                j[(row_plane, 3 + k)] = -lv.u.dot(&moved_joint) + lv.d.dot(&w.cross(&lv.u));
+            }
         }
-        j
+        (r, j)
     }
 
     /// A starting pose for FK: the platform joints sit about the link's neutral rise below (or
@@ -569,6 +584,56 @@ impl Mechanism {
                 ..neutral
             },
         }
+    }
+}
+
+/// The platform frame at a trial pose of the forward solve.
+struct FkFrame {
+    rot: Rotation3<f64>,
+    p: Vector3<f64>,
+    /// sin and cos of the yaw, for the pitch axis.
+    yaw_sin_cos: (f64, f64),
+}
+
+/// One leg at a trial pose of the forward solve (world frame).
+struct FkLeg {
+    /// R·b: the platform joint relative to the platform origin (m).
+    rb: Vector3<f64>,
+    /// The link vector S − B (m).
+    d: Vector3<f64>,
+    /// The revolute axis R·a.
+    u: Vector3<f64>,
+}
+
+impl FkFrame {
+    /// The frame of `q` = (x, y, z, roll, pitch, yaw).
+    fn at(q: &Vector6<f64>) -> FkFrame {
+        FkFrame {
+            rot: Rotation3::from_euler_angles(q[3], q[4], q[5]),
+            p: Vector3::new(q[0], q[1], q[2]),
+            yaw_sin_cos: q[5].sin_cos(),
+        }
+    }
+
+    fn leg(&self, leg: &Leg, slider_m: f64) -> FkLeg {
+        let s = Vector3::new(leg.rail[0], leg.rail[1], slider_m);
+        let rb = self.rot * leg.joint;
+        FkLeg {
+            rb,
+            d: s - (self.p + rb),
+            u: self.rot * leg.axis,
+        }
+    }
+
+    /// The world axes of roll, pitch and yaw: Rz·Ry·x̂ (R's first column), Rz·ŷ and ẑ.
+    fn angle_axes(&self) -> [Vector3<f64>; 3] {
+        let m = self.rot.matrix();
+        let (sy, cy) = self.yaw_sin_cos;
+        [
+            Vector3::new(m[(0, 0)], m[(1, 0)], m[(2, 0)]),
+            Vector3::new(-sy, cy, 0.0),
+            Vector3::z(),
+        ]
     }
 }
 
@@ -643,6 +708,50 @@ mod jacobian_tests {
                     "row {r} col {c}: fd {fd} analytic {}",
                     e[r].jacobian[c]
                 );
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod fk_jacobian_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Central differences of the residual: the reference for the analytic Jacobian.
+    fn central_differences(m: &Mechanism, sliders_m: &[f64; 3], q: &Vector6<f64>) -> Matrix6<f64> {
+        const H: f64 = 1e-6;
+        let mut j = Matrix6::zeros();
+        for c in 0..6 {
+            let (mut plus, mut minus) = (*q, *q);
+            plus[c] += H;
+            minus[c] -= H;
+            let col =
+                (m.fk_residual(sliders_m, &plus) - m.fk_residual(sliders_m, &minus)) / (2.0 * H);
+            j.set_column(c, &col);
+        }
+        j
+    }
+
+    proptest! {
+        #[test]
+        fn analytic_fk_jacobian_matches_central_differences(
+            x in -0.3..0.3f64, y in -0.3..0.3f64, z in 1.5..3.5f64,
+            roll in -0.6..0.6f64, pitch in -0.6..0.6f64, yaw in -0.3..0.3f64,
+            s1 in 0.5..4.0f64, s2 in 0.5..4.0f64, s3 in 0.5..4.0f64,
+        ) {
+            let m = crate::psr::tests::default_mechanism();
+            let q = Vector6::new(x, y, z, roll, pitch, yaw);
+            let sliders = [s1, s2, s3];
+            let (r, j) = m.fk_linearise(&sliders, &q);
+            prop_assert_eq!(r, m.fk_residual(&sliders, &q));
+            let fd = central_differences(&m, &sliders, &q);
+            for row in 0..6 {
+                for col in 0..6 {
+                    // Central differences are exact to O(H²·f''') ≈ 1e-12 plus rounding ≈ 1e-10.
+                    prop_assert!((j[(row, col)] - fd[(row, col)]).abs() < 1e-8,
+                        "({row}, {col}): analytic {} differences {}", j[(row, col)], fd[(row, col)]);
+                }
             }
         }
     }
