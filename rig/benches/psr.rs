@@ -12,7 +12,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 mod cpu_time;
 use cpu_time::cpu_time_of;
 use rig::profile::{Profile, ProfileSample};
-use rig::psr::{Mechanism, PlatformTarget, check_profile};
+use rig::psr::{Mechanism, PlatformTarget, Pose, check_profile};
 use rig::rigfile::RigConfig;
 
 fn mechanism() -> Mechanism {
@@ -38,6 +38,26 @@ fn hpr_profile(duration_s: f64, rate_hz: f64) -> Profile {
     Profile {
         metadata: vec![],
         samples,
+    }
+}
+
+/// The next pose from the last three, one sub-step apart: linear (2·c − b) or quadratic
+/// (3·c − 3·b + a) extrapolation.
+fn extrapolate([a, b, c]: &[Pose; 3], quadratic: bool) -> Pose {
+    let q = |a: f64, b: f64, c: f64| {
+        if quadratic {
+            3.0 * (c - b) + a
+        } else {
+            2.0 * c - b
+        }
+    };
+    Pose {
+        x_m: q(a.x_m, b.x_m, c.x_m),
+        y_m: q(a.y_m, b.y_m, c.y_m),
+        z_m: q(a.z_m, b.z_m, c.z_m),
+        roll_rad: q(a.roll_rad, b.roll_rad, c.roll_rad),
+        pitch_rad: q(a.pitch_rad, b.pitch_rad, c.pitch_rad),
+        yaw_rad: q(a.yaw_rad, b.yaw_rad, c.yaw_rad),
     }
 }
 
@@ -82,37 +102,36 @@ fn bench(c: &mut Criterion) {
         })
     });
     // The plant's regime: one 1 ms sub-step along a heave-pitch-roll motion, guessed by linear
-    // extrapolation of the two previous poses (as `rig::plant` does).
+    // extrapolation of the two previous poses (the plant before) or quadratic extrapolation of
+    // the three previous poses (as `rig::plant` does now).
     let path: Vec<[f64; 3]> = hpr_profile(10.0, 1000.0)
         .samples
         .iter()
         .map(|s| mech.inverse(&PlatformTarget::from(s)).unwrap().sliders_m)
         .collect();
-    let mut poses = [mech.forward(path[0], None).unwrap(); 2];
-    let mut k = 1usize;
-    c.bench_function("fk_substep_extrapolated [cpu]", |b| {
-        b.iter_custom(|n| {
-            cpu_time_of(n, || {
-                let [a, p] = poses;
-                let guess = rig::psr::Pose {
-                    x_m: 2.0 * p.x_m - a.x_m,
-                    y_m: 2.0 * p.y_m - a.y_m,
-                    z_m: 2.0 * p.z_m - a.z_m,
-                    roll_rad: 2.0 * p.roll_rad - a.roll_rad,
-                    pitch_rad: 2.0 * p.pitch_rad - a.pitch_rad,
-                    yaw_rad: 2.0 * p.yaw_rad - a.yaw_rad,
-                };
-                let pose = mech.forward(black_box(path[k]), Some(&guess)).unwrap();
-                poses = [p, pose];
-                k += 1;
-                if k == path.len() {
-                    k = 1;
-                    poses = [mech.forward(path[0], None).unwrap(); 2];
-                }
-                black_box(pose);
+    for (name, quadratic) in [
+        ("fk_substep_extrapolated [cpu]", false),
+        ("fk_substep_quadratic [cpu]", true),
+    ] {
+        let start = mech.forward(path[0], None).unwrap();
+        let mut poses = [start; 3];
+        let mut k = 1usize;
+        c.bench_function(name, |b| {
+            b.iter_custom(|n| {
+                cpu_time_of(n, || {
+                    let guess = extrapolate(&poses, quadratic);
+                    let pose = mech.forward(black_box(path[k]), Some(&guess)).unwrap();
+                    poses = [poses[1], poses[2], pose];
+                    k += 1;
+                    if k == path.len() {
+                        k = 1;
+                        poses = [start; 3];
+                    }
+                    black_box(pose);
+                })
             })
-        })
-    });
+        });
+    }
     let profile = hpr_profile(240.0, 100.0);
     c.bench_function("check_24000_setpoints", |b| {
         b.iter(|| check_profile(&mech, black_box(&profile)))

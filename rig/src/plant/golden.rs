@@ -6,10 +6,14 @@
 //! logs the whole ground truth, the last sample of every sensor stream and the reel reading.
 //!
 //! Tolerance: every value within 1e-9 of its channel's scale (the largest magnitude the channel
-//! takes over the run). The solvers stop at residuals of 1e-13 m, so the pose may move by that
-//! much when a solver changes; the accelerometers difference the pose twice (over 1 ms and over
-//! 10 ms), which turns 1e-13 m into about 1e-8 m/s², 1e-9 of gravity. Anything bigger is a change
-//! of the model, not of the solver.
+//! takes over the run), the accelerometers within 1e-8. The forward kinematics stops at
+//! constraint residuals of 1e-13 m, so the pose may move by about that much when its solver
+//! changes (observed: ≤ 1e-13 of scale, 5e-14 m); the states that follow from the pose move by
+//! as little (observed ≤ 1e-10 of scale: the tether's dashpot differences the stretch over 1 ms).
+//! The accelerometers difference the pose twice, over the 1 ms sub-step and over their 10 ms
+//! sample period, which multiplies a pose error by 1e5 s⁻²: 1e-13 m becomes 1e-8 m/s², 1e-9 of
+//! gravity, so their bound is ten times that (observed: ≤ 8.4e-10 of scale). Anything bigger is
+//! a change of the model, not of a solver.
 //!
 //! `plant/golden/trajectory-20s.csv` was written by the pre-change code with
 //! `RIG_WRITE_PLANT_GOLDEN=1 cargo test -p rig --lib plant::golden -- --ignored`; it is the
@@ -24,7 +28,10 @@ const TICK_S: f64 = 0.01;
 const DURATION_S: f64 = 20.0;
 const LOG_EVERY: usize = 5;
 const SEED: u64 = 7;
+/// Allowed difference as a fraction of the channel's scale.
 const TOLERANCE: f64 = 1e-9;
+/// The same for the accelerometer channels (`imu*`), which difference the pose twice.
+const ACCELEROMETER_TOLERANCE: f64 = 1e-8;
 const GOLDEN: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/src/plant/golden/trajectory-20s.csv"
@@ -232,16 +239,19 @@ fn trajectory_matches_the_run_before_the_performance_work() {
     let scale: Vec<f64> = (0..columns)
         .map(|c| stored.iter().map(|r| r[c].abs()).fold(0.0, f64::max))
         .collect();
-    let mut worst = (0.0, String::new());
+    let mut worst = vec![0.0f64; columns];
     for (i, (a, b)) in now.iter().zip(&stored).enumerate() {
         assert_eq!(a.len(), columns);
         for c in 0..columns {
             let error = (a[c] - b[c]).abs() / scale[c].max(f64::MIN_POSITIVE);
-            if error > worst.0 {
-                worst = (error, format!("row {i} {}", header_stored[c]));
-            }
+            worst[c] = worst[c].max(error);
+            let tolerance = if header_stored[c].starts_with("imu") {
+                ACCELEROMETER_TOLERANCE
+            } else {
+                TOLERANCE
+            };
             assert!(
-                error <= TOLERANCE,
+                error <= tolerance,
                 "row {i} (t = {} s) {}: now {} stored {} ({error:.2e} of the channel's scale {})",
                 b[0],
                 header_stored[c],
@@ -251,7 +261,13 @@ fn trajectory_matches_the_run_before_the_performance_work() {
             );
         }
     }
-    eprintln!("worst difference {:.3e} at {}", worst.0, worst.1);
+    let report: Vec<String> = (0..columns)
+        .map(|c| format!("{} {:.1e}", header_stored[c], worst[c]))
+        .collect();
+    eprintln!(
+        "worst difference per channel (of its scale): {}",
+        report.join(", ")
+    );
 }
 
 /// Writes the reference file; run only on the code the reference is meant to capture.

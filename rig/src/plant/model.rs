@@ -76,8 +76,8 @@ pub struct Plant {
     /// tether's axial dashpot.
     previous_stretch_m: f64,
     pose: Pose,
-    /// The pose one sub-step earlier (for the forward-kinematics predictor).
-    previous_pose: Pose,
+    /// The poses one and two sub-steps earlier (for the forward-kinematics predictor).
+    previous_poses: [Pose; 2],
     site: Site,
     truth: GroundTruth,
     previous_reel_exit_m: [f64; 3],
@@ -208,7 +208,7 @@ impl Plant {
             catenary: placeholder_solution(),
             previous_stretch_m: 0.0,
             pose,
-            previous_pose: pose,
+            previous_poses: [pose; 2],
             site,
             truth: placeholder_truth(pose),
             previous_reel_exit_m: [0.0; 3],
@@ -358,12 +358,12 @@ impl Plant {
             .mechanism
             .forward(
                 sliders_m,
-                Some(&extrapolate(&self.previous_pose, &self.pose)),
+                Some(&extrapolate(&self.previous_poses, &self.pose)),
             )
             .map_err(|e| {
                 self.diverged(format!("forward kinematics at sliders {sliders_m:?}: {e}"))
             })?;
-        self.previous_pose = self.pose;
+        self.previous_poses = [self.previous_poses[1], self.pose];
         self.pose = pose;
         let exit = array(&self.mechanism.reel_exit_world_m(&pose));
         let mast = array(&self.mechanism.mast_top_world_m(sliders_m[0]));
@@ -656,16 +656,19 @@ fn placeholder_solution() -> CatenarySolution {
     }
 }
 
-/// The linear extrapolation 2·b − a of two successive poses: the forward-kinematics guess (one
-/// Newton iteration fewer than starting from the last pose).
-fn extrapolate(a: &Pose, b: &Pose) -> Pose {
+/// The quadratic extrapolation 3·c − 3·b + a of three successive poses `[a, b]`, `c` one sub-step
+/// apart: the forward-kinematics guess. Its error is of order h³ times the pose's third
+/// derivative (about 1e-9 m for 1 ms sub-steps), so that one Newton iteration lands below the
+/// solver's 1e-13 m tolerance; a linear guess (error of order h², 1e-6 m) needs two.
+fn extrapolate([a, b]: &[Pose; 2], c: &Pose) -> Pose {
+    let q = |a: f64, b: f64, c: f64| 3.0 * (c - b) + a;
     Pose {
-        x_m: 2.0 * b.x_m - a.x_m,
-        y_m: 2.0 * b.y_m - a.y_m,
-        z_m: 2.0 * b.z_m - a.z_m,
-        roll_rad: 2.0 * b.roll_rad - a.roll_rad,
-        pitch_rad: 2.0 * b.pitch_rad - a.pitch_rad,
-        yaw_rad: 2.0 * b.yaw_rad - a.yaw_rad,
+        x_m: q(a.x_m, b.x_m, c.x_m),
+        y_m: q(a.y_m, b.y_m, c.y_m),
+        z_m: q(a.z_m, b.z_m, c.z_m),
+        roll_rad: q(a.roll_rad, b.roll_rad, c.roll_rad),
+        pitch_rad: q(a.pitch_rad, b.pitch_rad, c.pitch_rad),
+        yaw_rad: q(a.yaw_rad, b.yaw_rad, c.yaw_rad),
     }
 }
 

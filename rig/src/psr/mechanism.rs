@@ -1,11 +1,13 @@
 //! The [`Mechanism`]: inverse and forward kinematics (see the module docs of [`crate::psr`]).
 
-use nalgebra::{Matrix3, Matrix6, Rotation3, Vector3, Vector6};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::check::{LimitKind, Violation};
 use super::config::{MechanismConfig, SliderLimits};
 use super::{IkSolution, PlatformTarget, Pose, PsrError};
 use crate::config::Validate;
+
+mod forward;
 
 /// The forward solve stops when every constraint residual is below this (m).
 const RESIDUAL_TOL_M: f64 = 1e-13;
@@ -439,202 +441,6 @@ impl Mechanism {
         }
         sol
     }
-
-    /// Forward kinematics: the pose for three slider positions (m). Newton on the six pose
-    /// unknowns against the six constraints, from `guess` or else from the plane through the
-    /// platform joints estimated from the sliders, with the parasitic motion of that plane's
-    /// height and tilt. Pass the previous pose when there is one. Limits are not checked: the sliders are taken
-    /// as measured.
-    pub fn forward(&self, sliders_m: [f64; 3], guess: Option<&Pose>) -> Result<Pose, PsrError> {
-        for value in sliders_m {
-            if !value.is_finite() {
-                return Err(PsrError::NonFinite {
-                    what: "slider position",
-                    value,
-                });
-            }
-        }
-        let start = guess
-            .copied()
-            .unwrap_or_else(|| self.plane_guess(sliders_m));
-        let mut q = Vector6::new(
-            start.x_m,
-            start.y_m,
-            start.z_m,
-            start.roll_rad,
-            start.pitch_rad,
-            start.yaw_rad,
-        );
-        let (mut r, mut j) = self.fk_linearise(&sliders_m, &q);
-        for iteration in 0..FK_MAX_ITER {
-            let norm = r.amax();
-            if norm <= RESIDUAL_TOL_M {
-                return Ok(pose_of(&q));
-            }
-            if iteration > 0 {
-                j = self.fk_linearise(&sliders_m, &q).1;
-            }
-            let Some(step) = j.lu().solve(&(-r)) else {
-                break;
-            };
-            // Backtracking: halve the step until the residual decreases.
-            let mut alpha = 1.0;
-            let mut accepted = false;
-            for _ in 0..30 {
-                let trial = q + alpha * step;
-                let rt = self.fk_residual(&sliders_m, &trial);
-                if rt.amax() < norm {
-                    q = trial;
-                    r = rt;
-                    accepted = true;
-                    break;
-                }
-                alpha *= 0.5;
-            }
-            if !accepted {
-                if norm <= ACCEPT_TOL_M {
-                    return Ok(pose_of(&q));
-                }
-                break;
-            }
-        }
-        let residual = r.amax();
-        if residual <= ACCEPT_TOL_M {
-            return Ok(pose_of(&q));
-        }
-        Err(PsrError::NoConvergence {
-            what: "forward kinematics",
-            residual,
-            iterations: FK_MAX_ITER,
-        })
-    }
-
-    /// The six constraints at pose `q` = (x, y, z, roll, pitch, yaw): per leg, the length error
-    /// (|d|² − L²)/(2L) and the plane residual d·u (both m), d = Sᵢ − Bᵢ the link vector.
-    fn fk_residual(&self, sliders_m: &[f64; 3], q: &Vector6<f64>) -> Vector6<f64> {
-        let frame = FkFrame::at(q);
-        let mut r = Vector6::zeros();
-        for (i, leg) in self.legs.iter().enumerate() {
-            let lv = frame.leg(leg, sliders_m[i]);
-            r[2 * i] = (lv.d.norm_squared() - self.link_m * self.link_m) / (2.0 * self.link_m);
-            r[2 * i + 1] = lv.d.dot(&lv.u);
-        }
-        r
-    }
-
-    /// The constraints and their analytic Jacobian at `q` (one rotation, no differencing).
-    ///
-    /// With Rb = R·b and u = R·a, a small rotation by δθₖ about the world axis ωₖ moves them by
-    /// ωₖ × Rb and ωₖ × u; the axes of roll, pitch and yaw in R = Rz(ψ)·Ry(θ)·Rx(φ) are
-    /// ω_φ = Rz·Ry·x̂ (the first column of R), ω_θ = Rz·ŷ and ω_ψ = ẑ. Since d = S − p − Rb:
-    /// ∂d/∂p = −I, ∂d/∂θₖ = −ωₖ × Rb, and so for the length row ∂/∂p = −d/L,
-    /// ∂/∂θₖ = −d·(ωₖ × Rb)/L, and for the plane row ∂/∂p = −u,
-    /// ∂/∂θₖ = −u·(ωₖ × Rb) + d·(ωₖ × u).
-    fn fk_linearise(&self, sliders_m: &[f64; 3], q: &Vector6<f64>) -> (Vector6<f64>, Matrix6<f64>) {
-        let frame = FkFrame::at(q);
-        let axes = frame.angle_axes();
-        let mut r = Vector6::zeros();
-        let mut j = Matrix6::zeros();
-        for (i, leg) in self.legs.iter().enumerate() {
-            let lv = frame.leg(leg, sliders_m[i]);
-            let (row_len, row_plane) = (2 * i, 2 * i + 1);
-            r[row_len] = (lv.d.norm_squared() - self.link_m * self.link_m) / (2.0 * self.link_m);
-            r[row_plane] = lv.d.dot(&lv.u);
-            for c in 0..3 {
-                j[(row_len, c)] = -lv.d[c] / self.link_m;
-                j[(row_plane, c)] = -lv.u[c];
-            }
-            for (k, w) in axes.iter().enumerate() {
-                let moved_joint = w.cross(&lv.rb);
-                j[(row_len, 3 + k)] = -lv.d.dot(&moved_joint) / self.link_m;
-                j[(row_plane, 3 + k)] = -lv.u.dot(&moved_joint) + lv.d.dot(&w.cross(&lv.u));
-            }
-        }
-        (r, j)
-    }
-
-    /// A starting pose for FK: the platform joints sit about the link's neutral rise below (or
-    /// above) their sliders; the plane through them gives z, roll and pitch; x, y, yaw neutral.
-    fn plane_guess(&self, sliders_m: [f64; 3]) -> Pose {
-        let gap = self.config.rail_radius_m - self.config.platform_radius_m;
-        let rise = self.sign * (self.link_m * self.link_m - gap * gap).sqrt();
-        let pts: [Vector3<f64>; 3] = std::array::from_fn(|i| {
-            let j = self.legs[i].joint;
-            Vector3::new(j.x, j.y, sliders_m[i] - rise)
-        });
-        let mut n = (pts[1] - pts[0]).cross(&(pts[2] - pts[0]));
-        if n.z < 0.0 {
-            n = -n;
-        }
-        let n = n.normalize();
-        // Height of the plane over the platform-circle centre.
-        let centre_z = pts[0].z - (n.x * (0.0 - pts[0].x) + n.y * (0.0 - pts[0].y)) / n.z;
-        let roll = (-n.y).clamp(-1.0, 1.0).asin();
-        let pitch = n.x.atan2(n.z);
-        // The parasitic x, y, yaw that go with that height and tilt, so that the guess sits on the
-        // same assembly branch as the inverse kinematics.
-        let neutral = self.neutral.pose;
-        let start = [neutral.x_m, neutral.y_m, neutral.yaw_rad];
-        match self.solve(centre_z, roll, pitch, start) {
-            Ok(sol) => sol.pose,
-            Err(_) => Pose {
-                z_m: centre_z,
-                roll_rad: roll,
-                pitch_rad: pitch,
-                ..neutral
-            },
-        }
-    }
-}
-
-/// The platform frame at a trial pose of the forward solve.
-struct FkFrame {
-    rot: Rotation3<f64>,
-    p: Vector3<f64>,
-    /// sin and cos of the yaw, for the pitch axis.
-    yaw_sin_cos: (f64, f64),
-}
-
-/// One leg at a trial pose of the forward solve (world frame).
-struct FkLeg {
-    /// R·b: the platform joint relative to the platform origin (m).
-    rb: Vector3<f64>,
-    /// The link vector S − B (m).
-    d: Vector3<f64>,
-    /// The revolute axis R·a.
-    u: Vector3<f64>,
-}
-
-impl FkFrame {
-    /// The frame of `q` = (x, y, z, roll, pitch, yaw).
-    fn at(q: &Vector6<f64>) -> FkFrame {
-        FkFrame {
-            rot: Rotation3::from_euler_angles(q[3], q[4], q[5]),
-            p: Vector3::new(q[0], q[1], q[2]),
-            yaw_sin_cos: q[5].sin_cos(),
-        }
-    }
-
-    fn leg(&self, leg: &Leg, slider_m: f64) -> FkLeg {
-        let s = Vector3::new(leg.rail[0], leg.rail[1], slider_m);
-        let rb = self.rot * leg.joint;
-        FkLeg {
-            rb,
-            d: s - (self.p + rb),
-            u: self.rot * leg.axis,
-        }
-    }
-
-    /// The world axes of roll, pitch and yaw: Rz·Ry·x̂ (R's first column), Rz·ŷ and ẑ.
-    fn angle_axes(&self) -> [Vector3<f64>; 3] {
-        let m = self.rot.matrix();
-        let (sy, cy) = self.yaw_sin_cos;
-        [
-            Vector3::new(m[(0, 0)], m[(1, 0)], m[(2, 0)]),
-            Vector3::new(-sy, cy, 0.0),
-            Vector3::z(),
-        ]
-    }
 }
 
 /// The Newton step −J⁻¹f of the inverse solve by Cramer's rule; `None` for a singular Jacobian.
@@ -653,17 +459,6 @@ fn cramer_step(e: &[LegEval; 3]) -> Option<Vector3<f64>> {
         c0.dot(&minus_f.cross(&c2)) / det,
         c0.dot(&c1.cross(&minus_f)) / det,
     ))
-}
-
-fn pose_of(q: &Vector6<f64>) -> Pose {
-    Pose {
-        x_m: q[0],
-        y_m: q[1],
-        z_m: q[2],
-        roll_rad: q[3],
-        pitch_rad: q[4],
-        yaw_rad: q[5],
-    }
 }
 
 fn empty_solution() -> IkSolution {
@@ -708,50 +503,6 @@ mod jacobian_tests {
                     "row {r} col {c}: fd {fd} analytic {}",
                     e[r].jacobian[c]
                 );
-            }
-        }
-    }
-}
-
-#[cfg(test)]
-mod fk_jacobian_tests {
-    use super::*;
-    use proptest::prelude::*;
-
-    /// Central differences of the residual: the reference for the analytic Jacobian.
-    fn central_differences(m: &Mechanism, sliders_m: &[f64; 3], q: &Vector6<f64>) -> Matrix6<f64> {
-        const H: f64 = 1e-6;
-        let mut j = Matrix6::zeros();
-        for c in 0..6 {
-            let (mut plus, mut minus) = (*q, *q);
-            plus[c] += H;
-            minus[c] -= H;
-            let col =
-                (m.fk_residual(sliders_m, &plus) - m.fk_residual(sliders_m, &minus)) / (2.0 * H);
-            j.set_column(c, &col);
-        }
-        j
-    }
-
-    proptest! {
-        #[test]
-        fn analytic_fk_jacobian_matches_central_differences(
-            x in -0.3..0.3f64, y in -0.3..0.3f64, z in 1.5..3.5f64,
-            roll in -0.6..0.6f64, pitch in -0.6..0.6f64, yaw in -0.3..0.3f64,
-            s1 in 0.5..4.0f64, s2 in 0.5..4.0f64, s3 in 0.5..4.0f64,
-        ) {
-            let m = crate::psr::tests::default_mechanism();
-            let q = Vector6::new(x, y, z, roll, pitch, yaw);
-            let sliders = [s1, s2, s3];
-            let (r, j) = m.fk_linearise(&sliders, &q);
-            prop_assert_eq!(r, m.fk_residual(&sliders, &q));
-            let fd = central_differences(&m, &sliders, &q);
-            for row in 0..6 {
-                for col in 0..6 {
-                    // Central differences are exact to O(H²·f''') ≈ 1e-12 plus rounding ≈ 1e-10.
-                    prop_assert!((j[(row, col)] - fd[(row, col)]).abs() < 1e-8,
-                        "({row}, {col}): analytic {} differences {}", j[(row, col)], fd[(row, col)]);
-                }
             }
         }
     }
