@@ -24,6 +24,7 @@ use super::types::{
 };
 use crate::config::Validate;
 use crate::psr::{Mechanism, PlatformTarget, Pose};
+use nalgebra::{Rotation3, Vector3};
 use reel::control::SpoolCommand;
 use reel::tether::{CatenarySolution, Span, TetherProperties, solve, solve_near};
 
@@ -76,12 +77,16 @@ pub struct Plant {
     /// tether's axial dashpot.
     previous_stretch_m: f64,
     pose: Pose,
+    /// The attitude of `pose` (computed once per sub-step for the reel exit and the IMUs).
+    rotation: Rotation3<f64>,
     /// The poses one and two sub-steps earlier (for the forward-kinematics predictor).
     previous_poses: [Pose; 2],
     site: Site,
     truth: GroundTruth,
     previous_reel_exit_m: [f64; 3],
     previous_mast_top_m: [f64; 3],
+    /// The reel's tether exit in the platform frame (m).
+    reel_exit_platform_m: Vector3<f64>,
     /// The slider setpoints of the previous tick (the drives interpolate from them).
     previous_setpoints_m: [f64; 3],
     sensors: Sensors,
@@ -208,12 +213,14 @@ impl Plant {
             catenary: placeholder_solution(),
             previous_stretch_m: 0.0,
             pose,
+            rotation: pose.rotation(),
             previous_poses: [pose; 2],
             site,
             truth: placeholder_truth(pose),
             previous_reel_exit_m: [0.0; 3],
             previous_mast_top_m: [0.0; 3],
             previous_setpoints_m: ik.sliders_m,
+            reel_exit_platform_m: mechanism.reel_exit_platform_m(),
             sensors,
             faults: Faults::default(),
             config,
@@ -365,7 +372,8 @@ impl Plant {
             })?;
         self.previous_poses = [self.previous_poses[1], self.pose];
         self.pose = pose;
-        let exit = array(&self.mechanism.reel_exit_world_m(&pose));
+        self.rotation = pose.rotation();
+        let exit = array(&pose.to_world_with(&self.rotation, &self.reel_exit_platform_m));
         let mast = array(&self.mechanism.mast_top_world_m(sliders_m[0]));
         let span = self.span(exit);
         let stepped = if exact {
@@ -556,13 +564,13 @@ impl Plant {
             out.dgps.push(sample);
         }
 
-        let rotation = self.pose.rotation();
+        let rotation = &self.rotation;
         for k in 0..2 {
             let p = s.imus[k].position_m();
             let world = array(
                 &self
                     .pose
-                    .to_world(&nalgebra::Vector3::new(p[0], p[1], p[2])),
+                    .to_world_with(rotation, &nalgebra::Vector3::new(p[0], p[1], p[2])),
             );
             let previous = s.imu_world_m[k];
             s.imu_velocity_mps[k] = [0, 1, 2].map(|i| (world[i] - previous[i]) / h);
@@ -573,7 +581,7 @@ impl Plant {
                 SensorId::Imu2
             };
             while let Some(t) = s.imu_clocks[k].take_due(now) {
-                let sample = s.imus[k].sample(t, s.imu_velocity_mps[k], &rotation);
+                let sample = s.imus[k].sample(t, s.imu_velocity_mps[k], rotation);
                 if !faults.dropped(id, t) {
                     if k == 0 {
                         out.imu1.push(sample)

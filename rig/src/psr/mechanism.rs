@@ -159,6 +159,11 @@ impl Mechanism {
         pose.to_world(&self.reel_exit_platform_m)
     }
 
+    /// The reel's tether exit point in the platform frame (m).
+    pub fn reel_exit_platform_m(&self) -> Vector3<f64> {
+        self.reel_exit_platform_m
+    }
+
     /// The dGPS base antenna (mast top) in the world frame for slider 1 at `slider1_m` (m): the
     /// mast stands vertically on slider 1, `mast_height_m` above its S joint centre.
     pub fn mast_top_world_m(&self, slider1_m: f64) -> Vector3<f64> {

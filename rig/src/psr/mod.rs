@@ -111,7 +111,18 @@ impl Pose {
 
     /// A point given in the platform frame, in the world frame (m).
     pub fn to_world(&self, p_platform: &Vector3<f64>) -> Vector3<f64> {
-        self.position() + self.rotation() * p_platform
+        self.to_world_with(&self.rotation(), p_platform)
+    }
+
+    /// [`Pose::to_world`] with the attitude already computed (`rotation` must be
+    /// [`Pose::rotation`] of this pose): saves the three sines and cosines when several points
+    /// of one pose are needed.
+    pub fn to_world_with(
+        &self,
+        rotation: &Rotation3<f64>,
+        p_platform: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        self.position() + rotation * p_platform
     }
 }
 
