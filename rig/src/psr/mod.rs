@@ -32,8 +32,8 @@
 //! ## Forward kinematics
 //!
 //! Three slider positions → the pose: Newton on all six unknowns (x, y, z, roll, pitch, yaw) and
-//! the six constraints, independent of the inverse solve, started from a guess (given, or the
-//! plane through the three platform joints estimated from the sliders).
+//! the six constraints with an analytic Jacobian, independent of the inverse solve, started from
+//! a guess (given, or the plane through the three platform joints estimated from the sliders).
 //!
 //! ## Checks
 //!
