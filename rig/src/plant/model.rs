@@ -24,6 +24,7 @@ use super::types::{
 };
 use crate::config::Validate;
 use crate::psr::{Mechanism, PlatformTarget, Pose};
+use nalgebra::{Rotation3, Vector3};
 use reel::control::SpoolCommand;
 use reel::tether::{CatenarySolution, Span, TetherProperties, solve, solve_near};
 
@@ -76,12 +77,16 @@ pub struct Plant {
     /// tether's axial dashpot.
     previous_stretch_m: f64,
     pose: Pose,
-    /// The pose one sub-step earlier (for the forward-kinematics predictor).
-    previous_pose: Pose,
+    /// The attitude of `pose` (computed once per sub-step for the reel exit and the IMUs).
+    rotation: Rotation3<f64>,
+    /// The poses one and two sub-steps earlier (for the forward-kinematics predictor).
+    previous_poses: [Pose; 2],
     site: Site,
     truth: GroundTruth,
     previous_reel_exit_m: [f64; 3],
     previous_mast_top_m: [f64; 3],
+    /// The reel's tether exit in the platform frame (m).
+    reel_exit_platform_m: Vector3<f64>,
     /// The slider setpoints of the previous tick (the drives interpolate from them).
     previous_setpoints_m: [f64; 3],
     sensors: Sensors,
@@ -208,12 +213,14 @@ impl Plant {
             catenary: placeholder_solution(),
             previous_stretch_m: 0.0,
             pose,
-            previous_pose: pose,
+            rotation: pose.rotation(),
+            previous_poses: [pose; 2],
             site,
             truth: placeholder_truth(pose),
             previous_reel_exit_m: [0.0; 3],
             previous_mast_top_m: [0.0; 3],
             previous_setpoints_m: ik.sliders_m,
+            reel_exit_platform_m: mechanism.reel_exit_platform_m(),
             sensors,
             faults: Faults::default(),
             config,
@@ -358,14 +365,15 @@ impl Plant {
             .mechanism
             .forward(
                 sliders_m,
-                Some(&extrapolate(&self.previous_pose, &self.pose)),
+                Some(&extrapolate(&self.previous_poses, &self.pose)),
             )
             .map_err(|e| {
                 self.diverged(format!("forward kinematics at sliders {sliders_m:?}: {e}"))
             })?;
-        self.previous_pose = self.pose;
+        self.previous_poses = [self.previous_poses[1], self.pose];
         self.pose = pose;
-        let exit = array(&self.mechanism.reel_exit_world_m(&pose));
+        self.rotation = pose.rotation();
+        let exit = array(&pose.to_world_with(&self.rotation, &self.reel_exit_platform_m));
         let mast = array(&self.mechanism.mast_top_world_m(sliders_m[0]));
         let span = self.span(exit);
         let stepped = if exact {
@@ -556,13 +564,13 @@ impl Plant {
             out.dgps.push(sample);
         }
 
-        let rotation = self.pose.rotation();
+        let rotation = &self.rotation;
         for k in 0..2 {
             let p = s.imus[k].position_m();
             let world = array(
                 &self
                     .pose
-                    .to_world(&nalgebra::Vector3::new(p[0], p[1], p[2])),
+                    .to_world_with(rotation, &nalgebra::Vector3::new(p[0], p[1], p[2])),
             );
             let previous = s.imu_world_m[k];
             s.imu_velocity_mps[k] = [0, 1, 2].map(|i| (world[i] - previous[i]) / h);
@@ -573,7 +581,7 @@ impl Plant {
                 SensorId::Imu2
             };
             while let Some(t) = s.imu_clocks[k].take_due(now) {
-                let sample = s.imus[k].sample(t, s.imu_velocity_mps[k], &rotation);
+                let sample = s.imus[k].sample(t, s.imu_velocity_mps[k], rotation);
                 if !faults.dropped(id, t) {
                     if k == 0 {
                         out.imu1.push(sample)
@@ -656,16 +664,19 @@ fn placeholder_solution() -> CatenarySolution {
     }
 }
 
-/// The linear extrapolation 2·b − a of two successive poses: the forward-kinematics guess (one
-/// Newton iteration fewer than starting from the last pose).
-fn extrapolate(a: &Pose, b: &Pose) -> Pose {
+/// The quadratic extrapolation 3·c − 3·b + a of three successive poses `[a, b]`, `c` one sub-step
+/// apart: the forward-kinematics guess. Its error is of order h³ times the pose's third
+/// derivative (about 1e-9 m for 1 ms sub-steps), so that one Newton iteration lands below the
+/// solver's 1e-13 m tolerance; a linear guess (error of order h², 1e-6 m) needs two.
+fn extrapolate([a, b]: &[Pose; 2], c: &Pose) -> Pose {
+    let q = |a: f64, b: f64, c: f64| 3.0 * (c - b) + a;
     Pose {
-        x_m: 2.0 * b.x_m - a.x_m,
-        y_m: 2.0 * b.y_m - a.y_m,
-        z_m: 2.0 * b.z_m - a.z_m,
-        roll_rad: 2.0 * b.roll_rad - a.roll_rad,
-        pitch_rad: 2.0 * b.pitch_rad - a.pitch_rad,
-        yaw_rad: 2.0 * b.yaw_rad - a.yaw_rad,
+        x_m: q(a.x_m, b.x_m, c.x_m),
+        y_m: q(a.y_m, b.y_m, c.y_m),
+        z_m: q(a.z_m, b.z_m, c.z_m),
+        roll_rad: q(a.roll_rad, b.roll_rad, c.roll_rad),
+        pitch_rad: q(a.pitch_rad, b.pitch_rad, c.pitch_rad),
+        yaw_rad: q(a.yaw_rad, b.yaw_rad, c.yaw_rad),
     }
 }
 

@@ -1,11 +1,13 @@
 //! The [`Mechanism`]: inverse and forward kinematics (see the module docs of [`crate::psr`]).
 
-use nalgebra::{Matrix3, Matrix6, Rotation3, Vector3, Vector6};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::check::{LimitKind, Violation};
 use super::config::{MechanismConfig, SliderLimits};
 use super::{IkSolution, PlatformTarget, Pose, PsrError};
 use crate::config::Validate;
+
+mod forward;
 
 /// The forward solve stops when every constraint residual is below this (m).
 const RESIDUAL_TOL_M: f64 = 1e-13;
@@ -155,6 +157,11 @@ impl Mechanism {
     /// The reel's tether exit point in the world frame for a platform pose (m).
     pub fn reel_exit_world_m(&self, pose: &Pose) -> Vector3<f64> {
         pose.to_world(&self.reel_exit_platform_m)
+    }
+
+    /// The reel's tether exit point in the platform frame (m).
+    pub fn reel_exit_platform_m(&self) -> Vector3<f64> {
+        self.reel_exit_platform_m
     }
 
     /// The dGPS base antenna (mast top) in the world frame for slider 1 at `slider1_m` (m): the
@@ -439,137 +446,6 @@ impl Mechanism {
         }
         sol
     }
-
-    /// Forward kinematics: the pose for three slider positions (m). Newton on the six pose
-    /// unknowns against the six constraints, from `guess` or else from the plane through the
-    /// platform joints estimated from the sliders, with the parasitic motion of that plane's
-    /// height and tilt. Pass the previous pose when there is one. Limits are not checked: the sliders are taken
-    /// as measured.
-    pub fn forward(&self, sliders_m: [f64; 3], guess: Option<&Pose>) -> Result<Pose, PsrError> {
-        for value in sliders_m {
-            if !value.is_finite() {
-                return Err(PsrError::NonFinite {
-                    what: "slider position",
-                    value,
-                });
-            }
-        }
-        let start = guess
-            .copied()
-            .unwrap_or_else(|| self.plane_guess(sliders_m));
-        let mut q = Vector6::new(
-            start.x_m,
-            start.y_m,
-            start.z_m,
-            start.roll_rad,
-            start.pitch_rad,
-            start.yaw_rad,
-        );
-        let mut r = self.fk_residual(&sliders_m, &q);
-        for _ in 0..FK_MAX_ITER {
-            let norm = r.amax();
-            if norm <= RESIDUAL_TOL_M {
-                return Ok(pose_of(&q));
-            }
-            let j = self.fk_jacobian(&sliders_m, &q);
-            let Some(step) = j.lu().solve(&(-r)) else {
-                break;
-            };
-            // Backtracking: halve the step until the residual decreases.
-            let mut alpha = 1.0;
-            let mut accepted = false;
-            for _ in 0..30 {
-                let trial = q + alpha * step;
-                let rt = self.fk_residual(&sliders_m, &trial);
-                if rt.amax() < norm {
-                    q = trial;
-                    r = rt;
-                    accepted = true;
-                    break;
-                }
-                alpha *= 0.5;
-            }
-            if !accepted {
-                if norm <= ACCEPT_TOL_M {
-                    return Ok(pose_of(&q));
-                }
-                break;
-            }
-        }
-        let residual = r.amax();
-        if residual <= ACCEPT_TOL_M {
-            return Ok(pose_of(&q));
-        }
-        Err(PsrError::NoConvergence {
-            what: "forward kinematics",
-            residual,
-            iterations: FK_MAX_ITER,
-        })
-    }
-
-    /// The six constraints at pose `q` = (x, y, z, roll, pitch, yaw): per leg, the length error
-    /// (|d|² − L²)/(2L) and the plane residual d·u (both m).
-    fn fk_residual(&self, sliders_m: &[f64; 3], q: &Vector6<f64>) -> Vector6<f64> {
-        let rot = Rotation3::from_euler_angles(q[3], q[4], q[5]);
-        let p = Vector3::new(q[0], q[1], q[2]);
-        let mut r = Vector6::zeros();
-        for (i, leg) in self.legs.iter().enumerate() {
-            let s = Vector3::new(leg.rail[0], leg.rail[1], sliders_m[i]);
-            let d = s - (p + rot * leg.joint);
-            r[2 * i] = (d.norm_squared() - self.link_m * self.link_m) / (2.0 * self.link_m);
-            r[2 * i + 1] = d.dot(&(rot * leg.axis));
-        }
-        r
-    }
-
-    /// Central-difference Jacobian of [`Mechanism::fk_residual`].
-    fn fk_jacobian(&self, sliders_m: &[f64; 3], q: &Vector6<f64>) -> Matrix6<f64> {
-        const H: f64 = 1e-6;
-        let mut j = Matrix6::zeros();
-        for c in 0..6 {
-            let mut plus = *q;
-            let mut minus = *q;
-            plus[c] += H;
-            minus[c] -= H;
-            let col = (self.fk_residual(sliders_m, &plus) - self.fk_residual(sliders_m, &minus))
-                / (2.0 * H);
-            j.set_column(c, &col);
-        }
-        j
-    }
-
-    /// A starting pose for FK: the platform joints sit about the link's neutral rise below (or
-    /// above) their sliders; the plane through them gives z, roll and pitch; x, y, yaw neutral.
-    fn plane_guess(&self, sliders_m: [f64; 3]) -> Pose {
-        let gap = self.config.rail_radius_m - self.config.platform_radius_m;
-        let rise = self.sign * (self.link_m * self.link_m - gap * gap).sqrt();
-        let pts: [Vector3<f64>; 3] = std::array::from_fn(|i| {
-            let j = self.legs[i].joint;
-            Vector3::new(j.x, j.y, sliders_m[i] - rise)
-        });
-        let mut n = (pts[1] - pts[0]).cross(&(pts[2] - pts[0]));
-        if n.z < 0.0 {
-            n = -n;
-        }
-        let n = n.normalize();
-        // Height of the plane over the platform-circle centre.
-        let centre_z = pts[0].z - (n.x * (0.0 - pts[0].x) + n.y * (0.0 - pts[0].y)) / n.z;
-        let roll = (-n.y).clamp(-1.0, 1.0).asin();
-        let pitch = n.x.atan2(n.z);
-        // The parasitic x, y, yaw that go with that height and tilt, so that the guess sits on the
-        // same assembly branch as the inverse kinematics.
-        let neutral = self.neutral.pose;
-        let start = [neutral.x_m, neutral.y_m, neutral.yaw_rad];
-        match self.solve(centre_z, roll, pitch, start) {
-            Ok(sol) => sol.pose,
-            Err(_) => Pose {
-                z_m: centre_z,
-                roll_rad: roll,
-                pitch_rad: pitch,
-                ..neutral
-            },
-        }
-    }
 }
 
 /// The Newton step −J⁻¹f of the inverse solve by Cramer's rule; `None` for a singular Jacobian.
@@ -588,17 +464,6 @@ fn cramer_step(e: &[LegEval; 3]) -> Option<Vector3<f64>> {
         c0.dot(&minus_f.cross(&c2)) / det,
         c0.dot(&c1.cross(&minus_f)) / det,
     ))
-}
-
-fn pose_of(q: &Vector6<f64>) -> Pose {
-    Pose {
-        x_m: q[0],
-        y_m: q[1],
-        z_m: q[2],
-        roll_rad: q[3],
-        pitch_rad: q[4],
-        yaw_rad: q[5],
-    }
 }
 
 fn empty_solution() -> IkSolution {
