@@ -116,10 +116,42 @@ impl MonotonicClock {
     }
 }
 
+impl MonotonicClock {
+    /// Tick 0's time: now, or with a phase lock the first arrival within [`ALIGN_PERIODS`]
+    /// periods plus the lock's offset, so that the lock starts in phase instead of slewing
+    /// (≤ `phase_step_max_us` per tick) for up to a second while every datagram waits.
+    fn aligned_start(&self, period_ns: Nanos) -> Nanos {
+        let now = self.clock.now();
+        let Some((stamp, settings)) = &self.stamp else {
+            return now;
+        };
+        let seen = stamp.read().map_or(0, |a| a.count);
+        let give_up = now + ALIGN_PERIODS * period_ns;
+        loop {
+            if let Some(a) = stamp.read().filter(|a| a.count > seen) {
+                return a.newest_ns + settings.offset_ns;
+            }
+            let t = self.clock.now();
+            if t >= give_up {
+                return t;
+            }
+            self.clock.sleep_until(t + ALIGN_POLL_NS);
+        }
+    }
+}
+
+/// How long tick 0 waits for a first arrival to align to (periods).
+const ALIGN_PERIODS: u64 = 3;
+/// How often it looks (ns).
+const ALIGN_POLL_NS: Nanos = 50_000;
+
 impl Clock for MonotonicClock {
     fn wait_for_tick(&mut self, tick: u64, period_s: f64) -> f64 {
         let period_ns = (period_s * 1e9).round().max(1.0) as Nanos;
-        let start = *self.start_ns.get_or_insert_with(|| self.clock.now());
+        if self.start_ns.is_none() {
+            self.start_ns = Some(self.aligned_start(period_ns));
+        }
+        let start = self.start_ns.unwrap_or_default();
         let nominal = start + tick * period_ns;
         let shift = match &self.stamp {
             Some((stamp, settings)) => {

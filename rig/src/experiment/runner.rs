@@ -154,6 +154,7 @@ pub fn run_loop(
     let mut misses = 0;
     let mut tick: u64 = 0;
     let mut diverged: Option<String> = None;
+    let mut mocap_reference: Option<(f64, f64)> = None;
 
     // Real time: links open and devices come up before tick 0 (the clock starts at tick 0).
     if let Err(reason) = parts.backend.start() {
@@ -231,6 +232,9 @@ pub fn run_loop(
         let truth = parts.backend.truth();
         let fb: TickFeedback =
             feedback.process(t_end, &readings, &geometry, &mut *parts.gate, logger);
+        if let (Some(dr), Some(dz)) = (fb.mocap_dr_m, fb.mocap_dz_m) {
+            mocap_reference = Some((dr, dz));
+        }
         let est = match fb.filter_sample_dz_m {
             Some(dz) if !feedback.filter_started => match parts.filter.start(dz) {
                 Ok(()) => {
@@ -316,6 +320,15 @@ pub fn run_loop(
         if verdict.pay_out {
             demand = SpoolDemand::Voltage(plan.safety.payout_voltage_v);
         }
+        // Real time: the final command goes out now, not at the next tick.
+        let actuated = parts.backend.actuate(&Actuation {
+            slider_setpoints_m: geometry.sliders_m,
+            spool: demand,
+        });
+        log_notes(parts.backend, logger, t_s);
+        if let Err(reason) = actuated {
+            diverged = Some(reason);
+        }
 
         let row = build_row(RowInputs {
             t_s,
@@ -323,6 +336,7 @@ pub fn run_loop(
             geometry: &geometry,
             readings: &readings,
             truth: truth.as_ref(),
+            mocap_reference,
             fb: &fb,
             est: est.as_ref(),
             foh,
@@ -474,6 +488,8 @@ struct RowInputs<'a> {
     geometry: &'a IkGeometry,
     readings: &'a Readings,
     truth: Option<&'a super::seams::Truth>,
+    /// The latest MoCap (Δr, Δz), for the theory columns when there is no truth (hw runs).
+    mocap_reference: Option<(f64, f64)>,
     fb: &'a TickFeedback,
     est: Option<&'a super::seams::AltitudeState>,
     foh: Option<f64>,
@@ -489,12 +505,20 @@ fn build_row(i: RowInputs<'_>) -> SampleRow {
     let r = i.readings;
     let nan = f64::NAN;
     let (true_dz, true_dr) = i.truth.map_or((nan, nan), |t| (t.dz_m, t.dr_m));
-    let model_length_m = i
+    // The theory's relative position: the plant's truth, or on hardware the latest MoCap
+    // measurement (the paper's reference, sec. 4.1).
+    let (ref_dr, ref_dz) = i
         .truth
-        .and_then(|t| i.theory.reference_length_m(t.dr_m, t.dz_m));
-    let theory = i
-        .truth
-        .and_then(|t| i.theory.catenary_at_uav(t.dr_m, t.dz_m, r.reel.length_m));
+        .map(|t| (t.dr_m, t.dz_m))
+        .or(i.mocap_reference)
+        .unwrap_or((nan, nan));
+    let known = ref_dr.is_finite() && ref_dz.is_finite();
+    let model_length_m = known
+        .then(|| i.theory.reference_length_m(ref_dr, ref_dz))
+        .flatten();
+    let theory = known
+        .then(|| i.theory.catenary_at_uav(ref_dr, ref_dz, r.reel.length_m))
+        .flatten();
     let report = i.report;
     SampleRow {
         t_s: i.t_s,
@@ -544,7 +568,7 @@ fn build_row(i: RowInputs<'_>) -> SampleRow {
         model_length_m,
         theory_tension_n: theory.map(|t| t.0),
         theory_arrival_angle_deg: theory.map(|t| deg(t.1)),
-        geometric_angle_deg: deg(true_dz.atan2(true_dr)),
+        geometric_angle_deg: deg(ref_dz.atan2(ref_dr)),
         mode: i.mode,
         tick_lateness_s: i.lateness,
     }

@@ -151,6 +151,14 @@ pub trait Backend {
     fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
         None
     }
+    /// Called by the runner at the end of every tick with the tick's final command (after the
+    /// controller and the safety supervisor), so that a real-time backend sends it at once
+    /// rather than at the next tick's [`Backend::advance`] (which gets the same command again).
+    /// Lock-step backends apply the command in `advance` and ignore this. `Err` ends the run as
+    /// a device failure.
+    fn actuate(&mut self, _command: &Actuation) -> Result<(), String> {
+        Ok(())
+    }
     /// Real time only: opens the links and brings the devices up, once, before tick 0 (the run
     /// clock starts after it). `Err` says which device failed and why; nothing has moved.
     fn start(&mut self) -> Result<(), String> {

@@ -168,10 +168,18 @@ pub struct DataQuality {
     pub non_finite_cells: usize,
     /// Empty cells in required columns.
     pub empty_required_cells: usize,
+    /// Whether the run recorded ground truth (false on the hw backend: the plant-truth columns
+    /// are then not required, and theory uses the MoCap-measured relative position).
+    #[serde(default = "yes")]
+    pub ground_truth: bool,
     /// Contract columns missing from the header.
     pub missing_columns: Vec<String>,
     /// The first problem found.
     pub first_problem: Option<String>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Summary {
@@ -225,6 +233,7 @@ impl Summary {
                 rows: samples.len(),
                 non_finite_cells: samples.non_finite_cells,
                 empty_required_cells: samples.empty_required_cells,
+                ground_truth: samples.ground_truth,
                 missing_columns: samples.missing_columns.clone(),
                 first_problem: samples.first_problem.clone(),
             },

@@ -107,6 +107,20 @@ pub const REQUIRED_COLUMNS: [&str; 27] = [
     "tick_lateness_s",
 ];
 
+/// The required columns that only a backend with ground truth (the simulated plant) can fill:
+/// left out of the data-quality count when no row of the run has any ground truth (hw runs).
+pub const TRUTH_COLUMNS: [&str; 9] = [
+    "true_dz_m",
+    "true_dr_m",
+    "true_dz_dot_mps",
+    "motor_voltage_v",
+    "motor_torque_nm",
+    "true_tension_top_n",
+    "true_tension_bottom_n",
+    "true_arrival_angle_deg",
+    "true_departure_angle_deg",
+];
+
 /// The run phase of a row.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -146,8 +160,11 @@ pub struct Samples {
     pub missing_columns: Vec<String>,
     /// Cells that held NaN or ±inf.
     pub non_finite_cells: usize,
-    /// Empty cells in [`REQUIRED_COLUMNS`] (a missing required column counts every row).
+    /// Empty cells in [`REQUIRED_COLUMNS`] (a missing required column counts every row; the
+    /// [`TRUTH_COLUMNS`] only when the run has ground truth).
     pub empty_required_cells: usize,
+    /// Whether any row holds ground truth (`true_dz_m`): false for hw runs.
+    pub ground_truth: bool,
     /// The first data-quality problem, as `line N: column: what`.
     pub first_problem: Option<String>,
 }
@@ -291,7 +308,13 @@ impl Samples {
     }
 
     fn count_missing_required(&mut self) {
+        // A run without any ground truth (the hw backend: no `true_dz_m` in any row) is not
+        // required to fill the truth columns; a simulated run fills them in every row.
+        self.ground_truth = self.is_empty() || self.col("true_dz_m").iter().any(Option::is_some);
         for name in REQUIRED_COLUMNS {
+            if !self.ground_truth && TRUTH_COLUMNS.contains(&name) {
+                continue;
+            }
             let empty = self.col(name).iter().filter(|v| v.is_none()).count();
             if empty > 0 {
                 self.note(format!("`{name}`: {empty} empty cells"));

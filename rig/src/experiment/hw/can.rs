@@ -440,9 +440,10 @@ impl<B: CanBus> CanActuators<B> {
         )
     }
 
-    /// One tick (see the module docs): feeds received frames, sets the setpoints, sends the
-    /// RPDOs and SYNC, fills the reel and slider readings. Fault notes go to `note`.
-    /// Allocation-free unless a note is raised.
+    /// One whole tick (see the module docs): [`CanActuators::receive`] then
+    /// [`CanActuators::send`], then the readings again. The hw backend calls the halves apart
+    /// (receive in `advance`, send in `actuate`); tests and benches use this. Fault notes go to
+    /// `note`. Allocation-free unless a note is raised.
     pub fn tick(
         &mut self,
         command: &Actuation,
@@ -450,11 +451,30 @@ impl<B: CanBus> CanActuators<B> {
         out: &mut Readings,
         note: &mut dyn FnMut(NoteKind, &str),
     ) {
+        self.receive(out, note);
+        self.send(command, stamp, note);
+        self.fill_readings(out);
+    }
+
+    /// The receiving half of a tick: feeds received frames to the master, raises fault notes,
+    /// fills the reel and slider readings. Allocation-free unless a note is raised.
+    pub fn receive(&mut self, out: &mut Readings, note: &mut dyn FnMut(NoteKind, &str)) {
         if let Err(e) = self.driver.receive_pending(MAX_FRAMES_PER_TICK) {
             self.bus_failed(e.to_string(), note);
         }
         self.check_events(note);
         self.check_nodes(note);
+        self.fill_readings(out);
+    }
+
+    /// The sending half of a tick: sets the setpoints, sends the RPDOs and SYNC, and records the
+    /// datagram-to-command latency when the spool's RPDO went out.
+    pub fn send(
+        &mut self,
+        command: &Actuation,
+        stamp: TickStamp<'_>,
+        note: &mut dyn FnMut(NoteKind, &str),
+    ) {
         self.set_setpoints(command, note);
         let spool_rpdo = codec::rpdo_cob_id(1, self.plan.spool.node);
         let mut spool_sent = false;
@@ -467,7 +487,6 @@ impl<B: CanBus> CanActuators<B> {
             use crate::rt::Clock as _;
             self.latency.record(stamp.clock.now().saturating_sub(t));
         }
-        self.fill_readings(out);
     }
 
     fn bus_failed(&mut self, why: String, note: &mut dyn FnMut(NoteKind, &str)) {

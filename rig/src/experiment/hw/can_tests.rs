@@ -483,6 +483,7 @@ fn the_backend_commands_the_drives_and_reports_latency() {
     let mut out = Readings::default();
     for _ in 0..10 {
         hw.advance(0.01, &command, &mut out).expect("tick");
+        hw.actuate(&command).expect("sent");
         std::thread::sleep(Duration::from_millis(10));
     }
     assert_eq!(drives.od(2, 0x607A) as i32, 30_000);

@@ -17,7 +17,10 @@
 //!
 //! Actuators ([`can`]): with a `[can]` table the spool and the three slider drives are commanded
 //! over CANopen (CiA 402) every tick and read back (reel length, line speed, motor current,
-//! slider positions, drive faults); see the [`can`] module docs. Without `[can]` the slider
+//! slider positions, drive faults); see the [`can`] module docs. [`Backend::advance`] only
+//! receives (frames, feedback); the tick's final command goes out in [`Backend::actuate`], which
+//! the runner calls as soon as the controller and the supervisor have decided it, so the spool
+//! command follows the datagrams of the same tick (the datagram-to-command latency). Without `[can]` the slider
 //! setpoints and spool demand are recorded only (see [`HwBackend::commands_logged`]) and the run
 //! starts with the warning note "actuators log-only: the devices file has no [can]"; the reel then
 //! reports its initial length (the rig file's, as the simulated backend starts) and zero speed,
@@ -358,7 +361,6 @@ impl Backend for HwBackend {
         }
         let now = self.clock.now();
         self.start_ns.get_or_insert(now);
-        self.last_command = *command;
         out.clear();
         self.newest_datagram_ns = None;
         while let Some(item) = self.receivers.as_ref().and_then(Receivers::try_next) {
@@ -367,22 +369,31 @@ impl Backend for HwBackend {
         match self.can.as_mut() {
             Some(can) => {
                 let notes = &mut self.notes;
-                let stamp = TickStamp {
-                    newest_datagram_ns: self.newest_datagram_ns,
-                    clock: &self.clock,
-                };
-                can.tick(command, stamp, out, &mut |k, t| {
-                    notes.push((k, t.to_owned()))
-                });
+                can.receive(out, &mut |k, t| notes.push((k, t.to_owned())));
             }
             None => {
-                // Without CAN the command is recorded only (module docs).
-                self.commands_logged += 1;
                 out.reel = self.reel;
                 out.sliders_m = command.slider_setpoints_m;
             }
         }
         self.check(now, out)
+    }
+
+    fn actuate(&mut self, command: &Actuation) -> Result<(), String> {
+        self.last_command = *command;
+        match self.can.as_mut() {
+            Some(can) => {
+                let notes = &mut self.notes;
+                let stamp = TickStamp {
+                    newest_datagram_ns: self.newest_datagram_ns.take(),
+                    clock: &self.clock,
+                };
+                can.send(command, stamp, &mut |k, t| notes.push((k, t.to_owned())));
+            }
+            // Without CAN the command is recorded only (module docs).
+            None => self.commands_logged += 1,
+        }
+        Ok(())
     }
 
     fn truth(&self) -> Option<Truth> {
@@ -516,6 +527,8 @@ mod tests {
             .expect("waiting, not lost");
         assert_eq!(out.reel.length_m, 4.5);
         assert_eq!(out.sliders_m, [2.0, 2.1, 2.2]);
+        assert_eq!(hw.commands_logged(), 0, "advance receives; actuate sends");
+        hw.actuate(&command).expect("logged");
         assert_eq!(hw.commands_logged(), 1);
         // The default surrogate limit is 0.1 s.
         std::thread::sleep(std::time::Duration::from_millis(150));
