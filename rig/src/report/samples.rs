@@ -310,7 +310,10 @@ impl Samples {
     fn count_missing_required(&mut self) {
         // A run without any ground truth (the hw backend: no `true_dz_m` in any row) is not
         // required to fill the truth columns; a simulated run fills them in every row.
-        self.ground_truth = self.is_empty() || self.col("true_dz_m").iter().any(Option::is_some);
+        // (A missing `true_dz_m` column is a broken file, not a hw run: still required.)
+        self.ground_truth = self.is_empty()
+            || self.missing_columns.iter().any(|c| c == "true_dz_m")
+            || self.col("true_dz_m").iter().any(Option::is_some);
         for name in REQUIRED_COLUMNS {
             if !self.ground_truth && TRUTH_COLUMNS.contains(&name) {
                 continue;
@@ -408,6 +411,34 @@ mod tests {
         assert!(s.missing_columns.contains(&"tension_n".to_string()));
         // length_m empty once, and every other required column (26) missing in both rows.
         assert_eq!(s.empty_required_cells, 1 + 25 * 2);
+        assert!(s.ground_truth);
+    }
+
+    #[test]
+    fn a_run_without_any_ground_truth_need_not_fill_the_truth_columns() {
+        let header = REQUIRED_COLUMNS.join(",") + ",mode";
+        let row = |truth: &str| {
+            REQUIRED_COLUMNS
+                .iter()
+                .map(|c| {
+                    if TRUTH_COLUMNS.contains(c) {
+                        truth
+                    } else {
+                        "1"
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join(",")
+                + ",run"
+        };
+        // No truth in any row (a hw run): only the other required columns count.
+        let hw = parse(&format!("{header}\n{}\n{}\n", row(""), row(""))).unwrap();
+        assert!(!hw.ground_truth);
+        assert_eq!(hw.empty_required_cells, 0);
+        // Truth in one row only (a simulated run with a gap): every gap counts.
+        let gap = parse(&format!("{header}\n{}\n{}\n", row("2"), row(""))).unwrap();
+        assert!(gap.ground_truth);
+        assert_eq!(gap.empty_required_cells, TRUTH_COLUMNS.len());
     }
 
     #[test]
