@@ -2,8 +2,8 @@
 //! folder, write `config.toml` and `provenance.json`, run the tick loop with the logger, and
 //! record the outcome and timing in `provenance.json`.
 //!
-//! The parts come from a [`RigBuilder`]: [`super::sim::SimBuilder`] for the simulated plant; the
-//! real-time hardware runner will provide its own.
+//! The parts come from a [`RigBuilder`]: [`super::sim::SimBuilder`] for the simulated plant,
+//! [`super::hw::HwBuilder`] for real devices (or `rig plant`) in real time.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;

@@ -3,8 +3,10 @@
 //! The tick sends plain `Copy` messages ([`SampleRow`], [`Event`]) over a bounded
 //! `std::sync::mpsc::sync_channel`; the writer thread formats and writes them. Nothing inside
 //! the tick allocates, locks a mutex or formats text (the bounded channel's buffer is allocated
-//! once). In lock-step simulation a full channel blocks the tick (no row is ever lost); the
-//! real-time runner will use [`Logger::try_sample`] and count what it drops.
+//! once). A full channel blocks the tick (no row is ever lost), in lock step and in real time:
+//! the run's 1024-row channel holds about 10 s at 100 Hz, so only a writer stalled that long
+//! could hold a real-time tick. [`Logger::try_sample`] is there for a caller that must never
+//! block (it counts what it drops).
 //!
 //! Events are written and flushed as they arrive (and the samples written so far with them), so
 //! a run that dies still leaves its events on disk. Dropping the [`Logger`] (also while

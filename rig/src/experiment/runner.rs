@@ -5,12 +5,14 @@
 //! 2. the commanded pose: the initial ramp from neutral (cosine, `ramp_in_s`), then the profile at
 //!    `t_s − ramp_in_s`; while stopping a cosine ramp from the last commanded pose to neutral;
 //! 3. inverse kinematics → slider setpoints; the spool command decided in the previous tick;
-//! 4. `backend.advance(dt)`: readings and truth are those at the END of the tick (`t_s + dt`);
+//! 4. `backend.advance(dt)`: readings and truth are those at the END of the tick (`t_s + dt`)
+//!    (lock step applies the command over the tick; a real-time backend only receives here);
 //! 5. feedback (see [`super::feedback`]) → Kalman filter (every tick), first-order hold;
 //! 6. the reel controller every `tick_rate_hz / controller_rate_hz` ticks (50 Hz), in run mode;
 //! 7. the safety supervisor; in a controlled stop the reel holds its length (a PD on the encoder
-//!    length → voltage) unless the tension limit makes it pay out;
-//! 8. theory columns, the row to the logger, the stop flag (SIGINT/SIGTERM), progress.
+//!    length → voltage) unless the tension limit makes it pay out; the tick's final command to
+//!    `backend.actuate` (a real-time backend sends it now);
+//! 8. theory columns (against the truth, or the latest MoCap Δ where there is none), the row to the logger, the stop flag (SIGINT/SIGTERM), progress.
 //!
 //! A completed profile also ends through the stop sequence (ramp to neutral if the platform is
 //! not there already, then `stopped_hold_s` at rest), so every run ends at rest with the reel

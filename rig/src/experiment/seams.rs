@@ -3,8 +3,8 @@
 //! Data flows one way through a tick (copper-rs style): [`Backend`] readings (sensors) →
 //! [`AltitudeFilter`] / [`DgpsGateCheck`] / [`HoldEstimate`] (tasks) → [`SpoolController`] →
 //! [`Actuation`] back to the [`Backend`] (actuators). The lock-step simulation plugs the simulated
-//! plant in as its backend ([`super::sim`]); the real-time hardware runner will plug in device
-//! links with the same tick code and a [`super::clock::MonotonicClock`].
+//! plant in as its backend ([`super::sim`]); the hardware backend ([`super::hw`]) plugs in the
+//! device links with the same tick code and a [`super::clock::MonotonicClock`].
 //!
 //! Frames and units: world frame z up, metres, radians, seconds; Δ = UAV attachment − reel
 //! tether exit. Positive spool voltage/torque pays out.

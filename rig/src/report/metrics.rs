@@ -89,7 +89,7 @@ pub struct LengthMetrics {
 pub struct TensionMetrics {
     /// `tension_n` (load / sin β).
     pub measured_n: Option<Stats>,
-    /// `theory_tension_n` (elastic catenary for the measured length and the true Δ).
+    /// `theory_tension_n` (elastic catenary for the measured length and the true Δ; on hw runs the MoCap-measured Δ).
     pub theory_n: Option<Stats>,
     /// `tension_n − theory_tension_n`.
     pub error_vs_theory_n: Option<ErrorStats>,
