@@ -348,6 +348,7 @@ impl DevicesFile {
     }
 }
 
+pub mod iio;
 pub mod receive;
 
 #[cfg(test)]

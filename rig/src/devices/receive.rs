@@ -12,7 +12,12 @@
 //! after the read returned. The surrogate thread also publishes each new datagram's receive time
 //! in a lock-free [`ArrivalStamp`] ([`Receivers::surrogate_arrival`]) for the run clock's phase
 //! lock. NatNet frames are reduced here to the two rigid bodies the devices file
-//! names. Not yet: IMU 1 (IIO) and CAN (the drives' master comes with the CAN work).
+//! names. IMU 1 (Linux IIO, [`super::iio`]) has no stream to block on: its thread polls the
+//! sysfs raw files at 100 Hz on absolute deadlines ([`crate::rt::run_loop`]) and stamps each
+//! reading after the third file was read; a failed read or an unparsable value counts as one
+//! garbage unit (and one [`Receivers::read_errors`]), a good reading resets the since-good count.
+//! The scale is read when the receivers open (an error naming the file). CAN is not received
+//! here (the drives' master, `experiment::hw::can`, owns the bus).
 
 use std::io::{self, Read};
 use std::net::UdpSocket;
@@ -22,12 +27,15 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+use super::iio::IioAccel;
 use super::{DevicesFile, MocapLink, SerialLink, Stream};
 use crate::link::datagram::{self, Arrival, SequenceTracker};
 use crate::link::mip::{MipDecoder, MipEvent};
 use crate::link::ubx::{RelPosNed, UbxDecoder, UbxEvent};
 use crate::link::{natnet, udp};
-use crate::rt::{ArrivalStamp, Clock, MonotonicClock, Nanos};
+use crate::rt::{
+    ArrivalStamp, Clock, LoopConfig, MonotonicClock, Nanos, Overrun, ShutdownFlag, TickControl,
+};
 
 /// One motion-capture frame reduced to the rig's two rigid bodies.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -51,6 +59,8 @@ pub enum Input {
     Mocap(MocapInput),
     /// A dGPS relative position.
     Dgps(RelPosNed),
+    /// An IMU 1 specific force (IIO: raw counts × scale), sensor frame, m/s².
+    Imu1([f64; 3]),
     /// An IMU 2 specific force, sensor frame, m/s².
     Imu2([f64; 3]),
 }
@@ -62,6 +72,7 @@ impl Input {
             Input::Surrogate(_) => Stream::Surrogate,
             Input::Mocap(_) => Stream::Mocap,
             Input::Dgps(_) => Stream::Dgps,
+            Input::Imu1(_) => Stream::Imu1,
             Input::Imu2(_) => Stream::Imu2,
         }
     }
@@ -246,6 +257,54 @@ fn receive_imu2(port: Box<dyn serialport::SerialPort>, sink: Sink) {
     });
 }
 
+/// IMU 1's poll rate, Hz (the plant's and the MPU-9250's configured output rate).
+pub const IMU1_POLL_HZ: f64 = 100.0;
+
+fn receive_imu1(accel: IioAccel, sink: Sink) {
+    let mut config = LoopConfig::at_rate_hz(IMU1_POLL_HZ);
+    config.overrun = Overrun::Skip;
+    let mut bad_since_good = 0u64;
+    // The receivers' own stop flag ends the loop (checked every tick), not this one.
+    let never = ShutdownFlag::new();
+    let clock = sink.clock;
+    crate::rt::run_loop(&clock, config, &never, |_| {
+        if sink.stopped() {
+            return TickControl::Stop;
+        }
+        match accel.read_mps2() {
+            Ok(f) => {
+                bad_since_good = 0;
+                sink.send(Input::Imu1(f));
+            }
+            Err(_) => {
+                bad_since_good += 1;
+                sink.shared.errors.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        sink.garbage(Stream::Imu1, bad_since_good);
+        TickControl::Continue
+    });
+}
+
+fn open_imu1(devices: &DevicesFile) -> io::Result<IioAccel> {
+    let Some(link) = devices.imu1.as_ref() else {
+        return Err(io::Error::new(
+            io::ErrorKind::NotFound,
+            devices
+                .require(Stream::Imu1)
+                .err()
+                .map_or(String::new(), |e| e.to_string()),
+        ));
+    };
+    IioAccel::open(&link.path).map_err(|e| {
+        let kind = match &e {
+            super::iio::IioError::Read { source, .. } => source.kind(),
+            super::iio::IioError::Parse { .. } => io::ErrorKind::InvalidData,
+        };
+        io::Error::new(kind, format!("imu1: {e}"))
+    })
+}
+
 impl Receivers {
     /// Opens every link of `streams` (each must be in `devices`: the error names the missing
     /// section) and starts its thread; `capacity` bounds the channel (samples).
@@ -309,7 +368,11 @@ impl Receivers {
                     let port = open_serial(devices.imu2.as_ref().ok_or_else(|| missing(stream))?)?;
                     builder.spawn(move || receive_imu2(port, sink))?
                 }
-                Stream::Imu1 | Stream::Can => {
+                Stream::Imu1 => {
+                    let accel = open_imu1(devices)?;
+                    builder.spawn(move || receive_imu1(accel, sink))?
+                }
+                Stream::Can => {
                     return Err(io::Error::new(
                         io::ErrorKind::Unsupported,
                         format!("receiving `{}` is not implemented yet", stream.key()),
@@ -343,7 +406,7 @@ impl Receivers {
         self.shared.dropped.load(Ordering::Relaxed)
     }
 
-    /// Read errors on serial links (the thread retries).
+    /// Read errors on serial links and failed IMU 1 (IIO) polls (the threads retry).
     pub fn read_errors(&self) -> u64 {
         self.shared.errors.load(Ordering::Relaxed)
     }

@@ -20,7 +20,8 @@
 //! [`SampleSource::command_drives`]. A drive not enabled holds ([`PlantSource`]: sliders where
 //! they are, the spool with its balancing torque; the fake source ignores commands).
 //!
-//! IMU 1 (Linux IIO) is not produced.
+//! IMU 1 (Linux IIO) is a sysfs-like device folder in a temporary directory the wires own
+//! (removed when the loop ends), see [`wires`].
 
 pub mod can_nodes;
 pub mod plant_source;

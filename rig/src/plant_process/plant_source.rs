@@ -174,6 +174,10 @@ impl SampleSource for PlantSource {
             rel_ned_m: d.rel_ned_m,
             valid: d.valid,
         }));
+        out.imu1.extend(b.imu1.iter().map(|i| ImuOut {
+            t_s: i.t_s,
+            specific_force_mps2: i.specific_force_mps2,
+        }));
         out.imu2.extend(b.imu2.iter().map(|i| ImuOut {
             t_s: i.t_s,
             specific_force_mps2: i.specific_force_mps2,
@@ -229,7 +233,7 @@ mod tests {
     fn the_plant_source_emits_plausible_samples_at_the_sensor_rates() {
         let mut src = source(3);
         let mut batch = WireBatch::default();
-        let mut n = [0usize; 4];
+        let mut n = [0usize; 5];
         let length0 = src.plant().truth().length_m;
         // 5 s in 1 ms steps, as `rig plant` at 1 kHz.
         for _ in 0..5000 {
@@ -239,6 +243,12 @@ mod tests {
             n[1] += batch.mocap.len();
             n[2] += batch.dgps.len();
             n[3] += batch.imu2.len();
+            n[4] += batch.imu1.len();
+            for i in &batch.imu1 {
+                // At rest on the neutral pose: gravity on z plus the MPU-9250's bias and noise.
+                let f = i.specific_force_mps2;
+                assert!((f[2] - 9.81).abs() < 1.0, "IMU 1 {f:?}");
+            }
             for s in &batch.surrogate {
                 assert!(s.load_n.is_finite() && s.arrival_angle_rad.is_finite());
             }
@@ -250,7 +260,7 @@ mod tests {
         assert!((5.0 - src.time_s()).abs() < 1e-6);
         let near = |got: usize, want: f64| (got as f64 - want).abs() <= 0.1 * want + 2.0;
         assert!(
-            near(n[0], 500.0) && near(n[1], 600.0) && near(n[3], 500.0),
+            near(n[0], 500.0) && near(n[1], 600.0) && near(n[3], 500.0) && near(n[4], 500.0),
             "{n:?}"
         );
         // 4 Hz with the plant's 1.35 % missed messages.

@@ -60,6 +60,8 @@ pub struct WireBatch {
     pub mocap: Vec<MocapOut>,
     /// dGPS messages (4 Hz).
     pub dgps: Vec<DgpsOut>,
+    /// IMU 1 samples (100 Hz).
+    pub imu1: Vec<ImuOut>,
     /// IMU 2 samples (100 Hz).
     pub imu2: Vec<ImuOut>,
 }
@@ -70,12 +72,17 @@ impl WireBatch {
         self.surrogate.clear();
         self.mocap.clear();
         self.dgps.clear();
+        self.imu1.clear();
         self.imu2.clear();
     }
 
     /// The number of samples in the batch.
     pub fn len(&self) -> usize {
-        self.surrogate.len() + self.mocap.len() + self.dgps.len() + self.imu2.len()
+        self.surrogate.len()
+            + self.mocap.len()
+            + self.dgps.len()
+            + self.imu1.len()
+            + self.imu2.len()
     }
 
     /// Whether the batch is empty.
@@ -204,17 +211,19 @@ pub mod rates {
     pub const DGPS_HZ: f64 = 4.0;
     /// IMU 2.
     pub const IMU2_HZ: f64 = 100.0;
+    /// IMU 1.
+    pub const IMU1_HZ: f64 = 100.0;
 }
 
 /// A deterministic stand-in for the plant: the platform heaves sinusoidally (amplitude 0.8 m,
 /// period 10 s, phase from the seed) under a UAV attachment fixed 5 m above the platform's mean
 /// height at Δr/Δz = 0.46; load 2.4 N ± 0.3 N, arrival angle 0.9 rad ± 0.05 rad; each sensor at
-/// its exact rate ([`rates`]). For tests of the process and its wires, not physics.
+/// its exact rate ([`rates`]); both IMUs read gravity plus the heave acceleration on z. For tests of the process and its wires, not physics.
 #[derive(Debug, Clone)]
 pub struct FakeSource {
     t_s: f64,
     phase_rad: f64,
-    next_k: [u64; 4],
+    next_k: [u64; 5],
 }
 
 /// Mean height of the reel exit, m.
@@ -238,7 +247,7 @@ impl FakeSource {
         Self {
             t_s: 0.0,
             phase_rad: frac * std::f64::consts::TAU,
-            next_k: [0; 4],
+            next_k: [0; 5],
         }
     }
 
@@ -282,14 +291,19 @@ impl FakeSource {
             _ => {
                 let w = std::f64::consts::TAU / HEAVE_PERIOD_S;
                 let accel_z = -HEAVE_M * w * w * (w * t_s + self.phase_rad).sin();
-                out.imu2.push(ImuOut {
+                let sample = ImuOut {
                     t_s,
                     specific_force_mps2: [
                         0.0,
                         0.0,
                         crate::link::mip::STANDARD_GRAVITY_MPS2 + accel_z,
                     ],
-                });
+                };
+                if sensor == 3 {
+                    out.imu2.push(sample);
+                } else {
+                    out.imu1.push(sample);
+                }
             }
         }
     }
@@ -309,6 +323,7 @@ impl SampleSource for FakeSource {
             rates::MOCAP_HZ,
             rates::DGPS_HZ,
             rates::IMU2_HZ,
+            rates::IMU1_HZ,
         ];
         for (sensor, rate) in rate_hz.iter().enumerate() {
             // Sample k is due at k / rate; emit those in (t, end].
@@ -339,7 +354,7 @@ mod tests {
     fn fake_source_emits_each_sensor_at_its_rate() {
         let mut src = FakeSource::new(7);
         let mut batch = WireBatch::default();
-        let mut counts = [0usize; 4];
+        let mut counts = [0usize; 5];
         // 10 s in 1 ms steps; samples at t = 0 included.
         for _ in 0..10_000 {
             batch.clear();
@@ -348,6 +363,7 @@ mod tests {
             counts[1] += batch.mocap.len();
             counts[2] += batch.dgps.len();
             counts[3] += batch.imu2.len();
+            counts[4] += batch.imu1.len();
         }
         assert!((src.time_s() - 10.0).abs() < 1e-9);
         // k/rate ≤ 10 s, with float rounding at the end allowed either way.
@@ -355,6 +371,7 @@ mod tests {
         assert!((1200..=1201).contains(&counts[1]), "{counts:?}");
         assert!((40..=41).contains(&counts[2]), "{counts:?}");
         assert!((1000..=1001).contains(&counts[3]), "{counts:?}");
+        assert_eq!(counts[4], counts[3], "IMU 1 at IMU 2's rate");
     }
 
     #[test]

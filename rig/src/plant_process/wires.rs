@@ -8,6 +8,13 @@
 //!   real-time loop never blocks on a wire).
 //! - UDP: unicast to a loopback port chosen here (or given), or to a multicast group on an
 //!   interface (NatNet's usual mode). A send error is counted, never fatal.
+//! - IMU 1 (Linux IIO): a device folder of its own under the system's temporary directory
+//!   ([`crate::devices::iio::IioAccelFolder`], removed when the wires are dropped, i.e. when the
+//!   process's loop ends): `in_accel_scale` fixed at the MPU-9250's ±2 g scale
+//!   (9.80665/16384 m/s² per count) and, at each IMU 1 sample, the three `in_accel_*_raw` counts
+//!   (rounded, saturated to i16), each file replaced atomically (temporary file, rename). A
+//!   failed write is counted ([`WireCounters::imu1_errors`]), never fatal. These are file-system
+//!   calls in the real-time tick (six per sample at 100 Hz, a few µs each on tmpfs).
 //! - Surrogate datagram `sender_time_ns` is the plant's CLOCK_REALTIME at the sample's time;
 //!   NatNet `timestamp_s` is the sample's source time and the transmit stamp CLOCK_MONOTONIC ns.
 
@@ -21,7 +28,8 @@ use serialport::{SerialPort, TTYPort};
 
 use super::can_nodes::{CanCounters, CanNodes};
 use super::source::{DgpsOut, ImuOut, MocapOut, SurrogateOut, WireBatch};
-use crate::devices::{DevicesFile, MocapLink, SerialLink, SurrogateLink};
+use crate::devices::iio::{IioAccelFolder, MPU9250_2G_SCALE_MPS2_PER_COUNT};
+use crate::devices::{DevicesFile, IioLink, MocapLink, SerialLink, SurrogateLink};
 use crate::link::{datagram, mip, natnet, ubx, udp};
 use crate::rt::{Clock, MonotonicClock};
 
@@ -57,6 +65,10 @@ pub struct WireCounters {
     pub dgps_sent: u64,
     /// MIP packets written.
     pub imu2_sent: u64,
+    /// IMU 1 samples written to the IIO folder.
+    pub imu1_sent: u64,
+    /// IMU 1 samples whose files could not be written (counted, then carried on).
+    pub imu1_errors: u64,
     /// UDP sends that failed (counted, then carried on).
     pub udp_errors: u64,
     /// Bytes dropped because a pseudo-terminal was full (nobody reading).
@@ -150,6 +162,7 @@ pub struct Wires {
     mocap_link: MocapLink,
     dgps: Pty,
     imu2: Pty,
+    imu1: IioAccelFolder,
     sequence: u32,
     frame_number: i32,
     /// CLOCK_REALTIME ns at source time 0.
@@ -167,6 +180,7 @@ impl std::fmt::Debug for Wires {
             .field("mocap_to", &self.mocap_to)
             .field("dgps", &self.dgps.path)
             .field("imu2", &self.imu2.path)
+            .field("imu1", &self.imu1.path())
             .finish()
     }
 }
@@ -233,6 +247,7 @@ impl Wires {
             mocap_link,
             dgps: Pty::open()?,
             imu2: Pty::open()?,
+            imu1: IioAccelFolder::create(MPU9250_2G_SCALE_MPS2_PER_COUNT)?,
             sequence: 0,
             frame_number: 0,
             realtime_epoch_ns,
@@ -267,6 +282,9 @@ impl Wires {
                 port: self.imu2.path.clone(),
                 baud: IMU2_BAUD,
             }),
+            imu1: Some(IioLink {
+                path: self.imu1.path().to_owned(),
+            }),
             can: self.can.as_ref().map(CanNodes::devices_section),
             ..DevicesFile::default()
         }
@@ -297,6 +315,16 @@ impl Wires {
         }
         for i in &batch.imu2 {
             self.send_imu2(i);
+        }
+        for i in &batch.imu1 {
+            self.send_imu1(i);
+        }
+    }
+
+    fn send_imu1(&mut self, i: &ImuOut) {
+        match self.imu1.write_mps2(i.specific_force_mps2) {
+            Ok(()) => self.counters.imu1_sent += 1,
+            Err(_) => self.counters.imu1_errors += 1,
         }
     }
 
@@ -399,6 +427,7 @@ mod tests {
             src.advance(1.0, &mut batch).unwrap();
             batch.surrogate.clear();
             batch.mocap.clear();
+            batch.imu1.clear();
             wires.send(&batch);
         }
         let c = wires.counters();
@@ -427,5 +456,41 @@ mod tests {
             fixes[0].rel_n_m,
             (batch.dgps[0].rel_ned_m[0] * 1e4).round() / 1e4
         );
+    }
+
+    #[test]
+    fn imu1_is_an_iio_folder_that_tracks_the_samples_and_goes_at_drop() {
+        let mut wires = Wires::open(&setup()).unwrap();
+        let dir = wires.devices().imu1.expect("[imu1]").path;
+        let accel = crate::devices::iio::IioAccel::open(&dir).unwrap();
+        assert_eq!(
+            accel.scale_mps2_per_count(),
+            MPU9250_2G_SCALE_MPS2_PER_COUNT
+        );
+        let mut batch = WireBatch::default();
+        let mut src = FakeSource::new(5);
+        src.advance(2.0, &mut batch).unwrap();
+        assert_eq!(batch.imu1.len(), 201);
+        for i in &batch.imu1 {
+            let one = WireBatch {
+                imu1: vec![*i],
+                ..WireBatch::default()
+            };
+            wires.send(&one);
+            let got = accel.read_mps2().unwrap();
+            for (g, w) in got.iter().zip(i.specific_force_mps2) {
+                // Within half a count (the fake's values are well inside ±2 g).
+                let half = MPU9250_2G_SCALE_MPS2_PER_COUNT / 2.0 + 1e-12;
+                assert!(
+                    (g - w).abs() <= half,
+                    "{got:?} vs {:?}",
+                    i.specific_force_mps2
+                );
+            }
+        }
+        assert_eq!(wires.counters().imu1_sent, 201);
+        assert_eq!(wires.counters().imu1_errors, 0);
+        drop(wires);
+        assert!(!dir.exists(), "the IIO folder is removed with the wires");
     }
 }

@@ -4,7 +4,7 @@
 //!
 //! Sensors come from the receiver threads of [`crate::devices::receive`]: every tick drains the
 //! channel and keeps the latest surrogate datagram, the latest MoCap frame with both rigid bodies,
-//! every dGPS message and the latest IMU 2 sample, mapped into the sample types the simulated
+//! every dGPS message and the latest IMU 1 and IMU 2 samples, mapped into the sample types the simulated
 //! backend yields. Times are on the run clock: seconds since the first [`Backend::advance`]
 //! (≈ tick 0), taken from each sample's monotonic receive time. Samples received before the run
 //! started are stamped 0.
@@ -12,7 +12,7 @@
 //! Each opened stream has a [`StreamWatchdog`] (limits from the devices file's `[watchdog]`).
 //! A lost relative-position stream (MoCap, dGPS) simply stops yielding readings, so the
 //! supervisor's stale-relative-position stop takes over (a controlled stop to neutral). A lost
-//! surrogate or IMU 2 stream ends the tick with an error: the runner stops with "plant diverged /
+//! surrogate, IMU 1 or IMU 2 stream ends the tick with an error: the runner stops with "plant diverged /
 //! device failed" and names the stream and reason.
 //!
 //! Actuators ([`can`]): with a `[can]` table the spool and the three slider drives are commanded
@@ -26,7 +26,10 @@
 //! reports its initial length (the rig file's, as the simulated backend starts) and zero speed,
 //! and the sliders report their setpoints. There is no ground truth. The guide-arm departure
 //! angle γ has no wire: the backend reports NaN (not measured; no report column reads it).
-//! IMU 1 (IIO) is not received yet; IMU 2's sensor frame is taken as the platform frame.
+//! IMU 1 (Linux IIO, `[imu1]`) and IMU 2 (MIP, `[imu2]`): each sensor frame is taken as the
+//! platform frame. A run whose feedback uses the Kalman filter (`mocap-derated-kf`, `dgps-kf`)
+//! needs both accelerometers: [`HwBuilder::prepare`] refuses it (a setup error, exit 2) when the
+//! devices file lacks `[imu1]` or `[imu2]`, rather than feeding the filter zero acceleration.
 //!
 //! Links open when the run starts ([`Backend::start`], before tick 0: the CAN start-up first,
 //! then the receivers) and close when the backend is dropped at the run's end (the drives are
@@ -47,7 +50,7 @@ use super::seams::{
     Truth,
 };
 use super::sim::SimBuilder;
-use super::spec::FaultSpec;
+use super::spec::{FaultSpec, FeedbackKind};
 use crate::devices::receive::{Input, Received, Receivers};
 use crate::devices::{DevicesFile, Stream};
 use crate::rt::{Clock as _, MonotonicClock, NANOS_PER_S, Nanos, StreamHealth, StreamWatchdog};
@@ -56,7 +59,13 @@ use crate::rt::{Clock as _, MonotonicClock, NANOS_PER_S, Nanos, StreamHealth, St
 const CHANNEL_CAPACITY: usize = 1024;
 
 /// The streams the backend receives, in the order they are opened.
-const RECEIVED: [Stream; 4] = [Stream::Surrogate, Stream::Mocap, Stream::Dgps, Stream::Imu2];
+const RECEIVED: [Stream; 5] = [
+    Stream::Surrogate,
+    Stream::Mocap,
+    Stream::Dgps,
+    Stream::Imu1,
+    Stream::Imu2,
+];
 
 /// The warning note of a run without `[can]`.
 pub const LOG_ONLY_WARNING: &str = "actuators log-only: the devices file has no [can]";
@@ -83,6 +92,8 @@ impl RigBuilder for HwBuilder {
         let devices = self.devices_path.display();
         self.devices
             .require(Stream::Surrogate)
+            .map_err(|e| setup(run, format!("{devices}: {e}")))?;
+        require_accelerometers(&self.devices, run.experiment.feedback)
             .map_err(|e| setup(run, format!("{devices}: {e}")))?;
         let can = match &self.devices.can {
             Some(c) => Some(
@@ -115,6 +126,27 @@ impl RigBuilder for HwBuilder {
         }
         Ok(prepared)
     }
+}
+
+/// A Kalman-filter feedback (`mocap-derated-kf`, `dgps-kf`) fuses both accelerometers: an
+/// error naming the missing `[imu1]` or `[imu2]` section and why.
+fn require_accelerometers(devices: &DevicesFile, feedback: FeedbackKind) -> Result<(), String> {
+    if feedback == FeedbackKind::Mocap {
+        return Ok(());
+    }
+    for stream in [Stream::Imu1, Stream::Imu2] {
+        if devices.require(stream).is_err() {
+            return Err(format!(
+                "`{}`: feedback `{}` fuses both accelerometers (IMU 1 and IMU 2) in the Kalman \
+                 filter, but the devices file has no [{}] section (without it the filter would \
+                 be fed zero acceleration)",
+                stream.key(),
+                feedback.as_str(),
+                stream.key()
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The reel's state at the start, from one tick of the simulated backend the builder made.
@@ -288,7 +320,7 @@ impl HwBackend {
         map_input(t_s, item.input, out);
     }
 
-    /// Checks every watchdog: `Err` for a lost surrogate or IMU 2 stream; a lost MoCap or dGPS
+    /// Checks every watchdog: `Err` for a lost surrogate, IMU 1 or IMU 2 stream; a lost MoCap or dGPS
     /// stream drops its readings this tick (the supervisor's stale-position stop).
     fn check(&mut self, now_ns: Nanos, out: &mut Readings) -> Result<(), String> {
         let Some(receivers) = self.receivers.as_ref() else {
@@ -336,6 +368,7 @@ fn map_input(t_s: f64, input: Input, out: &mut Readings) {
             rel_ned_m: [d.rel_n_m, d.rel_e_m, d.rel_d_m],
             valid: d.rel_pos_valid && d.gnss_fix_ok,
         }),
+        Input::Imu1(f) => out.imu1 = Some(f),
         Input::Imu2(f) => out.imu2 = Some(f),
     }
 }
