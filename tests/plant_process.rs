@@ -732,3 +732,69 @@ fn plant_config_errors_name_the_file_and_key() {
     assert_eq!(missing.status.code(), Some(2));
     assert!(common::stderr(&missing).contains("no/such.toml"));
 }
+
+// ---- IMU 1: the plant's Linux IIO folder ----
+
+#[test]
+fn imu1_is_an_iio_folder_that_reads_gravity_plus_bias_at_rest() {
+    use rig::devices::iio::{IioAccel, MPU9250_2G_SCALE_MPS2_PER_COUNT};
+    let dir = common::scratch("plant_process_imu1");
+    let (mut child, devices_path) = start_plant(&dir, "plant", "3");
+    let devices = wait_for_devices(&devices_path);
+    let folder = devices
+        .imu1
+        .clone()
+        .expect("[imu1] in the devices file")
+        .path;
+    let accel = IioAccel::open(&folder).expect("the plant's IIO folder");
+    assert_eq!(
+        accel.scale_mps2_per_count(),
+        MPU9250_2G_SCALE_MPS2_PER_COUNT,
+        "±2 g: 9.80665/16384 m/s² per count"
+    );
+    // The plant's own IMU 1 model: the rig file's MPU-9250 bias and noise.
+    let rig_path = common::repo_root().join("profiles/rig.toml");
+    let imu1 = rig::rigfile::RigConfig::load(&rig_path).unwrap().plant.imu1;
+    let g = 9.80665;
+    let expected = [imu1.bias_mps2[0], imu1.bias_mps2[1], g + imu1.bias_mps2[2]];
+    // Poll 1 s at about 200 Hz (twice the sample rate) from 0.3 s on.
+    thread::sleep(Duration::from_millis(300));
+    let mut reads = Vec::new();
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(1) {
+        reads.push(accel.read_mps2().expect("never half a number"));
+        thread::sleep(Duration::from_millis(5));
+    }
+    let n = reads.len() as f64;
+    let mut distinct_z: Vec<i64> = reads
+        .iter()
+        .map(|f| (f[2] / MPU9250_2G_SCALE_MPS2_PER_COUNT).round() as i64)
+        .collect();
+    distinct_z.dedup();
+    // The folder is live: the MPU-9250's 0.02 m/s² noise is ~33 counts, so values change.
+    assert!(
+        distinct_z.len() > 20,
+        "{} distinct z values",
+        distinct_z.len()
+    );
+    for (axis, want) in expected.iter().enumerate() {
+        let mean = reads.iter().map(|f| f[axis]).sum::<f64>() / n;
+        // At rest on the held neutral pose: the bias within a few noise σ of the mean (plus the
+        // platform's small residual motion under the tether).
+        assert!(
+            (mean - want).abs() < 0.05,
+            "axis {axis}: mean {mean} m/s², expected {want} (bias {:?})",
+            imu1.bias_mps2
+        );
+        for f in &reads {
+            assert!((f[axis] - want).abs() < 0.3, "axis {axis}: {f:?}");
+        }
+    }
+    assert_eq!(child.wait(Duration::from_secs(15)), 0);
+    assert!(!folder.exists(), "{} left behind", folder.display());
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    let sent = report["wires"]["imu1_sent"].as_u64().unwrap();
+    assert!((250..=320).contains(&sent), "imu1_sent {sent} in 3 s");
+    assert_eq!(report["wires"]["imu1_errors"].as_u64(), Some(0));
+}

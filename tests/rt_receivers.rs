@@ -1,6 +1,7 @@
 //! The receiving side the hw backend will use, against `rig plant`: receiver threads from the
 //! devices file, a 100 Hz `rig::rt` loop draining them into one watchdog per stream. Every stream
-//! must be good at its rate while the plant runs, and lost (stale) soon after it stops.
+//! (IMU 1 over the plant's IIO folder included) must be good at its rate while the plant runs,
+//! and lost (stale) soon after it stops; the plant removes its IIO folder when it stops.
 //! Bounded: about 4 s; the plant child is killed if a check fails first.
 
 mod common;
@@ -24,7 +25,13 @@ impl Drop for ChildGuard {
     }
 }
 
-const STREAMS: [Stream; 4] = [Stream::Surrogate, Stream::Mocap, Stream::Dgps, Stream::Imu2];
+const STREAMS: [Stream; 5] = [
+    Stream::Surrogate,
+    Stream::Mocap,
+    Stream::Dgps,
+    Stream::Imu2,
+    Stream::Imu1,
+];
 
 /// Per stream: samples received, ticks lost, last health.
 #[derive(Debug, Clone, Copy, Default)]
@@ -35,13 +42,13 @@ struct Tally {
 }
 
 /// Drains `receivers` into `dogs` on a 100 Hz loop for `seconds`.
-fn watch(receivers: &Receivers, dogs: &mut [StreamWatchdog; 4], seconds: f64) -> [Tally; 4] {
+fn watch(receivers: &Receivers, dogs: &mut [StreamWatchdog; 5], seconds: f64) -> [Tally; 5] {
     let clock = MonotonicClock::new();
     let config = LoopConfig {
         max_ticks: Some((seconds * 100.0) as u64),
         ..LoopConfig::at_rate_hz(100.0)
     };
-    let mut tally = [Tally::default(); 4];
+    let mut tally = [Tally::default(); 5];
     let report = run_loop(&clock, config, &ShutdownFlag::new(), |_| {
         let t = clock.now();
         while let Some(r) = receivers.try_next() {
@@ -93,7 +100,7 @@ fn watchdogs_see_every_plant_stream_good_then_stale() {
         assert_eq!(running[i].lost_ticks, 0, "{s:?} lost: {:?}", running[i]);
         assert_eq!(running[i].health, Some(StreamHealth::Good), "{s:?}");
     }
-    let rates = [100.0, 120.0, 4.0, 100.0];
+    let rates = [100.0, 120.0, 4.0, 100.0, 100.0];
     for (i, s) in STREAMS.iter().enumerate() {
         let hz = running[i].samples as f64 / 2.0;
         assert!(
@@ -103,22 +110,72 @@ fn watchdogs_see_every_plant_stream_good_then_stale() {
         );
     }
 
-    // Stop the plant: every stream goes stale (the dGPS after its 1 s maximum age).
+    // Stop the plant: every stream goes stale (the dGPS after its 1 s maximum age). IMU 1's
+    // folder goes with the plant, so its polls fail: stale after 0.1 s, then past its garbage
+    // limit (20 failed polls) after 0.2 s; either way lost once.
     // SAFETY: signalling our own child.
     unsafe { libc::kill(child.0.id() as i32, libc::SIGTERM) };
     let _ = child.0.wait();
     let stopped = watch(&receivers, &mut dogs, 1.3);
     for (i, s) in STREAMS.iter().enumerate() {
-        assert!(
-            matches!(
-                stopped[i].health,
-                Some(StreamHealth::Lost(LostReason::Stale { .. }))
-            ),
-            "{s:?}: {:?}",
-            stopped[i]
-        );
+        let lost_as_expected = match stopped[i].health {
+            Some(StreamHealth::Lost(LostReason::Stale { .. })) => true,
+            Some(StreamHealth::Lost(LostReason::Garbage { .. })) => *s == Stream::Imu1,
+            _ => false,
+        };
+        assert!(lost_as_expected, "{s:?}: {:?}", stopped[i]);
         assert_eq!(dogs[i].losses(), 1, "{s:?}");
     }
     assert_eq!(receivers.dropped(), 0);
+    let imu1_dir = devices.imu1.as_ref().expect("[imu1]").path.clone();
+    assert!(!imu1_dir.exists(), "{} left behind", imu1_dir.display());
     receivers.stop();
+}
+
+/// A Kalman-feedback hw run needs both accelerometers: without `[imu1]` (or `[imu2]`) in the
+/// devices file `rig run` refuses before opening anything (exit 2), naming the missing key.
+#[test]
+fn kalman_feedback_on_hw_refuses_a_devices_file_without_both_imus() {
+    let dir = common::scratch("rt_receivers_kf_refusal");
+    let root = common::repo_root();
+    let experiment = dir.join("kf.toml");
+    let text = format!(
+        "name = \"kf\"\nprofile = \"{}\"\nrig = \"{}\"\ncontroller = \"catenary\"\n\
+         feedback = \"dgps-kf\"\nseed = 1\nduration_s = 2.0\n",
+        root.join("profiles/waves/heave-only.csv").display(),
+        root.join("profiles/rig.toml").display()
+    );
+    std::fs::write(&experiment, text).unwrap();
+    let cases = [
+        ("[surrogate]\nlisten = \"127.0.0.1:9\"\n", "imu1"),
+        (
+            "[surrogate]\nlisten = \"127.0.0.1:9\"\n[imu1]\npath = \"/nonexistent/iio\"\n",
+            "imu2",
+        ),
+        (
+            "[surrogate]\nlisten = \"127.0.0.1:9\"\n[imu2]\nport = \"/dev/null\"\nbaud = 115200\n",
+            "imu1",
+        ),
+    ];
+    for (i, (devices_text, missing)) in cases.iter().enumerate() {
+        let devices = dir.join(format!("devices{i}.toml"));
+        std::fs::write(&devices, devices_text).unwrap();
+        let out = dir.join(format!("results{i}"));
+        let run = common::rig(&[
+            "run",
+            experiment.to_str().unwrap(),
+            "--backend",
+            "hw",
+            "--devices",
+            devices.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        let stderr = common::stderr(&run);
+        assert_eq!(run.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(&format!("`{missing}`")), "{stderr}");
+        assert!(stderr.contains("dgps-kf"), "{stderr}");
+        assert!(stderr.contains("Kalman"), "{stderr}");
+    }
 }

@@ -494,4 +494,106 @@ mod tests {
         let e = Receivers::open(&DevicesFile::default(), &[Stream::Dgps], 8).unwrap_err();
         assert!(e.to_string().contains("`dgps`"), "{e}");
     }
+
+    fn imu1_devices(dir: &std::path::Path) -> DevicesFile {
+        DevicesFile {
+            imu1: Some(crate::devices::IioLink {
+                path: dir.to_owned(),
+            }),
+            ..DevicesFile::default()
+        }
+    }
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("rig-rx-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn write_accel(dir: &std::path::Path, raw: [&str; 3]) {
+        for (file, text) in crate::devices::iio::RAW_FILES.iter().zip(raw) {
+            let tmp = dir.join(format!(".{file}.tmp"));
+            std::fs::write(&tmp, text).unwrap();
+            std::fs::rename(&tmp, dir.join(file)).unwrap();
+        }
+    }
+
+    fn next_imu1(rx: &Receivers, deadline: std::time::Instant) -> Received {
+        loop {
+            if let Some(r) = rx.try_next() {
+                return r;
+            }
+            assert!(std::time::Instant::now() < deadline, "no IMU 1 sample");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    #[test]
+    fn imu1_is_polled_at_100_hz_scaled_and_garbage_is_counted() {
+        let dir = scratch("imu1");
+        std::fs::write(dir.join("in_accel_scale"), "0.002\n").unwrap();
+        write_accel(&dir, ["10\n", "-20\n", "4903\n"]);
+        let rx = Receivers::open(&imu1_devices(&dir), &[Stream::Imu1], 256).unwrap();
+        let deadline = std::time::Instant::now() + Duration::from_secs(3);
+        let first = next_imu1(&rx, deadline);
+        assert_eq!(first.input, Input::Imu1([0.02, -0.04, 4903.0 * 0.002]));
+        assert_eq!(first.input.stream(), Stream::Imu1);
+        // 0.5 s of polling: about 50 samples, monotonic stamps about 10 ms apart.
+        std::thread::sleep(Duration::from_millis(500));
+        let mut stamps = vec![first.t_ns];
+        while let Some(r) = rx.try_next() {
+            stamps.push(r.t_ns);
+        }
+        assert!(
+            (40..=62).contains(&stamps.len()),
+            "{} samples",
+            stamps.len()
+        );
+        assert!(stamps.windows(2).all(|w| w[1] > w[0]));
+        // A garbage value: counted per poll, nothing sent, no panic.
+        write_accel(&dir, ["10\n", "twelve\n", "4903\n"]);
+        let wait_garbage = |n: u64| {
+            while rx.garbage_since_good(Stream::Imu1) < n {
+                assert!(std::time::Instant::now() < deadline, "garbage not counted");
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        };
+        wait_garbage(2);
+        // Samples polled before the garbage was written are old values; after, nothing.
+        while let Some(r) = rx.try_next() {
+            assert_eq!(r.input, first.input);
+        }
+        wait_garbage(6);
+        assert!(rx.try_next().is_none(), "nothing sent from a garbage read");
+        assert!(rx.read_errors() >= 5);
+        // Good again: the since-good count resets and samples flow.
+        write_accel(&dir, ["0\n", "0\n", "-1\n"]);
+        let r = next_imu1(&rx, deadline);
+        assert_eq!(r.input, Input::Imu1([0.0, 0.0, -0.002]));
+        while rx.garbage_since_good(Stream::Imu1) != 0 {
+            assert!(std::time::Instant::now() < deadline);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        rx.stop();
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn imu1_without_a_scale_is_an_error_naming_the_file() {
+        let dir = scratch("imu1-noscale");
+        write_accel(&dir, ["1\n", "2\n", "3\n"]);
+        let e = Receivers::open(&imu1_devices(&dir), &[Stream::Imu1], 8).unwrap_err();
+        let text = e.to_string();
+        assert!(
+            text.contains("imu1") && text.contains("in_accel_scale"),
+            "{text}"
+        );
+        std::fs::write(dir.join("in_accel_scale"), "1e-3 m/s2\n").unwrap();
+        let e = Receivers::open(&imu1_devices(&dir), &[Stream::Imu1], 8).unwrap_err();
+        assert!(e.to_string().contains("not a number"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+        let e = Receivers::open(&DevicesFile::default(), &[Stream::Imu1], 8).unwrap_err();
+        assert!(e.to_string().contains("`imu1`"), "{e}");
+    }
 }

@@ -579,4 +579,41 @@ mod tests {
             .expect("the supervisor stops on stale MoCap, not the backend");
         assert_eq!(out.mocap, None);
     }
+
+    #[test]
+    fn kalman_feedback_needs_both_accelerometers() {
+        let imu1 = Some(crate::devices::IioLink {
+            path: "/sys/bus/iio/devices/iio:device1".into(),
+        });
+        let imu2 = Some(crate::devices::SerialLink {
+            port: "/dev/ttyACM0".into(),
+            baud: 115_200,
+        });
+        let none = DevicesFile::default();
+        assert_eq!(require_accelerometers(&none, FeedbackKind::Mocap), Ok(()));
+        for kf in [FeedbackKind::MocapDeratedKf, FeedbackKind::DgpsKf] {
+            let e = require_accelerometers(&none, kf).unwrap_err();
+            assert!(e.starts_with("`imu1`") && e.contains(kf.as_str()), "{e}");
+            let only1 = DevicesFile {
+                imu1: imu1.clone(),
+                ..DevicesFile::default()
+            };
+            let e = require_accelerometers(&only1, kf).unwrap_err();
+            assert!(e.starts_with("`imu2`") && e.contains("[imu2]"), "{e}");
+            let both = DevicesFile {
+                imu1: imu1.clone(),
+                imu2: imu2.clone(),
+                ..DevicesFile::default()
+            };
+            assert_eq!(require_accelerometers(&both, kf), Ok(()));
+        }
+    }
+
+    #[test]
+    fn maps_imu1() {
+        let mut out = Readings::default();
+        map_input(0.1, Input::Imu1([0.3, -0.2, 9.9]), &mut out);
+        assert_eq!(out.imu1, Some([0.3, -0.2, 9.9]));
+        assert_eq!(out.imu2, None);
+    }
 }
