@@ -179,3 +179,91 @@ fn kalman_feedback_on_hw_refuses_a_devices_file_without_both_imus() {
         assert!(stderr.contains("Kalman"), "{stderr}");
     }
 }
+
+/// End to end: `rig plant` plus a `mocap-derated-kf` hw run. Both accelerometers arrive, so the
+/// Kalman filter is fed IMU 1 (no longer the `unwrap_or(0.0)` zero): `acc1_mps2` is a finite,
+/// small vertical acceleration on nearly every tick, as `acc2_mps2` is.
+#[test]
+fn a_kalman_hw_run_against_rig_plant_receives_imu1() {
+    let dir = common::scratch("rt_receivers_kf_hw");
+    let devices = dir.join("devices.toml");
+    let child = Command::new(env!("CARGO_BIN_EXE_rig"))
+        .args(["plant", "--quiet", "--duration", "30", "--devices-out"])
+        .arg(&devices)
+        .current_dir(common::repo_root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let _plant = ChildGuard(child);
+    let start = Instant::now();
+    while !devices.exists() {
+        assert!(start.elapsed() < Duration::from_secs(15), "no devices file");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let root = common::repo_root();
+    let experiment = dir.join("kf.toml");
+    let text = format!(
+        "name = \"kf-hw\"\nprofile = \"{}\"\nrig = \"{}\"\ncontroller = \"catenary\"\n\
+         feedback = \"mocap-derated-kf\"\nseed = 5\nduration_s = 3.0\n",
+        root.join("profiles/waves/heave-only.csv").display(),
+        root.join("profiles/rig.toml").display()
+    );
+    std::fs::write(&experiment, text).unwrap();
+    let out = dir.join("results");
+    let run = common::rig(&[
+        "run",
+        experiment.to_str().unwrap(),
+        "--backend",
+        "hw",
+        "--devices",
+        devices.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let stdout = common::stdout(&run);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        common::stderr(&run)
+    );
+    let samples = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path().join("samples.csv"))
+        .find(|p| p.is_file())
+        .expect("a run folder with samples.csv");
+    let text = std::fs::read_to_string(samples).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (acc1, acc2) = (column("acc1_mps2"), column("acc2_mps2"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let values = |i: usize| -> Vec<f64> {
+        rows.iter()
+            .filter_map(|r| r.get(i).and_then(|c| c.parse::<f64>().ok()))
+            .filter(|v| v.is_finite())
+            .collect()
+    };
+    let (a1, a2) = (values(acc1), values(acc2));
+    assert!(rows.len() >= 300, "{} ticks", rows.len());
+    assert!(
+        a1.len() >= rows.len() * 95 / 100,
+        "acc1 on {} of {} ticks",
+        a1.len(),
+        rows.len()
+    );
+    assert!(
+        a2.len() >= rows.len() * 95 / 100,
+        "acc2 on {} of {} ticks",
+        a2.len(),
+        rows.len()
+    );
+    // Vertical acceleration of the heaving platform (heave-only profile): well under 1 g, and
+    // IMU 1 is not a constant (its noise alone is 0.02 m/s²).
+    assert!(a1.iter().all(|v| v.abs() < 5.0), "acc1 out of range");
+    let mean = a1.iter().sum::<f64>() / a1.len() as f64;
+    let var = a1.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / a1.len() as f64;
+    assert!(var.sqrt() > 0.005, "acc1 σ {} m/s²: not live", var.sqrt());
+}

@@ -11,8 +11,9 @@
 //! board flat); the hw backend takes the sensor frame as the platform frame, as for IMU 2.
 //!
 //! The writer replaces each raw file atomically (a temporary file in the same folder, then a
-//! rename), so a reader never sees half a number; its folder is a fresh one under the system's
-//! temporary directory and is removed when the writer is dropped.
+//! rename), so a reader never sees half a number; its folder is a fresh `rig-imu1-PID-N` in
+//! `/dev/shm` (tmpfs) when possible, else in the system's temporary directory, and is removed
+//! when the writer is dropped (a process killed by SIGKILL leaves it behind).
 
 use std::io::{self, Write as _};
 use std::path::{Path, PathBuf};
@@ -127,8 +128,8 @@ pub fn counts(f_mps2: f64, scale_mps2_per_count: f64) -> i16 {
     }
 }
 
-/// A simulated IIO accelerometer folder that `rig plant` owns: created empty under the system's
-/// temporary directory, scale written once, raw files replaced atomically at each sample, the
+/// A simulated IIO accelerometer folder that `rig plant` owns: created empty in `/dev/shm`
+/// (else the system's temporary directory), scale written once, raw files replaced atomically at each sample, the
 /// folder removed on drop.
 #[derive(Debug)]
 pub struct IioAccelFolder {
@@ -140,7 +141,7 @@ pub struct IioAccelFolder {
 }
 
 impl IioAccelFolder {
-    /// Creates a fresh folder (`rig-imu1-PID-N` in the temporary directory) with the scale
+    /// Creates a fresh folder (`rig-imu1-PID-N` in `/dev/shm` or the temporary directory) with the scale
     /// file and zero counts in the raw files.
     pub fn create(scale_mps2_per_count: f64) -> io::Result<Self> {
         let dir = fresh_dir()?;
@@ -190,8 +191,20 @@ impl Drop for IioAccelFolder {
     }
 }
 
+/// Where the folder goes: `/dev/shm` (tmpfs: an atomic replace costs ~16 µs there against
+/// ~300 µs on an ext4 `/tmp`, and it is in `rig plant`'s real-time tick) when it is a directory
+/// we can create in, else the system's temporary directory.
 fn fresh_dir() -> io::Result<PathBuf> {
-    let base = std::env::temp_dir();
+    let shm = Path::new("/dev/shm");
+    if shm.is_dir()
+        && let Ok(dir) = fresh_dir_in(shm)
+    {
+        return Ok(dir);
+    }
+    fresh_dir_in(&std::env::temp_dir())
+}
+
+fn fresh_dir_in(base: &Path) -> io::Result<PathBuf> {
     let pid = std::process::id();
     for n in 0..1000 {
         let dir = base.join(format!("rig-imu1-{pid}-{n}"));

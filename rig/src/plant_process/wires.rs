@@ -8,13 +8,14 @@
 //!   real-time loop never blocks on a wire).
 //! - UDP: unicast to a loopback port chosen here (or given), or to a multicast group on an
 //!   interface (NatNet's usual mode). A send error is counted, never fatal.
-//! - IMU 1 (Linux IIO): a device folder of its own under the system's temporary directory
-//!   ([`crate::devices::iio::IioAccelFolder`], removed when the wires are dropped, i.e. when the
+//! - IMU 1 (Linux IIO): a device folder of its own in `/dev/shm` (else the system's temporary
+//!   directory; [`crate::devices::iio::IioAccelFolder`], removed when the wires are dropped, i.e. when the
 //!   process's loop ends): `in_accel_scale` fixed at the MPU-9250's ±2 g scale
 //!   (9.80665/16384 m/s² per count) and, at each IMU 1 sample, the three `in_accel_*_raw` counts
 //!   (rounded, saturated to i16), each file replaced atomically (temporary file, rename). A
 //!   failed write is counted ([`WireCounters::imu1_errors`]), never fatal. These are file-system
-//!   calls in the real-time tick (six per sample at 100 Hz, a few µs each on tmpfs).
+//!   calls in the real-time tick (six per sample at 100 Hz: 16 µs per sample on tmpfs, about
+//!   300 µs on an ext4 `/tmp`, criterion `benches/iio.rs`).
 //! - Surrogate datagram `sender_time_ns` is the plant's CLOCK_REALTIME at the sample's time;
 //!   NatNet `timestamp_s` is the sample's source time and the transmit stamp CLOCK_MONOTONIC ns.
 
