@@ -40,9 +40,11 @@ fn start_plant(experiment: &Path, devices: &Path, duration_s: f64) -> Plant {
         .arg(experiment)
         .args(["--duration", &format!("{duration_s}"), "--devices-out"])
         .arg(devices)
+        .arg("--report")
+        .arg(devices.with_extension("report.json"))
         .current_dir(common::repo_root())
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(std::fs::File::create(devices.with_extension("stderr.txt")).unwrap())
         .spawn()
         .expect("rig plant starts");
     let plant = Plant(child);
