@@ -15,47 +15,29 @@
 //! - tick by tick, the measured tether length of the two runs differs by ≤ 2 cm RMS and the
 //!   MoCap Δz by ≤ 1 cm RMS (the profile is the same; the hw plant lags by the CAN latency).
 //!
+//! The devices file's watchdog limits are widened to 0.5 s (`common::widen_watchdogs`): this VM
+//! freezes both processes for up to ~110 ms every few minutes, which trips the lab defaults.
+//!
 //! `hil_ten_minutes` (ignored; run it with `cargo test -p rig --test hil_closed_loop -- --ignored`)
 //! is the 10-minute no-miss run of the target.
 
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
 
-/// Kills the plant when the test ends, however it ends.
-struct Plant(Child);
-
-impl Drop for Plant {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn start_plant(experiment: &Path, devices: &Path, duration_s: f64) -> Plant {
-    let child = Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(["plant", "--quiet", "--config"])
-        .arg(experiment)
-        .args(["--duration", &format!("{duration_s}"), "--devices-out"])
-        .arg(devices)
-        .arg("--report")
-        .arg(devices.with_extension("report.json"))
-        .current_dir(common::repo_root())
-        .stdout(Stdio::null())
-        .stderr(std::fs::File::create(devices.with_extension("stderr.txt")).unwrap())
-        .spawn()
-        .expect("rig plant starts");
-    let plant = Plant(child);
-    let t0 = Instant::now();
-    while !devices.is_file() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(20),
-            "rig plant wrote no devices file"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+fn start_plant(experiment: &Path, devices: &Path, duration_s: f64) -> common::PlantProcess {
+    let report = devices.with_extension("report.json");
+    let args = [
+        "--quiet",
+        "--config",
+        experiment.to_str().unwrap(),
+        "--duration",
+        &format!("{duration_s}"),
+        "--report",
+        report.to_str().unwrap(),
+    ];
+    let plant = common::start_plant(&args, devices);
+    common::widen_watchdogs(devices);
     plant
 }
 

@@ -8,39 +8,6 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
-
-/// Kills the plant when the test ends, however it ends.
-struct Plant(Child);
-
-impl Drop for Plant {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn start_plant(devices: &Path) -> Plant {
-    let child = Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(["plant", "--duration", "40", "--devices-out"])
-        .arg(devices)
-        .current_dir(common::repo_root())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("rig plant starts");
-    let plant = Plant(child);
-    let t0 = Instant::now();
-    while !devices.is_file() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(15),
-            "rig plant wrote no devices file"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    plant
-}
 
 fn write_experiment(dir: &Path) -> std::path::PathBuf {
     let root = common::repo_root();
@@ -90,19 +57,11 @@ fn finite_count(header: &[String], rows: &[Vec<String>], column: &str) -> usize 
 fn hw_run_against_rig_plant_completes_with_live_sensors_and_loop_timing() {
     let dir = common::scratch("hil_run");
     let devices = dir.join("devices.toml");
-    let plant = start_plant(&devices);
+    let plant = common::start_plant(&["--duration", "40"], &devices);
+    common::widen_watchdogs(&devices);
     let experiment = write_experiment(&dir);
     let out = dir.join("results");
-    let run = common::rig(&[
-        "run",
-        experiment.to_str().unwrap(),
-        "--backend",
-        "hw",
-        "--devices",
-        devices.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let run = common::run_hw(&experiment, &devices, &out, &[]);
     drop(plant);
     let stdout = common::stdout(&run);
     assert_eq!(

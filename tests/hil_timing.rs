@@ -7,45 +7,13 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
-
-/// Kills the plant when the test ends, however it ends.
-struct Plant(Child);
-
-impl Drop for Plant {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn start_plant(devices: &Path) -> Plant {
-    let child = Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(["plant", "--duration", "40", "--devices-out"])
-        .arg(devices)
-        .current_dir(common::repo_root())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("rig plant starts");
-    let plant = Plant(child);
-    let t0 = Instant::now();
-    while !devices.is_file() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(15),
-            "rig plant wrote no devices file"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    plant
-}
 
 #[test]
 fn a_hw_run_applies_realtime_locks_to_the_surrogate_and_reports_its_timing() {
     let dir = common::scratch("hil_timing");
     let devices = dir.join("devices.toml");
-    let plant = start_plant(&devices);
+    let plant = common::start_plant(&["--duration", "40"], &devices);
+    common::widen_watchdogs(&devices);
     let root = common::repo_root();
     let text = format!(
         "name = \"hil-timing\"\nprofile = \"{}\"\nrig = \"{}\"\ncontroller = \"catenary\"\n\
@@ -57,16 +25,7 @@ fn a_hw_run_applies_realtime_locks_to_the_surrogate_and_reports_its_timing() {
     let experiment = dir.join("hil.toml");
     std::fs::write(&experiment, text).unwrap();
     let out = dir.join("results");
-    let run = common::rig(&[
-        "run",
-        experiment.to_str().unwrap(),
-        "--backend",
-        "hw",
-        "--devices",
-        devices.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let run = common::run_hw(&experiment, &devices, &out, &[]);
     drop(plant);
     let stdout = common::stdout(&run);
     assert_eq!(

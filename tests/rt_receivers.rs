@@ -211,17 +211,7 @@ fn a_kalman_hw_run_against_rig_plant_receives_imu1() {
     );
     std::fs::write(&experiment, text).unwrap();
     let out = dir.join("results");
-    let run = common::rig(&[
-        "run",
-        experiment.to_str().unwrap(),
-        "--backend",
-        "hw",
-        "--devices",
-        devices.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let run = common::run_hw(&experiment, &devices, &out, &["--quiet"]);
     let stdout = common::stdout(&run);
     assert_eq!(
         run.status.code(),

@@ -63,3 +63,78 @@ pub fn require_peer(modules: &str, what: &str) -> bool {
     }
     ok
 }
+
+/// A `rig plant` process, killed when dropped (however the test ends).
+pub struct PlantProcess(std::process::Child);
+
+impl Drop for PlantProcess {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `rig plant ARGS --devices-out DEVICES` from the repository root (stdout discarded,
+/// stderr kept in DEVICES with the extension `stderr.txt`) and waits up to 20 s for the devices
+/// file it writes.
+pub fn start_plant(args: &[&str], devices: &Path) -> PlantProcess {
+    let stderr = std::fs::File::create(devices.with_extension("stderr.txt")).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_rig"))
+        .arg("plant")
+        .args(args)
+        .arg("--devices-out")
+        .arg(devices)
+        .current_dir(repo_root())
+        .stdout(std::process::Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .expect("rig plant starts");
+    let plant = PlantProcess(child);
+    let t0 = std::time::Instant::now();
+    while !devices.is_file() {
+        assert!(
+            t0.elapsed() < std::time::Duration::from_secs(20),
+            "rig plant wrote no devices file"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    plant
+}
+
+/// `rig run EXPERIMENT --backend hw --devices DEVICES --out OUT EXTRA...` from the repository root.
+pub fn run_hw(experiment: &Path, devices: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run",
+        experiment.to_str().unwrap(),
+        "--backend",
+        "hw",
+        "--devices",
+        devices.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    rig(&args)
+}
+
+/// Widens the watchdog limits of a devices file `rig plant` wrote, for HIL tests on a shared VM:
+/// every sensor stream 0.5 s instead of about ten periods, the drives' heartbeat timeout 0.5 s
+/// instead of 150 ms. Measured on the development VM (docs/realtime.md "The closed-loop HIL
+/// test"): the hypervisor freezes both processes for up to ~110 ms every few minutes, even idle
+/// and under SCHED_FIFO, which trips the lab defaults and would make CI flaky. The defaults stay
+/// what they are for a lab machine.
+pub fn widen_watchdogs(devices: &Path) {
+    let text = std::fs::read_to_string(devices).unwrap();
+    assert!(
+        !text.contains("[watchdog"),
+        "the plant wrote watchdog limits already"
+    );
+    let mut text = text.replace(
+        "heartbeat_timeout_ms = 150.0",
+        "heartbeat_timeout_ms = 500.0",
+    );
+    for stream in ["surrogate", "mocap", "imu1", "imu2"] {
+        text.push_str(&format!("\n[watchdog.{stream}]\nmax_age_s = 0.5\n"));
+    }
+    std::fs::write(devices, text).unwrap();
+}
