@@ -6,8 +6,6 @@
 
 mod common;
 
-use std::path::Path;
-
 #[test]
 fn a_hw_run_applies_realtime_locks_to_the_surrogate_and_reports_its_timing() {
     let dir = common::scratch("hil_timing");
