@@ -63,19 +63,9 @@ fn hw_run_against_rig_plant_completes_with_live_sensors_and_loop_timing() {
     let out = dir.join("results");
     let run = common::run_hw(&experiment, &devices, &out, &[]);
     drop(plant);
+    let run_dir = common::completed_run_dir(&run, &out);
     let stdout = common::stdout(&run);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{stdout}\n{}",
-        common::stderr(&run)
-    );
     assert!(stdout.contains("end: completed"), "{stdout}");
-    let run_dir = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .find(|p| p.join("samples.csv").is_file())
-        .expect("a run folder");
 
     let (header, rows) = read_csv(&run_dir.join("samples.csv"));
     let ticks = rows.len();

@@ -25,18 +25,7 @@ fn a_hw_run_applies_realtime_locks_to_the_surrogate_and_reports_its_timing() {
     let out = dir.join("results");
     let run = common::run_hw(&experiment, &devices, &out, &[]);
     drop(plant);
-    let stdout = common::stdout(&run);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{stdout}\n{}",
-        common::stderr(&run)
-    );
-    let run_dir = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .find(|p| p.join("provenance.json").is_file())
-        .expect("a run folder");
+    let run_dir = common::completed_run_dir(&run, &out);
     let provenance: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run_dir.join("provenance.json")).unwrap())
             .unwrap();

@@ -161,17 +161,7 @@ fn kalman_feedback_on_hw_refuses_a_devices_file_without_both_imus() {
         let devices = dir.join(format!("devices{i}.toml"));
         std::fs::write(&devices, devices_text).unwrap();
         let out = dir.join(format!("results{i}"));
-        let run = common::rig(&[
-            "run",
-            experiment.to_str().unwrap(),
-            "--backend",
-            "hw",
-            "--devices",
-            devices.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ]);
+        let run = common::run_hw(&experiment, &devices, &out, &["--quiet"]);
         let stderr = common::stderr(&run);
         assert_eq!(run.status.code(), Some(2), "{stderr}");
         assert!(stderr.contains(&format!("`{missing}`")), "{stderr}");

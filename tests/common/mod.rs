@@ -138,3 +138,20 @@ pub fn widen_watchdogs(devices: &Path) {
     }
     std::fs::write(devices, text).unwrap();
 }
+
+/// Asserts that the `rig run` that wrote into `out` exited 0, and returns its run folder (the
+/// first folder in `out` with a `provenance.json`).
+pub fn completed_run_dir(run: &Output, out: &Path) -> PathBuf {
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}\n{}",
+        stdout(run),
+        stderr(run)
+    );
+    std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.join("provenance.json").is_file())
+        .expect("a run folder")
+}
