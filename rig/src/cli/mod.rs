@@ -29,7 +29,7 @@ pub mod exit {
     /// A run stopped in a controlled way because of a fault (a limit tripped, a drive fault, a
     /// lost device, stale relative position, plant divergence). Samples and summary are written.
     pub const FAULT_STOP: u8 = 3;
-    /// A run stopped in a controlled way on SIGINT or SIGTERM. Samples and summary are written.
+    /// A run stopped in a controlled way on SIGINT, SIGTERM or SIGHUP. Samples and summary are written.
     pub const INTERRUPTED: u8 = 4;
     /// An I/O or internal error (results folder not writable, device could not be opened).
     pub const IO_ERROR: u8 = 5;

@@ -47,7 +47,7 @@ pub enum EventDetail {
     },
     /// An injected fault started.
     Fault(FaultSpec),
-    /// SIGINT or SIGTERM arrived.
+    /// SIGINT, SIGTERM or SIGHUP arrived.
     Signal,
 }
 
@@ -135,7 +135,7 @@ impl EventDetail {
                 }
                 s
             }
-            EventDetail::Signal => "SIGINT or SIGTERM".to_owned(),
+            EventDetail::Signal => "SIGINT, SIGTERM or SIGHUP".to_owned(),
         };
         sanitise(&raw)
     }

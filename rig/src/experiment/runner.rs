@@ -9,14 +9,26 @@
 //!    (lock step applies the command over the tick; a real-time backend only receives here);
 //! 5. feedback (see [`super::feedback`]) → Kalman filter (every tick), first-order hold;
 //! 6. the reel controller every `tick_rate_hz / controller_rate_hz` ticks (50 Hz), in run mode;
-//! 7. the safety supervisor; in a controlled stop the reel holds its length (a PD on the encoder
-//!    length → voltage) unless the tension limit makes it pay out; the tick's final command to
-//!    `backend.actuate` (a real-time backend sends it now);
-//! 8. theory columns (against the truth, or the latest MoCap Δ where there is none), the row to the logger, the stop flag (SIGINT/SIGTERM), progress.
+//! 7. the safety supervisor; the reel in a controlled stop (below); the tension pay-out overrides
+//!    every spool command; the tick's final command to `backend.actuate` (a real-time backend
+//!    sends it now);
+//! 8. theory columns (against the truth, or the latest MoCap Δ where there is none), the row to
+//!    the logger, the stop flag (SIGINT/SIGTERM/SIGHUP), progress.
 //!
 //! A completed profile also ends through the stop sequence (ramp to neutral if the platform is
 //! not there already, then `stopped_hold_s` at rest), so every run ends at rest with the reel
 //! holding. A backend error (plant divergence) ends the run at once: the plant cannot be stepped.
+//!
+//! The reel in a controlled stop ([`StopReel`], DESIGN.md "Safety"): when the relative position
+//! is still valid ([`StopReason::relative_position_valid`]: completed, a signal, a limit, an
+//! unreachable pose) the run's own controller stays in charge at its rate while the platform
+//! ramps to neutral (the filter and the feedback keep running, so the catenary reference follows
+//! the live Δ; the taut controller keeps its torque), and the reel holds its length (a PD on the
+//! encoder length → voltage) only from the tick the platform is at rest. Holding length while the
+//! platform moves would pull the tether taut (a 0.34 m ramp took a 2 N catenary to 80 N). When
+//! the relative position is lost (stale: watchdog) or the drive failed, the reel holds its length
+//! from the first stop tick; a loss during the ramp (the watchdog, a drive fault, no feedback)
+//! switches to the hold at once.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -30,7 +42,7 @@ use super::seams::{
     Kinematics, NoteKind, PoseCommand, Readings, SpoolController, SpoolDemand, TheoryModel,
 };
 use super::spec::{FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
-use super::supervisor::{LimitKind, SafetyInputs, StopReason, Supervisor};
+use super::supervisor::{LimitKind, SafetyInputs, StopReason, StopReel, Supervisor};
 use crate::profile::Profile;
 
 /// Reel hold in a controlled stop: proportional gain (V per m of length error).
@@ -107,7 +119,16 @@ struct StopState {
     start_t_s: f64,
     from: PoseCommand,
     ramp_s: f64,
-    hold_length_m: f64,
+    reel: StopReel,
+}
+
+impl StopState {
+    /// The reel holds `length_m` from now on (no-op when it holds already).
+    fn hold(&mut self, length_m: f64) {
+        if self.reel == StopReel::Controller {
+            self.reel = StopReel::Hold { length_m };
+        }
+    }
 }
 
 /// Runs the loop to its end. `progress` gets the fraction done now and then.
@@ -211,7 +232,9 @@ pub fn run_loop(
             Err(reason) => {
                 if stop.is_none() {
                     let reason = StopReason::Unreachable { reason };
-                    stop = Some(begin_stop(logger, t_s, reason, &pose, 0.0, plan));
+                    // The reel's length as last read (the previous tick's).
+                    let length_m = readings.reel.length_m;
+                    stop = Some(begin_stop(logger, t_s, reason, &pose, length_m, plan));
                 }
             }
         }
@@ -262,8 +285,9 @@ pub fn run_loop(
         let foh = parts.hold.estimate(t_end);
         let control_in = feedback.control_inputs(&fb, est.as_ref(), &readings);
 
-        // The controller at its rate, in run mode.
-        if stop.is_none() && tick % divider == 0 {
+        // The controller at its rate, in run mode and while it keeps the reel in a stop.
+        let in_charge = stop.as_ref().is_none_or(|s| s.reel == StopReel::Controller);
+        if in_charge && tick % divider == 0 {
             let input = control_in.unwrap_or(ControlInputs {
                 length_m: readings.reel.length_m,
                 spool_speed_mps: readings.reel.spool_speed_mps,
@@ -297,8 +321,8 @@ pub fn run_loop(
         if stop.is_none() {
             let reason = if stop_flag.load(Ordering::Relaxed) {
                 Some(StopReason::Interrupted)
-            } else if let Some(r) = verdict.stop {
-                Some(r)
+            } else if let Some(r) = &verdict.stop {
+                Some(r.clone())
             } else if t_end >= run_s - 1e-9 {
                 Some(StopReason::Completed)
             } else {
@@ -313,11 +337,14 @@ pub fn run_loop(
                     readings.reel.length_m,
                     plan,
                 ));
-                report = None;
             }
         }
-        if let Some(s) = &stop {
-            demand = hold_length(s.hold_length_m, &readings);
+        if let Some(s) = stop.as_mut() {
+            reel_in_stop(s, &verdict, control_in.is_some(), plan, &readings, logger, t_s);
+            if let StopReel::Hold { length_m } = s.reel {
+                demand = hold_length(length_m, &readings);
+                report = None;
+            }
         }
         if verdict.pay_out {
             demand = SpoolDemand::Voltage(plan.safety.payout_voltage_v);
@@ -351,7 +378,7 @@ pub fn run_loop(
         logger.sample(&row);
 
         // Mode changes take effect from the next row.
-        if let Some(s) = &stop {
+        if let Some(s) = stop.as_mut() {
             let elapsed = t_end - s.start_t_s;
             if mode == Mode::Run {
                 mode = Mode::Stopping;
@@ -360,6 +387,8 @@ pub fn run_loop(
             if mode == Mode::Stopping && elapsed >= s.ramp_s - 1e-9 {
                 mode = Mode::Stopped;
                 logger.event(t_end, EventKind::Mode, EventDetail::Mode(mode));
+                // The platform is at rest: the reel holds from the next tick.
+                s.hold(readings.reel.length_m);
             }
             if mode == Mode::Stopped && elapsed >= s.ramp_s + plan.safety.stopped_hold_s - 1e-9 {
                 tick += 1;
@@ -440,17 +469,66 @@ fn begin_stop(
     }
     let at_neutral =
         pose.heave_m.abs() < 0.005 && pose.pitch_rad.abs() < 0.002 && pose.roll_rad.abs() < 0.002;
+    let ramp_s = if at_neutral {
+        0.0
+    } else {
+        plan.safety.stop_ramp_s
+    };
+    let reel = stop_reel(&reason, ramp_s, length_m);
+    let text = match reel {
+        StopReel::Controller => {
+            "stop: the controller keeps the reel while the platform ramps to neutral".to_owned()
+        }
+        StopReel::Hold { length_m } => format!("stop: the reel holds its length {length_m:.3} m"),
+    };
+    logger.event(t_s, EventKind::Info, EventDetail::Text(text));
     StopState {
         reason,
         start_t_s: t_s,
         from: *pose,
-        ramp_s: if at_neutral {
-            0.0
-        } else {
-            plan.safety.stop_ramp_s
-        },
-        hold_length_m: length_m,
+        ramp_s,
+        reel,
     }
+}
+
+/// What the reel does from the first tick of a stop for `reason` with a ramp to neutral of
+/// `ramp_s` (0 when the platform is at neutral already), the reel at `length_m`: the run's
+/// controller while the platform ramps and the relative position is valid, else the hold.
+pub fn stop_reel(reason: &StopReason, ramp_s: f64, length_m: f64) -> StopReel {
+    if reason.relative_position_valid() && ramp_s > 0.0 {
+        StopReel::Controller
+    } else {
+        StopReel::Hold { length_m }
+    }
+}
+
+/// Switches a stop whose controller keeps the reel to the hold when the relative position is
+/// lost during it: a stop reason without valid relative position this tick (watchdog, drive
+/// fault) or no feedback for the controller. Logs the switch.
+fn reel_in_stop(
+    s: &mut StopState,
+    verdict: &super::supervisor::SafetyVerdict,
+    have_feedback: bool,
+    plan: &LoopPlan<'_>,
+    readings: &Readings,
+    logger: &mut Logger,
+    t_s: f64,
+) {
+    if s.reel != StopReel::Controller {
+        return;
+    }
+    let lost = verdict.stop.as_ref().filter(|r| !r.relative_position_valid());
+    if lost.is_none() && (have_feedback || !plan.uses_relative_position) {
+        return;
+    }
+    let length_m = readings.reel.length_m;
+    s.hold(length_m);
+    let why = lost.map_or_else(|| "no relative position".to_owned(), ToString::to_string);
+    logger.event(
+        t_s,
+        EventKind::Info,
+        EventDetail::Text(format!("stop: {why}; the reel holds its length {length_m:.3} m")),
+    );
 }
 
 /// The reel holds its length: PD on the encoder length → voltage.

@@ -9,7 +9,9 @@
 //!   drive fault → a controlled stop with that [`StopReason`]. The runner adds plant divergence,
 //!   an unreachable pose and signals.
 //!
-//! Units: N, m, m/s, s. The supervisor only decides; the runner ramps to neutral and holds the reel.
+//! Units: N, m, m/s, s. The supervisor only decides; the runner ramps to neutral and, by
+//! [`StopReason::relative_position_valid`], keeps the controller in charge of the reel
+//! ([`StopReel::Controller`]) or holds its length ([`StopReel::Hold`]).
 
 use serde::Serialize;
 
@@ -63,8 +65,23 @@ pub enum StopReason {
         /// What the kinematics said.
         reason: String,
     },
-    /// SIGINT or SIGTERM.
+    /// SIGINT, SIGTERM or SIGHUP.
     Interrupted,
+}
+
+/// What the reel does in a controlled stop (DESIGN.md, Safety).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StopReel {
+    /// The relative position is still valid: the run's own controller stays in charge while the
+    /// platform ramps to neutral (catenary: the reference length of the live Δ; taut: its torque);
+    /// the reel holds only once the platform is at rest.
+    Controller,
+    /// The relative position is lost (or the drive failed): the reel holds this paid-out length
+    /// (m), paying out above the pay-out tension, while the platform ramps to neutral.
+    Hold {
+        /// The length held (m).
+        length_m: f64,
+    },
 }
 
 impl StopReason {
@@ -75,6 +92,19 @@ impl StopReason {
             StopReason::Interrupted => "interrupted",
             _ => "fault",
         }
+    }
+
+    /// Whether the relative position Δ is still valid when the run stops for this reason, so
+    /// that the run's controller can stay in charge of the reel during the ramp to neutral:
+    /// false for a stale relative position (watchdog), a drive fault and a plant divergence,
+    /// true for the rest (completed, a signal, a limit, an unreachable pose).
+    pub fn relative_position_valid(&self) -> bool {
+        !matches!(
+            self,
+            StopReason::StaleRelativePosition { .. }
+                | StopReason::DriveFault
+                | StopReason::PlantDiverged { .. }
+        )
     }
 
     /// A stable machine-readable code of the reason.
@@ -126,7 +156,7 @@ impl std::fmt::Display for StopReason {
             ),
             StopReason::PlantDiverged { reason } => write!(f, "plant-diverged: {reason}"),
             StopReason::Unreachable { reason } => write!(f, "unreachable: {reason}"),
-            StopReason::Interrupted => write!(f, "interrupted: SIGINT or SIGTERM"),
+            StopReason::Interrupted => write!(f, "interrupted: SIGINT, SIGTERM or SIGHUP"),
         }
     }
 }
