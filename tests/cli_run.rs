@@ -398,3 +398,126 @@ fn sigint_stops_in_a_controlled_way_with_exit_4() {
     );
     assert!(run_dir.join("summary.json").is_file());
 }
+
+/// Regression (issue #8 item 2): the README's main command. Every 60 s run ends away from
+/// neutral; the stop used to hold the reel's length while the platform ramped to neutral, which
+/// took heave-only-catenary(-kf) from 2 N to 80 N. Every catenary run's stop now stays below the
+/// run's own maximum tension + 1 N.
+#[test]
+fn the_demo_stops_without_loading_the_tether() {
+    let out_dir = common::scratch("cli_run_demo_stop");
+    let (code, stdout, stderr) = run(&[
+        "run",
+        "profiles/experiments/demo.toml",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, Some(0), "{stdout}{stderr}");
+    let campaign = only_subfolder(&out_dir);
+    let mut catenary = 0;
+    for entry in std::fs::read_dir(&campaign).unwrap() {
+        let dir = entry.unwrap().path();
+        if !dir.join("samples.csv").is_file() {
+            continue;
+        }
+        let events = std::fs::read_to_string(dir.join("events.csv")).unwrap();
+        assert!(events.contains(",mode,stopping"), "{}: {events}", dir.display());
+        if common::run_controller(&dir) == "catenary" {
+            common::assert_stop_within_run(&dir);
+            catenary += 1;
+        }
+    }
+    assert_eq!(catenary, 2, "heave-only-catenary and heave-only-catenary-kf");
+}
+
+/// Whether process `pid` has `path` open (Linux: /proc/PID/fd).
+fn has_open(pid: libc::pid_t, path: &Path) -> bool {
+    let Ok(fds) = std::fs::read_dir(format!("/proc/{pid}/fd")) else {
+        return false;
+    };
+    fds.filter_map(Result::ok)
+        .any(|fd| std::fs::read_link(fd.path()).is_ok_and(|target| target == path))
+}
+
+/// Serves `text` to each opening of the FIFO at `path` by `pid` until `done` is set (one writer
+/// per opening: wait until it is open, write, close, wait until it is closed). Before the first
+/// reader gets its bytes, sends SIGHUP to `pid`, so it arrives while `rig run` reads its files.
+fn serve_fifo(
+    path: &Path,
+    text: &str,
+    pid: libc::pid_t,
+    done: &std::sync::atomic::AtomicBool,
+) -> usize {
+    use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
+    let pause = || std::thread::sleep(std::time::Duration::from_millis(2));
+    let mut served = 0;
+    while !done.load(std::sync::atomic::Ordering::Relaxed) {
+        if !has_open(pid, path) {
+            pause();
+            continue;
+        }
+        // Opening for writing without blocking succeeds only while a reader has the FIFO open.
+        let Ok(mut fifo) = std::fs::OpenOptions::new()
+            .write(true)
+            .custom_flags(libc::O_NONBLOCK)
+            .open(path)
+        else {
+            pause();
+            continue;
+        };
+        if served == 0 {
+            // SAFETY: kill(2) on our own child's pid.
+            assert_eq!(unsafe { libc::kill(pid, libc::SIGHUP) }, 0);
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        fifo.write_all(text.as_bytes()).unwrap();
+        drop(fifo);
+        served += 1;
+        while has_open(pid, path) && !done.load(std::sync::atomic::Ordering::Relaxed) {
+            pause();
+        }
+    }
+    served
+}
+
+/// Regression (issue #8 item S): the handlers were installed only after preparation, so a
+/// signal while `rig run` read its files killed it (SIGHUP: exit 129). The experiment file is a
+/// FIFO, so the signal provably arrives while it is being read: exit 4, nothing moved.
+#[test]
+fn sighup_during_preparation_exits_4_with_nothing_moved() {
+    let dir = common::scratch("cli_run_sighup_prepare");
+    write_profile(&dir);
+    let text = std::fs::read_to_string(write_experiment(&dir, "e", "")).unwrap();
+    let fifo = dir.canonicalize().unwrap().join("fifo.toml");
+    let c_path = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: mkfifo(3) with a valid NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c_path.as_ptr(), 0o600) }, 0);
+    let out_dir = dir.join("results");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
+        .args(["run", fifo.to_str().unwrap(), "--out", out_dir.to_str().unwrap()])
+        .current_dir(common::repo_root())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id() as libc::pid_t;
+    let done = std::sync::atomic::AtomicBool::new(false);
+    let (served, output) = std::thread::scope(|s| {
+        let server = s.spawn(|| serve_fifo(&fifo, &text, pid, &done));
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        while child.try_wait().unwrap().is_none() {
+            if std::time::Instant::now() > deadline {
+                let _ = child.kill();
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        (server.join().unwrap(), child.wait_with_output().unwrap())
+    });
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(served >= 1, "rig never read the experiment file");
+    assert_eq!(output.status.code(), Some(4), "{:?}: {stderr}", output.status);
+    assert!(stderr.contains("during preparation: nothing moved"), "{stderr}");
+    assert!(!out_dir.exists(), "no results folder");
+}

@@ -155,3 +155,60 @@ pub fn completed_run_dir(run: &Output, out: &Path) -> PathBuf {
         .find(|p| p.join("provenance.json").is_file())
         .expect("a run folder")
 }
+
+/// The tension a run's stop put on the tether, from its `samples.csv`: (the largest `tension_n`
+/// in the rows with mode `run`, the largest in the rows with mode `stopping` or `stopped`) (N).
+pub fn stop_tension(run_dir: &Path) -> (f64, f64) {
+    let path = run_dir.join("samples.csv");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let index = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("{}: no column {name}", path.display()))
+    };
+    let (mode, tension) = (index("mode"), index("tension_n"));
+    let (mut before, mut during) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let Ok(t) = cells[tension].parse::<f64>() else {
+            continue;
+        };
+        match cells[mode] {
+            "run" => before = before.max(t),
+            "stopping" | "stopped" => during = during.max(t),
+            other => panic!("{}: mode {other}", path.display()),
+        }
+    }
+    assert!(
+        before.is_finite() && during.is_finite(),
+        "{}: no tension in the run or in the stop",
+        path.display()
+    );
+    (before, during)
+}
+
+/// Asserts that a catenary run's stop kept the tension below the run's own maximum + 1 N
+/// (issue #8 item 2: the stop once held length while the platform ramped, 2 N → 80 N).
+pub fn assert_stop_within_run(run_dir: &Path) {
+    let (before, during) = stop_tension(run_dir);
+    assert!(
+        during < before + 1.0,
+        "{}: the stop reached {during:.2} N, the run itself {before:.2} N",
+        run_dir.display()
+    );
+}
+
+/// The `controller` a run's `provenance.json` names (`catenary`, `taut`).
+pub fn run_controller(run_dir: &Path) -> String {
+    let path = run_dir.join("provenance.json");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let value: serde_json::Value =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    value["controller"]
+        .as_str()
+        .unwrap_or_else(|| panic!("{}: no controller", path.display()))
+        .to_owned()
+}

@@ -14,7 +14,7 @@ use anyhow::Context;
 use super::{bad_input, exit};
 use rig::link::{datagram, natnet, ubx, ubx_csv, udp};
 
-/// When a listener stops: after `count` items, after `duration_s`, or on SIGINT/SIGTERM.
+/// When a listener stops: after `count` items, after `duration_s`, or on SIGINT/SIGTERM/SIGHUP.
 #[derive(Debug, Clone, clap::Args)]
 pub struct StopArgs {
     /// Stop after this many decoded items (fixes, datagrams, frames).
@@ -33,7 +33,7 @@ pub struct Stop {
 }
 
 impl Stop {
-    /// From the arguments; registers SIGINT and SIGTERM.
+    /// From the arguments; registers SIGINT, SIGTERM and SIGHUP.
     pub fn new(args: &StopArgs) -> anyhow::Result<Self> {
         let deadline = match args.duration_s {
             Some(s) if !(s.is_finite() && s >= 0.0) => {
@@ -43,7 +43,7 @@ impl Stop {
             None => None,
         };
         let interrupted = Arc::new(AtomicBool::new(false));
-        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        for signal in rig::rt::shutdown::SHUTDOWN_SIGNALS {
             signal_hook::flag::register(signal, Arc::clone(&interrupted))
                 .context("installing the signal handler")?;
         }

@@ -40,7 +40,7 @@ pub struct PlantArgs {
     /// Where to write the devices file that points at this process's wires.
     #[arg(long = "devices-out", value_name = "FILE.toml")]
     pub devices_out: PathBuf,
-    /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
+    /// Stop after this many seconds (default: run until SIGINT/SIGTERM/SIGHUP).
     #[arg(long = "duration", value_name = "S")]
     pub duration_s: Option<f64>,
     /// Loop rate, Hz (10..=2000; 1000 or 100 in practice).

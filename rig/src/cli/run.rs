@@ -6,8 +6,6 @@ use std::path::{Path, PathBuf};
 use rig::report as crate_report;
 use rig::report::targets::Verdict;
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::SystemTime;
 
 use anyhow::Context;
@@ -23,6 +21,7 @@ use rig::experiment::hw::HwBuilder;
 use rig::experiment::results::{create_run_folder, utc_stamp};
 use rig::experiment::sim::SimBuilder;
 use rig::experiment::spec::BackendKind;
+use rig::rt::ShutdownFlag;
 
 use super::{CodedError, exit};
 
@@ -75,7 +74,15 @@ pub struct SummarizeArgs {
 }
 
 /// Runs an experiment or campaign.
+///
+/// SIGINT, SIGTERM and SIGHUP (an ssh disconnect) are caught from the start, before any file is
+/// read: during a run they end it through the controlled stop (exit 4, samples, stop event and
+/// summary written); during preparation, before anything moved, they end the command with exit 4
+/// and no run (nothing moved, no results folder); between the runs of a campaign they skip the
+/// rest (exit 4).
 pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
+    let shutdown = ShutdownFlag::on_signals().context("installing the SIGINT/SIGTERM/SIGHUP handlers")?;
+    let stop_flag = shutdown.flag();
     let campaign = is_campaign(&args.file).map_err(super::bad_input)?;
     let (campaign_name, mut planned) = if campaign {
         let (file, runs) = expand(&args.file).map_err(super::bad_input)?;
@@ -113,12 +120,11 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         let parts = builder.prepare(&run).map_err(map_error)?;
         prepared.push((run, parts));
     }
-
-    let stop_flag = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop_flag))
-            .context("installing the SIGINT/SIGTERM handler")?;
+    if shutdown.is_requested() {
+        eprintln!("interrupted (SIGINT, SIGTERM or SIGHUP) during preparation: nothing moved");
+        return Ok(ExitCode::from(exit::INTERRUPTED));
     }
+
     let command_line: Vec<String> = std::env::args().collect();
     let stamp = utc_stamp(SystemTime::now());
     let show_progress = !quiet && std::io::stderr().is_terminal();
@@ -134,15 +140,17 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
 
     let mut records: Vec<RunRecord> = Vec::new();
     let total = prepared.len();
+    let mut skipped = false;
     for (index, (run, parts)) in prepared.into_iter().enumerate() {
-        if stop_flag.load(Ordering::Relaxed) {
+        if shutdown.is_requested() {
+            skipped = true;
             break;
         }
         let options = ExecOptions {
             out_dir: &run_root,
             stamp: campaign_dir.is_none().then_some(stamp.as_str()),
             command_line: &command_line,
-            stop_flag: &stop_flag,
+            stop_flag,
         };
         let bar = progress_bar(show_progress, &run.run_name, index, total);
         let mut on_progress = |fraction: f64| bar.set_position((fraction * 1000.0) as u64);
@@ -159,6 +167,10 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         if !quiet {
             println!("campaign: {}", dir.display());
         }
+    }
+    if skipped {
+        eprintln!("interrupted (SIGINT, SIGTERM or SIGHUP): the remaining runs were not run");
+        return Ok(ExitCode::from(exit::INTERRUPTED));
     }
     Ok(ExitCode::from(exit_code(&records)))
 }

@@ -173,7 +173,7 @@ pub struct ExecOptions<'a> {
     pub stamp: Option<&'a str>,
     /// The command line, for provenance.
     pub command_line: &'a [String],
-    /// Set by SIGINT/SIGTERM.
+    /// Set by SIGINT/SIGTERM/SIGHUP.
     pub stop_flag: &'a AtomicBool,
 }
 

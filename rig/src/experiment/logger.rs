@@ -135,7 +135,7 @@ impl EventDetail {
                 }
                 s
             }
-            EventDetail::Signal => "SIGINT, SIGTERM or SIGHUP".to_owned(),
+            EventDetail::Signal => "SIGINT/SIGTERM/SIGHUP".to_owned(),
         };
         sanitise(&raw)
     }

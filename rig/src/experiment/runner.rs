@@ -45,6 +45,11 @@ use super::spec::{FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
 use super::supervisor::{LimitKind, SafetyInputs, StopReason, StopReel, Supervisor};
 use crate::profile::Profile;
 
+/// The longest deceleration at the start of a stop (s): the platform's commanded velocity goes
+/// linearly from the profile's to zero over this time before the cosine ramp to neutral, so that
+/// the stop does not step the platform's velocity (at most 2 m/s / 0.5 s = 4 m/s², inside the
+/// sliders' 5 m/s²). Shorter where the deceleration would leave the range the profile spans.
+pub const STOP_DECEL_S: f64 = 0.5;
 /// Reel hold in a controlled stop: proportional gain (V per m of length error).
 pub const HOLD_KP_V_PER_M: f64 = 60.0;
 /// Reel hold: damping (V per m/s of line speed).
@@ -118,11 +123,43 @@ struct StopState {
     reason: StopReason,
     start_t_s: f64,
     from: PoseCommand,
+    /// The commanded velocity at the stop (per axis, per s).
+    velocity: PoseCommand,
+    /// The deceleration before the ramp (s).
+    decel_s: f64,
+    /// The cosine ramp to neutral after the deceleration (s).
     ramp_s: f64,
     reel: StopReel,
 }
 
 impl StopState {
+    /// The commanded pose `tau_s` after the stop began: the deceleration from the stop's pose
+    /// and velocity, then the cosine ramp to neutral.
+    fn pose_at(&self, tau_s: f64) -> PoseCommand {
+        let td = self.decel_s;
+        let axis = |x: f64, v: f64, tau: f64| x + v * tau - v * tau * tau / (2.0 * td);
+        let at = |tau: f64| PoseCommand {
+            heave_m: axis(self.from.heave_m, self.velocity.heave_m, tau),
+            pitch_rad: axis(self.from.pitch_rad, self.velocity.pitch_rad, tau),
+            roll_rad: axis(self.from.roll_rad, self.velocity.roll_rad, tau),
+        };
+        if td > 0.0 && tau_s < td {
+            return at(tau_s);
+        }
+        let start = if td > 0.0 { at(td) } else { self.from };
+        let u = if self.ramp_s > 0.0 {
+            cosine((tau_s - td) / self.ramp_s)
+        } else {
+            1.0
+        };
+        blend(&start, &PoseCommand::default(), u)
+    }
+
+    /// The whole motion to neutral (s).
+    fn motion_s(&self) -> f64 {
+        self.decel_s + self.ramp_s
+    }
+
     /// The reel holds `length_m` from now on (no-op when it holds already).
     fn hold(&mut self, length_m: f64) {
         if self.reel == StopReel::Controller {
@@ -173,6 +210,8 @@ pub fn run_loop(
     let mut stop: Option<StopState> = None;
     let mut mode = Mode::Run;
     let mut pose;
+    let mut previous_pose: Option<PoseCommand> = None;
+    let range = PoseRange::of(plan.profile);
     let mut max_late = 0.0_f64;
     let mut misses = 0;
     let mut tick: u64 = 0;
@@ -215,14 +254,18 @@ pub fn run_loop(
                 cosine(t_s / plan.ramp_in_s),
             ),
             None => profile_pose(plan.profile, profile_t0 + t_s - plan.ramp_in_s),
-            Some(s) => {
-                let u = if s.ramp_s > 0.0 {
-                    cosine((t_s - s.start_t_s) / s.ramp_s)
-                } else {
-                    1.0
-                };
-                blend(&s.from, &PoseCommand::default(), u)
-            }
+            Some(s) => s.pose_at(t_s - s.start_t_s),
+        };
+        let velocity = previous_pose.map_or(PoseCommand::default(), |p| PoseCommand {
+            heave_m: (pose.heave_m - p.heave_m) / dt,
+            pitch_rad: (pose.pitch_rad - p.pitch_rad) / dt,
+            roll_rad: (pose.roll_rad - p.roll_rad) / dt,
+        });
+        previous_pose = Some(pose);
+        let motion = StopMotion {
+            pose,
+            velocity,
+            range: &range,
         };
         match parts.kinematics.inverse(&pose) {
             Ok(g) => {
@@ -234,7 +277,12 @@ pub fn run_loop(
                     let reason = StopReason::Unreachable { reason };
                     // The reel's length as last read (the previous tick's).
                     let length_m = readings.reel.length_m;
-                    stop = Some(begin_stop(logger, t_s, reason, &pose, length_m, plan));
+                    // No deceleration: the motion went out of reach already.
+                    let motion = StopMotion {
+                        velocity: PoseCommand::default(),
+                        ..motion
+                    };
+                    stop = Some(begin_stop(logger, t_s, reason, &motion, length_m, plan));
                 }
             }
         }
@@ -333,7 +381,7 @@ pub fn run_loop(
                     logger,
                     t_s,
                     reason,
-                    &pose,
+                    &motion,
                     readings.reel.length_m,
                     plan,
                 ));
@@ -384,13 +432,14 @@ pub fn run_loop(
                 mode = Mode::Stopping;
                 logger.event(t_s, EventKind::Mode, EventDetail::Mode(mode));
             }
-            if mode == Mode::Stopping && elapsed >= s.ramp_s - 1e-9 {
+            if mode == Mode::Stopping && elapsed >= s.motion_s() - 1e-9 {
                 mode = Mode::Stopped;
                 logger.event(t_end, EventKind::Mode, EventDetail::Mode(mode));
                 // The platform is at rest: the reel holds from the next tick.
                 s.hold(readings.reel.length_m);
             }
-            if mode == Mode::Stopped && elapsed >= s.ramp_s + plan.safety.stopped_hold_s - 1e-9 {
+            if mode == Mode::Stopped && elapsed >= s.motion_s() + plan.safety.stopped_hold_s - 1e-9
+            {
                 tick += 1;
                 break;
             }
@@ -444,14 +493,64 @@ fn log_notes(backend: &mut dyn Backend, logger: &mut Logger, t_s: f64) {
     });
 }
 
+/// The platform's commanded motion when a stop begins.
+#[derive(Clone, Copy)]
+struct StopMotion<'a> {
+    pose: PoseCommand,
+    velocity: PoseCommand,
+    range: &'a PoseRange,
+}
+
+/// The range each axis of the profile spans, neutral included.
+struct PoseRange {
+    min: PoseCommand,
+    max: PoseCommand,
+}
+
+impl PoseRange {
+    fn of(profile: &Profile) -> Self {
+        let mut r = PoseRange {
+            min: PoseCommand::default(),
+            max: PoseCommand::default(),
+        };
+        for s in &profile.samples {
+            r.min.heave_m = r.min.heave_m.min(s.heave_m);
+            r.max.heave_m = r.max.heave_m.max(s.heave_m);
+            r.min.pitch_rad = r.min.pitch_rad.min(s.pitch_rad);
+            r.max.pitch_rad = r.max.pitch_rad.max(s.pitch_rad);
+            r.min.roll_rad = r.min.roll_rad.min(s.roll_rad);
+            r.max.roll_rad = r.max.roll_rad.max(s.roll_rad);
+        }
+        r
+    }
+
+    /// The deceleration time (≤ [`STOP_DECEL_S`]) that keeps every axis inside the range: an
+    /// axis at x moving at v travels v·t/2 while decelerating over t.
+    fn decel_s(&self, pose: &PoseCommand, v: &PoseCommand) -> f64 {
+        let limit = |x: f64, v: f64, lo: f64, hi: f64| {
+            let room = if v > 0.0 { hi - x } else { x - lo };
+            if v.abs() < 1e-12 {
+                STOP_DECEL_S
+            } else {
+                (2.0 * room.max(0.0) / v.abs()).min(STOP_DECEL_S)
+            }
+        };
+        let (lo, hi) = (&self.min, &self.max);
+        limit(pose.heave_m, v.heave_m, lo.heave_m, hi.heave_m)
+            .min(limit(pose.pitch_rad, v.pitch_rad, lo.pitch_rad, hi.pitch_rad))
+            .min(limit(pose.roll_rad, v.roll_rad, lo.roll_rad, hi.roll_rad))
+    }
+}
+
 fn begin_stop(
     logger: &mut Logger,
     t_s: f64,
     reason: StopReason,
-    pose: &PoseCommand,
+    motion: &StopMotion<'_>,
     length_m: f64,
     plan: &LoopPlan<'_>,
 ) -> StopState {
+    let pose = &motion.pose;
     let kind = match &reason {
         StopReason::Completed => None,
         StopReason::Interrupted => Some(EventKind::Signal),
@@ -469,12 +568,13 @@ fn begin_stop(
     }
     let at_neutral =
         pose.heave_m.abs() < 0.005 && pose.pitch_rad.abs() < 0.002 && pose.roll_rad.abs() < 0.002;
-    let ramp_s = if at_neutral {
-        0.0
+    let v = &motion.velocity;
+    let (decel_s, ramp_s) = if at_neutral {
+        (0.0, 0.0)
     } else {
-        plan.safety.stop_ramp_s
+        (motion.range.decel_s(pose, v), plan.safety.stop_ramp_s)
     };
-    let reel = stop_reel(&reason, ramp_s, length_m);
+    let reel = stop_reel(&reason, decel_s + ramp_s, length_m);
     let text = match reel {
         StopReel::Controller => {
             "stop: the controller keeps the reel while the platform ramps to neutral".to_owned()
@@ -486,6 +586,8 @@ fn begin_stop(
         reason,
         start_t_s: t_s,
         from: *pose,
+        velocity: *v,
+        decel_s,
         ramp_s,
         reel,
     }

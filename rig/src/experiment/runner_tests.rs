@@ -21,9 +21,22 @@ struct FakeRig {
     speed_mps: f64,
     fault: bool,
     tick: u64,
+    /// From this time on no MoCap frame and no dGPS message arrives (s).
+    mocap_lost_at_s: Option<f64>,
 }
 
 impl FakeRig {
+    fn new() -> Self {
+        FakeRig {
+            t_s: 0.0,
+            heave_m: 0.0,
+            length_m: 1.05 * 5.0_f64.hypot(2.3),
+            speed_mps: 0.0,
+            fault: false,
+            tick: 0,
+            mocap_lost_at_s: None,
+        }
+    }
     fn delta(&self) -> (f64, f64) {
         (6.0 - (1.0 + self.heave_m), 2.3)
     }
@@ -54,12 +67,13 @@ impl Backend for FakeRig {
             load_n: self.tension() * beta.sin(),
             arrival_angle_rad: beta,
         });
-        out.mocap = Some(MocapReading {
+        let lost = self.mocap_lost_at_s.is_some_and(|t| self.t_s >= t);
+        out.mocap = (!lost).then_some(MocapReading {
             capture_time_s: self.t_s - 0.005,
             uav_m: [2.3, 0.0, 6.0],
             reel_exit_m: [0.0, 0.0, 1.0 + self.heave_m],
         });
-        if self.tick % 25 == 0 {
+        if self.tick % 25 == 0 && !lost {
             // UAV − mast, with the mast 0.5 m along x and 1 m above the reel exit.
             out.dgps.push(DgpsReading {
                 arrival_time_s: self.t_s,
@@ -208,6 +222,15 @@ struct Outcome {
     events: String,
 }
 
+/// What a [`run_case`] varies beyond [`run`]'s arguments.
+#[derive(Default)]
+struct Case {
+    /// Play this much of the profile (s; default: all of it).
+    profile_s: Option<f64>,
+    /// MoCap and dGPS lost from this time on (s).
+    mocap_lost_at_s: Option<f64>,
+}
+
 fn run(
     name: &str,
     profile: &Profile,
@@ -216,17 +239,23 @@ fn run(
     feedback: FeedbackKind,
     stop: bool,
 ) -> Outcome {
+    let setup = (safety, faults, feedback, stop);
+    run_case(name, profile, setup, &Case::default())
+}
+
+fn run_case(
+    name: &str,
+    profile: &Profile,
+    (safety, faults, feedback, stop): (SafetyConfig, &[FaultSpec], FeedbackKind, bool),
+    case: &Case,
+) -> Outcome {
     let dir = std::env::temp_dir().join(format!("rig-runner-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let mut logger = Logger::create(&dir, 64).unwrap();
     let mut rig = FakeRig {
-        t_s: 0.0,
-        heave_m: 0.0,
-        length_m: 1.05 * 5.0_f64.hypot(2.3),
-        speed_mps: 0.0,
-        fault: false,
-        tick: 0,
+        mocap_lost_at_s: case.mocap_lost_at_s,
+        ..FakeRig::new()
     };
     let (mut clock, mut ik, mut ctl) = (SimClock, FakeIk, FakeController);
     let (mut filter, mut gate, mut hold, mut theory) = (
@@ -238,7 +267,7 @@ fn run(
     let plan = LoopPlan {
         profile,
         ramp_in_s: 0.0,
-        profile_s: profile.duration_s(),
+        profile_s: case.profile_s.unwrap_or(profile.duration_s()),
         rates: RatesConfig::default(),
         safety,
         faults,
@@ -381,9 +410,17 @@ fn a_drive_fault_stops_with_a_ramp_to_neutral() {
         .map(|c| c.parse().unwrap())
         .collect();
     assert!(heave.last().unwrap().abs() < 1e-12, "ended at neutral");
-    // Fault at 1.2 s, stop noticed in that tick, 2 s ramp, 0.5 s at rest.
-    assert_eq!(o.result.ticks, 121 + 200 + 50 - 1);
+    // Fault at 1.2 s, stop noticed in that tick, the deceleration (heave 0.499 m of the 0.5 m
+    // the profile spans, rising at 0.039 m/s: 2 × 0.001 / 0.039 = 0.05 s), 2 s ramp, 0.5 s at rest.
+    assert_eq!(o.result.ticks, 121 + 5 + 200 + 50 - 1);
     assert!(column(&o.samples, "mode").contains(&"stopping"));
+    // A drive fault: the reel holds (no controller while stopping).
+    let reference = column(&o.samples, "ref_length_m");
+    assert!(
+        rows_in(&o.samples, "stopping")
+            .iter()
+            .all(|&i| reference[i].is_empty())
+    );
 }
 
 #[test]
@@ -429,6 +466,12 @@ fn an_unreachable_pose_mid_run_stops() {
     );
     assert_eq!(o.result.stop.code(), "unreachable");
     assert!(!o.samples.to_lowercase().contains("nan"));
+    // Regression: the unreachable stop held a length of 0 m, reeling in at full voltage.
+    let (before, during) = stop_tension(&o.samples);
+    assert!(
+        during < before + 1.0,
+        "stop tension {during} N vs the run's {before} N"
+    );
 }
 
 /// The whole results folder from `execute` on the fake rig, read back by the report.
@@ -456,14 +499,7 @@ fn execute_writes_a_results_folder_the_report_reads() {
     };
     let run = resolve(&planned, Some("camp")).unwrap();
     let prepared = PreparedRun {
-        backend: Box::new(FakeRig {
-            t_s: 0.0,
-            heave_m: 0.0,
-            length_m: 1.05 * 5.0_f64.hypot(2.3),
-            speed_mps: 0.0,
-            fault: false,
-            tick: 0,
-        }),
+        backend: Box::new(FakeRig::new()),
         kinematics: Box::new(FakeIk),
         controller: Box::new(FakeController),
         filter: Box::new(FakeFilter::default()),
@@ -509,4 +545,219 @@ fn execute_writes_a_results_folder_the_report_reads() {
     assert!(end.contains("drive-fault"), "the summary says why: {end}");
     assert!(record.dir.join("summary.md").is_file());
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `column` parsed as numbers (empty cells are None).
+fn numbers(samples: &str, name: &str) -> Vec<Option<f64>> {
+    column(samples, name)
+        .iter()
+        .map(|c| c.parse().ok())
+        .collect()
+}
+
+/// (max tension in `run` rows, max tension in `stopping`/`stopped` rows) (N).
+fn stop_tension(samples: &str) -> (f64, f64) {
+    let modes = column(samples, "mode");
+    let tension = numbers(samples, "tension_n");
+    let max = |stop: bool| {
+        tension
+            .iter()
+            .zip(&modes)
+            .filter(|(_, m)| (**m != "run") == stop)
+            .filter_map(|(t, _)| *t)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    (max(false), max(true))
+}
+
+/// Row indices with this mode.
+fn rows_in(samples: &str, mode: &str) -> Vec<usize> {
+    let modes = column(samples, "mode");
+    (0..modes.len()).filter(|&i| modes[i] == mode).collect()
+}
+
+/// The stop reason decides what the reel does: the controller when the relative position is
+/// still valid and the platform has a ramp to go, else the hold at the given length.
+#[test]
+fn stop_reasons_map_to_the_reel() {
+    use super::StopReason as R;
+    use super::runner::stop_reel;
+    use super::supervisor::StopReel;
+    let controller = [
+        R::Completed,
+        R::Interrupted,
+        R::TensionLimit {
+            tension_n: 210.0,
+            limit_n: 200.0,
+        },
+        R::LengthOutOfRange {
+            length_m: 0.1,
+            min_m: 0.5,
+            max_m: 95.0,
+        },
+        R::SpoolOverSpeed {
+            speed_mps: 2.0,
+            limit_mps: 1.25,
+        },
+        R::Unreachable {
+            reason: "heave".into(),
+        },
+    ];
+    let hold = [
+        R::StaleRelativePosition {
+            age_s: 2.5,
+            max_age_s: 2.0,
+        },
+        R::DriveFault,
+        R::PlantDiverged {
+            reason: "diverged".into(),
+        },
+    ];
+    for r in &controller {
+        assert!(r.relative_position_valid(), "{r}");
+        assert_eq!(stop_reel(r, 4.0, 5.5), StopReel::Controller, "{r}");
+        // Already at neutral: nothing moves, the reel holds at once.
+        assert_eq!(
+            stop_reel(r, 0.0, 5.5),
+            StopReel::Hold { length_m: 5.5 },
+            "{r}"
+        );
+    }
+    for r in &hold {
+        assert!(!r.relative_position_valid(), "{r}");
+        assert_eq!(
+            stop_reel(r, 4.0, 5.5),
+            StopReel::Hold { length_m: 5.5 },
+            "{r}"
+        );
+    }
+}
+
+/// Regression (issue #8 item 2): a run that ends away from neutral kept holding its length while
+/// the platform ramped 0.5 m down, which pulled the fake tether from 2.4 N to ~42 N. The
+/// controller now keeps the reel during the ramp (paying out to the live Δ's reference) and the
+/// reel holds only at rest.
+#[test]
+fn a_stop_away_from_neutral_keeps_the_controller_until_at_rest() {
+    let profile = heave_profile(0.5);
+    let case = Case {
+        profile_s: Some(1.25),
+        ..Case::default()
+    };
+    let setup = (
+        SafetyConfig::default(),
+        &[][..],
+        FeedbackKind::Mocap,
+        false,
+    );
+    let o = run_case("stop-controller", &profile, setup, &case);
+    assert_eq!(o.result.stop.code(), "completed");
+    let (before, during) = stop_tension(&o.samples);
+    assert!(
+        during < before + 1.0,
+        "stop tension {during} N vs the run's {before} N"
+    );
+    let reference = column(&o.samples, "ref_length_m");
+    let stopping = rows_in(&o.samples, "stopping");
+    let stopped = rows_in(&o.samples, "stopped");
+    assert!(stopping.len() > 390 && stopped.len() >= 49, "{o:?}", o = o.result);
+    assert!(
+        stopping.iter().all(|&i| !reference[i].is_empty()),
+        "the controller runs while stopping"
+    );
+    assert!(
+        stopped.iter().all(|&i| reference[i].is_empty()),
+        "the reel holds at rest"
+    );
+    let length = numbers(&o.samples, "length_m");
+    let at = |i: usize| length[i].unwrap();
+    assert!(
+        at(*stopped.first().unwrap()) - at(stopping[0]) > 0.2,
+        "paid out during the ramp"
+    );
+    let held = stopped.iter().map(|&i| (at(i) - at(stopped[0])).abs());
+    assert!(held.fold(0.0, f64::max) < 0.002, "held at rest");
+    assert!(
+        o.events.contains("stop: the controller keeps the reel"),
+        "{}",
+        o.events
+    );
+}
+
+/// A lost relative position (the watchdog) stops with the reel holding its length from the first
+/// stop tick, while the platform ramps to neutral.
+#[test]
+fn a_stale_relative_position_holds_the_length_while_ramping() {
+    let profile = heave_profile(0.5);
+    let case = Case {
+        mocap_lost_at_s: Some(4.25),
+        ..Case::default()
+    };
+    let setup = (
+        SafetyConfig::default(),
+        &[][..],
+        FeedbackKind::Mocap,
+        false,
+    );
+    let o = run_case("stop-stale", &profile, setup, &case);
+    assert_eq!(o.result.stop.code(), "stale-relative-position");
+    assert!(o.events.contains(",watchdog,"), "{}", o.events);
+    let stopping = rows_in(&o.samples, "stopping");
+    assert!(stopping.len() > 390, "a 4 s ramp from heave ≈ 0.5 m");
+    let heave = numbers(&o.samples, "cmd_heave_m");
+    assert!(heave[stopping[0]].unwrap() > 0.45);
+    let length = numbers(&o.samples, "length_m");
+    let start = length[stopping[0] - 1].unwrap();
+    for &i in &stopping {
+        let l = length[i].unwrap();
+        assert!((l - start).abs() < 0.002, "row {i}: {l} m vs {start} m");
+    }
+    let reference = column(&o.samples, "ref_length_m");
+    assert!(stopping.iter().all(|&i| reference[i].is_empty()));
+    assert!(
+        o.events.contains("stop: the reel holds its length"),
+        "{}",
+        o.events
+    );
+}
+
+/// The watchdog during a stop the controller keeps: the reel switches to the hold at once.
+#[test]
+fn losing_the_relative_position_while_stopping_switches_to_the_hold() {
+    let profile = heave_profile(0.5);
+    let case = Case {
+        profile_s: Some(1.25),
+        mocap_lost_at_s: Some(1.5),
+    };
+    let setup = (
+        SafetyConfig::default(),
+        &[][..],
+        FeedbackKind::Mocap,
+        false,
+    );
+    let o = run_case("stop-lost", &profile, setup, &case);
+    assert_eq!(o.result.stop.code(), "completed", "the first reason stays");
+    assert!(
+        o.events.contains("stop: stale-relative-position"),
+        "{}",
+        o.events
+    );
+    let t = numbers(&o.samples, "t_s");
+    let reference = column(&o.samples, "ref_length_m");
+    let length = numbers(&o.samples, "length_m");
+    let stopping = rows_in(&o.samples, "stopping");
+    let (early, late): (Vec<usize>, Vec<usize>) =
+        stopping.iter().partition(|&&i| t[i].unwrap() < 3.4);
+    assert!(early.iter().all(|&i| !reference[i].is_empty()));
+    let late: Vec<usize> = late
+        .into_iter()
+        .filter(|&i| t[i].unwrap() > 3.6)
+        .collect();
+    assert!(late.len() > 150);
+    assert!(late.iter().all(|&i| reference[i].is_empty()));
+    let held = length[late[0]].unwrap();
+    assert!(
+        late.iter()
+            .all(|&i| (length[i].unwrap() - held).abs() < 0.002)
+    );
 }

@@ -51,7 +51,7 @@ use crate::rt::{
 pub struct PlantProcessConfig {
     /// Loop rate, Hz (1000 or 100 in practice).
     pub rate_hz: f64,
-    /// Stop after this long, s (None: until SIGINT/SIGTERM).
+    /// Stop after this long, s (None: until SIGINT/SIGTERM/SIGHUP).
     pub duration_s: Option<f64>,
     /// Real-time privileges to ask for.
     pub realtime: RealtimeOptions,

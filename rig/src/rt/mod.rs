@@ -3,7 +3,7 @@
 //! Periodic loops on dedicated threads that sleep to absolute deadlines
 //! (`clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`), measure every tick's lateness into a
 //! fixed-size histogram and count deadline misses; optional SCHED_FIFO and `mlockall`; a shutdown
-//! flag set by SIGINT/SIGTERM; per-stream watchdogs.
+//! flag set by SIGINT/SIGTERM/SIGHUP; per-stream watchdogs.
 //!
 //! | module | what |
 //! |---|---|
@@ -12,7 +12,7 @@
 //! | [`histogram`] | [`LatenessHistogram`]: 1 µs bins to 10 ms, no allocation when recording |
 //! | [`sched`] | [`RealtimeOptions`] (`[realtime]`): SCHED_FIFO, mlockall (EPERM tolerated), timer slack, spin |
 //! | [`phase`] | [`PhaseLock`]: tick phase locked to a stream's arrivals ([`ArrivalStamp`]) |
-//! | [`shutdown`] | [`ShutdownFlag`]: SIGINT/SIGTERM or a request, one atomic load per tick |
+//! | [`shutdown`] | [`ShutdownFlag`]: SIGINT/SIGTERM/SIGHUP or a request, one atomic load per tick |
 //! | [`watchdog`] | [`StreamWatchdog`]: stale or babbling input streams → lost |
 //!
 //! Units: clock times and durations are `u64` nanoseconds ([`Nanos`]) on the clock's monotonic
