@@ -401,8 +401,9 @@ fn sigint_stops_in_a_controlled_way_with_exit_4() {
 
 /// Regression (issue #8 item 2): the README's main command. Every 60 s run ends away from
 /// neutral; the stop used to hold the reel's length while the platform ramped to neutral, which
-/// took heave-only-catenary(-kf) from 2 N to 80 N. Every catenary run's stop now stays below the
-/// run's own maximum tension + 1 N.
+/// took heave-only-catenary(-kf) from 2 N to 80 N (and heave-only-taut from 38 N to 104 N).
+/// Every run's stop now stays below the run's own maximum tension + 1 N (the issue's bound for
+/// the catenary runs; the taut run meets it too).
 #[test]
 fn the_demo_stops_without_loading_the_tether() {
     let out_dir = common::scratch("cli_run_demo_stop");
@@ -423,8 +424,8 @@ fn the_demo_stops_without_loading_the_tether() {
         }
         let events = std::fs::read_to_string(dir.join("events.csv")).unwrap();
         assert!(events.contains(",mode,stopping"), "{}: {events}", dir.display());
+        common::assert_stop_within_run(&dir);
         if common::run_controller(&dir) == "catenary" {
-            common::assert_stop_within_run(&dir);
             catenary += 1;
         }
     }

@@ -12,8 +12,8 @@
 //!   is calibrated to it, docs/controller.md), peak-to-peak below the paper's 55.70 N (no slack
 //!   snap), and no run trips a tension limit (the 120 N pay-out or the 200 N stop);
 //! - every target of every summary and of the comparison passes (or does not apply);
-//! - catenary runs: the stop (each 60 s run ends away from neutral) keeps the tension below the
-//!   run's own maximum + 1 N (issue #8 item 2: holding length during the ramp once gave 80 N);
+//! - every run's stop (each 60 s run ends away from neutral) keeps the tension below the run's own
+//!   maximum + 1 N (issue #8 item 2: holding length during the ramp once gave 80 N);
 //! - `rig summarize --paper` writes the page beside the paper's numbers;
 //! - the committed `results/paper-surrogate/comparison.json` (the full 240–300 s runs) meets the
 //!   same targets, so the committed claims stay true of what is committed.
@@ -173,9 +173,8 @@ fn check_summaries(campaign: &Path) -> usize {
         runs += 1;
         check_no_limits(&dir);
         // Each 60 s run ends away from neutral: the stop ramps the platform (issue #8 item 2).
-        if common::run_controller(&dir) == "catenary" {
-            common::assert_stop_within_run(&dir);
-        }
+        // The bound is the issue's for catenary runs; the taut runs meet it too.
+        common::assert_stop_within_run(&dir);
         let summary = read_json(&dir.join("summary.json"));
         let quality = summary["targets"]
             .as_array()

@@ -190,8 +190,8 @@ pub fn stop_tension(run_dir: &Path) -> (f64, f64) {
     (before, during)
 }
 
-/// Asserts that a catenary run's stop kept the tension below the run's own maximum + 1 N
-/// (issue #8 item 2: the stop once held length while the platform ramped, 2 N → 80 N).
+/// Asserts that a run's stop kept the tension below the run's own maximum + 1 N (issue #8
+/// item 2: the stop once held length while the platform ramped, 2 N → 80 N on a catenary run).
 pub fn assert_stop_within_run(run_dir: &Path) {
     let (before, during) = stop_tension(run_dir);
     assert!(

@@ -3,7 +3,8 @@
 //! Tick `k` starts at `t_s = k·dt` (the row's `t_s`). In order:
 //! 1. wait for the clock (lateness logged), start any injected fault due at `t_s`;
 //! 2. the commanded pose: the initial ramp from neutral (cosine, `ramp_in_s`), then the profile at
-//!    `t_s − ramp_in_s`; while stopping a cosine ramp from the last commanded pose to neutral;
+//!    `t_s − ramp_in_s`; while stopping, from the last commanded pose and velocity, a linear
+//!    deceleration to rest ([`STOP_DECEL_S`] at most) then a cosine ramp to neutral;
 //! 3. inverse kinematics → slider setpoints; the spool command decided in the previous tick;
 //! 4. `backend.advance(dt)`: readings and truth are those at the END of the tick (`t_s + dt`)
 //!    (lock step applies the command over the tick; a real-time backend only receives here);
@@ -569,7 +570,8 @@ fn begin_stop(
     let at_neutral =
         pose.heave_m.abs() < 0.005 && pose.pitch_rad.abs() < 0.002 && pose.roll_rad.abs() < 0.002;
     let v = &motion.velocity;
-    let (decel_s, ramp_s) = if at_neutral {
+    let moving = v.heave_m.abs() > 0.01 || v.pitch_rad.abs() > 0.01 || v.roll_rad.abs() > 0.01;
+    let (decel_s, ramp_s) = if at_neutral && !moving {
         (0.0, 0.0)
     } else {
         (motion.range.decel_s(pose, v), plan.safety.stop_ramp_s)
@@ -594,7 +596,7 @@ fn begin_stop(
 }
 
 /// What the reel does from the first tick of a stop for `reason` with a ramp to neutral of
-/// `ramp_s` (0 when the platform is at neutral already), the reel at `length_m`: the run's
+/// `ramp_s` (0 when the platform is at neutral and at rest already), the reel at `length_m`: the run's
 /// controller while the platform ramps and the relative position is valid, else the hold.
 pub fn stop_reel(reason: &StopReason, ramp_s: f64, length_m: f64) -> StopReel {
     if reason.relative_position_valid() && ramp_s > 0.0 {

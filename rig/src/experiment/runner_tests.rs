@@ -319,9 +319,17 @@ fn a_completed_run_logs_every_tick_and_ends_at_rest() {
         false,
     );
     assert_eq!(o.result.stop.code(), "completed", "{:?}", o.result);
-    // 10 s of profile: the tick starting at 9.99 s ends it, near heave 0 (no ramp), then
-    // 0.5 s held at rest.
-    assert_eq!(o.result.ticks, 1000 + 49);
+    // 10 s of profile: the tick starting at 9.99 s ends it, at heave 0 but rising at 0.38 m/s:
+    // 0.5 s of deceleration, the 4 s ramp back to neutral, 0.5 s held at rest.
+    assert_eq!(o.result.ticks, 1000 + 50 + 400 + 49);
+    // Regression: the stop stepped the commanded velocity to zero in one tick (0.38 m/s).
+    let heave: Vec<f64> = column(&o.samples, "cmd_heave_m")
+        .iter()
+        .map(|c| c.parse().unwrap())
+        .collect();
+    let v: Vec<f64> = heave.windows(2).map(|w| (w[1] - w[0]) / 0.01).collect();
+    let jump = v.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+    assert!(jump < 0.02, "velocity step {jump} m/s in one tick");
     assert_eq!(o.samples.lines().count() as u64, 1 + o.result.ticks);
     assert!(!o.samples.to_lowercase().contains("nan"));
     let modes = column(&o.samples, "mode");
