@@ -240,8 +240,8 @@ fn a_short_run_writes_every_file_without_nan_and_is_deterministic() {
         let rows = text.lines().count() - 1;
         let run_rows = text.lines().filter(|l| l.contains(",run,")).count();
         assert_eq!(run_rows, 2000, "20 s at 100 Hz in run mode");
-        // Then the ramp to neutral (4 s) and 0.5 s at rest.
-        assert_eq!(rows, 2000 + 400 + 49, "{rows} rows");
+        // Then the deceleration (0.5 s), the ramp to neutral (4 s) and 0.5 s at rest.
+        assert_eq!(rows, 2000 + 50 + 400 + 49, "{rows} rows");
         let cells = header.split(',').count();
         assert!(text.lines().all(|l| l.split(',').count() == cells));
         let provenance: serde_json::Value = serde_json::from_str(
@@ -423,13 +423,20 @@ fn the_demo_stops_without_loading_the_tether() {
             continue;
         }
         let events = std::fs::read_to_string(dir.join("events.csv")).unwrap();
-        assert!(events.contains(",mode,stopping"), "{}: {events}", dir.display());
+        assert!(
+            events.contains(",mode,stopping"),
+            "{}: {events}",
+            dir.display()
+        );
         common::assert_stop_within_run(&dir);
         if common::run_controller(&dir) == "catenary" {
             catenary += 1;
         }
     }
-    assert_eq!(catenary, 2, "heave-only-catenary and heave-only-catenary-kf");
+    assert_eq!(
+        catenary, 2,
+        "heave-only-catenary and heave-only-catenary-kf"
+    );
 }
 
 /// Whether process `pid` has `path` open (Linux: /proc/PID/fd).
@@ -442,8 +449,8 @@ fn has_open(pid: libc::pid_t, path: &Path) -> bool {
 }
 
 /// Serves `text` to each opening of the FIFO at `path` by `pid` until `done` is set (one writer
-/// per opening: wait until it is open, write, close, wait until it is closed). Before the first
-/// reader gets its bytes, sends SIGHUP to `pid`, so it arrives while `rig run` reads its files.
+/// per opening: write, close, wait until the reader closed it). Before the first reader gets its
+/// bytes, sends SIGHUP to `pid`, so it arrives while `rig run` reads its files.
 fn serve_fifo(
     path: &Path,
     text: &str,
@@ -454,11 +461,8 @@ fn serve_fifo(
     use std::os::unix::fs::OpenOptionsExt;
     let pause = || std::thread::sleep(std::time::Duration::from_millis(2));
     let mut served = 0;
-    while !done.load(std::sync::atomic::Ordering::Relaxed) {
-        if !has_open(pid, path) {
-            pause();
-            continue;
-        }
+    let done_now = || done.load(std::sync::atomic::Ordering::Relaxed);
+    while !done_now() {
         // Opening for writing without blocking succeeds only while a reader has the FIFO open.
         let Ok(mut fifo) = std::fs::OpenOptions::new()
             .write(true)
@@ -476,7 +480,13 @@ fn serve_fifo(
         fifo.write_all(text.as_bytes()).unwrap();
         drop(fifo);
         served += 1;
-        while has_open(pid, path) && !done.load(std::sync::atomic::Ordering::Relaxed) {
+        // The reader's descriptor shows once its open returned (within 1 s, unless it read
+        // everything and closed already); then wait until it is closed.
+        let t0 = std::time::Instant::now();
+        while !has_open(pid, path) && t0.elapsed().as_secs_f64() < 1.0 && !done_now() {
+            pause();
+        }
+        while has_open(pid, path) && !done_now() {
             pause();
         }
     }
@@ -497,7 +507,12 @@ fn sighup_during_preparation_exits_4_with_nothing_moved() {
     assert_eq!(unsafe { libc::mkfifo(c_path.as_ptr(), 0o600) }, 0);
     let out_dir = dir.join("results");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(["run", fifo.to_str().unwrap(), "--out", out_dir.to_str().unwrap()])
+        .args([
+            "run",
+            fifo.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
         .current_dir(common::repo_root())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -518,7 +533,15 @@ fn sighup_during_preparation_exits_4_with_nothing_moved() {
     });
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(served >= 1, "rig never read the experiment file");
-    assert_eq!(output.status.code(), Some(4), "{:?}: {stderr}", output.status);
-    assert!(stderr.contains("during preparation: nothing moved"), "{stderr}");
+    assert_eq!(
+        output.status.code(),
+        Some(4),
+        "{:?}: {stderr}",
+        output.status
+    );
+    assert!(
+        stderr.contains("during preparation: nothing moved"),
+        "{stderr}"
+    );
     assert!(!out_dir.exists(), "no results folder");
 }

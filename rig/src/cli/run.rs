@@ -81,7 +81,8 @@ pub struct SummarizeArgs {
 /// and no run (nothing moved, no results folder); between the runs of a campaign they skip the
 /// rest (exit 4).
 pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
-    let shutdown = ShutdownFlag::on_signals().context("installing the SIGINT/SIGTERM/SIGHUP handlers")?;
+    let shutdown =
+        ShutdownFlag::on_signals().context("installing the SIGINT/SIGTERM/SIGHUP handlers")?;
     let stop_flag = shutdown.flag();
     let campaign = is_campaign(&args.file).map_err(super::bad_input)?;
     let (campaign_name, mut planned) = if campaign {

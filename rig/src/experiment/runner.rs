@@ -389,7 +389,15 @@ pub fn run_loop(
             }
         }
         if let Some(s) = stop.as_mut() {
-            reel_in_stop(s, &verdict, control_in.is_some(), plan, &readings, logger, t_s);
+            reel_in_stop(
+                s,
+                &verdict,
+                control_in.is_some(),
+                plan,
+                &readings,
+                logger,
+                t_s,
+            );
             if let StopReel::Hold { length_m } = s.reel {
                 demand = hold_length(length_m, &readings);
                 report = None;
@@ -538,7 +546,12 @@ impl PoseRange {
         };
         let (lo, hi) = (&self.min, &self.max);
         limit(pose.heave_m, v.heave_m, lo.heave_m, hi.heave_m)
-            .min(limit(pose.pitch_rad, v.pitch_rad, lo.pitch_rad, hi.pitch_rad))
+            .min(limit(
+                pose.pitch_rad,
+                v.pitch_rad,
+                lo.pitch_rad,
+                hi.pitch_rad,
+            ))
             .min(limit(pose.roll_rad, v.roll_rad, lo.roll_rad, hi.roll_rad))
     }
 }
@@ -571,10 +584,15 @@ fn begin_stop(
         pose.heave_m.abs() < 0.005 && pose.pitch_rad.abs() < 0.002 && pose.roll_rad.abs() < 0.002;
     let v = &motion.velocity;
     let moving = v.heave_m.abs() > 0.01 || v.pitch_rad.abs() > 0.01 || v.roll_rad.abs() > 0.01;
+    let decel_s = if moving {
+        motion.range.decel_s(pose, v)
+    } else {
+        0.0
+    };
     let (decel_s, ramp_s) = if at_neutral && !moving {
         (0.0, 0.0)
     } else {
-        (motion.range.decel_s(pose, v), plan.safety.stop_ramp_s)
+        (decel_s, plan.safety.stop_ramp_s)
     };
     let reel = stop_reel(&reason, decel_s + ramp_s, length_m);
     let text = match reel {
@@ -621,7 +639,10 @@ fn reel_in_stop(
     if s.reel != StopReel::Controller {
         return;
     }
-    let lost = verdict.stop.as_ref().filter(|r| !r.relative_position_valid());
+    let lost = verdict
+        .stop
+        .as_ref()
+        .filter(|r| !r.relative_position_valid());
     if lost.is_none() && (have_feedback || !plan.uses_relative_position) {
         return;
     }
@@ -631,7 +652,9 @@ fn reel_in_stop(
     logger.event(
         t_s,
         EventKind::Info,
-        EventDetail::Text(format!("stop: {why}; the reel holds its length {length_m:.3} m")),
+        EventDetail::Text(format!(
+            "stop: {why}; the reel holds its length {length_m:.3} m"
+        )),
     );
 }
 

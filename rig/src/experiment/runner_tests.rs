@@ -328,7 +328,10 @@ fn a_completed_run_logs_every_tick_and_ends_at_rest() {
         .map(|c| c.parse().unwrap())
         .collect();
     let v: Vec<f64> = heave.windows(2).map(|w| (w[1] - w[0]) / 0.01).collect();
-    let jump = v.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+    let jump = v
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f64::max);
     assert!(jump < 0.02, "velocity step {jump} m/s in one tick");
     assert_eq!(o.samples.lines().count() as u64, 1 + o.result.ticks);
     assert!(!o.samples.to_lowercase().contains("nan"));
@@ -652,12 +655,7 @@ fn a_stop_away_from_neutral_keeps_the_controller_until_at_rest() {
         profile_s: Some(1.25),
         ..Case::default()
     };
-    let setup = (
-        SafetyConfig::default(),
-        &[][..],
-        FeedbackKind::Mocap,
-        false,
-    );
+    let setup = (SafetyConfig::default(), &[][..], FeedbackKind::Mocap, false);
     let o = run_case("stop-controller", &profile, setup, &case);
     assert_eq!(o.result.stop.code(), "completed");
     let (before, during) = stop_tension(&o.samples);
@@ -668,7 +666,11 @@ fn a_stop_away_from_neutral_keeps_the_controller_until_at_rest() {
     let reference = column(&o.samples, "ref_length_m");
     let stopping = rows_in(&o.samples, "stopping");
     let stopped = rows_in(&o.samples, "stopped");
-    assert!(stopping.len() > 390 && stopped.len() >= 49, "{o:?}", o = o.result);
+    assert!(
+        stopping.len() > 390 && stopped.len() >= 49,
+        "{o:?}",
+        o = o.result
+    );
     assert!(
         stopping.iter().all(|&i| !reference[i].is_empty()),
         "the controller runs while stopping"
@@ -701,12 +703,7 @@ fn a_stale_relative_position_holds_the_length_while_ramping() {
         mocap_lost_at_s: Some(4.25),
         ..Case::default()
     };
-    let setup = (
-        SafetyConfig::default(),
-        &[][..],
-        FeedbackKind::Mocap,
-        false,
-    );
+    let setup = (SafetyConfig::default(), &[][..], FeedbackKind::Mocap, false);
     let o = run_case("stop-stale", &profile, setup, &case);
     assert_eq!(o.result.stop.code(), "stale-relative-position");
     assert!(o.events.contains(",watchdog,"), "{}", o.events);
@@ -737,12 +734,7 @@ fn losing_the_relative_position_while_stopping_switches_to_the_hold() {
         profile_s: Some(1.25),
         mocap_lost_at_s: Some(1.5),
     };
-    let setup = (
-        SafetyConfig::default(),
-        &[][..],
-        FeedbackKind::Mocap,
-        false,
-    );
+    let setup = (SafetyConfig::default(), &[][..], FeedbackKind::Mocap, false);
     let o = run_case("stop-lost", &profile, setup, &case);
     assert_eq!(o.result.stop.code(), "completed", "the first reason stays");
     assert!(
@@ -757,10 +749,7 @@ fn losing_the_relative_position_while_stopping_switches_to_the_hold() {
     let (early, late): (Vec<usize>, Vec<usize>) =
         stopping.iter().partition(|&&i| t[i].unwrap() < 3.4);
     assert!(early.iter().all(|&i| !reference[i].is_empty()));
-    let late: Vec<usize> = late
-        .into_iter()
-        .filter(|&i| t[i].unwrap() > 3.6)
-        .collect();
+    let late: Vec<usize> = late.into_iter().filter(|&i| t[i].unwrap() > 3.6).collect();
     assert!(late.len() > 150);
     assert!(late.iter().all(|&i| reference[i].is_empty()));
     let held = length[late[0]].unwrap();
