@@ -19,6 +19,7 @@ use reel::estimate::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::out::Out;
 use super::{bad_input, exit};
 use rig::config::{InvalidValue, Validate, load_validated, positive};
 
@@ -347,9 +348,11 @@ pub fn run_tune(args: TuneArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     }
     text.push_str(&FilterFile::from(result.sigmas).to_toml());
     std::fs::write(&out, text).with_context(|| format!("{}", out.display()))?;
-    print!("{report}");
-    print!("{}", FilterFile::from(result.sigmas).to_toml());
-    println!("wrote {}", out.display());
+    let mut stdout = Out::new();
+    write!(stdout, "{report}")?;
+    write!(stdout, "{}", FilterFile::from(result.sigmas).to_toml())?;
+    writeln!(stdout, "wrote {}", out.display())?;
+    stdout.finish()?;
     Ok(ExitCode::from(exit::OK))
 }
 

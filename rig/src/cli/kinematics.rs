@@ -8,6 +8,8 @@ use nalgebra::Vector3;
 use rig::psr::{IkSolution, Mechanism, PlatformTarget, Pose, PsrError};
 use rig::rigfile::RigConfig;
 
+use super::out::{Out, StdoutError, note};
+
 /// Arguments of `rig ik`.
 #[derive(Debug, clap::Args)]
 pub struct IkArgs {
@@ -70,30 +72,37 @@ fn ik_json(mech: &Mechanism, sol: &IkSolution) -> serde_json::Value {
     })
 }
 
-fn print_pose(pose: &Pose) {
-    println!(
+fn print_pose(out: &mut Out, pose: &Pose) -> Result<(), StdoutError> {
+    writeln!(
+        out,
         "platform x {:+.4} m  y {:+.4} m  z {:.4} m",
         pose.x_m, pose.y_m, pose.z_m
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "attitude roll {:+.4}°  pitch {:+.4}°  yaw {:+.4}°",
         pose.roll_rad.to_degrees(),
         pose.pitch_rad.to_degrees(),
         pose.yaw_rad.to_degrees()
-    );
+    )
 }
 
-fn print_ik_table(mech: &Mechanism, sol: &IkSolution) {
-    print_pose(&sol.pose);
-    println!(
+fn print_ik_table(out: &mut Out, mech: &Mechanism, sol: &IkSolution) -> Result<(), StdoutError> {
+    print_pose(out, &sol.pose)?;
+    writeln!(
+        out,
         "neutral height {:.4} m, link length {:.4} m",
         mech.neutral_height_m(),
         mech.link_length_m()
-    );
-    println!("leg  slider_m  S_joint_deg  R_joint_deg  platform joint (x, y, z) m");
+    )?;
+    writeln!(
+        out,
+        "leg  slider_m  S_joint_deg  R_joint_deg  platform joint (x, y, z) m"
+    )?;
     for i in 0..3 {
         let b = sol.platform_joint_m[i];
-        println!(
+        writeln!(
+            out,
             "{:>3}  {:>8.4}  {:>11.2}  {:>11.2}  ({:+.4}, {:+.4}, {:.4})",
             i + 1,
             sol.sliders_m[i],
@@ -102,8 +111,9 @@ fn print_ik_table(mech: &Mechanism, sol: &IkSolution) {
             b.x,
             b.y,
             b.z
-        );
+        )?;
     }
+    Ok(())
 }
 
 /// Runs inverse kinematics.
@@ -116,18 +126,20 @@ pub fn run_ik(args: IkArgs) -> anyhow::Result<ExitCode> {
     };
     match mech.inverse(&target) {
         Ok(sol) => {
+            let mut out = Out::new();
             if args.json {
-                println!("{}", ik_json(&mech, &sol));
+                writeln!(out, "{}", ik_json(&mech, &sol))?;
             } else {
-                print_ik_table(&mech, &sol);
+                print_ik_table(&mut out, &mech, &sol)?;
             }
+            out.finish()?;
             Ok(ExitCode::from(super::exit::OK))
         }
         Err(PsrError::NonFinite { what, value }) => Err(super::bad_input(format!(
             "{what} must be finite, got {value}"
         ))),
         Err(e) => {
-            eprintln!(
+            note!(
                 "heave {} m, pitch {}°, roll {}°: {e}",
                 args.heave, args.pitch, args.roll
             );
@@ -147,23 +159,26 @@ pub fn run_fk(args: FkArgs) -> anyhow::Result<ExitCode> {
     };
     match mech.forward([h1, h2, h3], None) {
         Ok(pose) => {
+            let mut out = Out::new();
             if args.json {
-                println!("{}", serde_json::to_value(pose)?);
+                writeln!(out, "{}", serde_json::to_value(pose)?)?;
             } else {
-                print_pose(&pose);
-                println!(
+                print_pose(&mut out, &pose)?;
+                writeln!(
+                    out,
                     "heave {:+.4} m about the neutral height {:.4} m",
                     pose.z_m - mech.neutral_height_m(),
                     mech.neutral_height_m()
-                );
+                )?;
             }
+            out.finish()?;
             Ok(ExitCode::from(super::exit::OK))
         }
         Err(PsrError::NonFinite { what, value }) => Err(super::bad_input(format!(
             "{what} must be finite, got {value}"
         ))),
         Err(e) => {
-            eprintln!("sliders {h1}, {h2}, {h3} m: {e}");
+            note!("sliders {h1}, {h2}, {h3} m: {e}");
             Ok(ExitCode::from(super::exit::CHECK_FAILED))
         }
     }

@@ -22,6 +22,7 @@ use reel::drive::master::{SdoError, SdoValue};
 use rig::link::can::driver::{FoundNode, scan, sdo_read_blocking};
 use rig::link::can::{CanBus, SlcanBus, SocketCanBus};
 
+use super::out::{Out, StdoutError};
 use super::{bad_input, exit};
 
 /// Arguments of `rig link can`.
@@ -83,13 +84,16 @@ fn run_on<B: CanBus>(mut bus: B, args: &CanArgs) -> anyhow::Result<ExitCode> {
     match args.action {
         CanAction::Scan => {
             let found = scan(&mut bus, Duration::from_millis(args.listen_ms))?;
+            let mut out = Out::new();
             for f in &found {
-                println!("{}", describe_found(f));
+                writeln!(out, "{}", describe_found(f))?;
             }
             if found.is_empty() {
-                println!("no node answered within {} ms", args.listen_ms);
+                writeln!(out, "no node answered within {} ms", args.listen_ms)?;
+                out.finish()?;
                 return Ok(ExitCode::from(exit::CHECK_FAILED));
             }
+            out.finish()?;
             Ok(ExitCode::from(exit::OK))
         }
         CanAction::Status { node } => {
@@ -114,21 +118,19 @@ fn describe_found(f: &FoundNode) -> String {
 fn status<B: CanBus>(bus: &mut B, node: u8, timeout: Duration) -> anyhow::Result<ExitCode> {
     let mut read_sub = |index: u16, sub: u8| sdo_read_blocking(bus, node, index, sub, timeout);
     let mut read = |index: u16| read_sub(index, 0);
-    let show =
-        |name: &str, r: &Result<SdoValue, SdoError>, fmt: &dyn Fn(SdoValue) -> String| match r {
-            Ok(v) => println!("{name:<22} {}", fmt(*v)),
-            Err(e) => println!("{name:<22} {e}"),
-        };
+    let mut out = Out::new();
     let sw = read(0x6041)?;
     if sw == Err(SdoError::Timeout) {
-        println!(
+        writeln!(
+            out,
             "node {node} did not answer an SDO read of 0x6041 within {} ms",
             timeout.as_millis()
-        );
+        )?;
+        out.finish()?;
         return Ok(ExitCode::from(exit::CHECK_FAILED));
     }
-    println!("node {node}");
-    show("statusword 0x6041", &sw, &|v| {
+    writeln!(out, "node {node}")?;
+    show(&mut out, "statusword 0x6041", &sw, &|v| {
         let w = v.as_u32() as u16;
         let mut flags = Vec::new();
         for (bit, name) in [
@@ -147,13 +149,13 @@ fn status<B: CanBus>(bus: &mut B, node: u8, timeout: Duration) -> anyhow::Result
             Cia402State::from_statusword(w).name(),
             flags.join(" ")
         )
-    });
+    })?;
     let mode = read(0x6061)?;
-    show("mode display 0x6061", &mode, &|v| {
+    show(&mut out, "mode display 0x6061", &mode, &|v| {
         let m = v.as_i32() as i8;
         format!("{m} ({})", mode_name(m))
-    });
-    show("supported modes 0x6502", &read(0x6502)?, &|v| {
+    })?;
+    show(&mut out, "supported modes 0x6502", &read(0x6502)?, &|v| {
         let bits = v.as_u32();
         let names: Vec<&str> = [
             (0, 1),
@@ -171,33 +173,47 @@ fn status<B: CanBus>(bus: &mut B, node: u8, timeout: Duration) -> anyhow::Result
         .map(|(_, code)| mode_name(*code))
         .collect();
         format!("0x{bits:08X} ({})", names.join(", "))
-    });
-    show("error code 0x603F", &read(0x603F)?, &|v| {
+    })?;
+    show(&mut out, "error code 0x603F", &read(0x603F)?, &|v| {
         format!("0x{:04X}", v.as_u32())
-    });
-    show("error register 0x1001", &read(0x1001)?, &|v| {
+    })?;
+    show(&mut out, "error register 0x1001", &read(0x1001)?, &|v| {
         format!("0x{:02X}", v.as_u32())
-    });
-    show("device type 0x1000", &read(0x1000)?, &|v| {
+    })?;
+    show(&mut out, "device type 0x1000", &read(0x1000)?, &|v| {
         format!("0x{:08X}", v.as_u32())
-    });
-    show("heartbeat time 0x1017", &read(0x1017)?, &|v| {
+    })?;
+    show(&mut out, "heartbeat time 0x1017", &read(0x1017)?, &|v| {
         format!("{} ms", v.as_u32())
-    });
-    show("device name 0x1008", &read(0x1008)?, &text);
-    show("hw version 0x1009", &read(0x1009)?, &text);
-    show("sw version 0x100A", &read(0x100A)?, &text);
+    })?;
+    show(&mut out, "device name 0x1008", &read(0x1008)?, &text)?;
+    show(&mut out, "hw version 0x1009", &read(0x1009)?, &text)?;
+    show(&mut out, "sw version 0x100A", &read(0x100A)?, &text)?;
     for (sub, name) in [
         (1, "vendor 0x1018:01"),
         (2, "product 0x1018:02"),
         (3, "revision 0x1018:03"),
         (4, "serial 0x1018:04"),
     ] {
-        show(name, &read_sub(0x1018, sub)?, &|v| {
+        show(&mut out, name, &read_sub(0x1018, sub)?, &|v| {
             format!("0x{:08X}", v.as_u32())
-        });
+        })?;
     }
+    out.finish()?;
     Ok(ExitCode::from(exit::OK))
+}
+
+/// One line of `rig link can status`: the object's name and its value or the SDO error.
+fn show(
+    out: &mut Out,
+    name: &str,
+    r: &Result<SdoValue, SdoError>,
+    fmt: &dyn Fn(SdoValue) -> String,
+) -> Result<(), StdoutError> {
+    match r {
+        Ok(v) => writeln!(out, "{name:<22} {}", fmt(*v)),
+        Err(e) => writeln!(out, "{name:<22} {e}"),
+    }
 }
 
 /// A VISIBLE_STRING value, quoted, with control characters escaped.

@@ -1,16 +1,18 @@
 //! `rig link gnss`, `rig link surrogate`, `rig link mocap`: decode a device's wire and print what
 //! arrives, then the link counters (to standard error) at the end.
 
-use std::io::{Read, Write};
+use std::io::Read;
 use std::net::{Ipv4Addr, SocketAddr};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
 
+use super::out::{Out, StdoutError, note};
 use super::{bad_input, exit};
 use rig::link::{datagram, natnet, ubx, ubx_csv, udp};
 
@@ -85,12 +87,13 @@ pub struct GnssArgs {
     /// (CRLF, RFC 4180, as Python's csv module writes them).
     #[arg(long)]
     pub csv: bool,
-    /// When to stop reading a serial port.
+    /// When to stop: after `--count` fixes printed or `--duration` seconds, for a file (or FIFO)
+    /// as for a serial port; the end of a file also stops.
     #[command(flatten)]
     pub stop: StopArgs,
 }
 
-fn print_fix(out: &mut impl Write, m: &ubx::RelPosNed, csv: bool) -> std::io::Result<()> {
+fn print_fix(out: &mut Out, m: &ubx::RelPosNed, csv: bool) -> Result<(), StdoutError> {
     if csv {
         return write!(out, "{}\r\n", ubx_csv::row(m));
     }
@@ -113,43 +116,157 @@ fn print_fix(out: &mut impl Write, m: &ubx::RelPosNed, csv: bool) -> std::io::Re
     )
 }
 
-/// Decodes GNSS messages.
-pub fn run_gnss(args: GnssArgs) -> anyhow::Result<ExitCode> {
-    let mut out = std::io::stdout().lock();
-    if args.csv {
-        write!(out, "{}\r\n", ubx_csv::HEADER)?;
-    }
-    let mut decoder = ubx::UbxDecoder::new();
-    let mut failed = None;
-    let mut sink = |e: ubx::UbxEvent| {
-        if let (ubx::UbxEvent::RelPosNed(m), None) = (e, &failed) {
-            failed = print_fix(&mut out, &m, args.csv).err();
+/// Prints the fixes the decoder hands over, at most `limit` of them, until a write fails.
+struct FixPrinter {
+    out: Out,
+    csv: bool,
+    limit: Option<u64>,
+    printed: u64,
+    failed: Option<StdoutError>,
+}
+
+impl FixPrinter {
+    fn event(&mut self, event: ubx::UbxEvent) {
+        let ubx::UbxEvent::RelPosNed(m) = event else {
+            return;
+        };
+        if self.failed.is_some() || self.limit.is_some_and(|n| self.printed >= n) {
+            return;
         }
-    };
-    if let Some(path) = &args.file {
-        let bytes = std::fs::read(path)
-            .map_err(|e| bad_input(format!("{}: cannot read: {e}", path.display())))?;
-        decoder.push(&bytes, &mut sink);
-    } else if let Some(port) = &args.serial {
-        let stop = Stop::new(&args.stop)?;
-        let mut serial = serialport::new(port, args.baud)
+        match print_fix(&mut self.out, &m, self.csv) {
+            Ok(()) => self.printed += 1,
+            Err(e) => self.failed = Some(e),
+        }
+    }
+}
+
+/// What one wait on a GNSS source gave.
+enum Chunk {
+    /// Bytes arrived.
+    Bytes(Vec<u8>),
+    /// Nothing before the wait ended.
+    Nothing,
+    /// The end of the stream (the end of a file, a FIFO's writer closed).
+    End,
+}
+
+/// Where `rig link gnss` reads its bytes.
+enum GnssSource {
+    /// A file, FIFO or character device, read by its own thread so that a reader blocked in
+    /// `open` or `read` (a FIFO whose writer sends nothing) never holds up `--duration`.
+    File {
+        path: PathBuf,
+        chunks: mpsc::Receiver<std::io::Result<Vec<u8>>>,
+    },
+    /// A serial port with a 100 ms read timeout.
+    Serial {
+        port: String,
+        serial: Box<dyn serialport::SerialPort>,
+    },
+}
+
+impl GnssSource {
+    fn open(args: &GnssArgs) -> anyhow::Result<Self> {
+        if let Some(path) = &args.file {
+            std::fs::metadata(path)
+                .map_err(|e| bad_input(format!("{}: cannot read: {e}", path.display())))?;
+            return Ok(Self::File {
+                path: path.clone(),
+                chunks: spawn_file_reader(path.clone()),
+            });
+        }
+        let port = args.serial.clone().unwrap_or_default();
+        let serial = serialport::new(&port, args.baud)
             .timeout(Duration::from_millis(100))
             .open()
             .with_context(|| format!("opening serial port {port}"))?;
-        let mut buf = [0u8; 4096];
-        while !stop.done(decoder.counters().relposned) {
-            match serial.read(&mut buf) {
-                Ok(n) => decoder.push(&buf[..n], &mut sink),
-                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
-                Err(e) => return Err(e).with_context(|| format!("reading {port}")),
+        Ok(Self::Serial { port, serial })
+    }
+
+    /// The next bytes, waiting until `until` at most (a serial read: 100 ms at most).
+    fn next(&mut self, until: Instant) -> anyhow::Result<Chunk> {
+        match self {
+            Self::File { path, chunks } => {
+                let wait = until.saturating_duration_since(Instant::now());
+                match chunks.recv_timeout(wait) {
+                    Ok(Ok(bytes)) => Ok(Chunk::Bytes(bytes)),
+                    Ok(Err(e)) => Err(bad_input(format!("{}: cannot read: {e}", path.display()))),
+                    Err(mpsc::RecvTimeoutError::Timeout) => Ok(Chunk::Nothing),
+                    Err(mpsc::RecvTimeoutError::Disconnected) => Ok(Chunk::End),
+                }
+            }
+            Self::Serial { port, serial } => {
+                let mut buf = [0u8; 4096];
+                match serial.read(&mut buf) {
+                    Ok(n) => Ok(Chunk::Bytes(buf[..n].to_vec())),
+                    Err(e) if e.kind() == std::io::ErrorKind::TimedOut => Ok(Chunk::Nothing),
+                    Err(e) => Err(e).with_context(|| format!("reading {port}")),
+                }
             }
         }
     }
-    decoder.finish(&mut sink);
-    if let Some(e) = failed {
-        return Err(e).context("writing to standard output");
+}
+
+/// Reads `path` in 64 KiB chunks on a thread of its own; the channel closes at the end of the
+/// file. The thread may stay blocked (a silent FIFO) when the command ends: it ends with the
+/// process.
+fn spawn_file_reader(path: PathBuf) -> mpsc::Receiver<std::io::Result<Vec<u8>>> {
+    let (tx, rx) = mpsc::sync_channel(4);
+    std::thread::spawn(move || {
+        let mut file = match std::fs::File::open(&path) {
+            Ok(f) => f,
+            Err(e) => {
+                let _ = tx.send(Err(e));
+                return;
+            }
+        };
+        let mut buf = vec![0u8; 1 << 16];
+        loop {
+            let chunk = match file.read(&mut buf) {
+                Ok(0) => return,
+                Ok(n) => Ok(buf[..n].to_vec()),
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => Err(e),
+            };
+            let failed = chunk.is_err();
+            if tx.send(chunk).is_err() || failed {
+                return;
+            }
+        }
+    });
+    rx
+}
+
+/// Decodes GNSS messages from a serial port or a file: one line per NAV-RELPOSNED fix, until the
+/// end of the file, `--count` fixes printed, `--duration` seconds or SIGINT/SIGTERM.
+pub fn run_gnss(args: GnssArgs) -> anyhow::Result<ExitCode> {
+    let stop = Stop::new(&args.stop)?;
+    let mut source = GnssSource::open(&args)?;
+    let mut printer = FixPrinter {
+        out: Out::new(),
+        csv: args.csv,
+        limit: args.stop.count,
+        printed: 0,
+        failed: None,
+    };
+    if args.csv {
+        write!(printer.out, "{}\r\n", ubx_csv::HEADER)?;
     }
-    eprintln!("ubx counters: {:?}", decoder.counters());
+    let mut decoder = ubx::UbxDecoder::new();
+    let mut ended = false;
+    while !ended && printer.failed.is_none() && !stop.done(printer.printed) {
+        match source.next(stop.next_wait())? {
+            Chunk::Bytes(bytes) => decoder.push(&bytes, &mut |e| printer.event(e)),
+            Chunk::Nothing => {}
+            Chunk::End => ended = true,
+        }
+    }
+    decoder.finish(&mut |e| printer.event(e));
+    if let Some(e) = printer.failed {
+        return Err(e.into());
+    }
+    printer.out.finish()?;
+    note!("ubx counters: {:?}", decoder.counters());
     Ok(ExitCode::from(exit::OK))
 }
 
@@ -169,7 +286,7 @@ pub fn run_surrogate(args: SurrogateListenArgs) -> anyhow::Result<ExitCode> {
     let stop = Stop::new(&args.stop)?;
     let socket =
         udp::bind_unicast(args.listen).with_context(|| format!("binding UDP {}", args.listen))?;
-    let mut out = std::io::stdout().lock();
+    let mut out = Out::new();
     writeln!(
         out,
         "sequence,sender_time_ns,load_n,arrival_angle_rad,status,arrival"
@@ -190,8 +307,8 @@ pub fn run_surrogate(args: SurrogateListenArgs) -> anyhow::Result<ExitCode> {
             Err(e) => tracing::warn!("datagram from {from} dropped: {e}"),
         }
     }
-    out.flush()?;
-    eprintln!("surrogate counters: {:?}", tracker.counters());
+    out.finish()?;
+    note!("surrogate counters: {:?}", tracker.counters());
     Ok(ExitCode::from(exit::OK))
 }
 
@@ -228,7 +345,7 @@ pub fn run_mocap(args: MocapListenArgs) -> anyhow::Result<ExitCode> {
         None => udp::bind_unicast(args.listen)
             .with_context(|| format!("binding UDP {}", args.listen))?,
     };
-    let mut out = std::io::stdout().lock();
+    let mut out = Out::new();
     writeln!(
         out,
         "frame_number,timestamp_s,id,x_m,y_m,z_m,qx,qy,qz,qw,mean_error_m,tracking_valid"
@@ -269,9 +386,9 @@ pub fn run_mocap(args: MocapListenArgs) -> anyhow::Result<ExitCode> {
             )?;
         }
     }
-    out.flush()?;
+    out.finish()?;
     let c = tracker.counters();
-    eprintln!(
+    note!(
         "mocap counters: frames {} lost {} gaps {} duplicates {} reordered {} restarts {} \
          malformed {} other_messages {}",
         c.accepted,

@@ -5,6 +5,7 @@ pub mod kinematics;
 pub mod link;
 pub mod link_can;
 pub mod link_wire;
+pub mod out;
 pub mod plant;
 pub mod profile;
 pub mod profile_check;
@@ -31,7 +32,8 @@ pub mod exit {
     pub const FAULT_STOP: u8 = 3;
     /// A run stopped in a controlled way on SIGINT or SIGTERM. Samples and summary are written.
     pub const INTERRUPTED: u8 = 4;
-    /// An I/O or internal error (results folder not writable, device could not be opened).
+    /// An I/O or internal error (results folder not writable, device could not be opened,
+    /// standard output closed or full: see [`super::out`]).
     pub const IO_ERROR: u8 = 5;
 }
 
@@ -124,16 +126,21 @@ pub fn init_logging(quiet: bool) {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .with_target(false)
+        // Its report of a failed write is an `eprintln!`, which panics on a closed stderr.
+        .log_internal_errors(false)
         .try_init();
 }
 
-/// Prints an error chain and returns its exit code.
+/// Prints an error chain (except for a closed standard output, which ends quietly) and returns
+/// its exit code.
 pub fn report_error(error: &anyhow::Error) -> ExitCode {
     let code = error
         .chain()
         .find_map(|e| e.downcast_ref::<CodedError>().map(|c| c.code))
         .unwrap_or(exit::IO_ERROR);
-    eprintln!("error: {error:#}");
+    if !out::is_closed_pipe(error) {
+        out::note!("error: {error:#}");
+    }
     ExitCode::from(code)
 }
 

@@ -9,6 +9,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 
+use super::out::note;
 use super::{CodedError, bad_input, exit};
 use rig::config::Validate;
 use rig::config::load_validated;
@@ -224,7 +225,7 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         Some(source) => plant_process::spawn(config, source, wires, shutdown)?,
     };
     if !quiet {
-        eprintln!(
+        note!(
             "rig plant: devices file {} (surrogate → {}, dGPS {}, IMU2 {}, CAN {})",
             args.devices_out.display(),
             devices
@@ -251,8 +252,8 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     }
     if !quiet {
         let w = report.wires;
-        eprintln!("rig plant: loop {}", report.timing);
-        eprintln!(
+        note!("rig plant: loop {}", report.timing);
+        note!(
             "rig plant: sent {} surrogate, {} mocap, {} dGPS, {} IMU2; {} UDP errors, {} pty bytes dropped",
             w.surrogate_sent,
             w.mocap_sent,
@@ -262,7 +263,7 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
             w.pty_dropped_bytes
         );
         let c = w.can.adapter;
-        eprintln!(
+        note!(
             "rig plant: CAN {} frames in, {} out, {} SYNCs; {} refused, {} bad lines, {} pty bytes dropped",
             c.frames_in,
             c.frames_out,

@@ -11,6 +11,8 @@ use std::process::ExitCode;
 use rig::profile::Profile;
 use rig::psr::{LimitKind, ProfileCheck, Violation, ViolationRun, check_profile};
 
+use super::out::{Out, StdoutError};
+
 /// The most setpoints a check walks (55 hours at 100 Hz, the generators' cap): a longer profile
 /// is bad input (a time column in milliseconds, say), not a check that would run for hours.
 const MAX_SETPOINTS: f64 = 2.0e7;
@@ -41,29 +43,37 @@ pub fn run(args: CheckArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let check = check_profile(&mech, &profile);
     let file = args.file.display();
     let t0 = profile.samples.first().map_or(0.0, |s| s.t_s);
-    println!(
+    let mut out = Out::new();
+    writeln!(
+        out,
         "{file}: {} setpoints at {} Hz over {:.2} s (t = {t0} … {} s)",
         check.setpoints,
         check.rate_hz,
         profile.duration_s(),
         t0 + profile.duration_s()
-    );
+    )?;
     if !quiet {
-        print_extremes(&check);
+        print_extremes(&mut out, &check)?;
     }
     if check.is_feasible() {
-        println!("feasible: every setpoint inside the workspace, speed and acceleration limits");
+        writeln!(
+            out,
+            "feasible: every setpoint inside the workspace, speed and acceleration limits"
+        )?;
+        out.finish()?;
         return Ok(ExitCode::from(super::exit::OK));
     }
     let count: usize = check.runs.iter().map(|r| r.count).sum();
-    println!(
+    writeln!(
+        out,
         "INFEASIBLE: {} runs of violations ({count} setpoint violations), first one first:",
         check.runs.len()
-    );
+    )?;
     for group in same_run_on_several_legs(&check.runs) {
-        println!("{}", describe(group));
+        writeln!(out, "{}", describe(group))?;
     }
-    print_per_limit_summary(&check.runs);
+    print_per_limit_summary(&mut out, &check.runs)?;
+    out.finish()?;
     Ok(ExitCode::from(super::exit::CHECK_FAILED))
 }
 
@@ -127,14 +137,14 @@ fn without_leg(v: &Violation) -> String {
 }
 
 /// Per limit: how many setpoints, first time, worst excess.
-fn print_per_limit_summary(runs: &[ViolationRun]) {
+fn print_per_limit_summary(out: &mut Out, runs: &[ViolationRun]) -> Result<(), StdoutError> {
     let mut kinds: Vec<LimitKind> = Vec::new();
     for r in runs {
         if !kinds.contains(&r.first.kind) {
             kinds.push(r.first.kind);
         }
     }
-    println!("per limit:");
+    writeln!(out, "per limit:")?;
     for kind in kinds {
         let of_kind: Vec<&ViolationRun> = runs.iter().filter(|r| r.first.kind == kind).collect();
         let setpoints: usize = of_kind.iter().map(|r| r.count).sum();
@@ -143,32 +153,36 @@ fn print_per_limit_summary(runs: &[ViolationRun]) {
             .max_by(|a, b| a.worst.excess().total_cmp(&b.worst.excess()))
             .map(|r| (r.worst, r.worst_t_s));
         if let Some((w, t)) = worst {
-            println!(
+            writeln!(
+                out,
                 "  {}: {} runs, {setpoints} setpoint violations from t = {:.3} s; worst at t = {t:.3} s: {w}",
                 kind.name(),
                 of_kind.len(),
                 of_kind[0].first_t_s
-            );
+            )?;
         }
     }
+    Ok(())
 }
 
-fn print_extremes(check: &ProfileCheck) {
+fn print_extremes(out: &mut Out, check: &ProfileCheck) -> Result<(), StdoutError> {
     let e = &check.extremes;
     for i in 0..3 {
-        println!(
+        writeln!(
+            out,
             "  slider {}: {:.4} … {:.4} m, |speed| ≤ {:.3} m/s, |accel| ≤ {:.3} m/s²",
             i + 1,
             e.slider_min_m[i],
             e.slider_max_m[i],
             e.speed_max_mps[i],
             e.accel_max_mps2[i]
-        );
+        )?;
     }
-    println!(
+    writeln!(
+        out,
         "  parasitic: |x| ≤ {:.4} m, |y| ≤ {:.4} m, |yaw| ≤ {:.3}°",
         e.parasitic_max[0],
         e.parasitic_max[1],
         e.parasitic_max[2].to_degrees()
-    );
+    )
 }

@@ -20,6 +20,8 @@ use rig::profile::stats::ProfileStats;
 use rig::profile::still::{self, MinimalMotionOptions};
 use rig::profile::waves::{Band, Timing};
 
+use super::out::Out;
+
 /// Profile generators.
 #[derive(Debug, Subcommand)]
 pub enum GenerateCommand {
@@ -144,10 +146,12 @@ pub fn run(cmd: GenerateCommand, quiet: bool) -> anyhow::Result<ExitCode> {
     };
     write(&mut profile, &out)?;
     if !quiet {
-        println!("wrote {}", out.display());
+        let mut stdout = Out::new();
+        writeln!(stdout, "wrote {}", out.display())?;
         for line in ProfileStats::of(&profile).lines() {
-            println!("  {line}");
+            writeln!(stdout, "  {line}")?;
         }
+        stdout.finish()?;
     }
     Ok(ExitCode::from(super::exit::OK))
 }

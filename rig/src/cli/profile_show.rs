@@ -11,6 +11,8 @@ use std::process::ExitCode;
 use rig::profile::stats::ProfileStats;
 use rig::profile::{Profile, ProfileError, plot};
 
+use super::out::Out;
+
 /// Arguments of `rig profile show`.
 #[derive(Debug, clap::Args)]
 pub struct ShowArgs {
@@ -39,13 +41,18 @@ pub fn run(args: ShowArgs) -> anyhow::Result<ExitCode> {
         ProfileError::Io { .. } => super::bad_input(e),
     })?;
     let stats = ProfileStats::of(&profile);
-    println!("{}", args.file.display());
+    if let Some(path) = &args.plot {
+        // Written before anything is printed: a closed standard output must not lose the plot.
+        plot::write_svg(&profile, &stats, path)?;
+    }
+    let mut out = Out::new();
+    writeln!(out, "{}", args.file.display())?;
     for line in stats.lines() {
-        println!("  {line}");
+        writeln!(out, "  {line}")?;
     }
     if let Some(path) = &args.plot {
-        plot::write_svg(&profile, &stats, path)?;
-        println!("  plot: {}", path.display());
+        writeln!(out, "  plot: {}", path.display())?;
     }
+    out.finish()?;
     Ok(ExitCode::from(super::exit::OK))
 }

@@ -24,6 +24,7 @@ use rig::experiment::results::{create_run_folder, utc_stamp};
 use rig::experiment::sim::SimBuilder;
 use rig::experiment::spec::BackendKind;
 
+use super::out::{Out, StdoutError, note};
 use super::{CodedError, exit};
 
 /// Arguments of `rig run`.
@@ -132,6 +133,9 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         None => (args.out.clone(), None),
     };
 
+    // Standard output is informational here: once it fails (closed, full) printing stops, every
+    // run and the comparison are still written, and the command then exits 5 (cli::out).
+    let mut out = Out::new();
     let mut records: Vec<RunRecord> = Vec::new();
     let total = prepared.len();
     for (index, (run, parts)) in prepared.into_iter().enumerate() {
@@ -150,16 +154,17 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         bar.finish_and_clear();
         let summary = summarize_run(&record.dir, quiet);
         if !quiet {
-            print_record(&record, summary.as_ref());
+            out.inform(|o| print_record(o, &record, summary.as_ref()));
         }
         records.push(record);
     }
     if let Some(dir) = &campaign_dir {
         compare(dir, &records, quiet);
         if !quiet {
-            println!("campaign: {}", dir.display());
+            out.inform(|o| writeln!(o, "campaign: {}", dir.display()));
         }
     }
+    out.finish()?;
     Ok(ExitCode::from(exit_code(&records)))
 }
 
@@ -234,43 +239,60 @@ fn progress_bar(show: bool, name: &str, index: usize, total: usize) -> ProgressB
     bar
 }
 
-fn print_record(record: &RunRecord, summary: Option<&crate_report::Summary>) {
+fn print_record(
+    out: &mut Out,
+    record: &RunRecord,
+    summary: Option<&crate_report::Summary>,
+) -> Result<(), StdoutError> {
     let p = &record.provenance;
-    println!("results: {}", record.dir.display());
-    println!("  end: {}", p.stop_reason.as_deref().unwrap_or("unknown"));
+    writeln!(out, "results: {}", record.dir.display())?;
+    writeln!(
+        out,
+        "  end: {}",
+        p.stop_reason.as_deref().unwrap_or("unknown")
+    )?;
     if let Some(t) = &p.timing {
-        println!(
+        writeln!(
+            out,
             "  {} ticks, {:.1} s simulated in {:.3} s wall ({:.0}× real time)",
             t.ticks, t.run_time_s, t.wall_time_s, t.real_time_factor
-        );
+        )?;
     }
-    let Some(s) = summary else { return };
+    let Some(s) = summary else { return Ok(()) };
     if let Some(e) = s.length.vs_model_m {
-        println!(
+        writeln!(
+            out,
             "  length vs model: mean |e| {:.4} m, RMSE {:.4} m",
             e.mean_abs, e.rmse
-        );
+        )?;
     }
     if let Some(t) = s.tension.measured_n {
-        println!(
+        writeln!(
+            out,
             "  tension: mean {:.2} N, sd {:.2} N, peak-to-peak {:.2} N",
             t.mean,
             t.sd,
             t.max - t.min
-        );
+        )?;
     }
     if let Some(e) = s.tension.error_vs_theory_n {
-        println!("  tension − theory: mean {:.3} N, sd {:.3} N", e.mean, e.sd);
+        writeln!(
+            out,
+            "  tension − theory: mean {:.3} N, sd {:.3} N",
+            e.mean, e.sd
+        )?;
     }
     if let (Some(k), Some(f)) = (s.estimator.kalman_m, s.estimator.foh_m) {
-        println!(
+        writeln!(
+            out,
             "  estimator RMSE: Kalman {:.4} m, first-order hold {:.4} m",
             k.rmse, f.rmse
-        );
+        )?;
     }
     for t in &s.targets {
-        println!("  [{}] {}: {}", t.verdict.label(), t.name, t.detail);
+        writeln!(out, "  [{}] {}: {}", t.verdict.label(), t.name, t.detail)?;
     }
+    Ok(())
 }
 
 /// Writes the run's summary (the report module) — a failure there is reported, not fatal: the
@@ -280,7 +302,7 @@ fn summarize_run(dir: &Path, quiet: bool) -> Option<crate_report::Summary> {
         Ok(s) => Some(s),
         Err(e) => {
             if !quiet {
-                eprintln!("warning: {}: no summary: {e}", dir.display());
+                note!("warning: {}: no summary: {e}", dir.display());
             }
             None
         }
@@ -291,7 +313,7 @@ fn compare(dir: &Path, records: &[RunRecord], quiet: bool) {
     let runs: Vec<PathBuf> = records.iter().map(|r| r.dir.clone()).collect();
     if let Err(e) = report_comparison(dir, &runs) {
         if !quiet {
-            eprintln!("warning: {}: no comparison: {e}", dir.display());
+            note!("warning: {}: no comparison: {e}", dir.display());
         }
     }
 }
@@ -319,8 +341,10 @@ pub fn summarize(args: SummarizeArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         settling_s: args.settling_s,
         plots: !args.no_plots,
     };
+    // Informational, as in `rig run`: a failed standard output stops the printing, not the work.
+    let mut out = Out::new();
     for dir in &args.dirs {
-        let comparison = summarize_one(dir, &options, quiet)?;
+        let comparison = summarize_one(&mut out, dir, &options, quiet)?;
         if let Some(path) = &args.paper {
             let Some(comparison) = comparison else {
                 return Err(super::bad_input(format!(
@@ -332,11 +356,13 @@ pub fn summarize(args: SummarizeArgs, quiet: bool) -> anyhow::Result<ExitCode> {
                 .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         }
     }
+    out.finish()?;
     Ok(ExitCode::from(super::exit::OK))
 }
 
 /// Summarizes a run folder (→ `None`) or a campaign folder (→ its comparison).
 fn summarize_one(
+    out: &mut Out,
     dir: &Path,
     options: &crate_report::SummaryOptions,
     quiet: bool,
@@ -345,7 +371,7 @@ fn summarize_one(
     if samples.is_file() || !dir.is_dir() {
         let summary = crate_report::summarize_dir_with(dir, options).map_err(report_error)?;
         if !quiet {
-            println!("{}", one_line(dir, &summary));
+            out.inform(|o| writeln!(o, "{}", one_line(dir, &summary)));
         }
         return Ok(None);
     }
@@ -366,7 +392,7 @@ fn summarize_one(
         let summary = crate_report::summarize_dir_with(run, options).map_err(report_error)?;
         bar.suspend(|| {
             if !quiet {
-                println!("{}", one_line(run, &summary));
+                out.inform(|o| writeln!(o, "{}", one_line(run, &summary)));
             }
         });
         bar.inc(1);
@@ -379,12 +405,15 @@ fn summarize_one(
             .iter()
             .filter(|t| t.verdict == Verdict::Fail)
             .count();
-        println!(
-            "{}: {} runs compared, {} campaign targets failed → comparison.md",
-            dir.display(),
-            comparison.runs.len(),
-            failed
-        );
+        out.inform(|o| {
+            writeln!(
+                o,
+                "{}: {} runs compared, {} campaign targets failed → comparison.md",
+                dir.display(),
+                comparison.runs.len(),
+                failed
+            )
+        });
     }
     Ok(Some(comparison))
 }

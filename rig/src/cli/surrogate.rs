@@ -19,6 +19,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use anyhow::Context;
 
 use super::link_wire::{Stop, StopArgs};
+use super::out::note;
 use super::{bad_input, exit};
 use rig::link::datagram::{self, SurrogateSample, status};
 use rig::link::loadstar::{self, LoadUnit, LoadstarCounters, LoadstarParser};
@@ -254,7 +255,7 @@ pub fn run(args: SurrogateArgs) -> anyhow::Result<ExitCode> {
         result.map(|()| sender.stats)
     })?;
     let load = state.into_inner().unwrap_or_else(PoisonError::into_inner);
-    eprintln!("surrogate: {stats:?}; load cell {:?}", load.counters);
+    note!("surrogate: {stats:?}; load cell {:?}", load.counters);
     if let Some(e) = load.error {
         return Err(anyhow::anyhow!(
             "reading load-cell port {}: {e}",
