@@ -176,6 +176,26 @@ fn a_closed_stderr_does_not_panic() {
     assert_eq!(out.status.code(), Some(1));
 }
 
+#[test]
+fn a_closed_stderr_loses_the_logs_and_nothing_else() {
+    // `rig tether solve` logs its count through tracing (info) and prints nothing else.
+    let dir = common::scratch("cli_stdout_tether");
+    let input = dir.join("in.csv");
+    let output = dir.join("out.csv");
+    std::fs::write(&input, "dr_m,dz_m,length_m,weight_n_per_m,ea_n\n2.3,5,5.6,0.4,1e5\n").unwrap();
+    let out = closed_stderr(&[
+        "tether",
+        "solve",
+        "--input",
+        input.to_str().unwrap(),
+        "--output",
+        output.to_str().unwrap(),
+    ]);
+    assert_no_panic("tether solve", &out);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(output.is_file());
+}
+
 /// A 3-run campaign on the stored heave-only profile, `duration_s` seconds each, in `dir`.
 fn small_campaign(dir: &Path, duration_s: f64) -> PathBuf {
     let root = common::repo_root();
