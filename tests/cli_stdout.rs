@@ -19,8 +19,13 @@ static SPAWN: Mutex<()> = Mutex::new(());
 
 /// The write end of a pipe whose read end is already closed: every write fails with EPIPE.
 fn closed_pipe() -> Stdio {
+    use std::os::fd::{FromRawFd, OwnedFd};
     let _one = SPAWN.lock().unwrap_or_else(PoisonError::into_inner);
-    let (reader, writer) = std::io::pipe().unwrap();
+    let mut fds = [0 as libc::c_int; 2];
+    // SAFETY: `fds` has room for the two descriptors pipe2 writes.
+    assert_eq!(unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) }, 0);
+    // SAFETY: both descriptors are fresh and owned by nothing else.
+    let (reader, writer) = unsafe { (OwnedFd::from_raw_fd(fds[0]), OwnedFd::from_raw_fd(fds[1])) };
     drop(reader);
     writer.into()
 }
@@ -46,11 +51,7 @@ fn rig_cmd(args: &[&str]) -> Command {
 
 /// `rig ARGS` with stdout and stderr piped.
 fn spawn(args: &[&str]) -> Child {
-    start(
-        rig_cmd(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped()),
-    )
+    start(rig_cmd(args).stdout(Stdio::piped()).stderr(Stdio::piped()))
 }
 
 /// `rig ARGS`, its stdout and stderr read to the end.
@@ -104,7 +105,10 @@ fn assert_quiet_5(what: &str, out: &Output) {
     assert_no_panic(what, out);
     let stderr = common::stderr(out);
     assert_eq!(out.status.code(), Some(5), "{what}: {stderr}");
-    assert!(!stderr.contains("error"), "{what}: quiet on EPIPE: {stderr}");
+    assert!(
+        !stderr.contains("error"),
+        "{what}: quiet on EPIPE: {stderr}"
+    );
 }
 
 /// Exit 5 with the reason.
@@ -125,7 +129,9 @@ const PRINTERS: &[&[&str]] = &[
     &["profile", "check", "profiles/waves/heave-only.csv"],
     &["profile", "check", "profiles/waves/hpr-1.csv"],
     &["ik", "--heave", "0.3", "--pitch", "5", "--roll", "-4"],
-    &["ik", "--heave", "0.3", "--pitch", "5", "--roll", "-4", "--json"],
+    &[
+        "ik", "--heave", "0.3", "--pitch", "5", "--roll", "-4", "--json",
+    ],
     &["fk", "--sliders", "1.2,1.3,1.1"],
     &["fk", "--sliders", "1.2,1.3,1.1", "--json"],
 ];
@@ -136,7 +142,12 @@ fn printing_commands_end_quietly_with_exit_5_on_a_closed_stdout() {
         let what = args.join(" ");
         // They do print (exit 0) on an open stdout.
         let open = rig(args);
-        assert_eq!(open.status.code(), Some(0), "{what}: {}", common::stderr(&open));
+        assert_eq!(
+            open.status.code(),
+            Some(0),
+            "{what}: {}",
+            common::stderr(&open)
+        );
         assert!(!open.stdout.is_empty(), "{what}");
         assert_quiet_5(&what, &closed_stdout(args));
     }
@@ -182,7 +193,11 @@ fn a_closed_stderr_loses_the_logs_and_nothing_else() {
     let dir = common::scratch("cli_stdout_tether");
     let input = dir.join("in.csv");
     let output = dir.join("out.csv");
-    std::fs::write(&input, "dr_m,dz_m,length_m,weight_n_per_m,ea_n\n2.3,5,5.6,0.4,1e5\n").unwrap();
+    std::fs::write(
+        &input,
+        "dr_m,dz_m,length_m,weight_n_per_m,ea_n\n2.3,5,5.6,0.4,1e5\n",
+    )
+    .unwrap();
     let out = closed_stderr(&[
         "tether",
         "solve",
@@ -353,7 +368,14 @@ fn link_listeners_end_quietly_with_exit_5_on_a_closed_stdout() {
         &full_stdout(&["link", "gnss", "--file", ubx, "--csv"]),
     );
     // The surrogate listener prints its CSV header first.
-    let args = ["link", "surrogate", "--listen", "127.0.0.1:0", "--duration", "5"];
+    let args = [
+        "link",
+        "surrogate",
+        "--listen",
+        "127.0.0.1:0",
+        "--duration",
+        "5",
+    ];
     assert_quiet_5("link surrogate", &closed_stdout(&args));
     assert_full_5("link surrogate", &full_stdout(&args));
 }
@@ -364,7 +386,15 @@ fn link_can_scan_ends_quietly_with_exit_5_on_a_closed_stdout() {
     // An SLCAN adapter (a pseudo-terminal) on a bus where no node answers: "no node answered".
     let (_master, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
     let name = slave.name().expect("the slave's device path");
-    let args = ["link", "can", "--slcan", &name, "--listen-ms", "100", "scan"];
+    let args = [
+        "link",
+        "can",
+        "--slcan",
+        &name,
+        "--listen-ms",
+        "100",
+        "scan",
+    ];
     let open = rig(&args);
     assert_eq!(open.status.code(), Some(1), "{}", common::stderr(&open));
     assert!(common::stdout(&open).contains("no node answered"));

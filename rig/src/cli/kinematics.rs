@@ -141,7 +141,9 @@ pub fn run_ik(args: IkArgs) -> anyhow::Result<ExitCode> {
         Err(e) => {
             note!(
                 "heave {} m, pitch {}°, roll {}°: {e}",
-                args.heave, args.pitch, args.roll
+                args.heave,
+                args.pitch,
+                args.roll
             );
             Ok(ExitCode::from(super::exit::CHECK_FAILED))
         }

@@ -65,13 +65,6 @@ impl Out {
         self.record(result)
     }
 
-    /// Flushes what is buffered.
-    pub fn flush(&mut self) -> Result<(), StdoutError> {
-        self.check()?;
-        let result = self.lock.flush();
-        self.record(result)
-    }
-
     /// Informational output that must not stop the work: runs `print`; a failure is remembered
     /// (later writes are skipped and [`Out::finish`] returns it) and the caller carries on.
     pub fn inform(&mut self, print: impl FnOnce(&mut Self) -> Result<(), StdoutError>) {
@@ -130,7 +123,9 @@ mod tests {
     fn a_closed_pipe_is_quiet_and_other_errors_are_not() {
         let closed = StdoutError(io::ErrorKind::BrokenPipe.into());
         assert!(closed.is_closed_pipe());
-        assert!(is_closed_pipe(&anyhow::Error::new(closed).context("printing")));
+        assert!(is_closed_pipe(
+            &anyhow::Error::new(closed).context("printing")
+        ));
         let full = StdoutError(io::Error::from_raw_os_error(libc::ENOSPC));
         assert!(!full.is_closed_pipe());
         let plain = anyhow::Error::new(io::Error::from(io::ErrorKind::BrokenPipe));
