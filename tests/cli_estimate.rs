@@ -253,3 +253,44 @@ fn tune_without_truth_exits_2() {
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("true_dz_m"));
 }
+
+/// A 2 s trace at 100 Hz with accelerometers and truth but no dGPS sample at all.
+fn trace_without_dgps(truth: bool) -> String {
+    let mut text = String::from("t_s,dgps_dz_m,acc1_mps2,acc2_mps2");
+    text.push_str(if truth { ",true_dz_m\n" } else { "\n" });
+    for i in 0..200 {
+        let t = i as f64 * 0.01;
+        let acc = 0.3 * (2.0 * t).sin();
+        text.push_str(&format!("{t},,{acc},{acc}"));
+        text.push_str(if truth { ",3.6\n" } else { "\n" });
+    }
+    text
+}
+
+/// Regression (issue #8 J): a trace whose `dgps_dz_m` is entirely empty was filtered from the
+/// initial state alone (exit 0, Δz drifting to −6.16 m against a true 3.6 m).
+#[test]
+fn estimate_without_any_dgps_sample_exits_2() {
+    let dir = common::scratch("cli_estimate_no_dgps");
+    let e = estimate_fails(&dir, &trace_without_dgps(false), None);
+    assert!(
+        e.contains("in.csv: column `dgps_dz_m` has no sample: the filter needs at least one dGPS fix"),
+        "{e}"
+    );
+    assert!(!dir.join("out.csv").exists(), "no output written");
+}
+
+/// Regression (issue #8 J): `rig tune` on such a folder wrote sigmas tuned to an RMSE of 4.08 m.
+#[test]
+fn tune_without_any_dgps_sample_exits_2() {
+    let dir = common::scratch("cli_estimate_tune_no_dgps");
+    std::fs::write(dir.join("samples.csv"), trace_without_dgps(true)).unwrap();
+    let run = common::rig(&["tune", dir.to_str().unwrap()]);
+    assert_eq!(run.status.code(), Some(2), "{run:?}");
+    let e = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        e.contains("samples.csv: column `dgps_dz_m` has no sample"),
+        "{e}"
+    );
+    assert!(!dir.join("kalman_tuned.toml").exists());
+}

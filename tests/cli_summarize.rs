@@ -517,7 +517,7 @@ fn nan_cells_fail_the_data_target() {
 fn a_fault_is_shown_prominently() {
     let dir = common::scratch("summarize-fault").join("run");
     write_run(&dir, Controller::Catenary, true);
-    std::fs::write(dir.join("events.csv"), "t_s,kind,detail\n0,start,begin\n12.5,fault,tension limit 40 N exceeded\n12.5,mode,stopping\n").unwrap();
+    std::fs::write(dir.join("events.csv"), "t_s,kind,detail\n0,start,begin\n12.5,fault,tension limit 40 N exceeded\n12.5,mode,stopping\n16.5,stop,tension limit 40 N exceeded\n").unwrap();
     let s = report::summarize_dir(&dir).unwrap();
     assert!(
         matches!(&s.end, report::run_info::EndStatus::Fault { t_s, reason } if *t_s == 12.5 && reason.contains("tension limit"))
@@ -530,4 +530,238 @@ fn a_fault_is_shown_prominently() {
     std::fs::write(dir.join("events.csv"), "t_s,kind,detail\nsoon,start,x\n").unwrap();
     let err = report::summarize_dir(&dir).unwrap_err().to_string();
     assert!(err.contains("events.csv:2:"), "{err}");
+}
+
+/// The target named `name` (panics when there is none).
+fn target<'a>(targets: &'a [report::targets::Target], name: &str) -> &'a report::targets::Target {
+    targets
+        .iter()
+        .find(|t| t.name.starts_with(name))
+        .unwrap_or_else(|| panic!("no target `{name}` in {targets:#?}"))
+}
+
+/// Cuts a run folder written by `write_run(.., true)` as a SIGKILL would leave it: the samples
+/// up to `rows`, the events without the final `stop` row, provenance with the planned
+/// `duration_s` but no outcome.
+fn kill_run(dir: &Path, rows: usize, duration_s: f64) {
+    let text = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    let kept: Vec<&str> = text.lines().take(rows + 1).collect();
+    std::fs::write(dir.join("samples.csv"), kept.join("\n") + "\n").unwrap();
+    let events = std::fs::read_to_string(dir.join("events.csv")).unwrap();
+    let events: Vec<&str> = events
+        .lines()
+        .filter(|l| !l.contains(",stop,") && !l.contains(",mode,stopping"))
+        .collect();
+    std::fs::write(dir.join("events.csv"), events.join("\n") + "\n").unwrap();
+    let provenance = std::fs::read_to_string(dir.join("provenance.json")).unwrap();
+    let provenance = provenance.replacen(
+        "\"seed\"",
+        &format!("\"duration_s\": {duration_s}, \"outcome\": null, \"seed\""),
+        1,
+    );
+    std::fs::write(dir.join("provenance.json"), provenance).unwrap();
+}
+
+/// Regression (issue #8 C): a SIGKILLed run (samples stop early, no `stop` event, outcome null)
+/// was summarized as "completed" and its targets passed as if the run were whole.
+#[test]
+fn a_killed_run_is_incomplete_and_passes_no_target() {
+    let dir = common::scratch("summarize-killed").join("run");
+    write_run(&dir, Controller::Catenary, true);
+    kill_run(&dir, 1200, 1200.0);
+    let out = common::rig(&["summarize", "--no-plots", dir.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let reason = "the run ended without a stop record (killed or still running): \
+                  samples end at t = 11.99 s of 1200 s";
+    assert!(
+        stdout(&out).contains(&format!("INCOMPLETE: {reason}")),
+        "{}",
+        stdout(&out)
+    );
+    let s = report::read_summary(&dir.join("summary.json")).unwrap();
+    assert!(!s.targets.is_empty());
+    for t in &s.targets {
+        assert_eq!(t.verdict, Verdict::Fail, "{t:#?}");
+        assert!(t.detail.contains(reason), "{t:#?}");
+    }
+    let md = std::fs::read_to_string(dir.join("summary.md")).unwrap();
+    assert!(md.contains(&format!("**Ended: INCOMPLETE: {reason}**")), "{md}");
+}
+
+/// Regression (issue #8 C): the campaign comparison showed a killed run as completed, and the
+/// campaign targets pooling it passed.
+#[test]
+fn a_campaign_shows_a_killed_run_as_incomplete() {
+    let (dir, runs) = campaign("summarize-campaign-killed");
+    kill_run(&runs[1], 1200, 20.0);
+    let out = common::rig(&["summarize", "--no-plots", dir.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = std::fs::read_to_string(dir.join("comparison.json")).unwrap();
+    let c: report::Comparison = serde_json::from_str(&text).unwrap();
+    let taut = c
+        .runs
+        .iter()
+        .find(|r| r.run.name == "heave-only-taut")
+        .unwrap();
+    assert!(taut.end.starts_with("INCOMPLETE"), "{}", taut.end);
+    let ratio = target(&c.targets, "taut/catenary p-p tension");
+    assert_eq!(ratio.verdict, Verdict::Fail, "{ratio:#?}");
+    assert!(ratio.detail.contains("heave-only-taut"), "{ratio:#?}");
+    let md = std::fs::read_to_string(dir.join("comparison.md")).unwrap();
+    assert!(md.contains("INCOMPLETE: the run ended without a stop record"), "{md}");
+}
+
+/// Regression (issue #8 F): with a settling time longer than the run, the Kalman target said
+/// `n/a … no estimator or FOH logged` although the estimator is logged in nearly every row.
+#[test]
+fn an_empty_metric_window_fails_every_metric_target() {
+    let dir = common::scratch("summarize-empty-window").join("run");
+    write_run(&dir, Controller::Catenary, true);
+    let out = common::rig(&[
+        "summarize",
+        "--no-plots",
+        "--settling-s",
+        "1e9",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s = report::read_summary(&dir.join("summary.json")).unwrap();
+    assert_eq!(s.window.rows, 0);
+    let why = "settling window 1e9 s leaves no rows (the run's last `run` row is at t = 18.99 s)";
+    for name in [
+        "catenary length RMSE",
+        "mean tension within",
+        "Kalman RMSE < FOH RMSE",
+    ] {
+        let t = target(&s.targets, name);
+        assert_eq!(t.verdict, Verdict::Fail, "{t:#?}");
+        assert_eq!(t.detail, why, "{t:#?}");
+    }
+    // The data target does not depend on the window.
+    assert_eq!(target(&s.targets, "no NaN").verdict, Verdict::Pass);
+}
+
+/// Regression (issue #8 F): a 4 s experiment (shorter than the 5 s settling) with the default
+/// settling time: the same FAIL, naming the 5 s window.
+#[test]
+fn a_run_shorter_than_the_settling_time_fails_the_kalman_target() {
+    let dir = common::scratch("summarize-short-run").join("run");
+    write_run(&dir, Controller::Catenary, true);
+    let text = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    let kept: Vec<&str> = text.lines().take(450).collect();
+    std::fs::write(dir.join("samples.csv"), kept.join("\n") + "\n").unwrap();
+    let s = report::summarize_dir(&dir).unwrap();
+    let t = target(&s.targets, "Kalman RMSE < FOH RMSE");
+    assert_eq!(t.verdict, Verdict::Fail, "{t:#?}");
+    assert!(
+        t.detail
+            .starts_with("settling window 5 s leaves no rows (the run's last `run` row is at t = 4.48 s)"),
+        "{t:#?}"
+    );
+}
+
+/// Regression (issue #8 G): one NaN in one `length_m` cell (a required column) was reported as
+/// "2 bad cells" (counted as non-finite and again as empty).
+#[test]
+fn one_nan_in_a_required_column_is_one_bad_cell() {
+    let dir = common::scratch("summarize-nan-required").join("run");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = samples_csv(Controller::Catenary);
+    let column = COLUMNS.split(',').position(|c| c == "length_m").unwrap();
+    let lines: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(i, line)| {
+            if i != 700 {
+                return line.to_string();
+            }
+            let mut cells: Vec<&str> = line.split(',').collect();
+            cells[column] = "NaN";
+            cells.join(",")
+        })
+        .collect();
+    std::fs::write(dir.join("samples.csv"), lines.join("\n") + "\n").unwrap();
+    let s = report::summarize_dir(&dir).unwrap();
+    assert_eq!(s.data_quality.non_finite_cells, 1);
+    assert_eq!(s.data_quality.empty_required_cells, 0);
+    let t = target(&s.targets, "no NaN");
+    assert_eq!(t.verdict, Verdict::Fail);
+    assert_eq!(t.value, Some(1.0));
+    assert!(
+        t.detail
+            .starts_with("1 bad cell: 1 non-finite, 0 empty required (first: line 701: `length_m` is `NaN`)"),
+        "{t:#?}"
+    );
+}
+
+/// Regression (issue #8 H): `rm -rf CAMPAIGN/heave-only-taut; rig summarize CAMPAIGN` reported
+/// "0 campaign targets failed": the taut/catenary targets vanished with the run.
+#[test]
+fn a_missing_campaign_run_fails_naming_it() {
+    let (dir, runs) = campaign("summarize-campaign-missing");
+    let first = common::rig(&["summarize", "--no-plots", dir.to_str().unwrap()]);
+    assert_eq!(first.status.code(), Some(0), "{}", stderr(&first));
+    assert!(stdout(&first).contains("0 campaign targets failed"), "{}", stdout(&first));
+    std::fs::remove_dir_all(&runs[1]).unwrap();
+    let out = common::rig(&["summarize", "--no-plots", dir.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(stdout(&out).contains("1 campaign targets failed"), "{}", stdout(&out));
+    let text = std::fs::read_to_string(dir.join("comparison.json")).unwrap();
+    let c: report::Comparison = serde_json::from_str(&text).unwrap();
+    let missing = target(&c.targets, "run `heave-only-taut`");
+    assert_eq!(missing.verdict, Verdict::Fail);
+    assert_eq!(missing.detail, "heave-only-taut: run folder missing");
+    // Summarized again, the run is still missing (the comparison remembers it).
+    let again = common::rig(&["summarize", "--no-plots", dir.to_str().unwrap()]);
+    assert!(stdout(&again).contains("1 campaign targets failed"), "{}", stdout(&again));
+    // A folder without samples.csv is named as such.
+    std::fs::create_dir_all(&runs[1]).unwrap();
+    report::compare_campaign(&dir, &runs[..1]).unwrap();
+    let text = std::fs::read_to_string(dir.join("comparison.json")).unwrap();
+    assert!(text.contains("heave-only-taut: samples.csv missing"), "{text}");
+}
+
+/// `rig run CAMPAIGN` records its planned runs in `campaign.json`, so a run folder removed later
+/// is named as missing (issue #8 H, end to end on the simulated plant).
+#[test]
+fn a_campaign_records_its_runs_and_a_removed_one_is_missing() {
+    let dir = common::scratch("summarize-campaign-manifest");
+    let root = common::repo_root();
+    for (name, controller) in [("cat", "catenary"), ("taut", "taut")] {
+        let text = format!(
+            "name = \"{name}\"\nprofile = \"{}\"\nrig = \"{}\"\ncontroller = \"{controller}\"\n\
+             feedback = \"mocap\"\nseed = 3\n",
+            root.join("profiles/waves/heave-only.csv").display(),
+            root.join("profiles/rig.toml").display()
+        );
+        std::fs::write(dir.join(format!("{name}.toml")), text).unwrap();
+    }
+    let file = dir.join("c.toml");
+    std::fs::write(
+        &file,
+        "[campaign]\nname = \"pair\"\nexperiments = [\"cat.toml\", \"taut.toml\"]\nduration_s = 2.0\n",
+    )
+    .unwrap();
+    let out = dir.join("results");
+    let run = common::rig(&[
+        "run",
+        file.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
+    let campaign_dir = std::fs::read_dir(&out).unwrap().next().unwrap().unwrap().path();
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(campaign_dir.join("campaign.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(manifest["campaign"], "pair");
+    assert_eq!(manifest["runs"], serde_json::json!(["cat", "taut"]));
+    std::fs::remove_dir_all(campaign_dir.join("taut")).unwrap();
+    std::fs::remove_file(campaign_dir.join("comparison.json")).unwrap();
+    let out = common::rig(&["summarize", "--no-plots", campaign_dir.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = std::fs::read_to_string(campaign_dir.join("comparison.json")).unwrap();
+    assert!(text.contains("taut: run folder missing"), "{text}");
 }

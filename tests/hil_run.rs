@@ -116,3 +116,68 @@ fn hw_backend_without_devices_is_bad_input() {
     assert!(common::stderr(&run).contains("--devices"));
     assert!(!out.exists());
 }
+
+/// Regression (issue #8 M): short hw runs against `rig plant` failed the data-quality target by
+/// chance ("4 bad cells (first: model_length_m: 1 empty cells)" in 3 of 5): tick 0 may come
+/// before the first MoCap frame, so the MoCap-derived model and theory columns of row 0 are
+/// empty. The quality check now covers each stream column from its first sample (a late first
+/// sample fails it separately), so every run must pass: 20 runs of 2 s, one campaign.
+#[test]
+fn twenty_short_hw_runs_all_pass_the_data_quality_target() {
+    let dir = common::scratch("hil_run_quality");
+    let devices = dir.join("devices.toml");
+    let plant = common::start_plant(&["--duration", "300"], &devices);
+    common::widen_watchdogs(&devices);
+    let experiment = write_experiment(&dir);
+    let text = std::fs::read_to_string(&experiment).unwrap().replace(
+        "duration_s = 10.0\n",
+        "duration_s = 2.0\n[safety]\nstop_ramp_s = 0.5\nstopped_hold_s = 0.0\n",
+    );
+    std::fs::write(&experiment, text).unwrap();
+    let campaign = dir.join("twenty.toml");
+    std::fs::write(
+        &campaign,
+        "[campaign]\nname = \"twenty\"\nexperiments = [\"hil.toml\"]\nrepeats = 20\n",
+    )
+    .unwrap();
+    let out = dir.join("results");
+    let run = common::run_hw(&campaign, &devices, &out, &["--quiet"]);
+    drop(plant);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}\n{}",
+        common::stdout(&run),
+        common::stderr(&run)
+    );
+    let campaign_dir = std::fs::read_dir(&out).unwrap().next().unwrap().unwrap().path();
+    for repeat in 0..20 {
+        let run_dir = campaign_dir.join(format!("hil-r{repeat}"));
+        let summary: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(run_dir.join("summary.json")).unwrap(),
+        )
+        .unwrap();
+        let quality = summary["targets"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["name"] == "no NaN, no empty required cell")
+            .unwrap();
+        assert_eq!(quality["verdict"], "pass", "{}: {quality}", run_dir.display());
+    }
+    let late = summary_rows_before(&campaign_dir);
+    println!("runs whose row 0 lacked a MoCap-derived value: {late} of 20");
+}
+
+/// How many of the campaign's runs report a stream column first filled after row 0.
+fn summary_rows_before(campaign_dir: &Path) -> usize {
+    (0..20)
+        .filter(|repeat| {
+            let text = std::fs::read_to_string(
+                campaign_dir.join(format!("hil-r{repeat}")).join("summary.json"),
+            )
+            .unwrap();
+            text.contains("\"rows_before\"")
+        })
+        .count()
+}

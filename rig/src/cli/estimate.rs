@@ -182,7 +182,9 @@ fn find_columns(path: &Path, headers: &csv::StringRecord, truth: bool) -> anyhow
     })
 }
 
-/// Reads a trace; every malformed cell is an exit-2 error naming `file:line` and the column.
+/// Reads a trace; every malformed cell is an exit-2 error naming `file:line` and the column, and
+/// so is a trace without a single dGPS sample (the filter would integrate the accelerometers
+/// from its initial state alone and drift without bound).
 fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<LoadedTrace> {
     let file = std::fs::File::open(path).with_context(|| format!("{}", path.display()))?;
     let mut reader = csv::ReaderBuilder::new()
@@ -231,6 +233,12 @@ fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<
         if let Some(i) = cols.truth {
             out.trace.true_dz_m.push(cell(i, "true_dz_m")?);
         }
+    }
+    if !out.trace.dgps_dz_m.iter().any(Option::is_some) {
+        return Err(bad_input(format!(
+            "{}: column `dgps_dz_m` has no sample: the filter needs at least one dGPS fix",
+            path.display()
+        )));
     }
     out.trace.dt_s = filter_period(path, &out.t_s, rate_hz)?;
     if !truth {

@@ -131,6 +131,9 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         }
         None => (args.out.clone(), None),
     };
+    if let (Some(dir), Some(name)) = (&campaign_dir, &campaign_name) {
+        write_manifest(dir, name, &args.file, &planned)?;
+    }
 
     let mut records: Vec<RunRecord> = Vec::new();
     let total = prepared.len();
@@ -161,6 +164,23 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::from(exit_code(&records)))
+}
+
+/// Writes the campaign folder's `campaign.json` (every planned run), so that a summary of the
+/// folder can tell a missing run from one that was never planned.
+fn write_manifest(
+    dir: &Path,
+    name: &str,
+    file: &Path,
+    planned: &[PlannedRun],
+) -> anyhow::Result<()> {
+    crate_report::campaign::CampaignManifest {
+        campaign: name.to_owned(),
+        file: file.display().to_string(),
+        runs: planned.iter().map(|p| p.run_name.clone()).collect(),
+    }
+    .write(dir)
+    .context("writing the campaign manifest")
 }
 
 /// The builder of the runs' backend: the simulation, or the hardware over `--devices`.

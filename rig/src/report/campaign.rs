@@ -35,8 +35,106 @@ pub struct Comparison {
     pub length_error: Vec<LengthRow>,
     /// Estimator against first-order hold per profile (Table 2).
     pub estimator: Vec<EstimatorRow>,
+    /// Runs the campaign expected (its `campaign.json`) that have no run folder with a
+    /// `samples.csv`.
+    #[serde(default)]
+    pub missing_runs: Vec<MissingRun>,
     /// The campaign's targets.
     pub targets: Vec<Target>,
+}
+
+/// A run the campaign expected but the folder lacks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MissingRun {
+    /// The run's name (its folder's name).
+    pub name: String,
+    /// What is missing: `run folder missing` or `samples.csv missing`.
+    pub reason: String,
+}
+
+/// The campaign's manifest file in its folder, written by `rig run` before the first run.
+pub const MANIFEST_FILE: &str = "campaign.json";
+
+/// `campaign.json`: what a campaign folder is to hold.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CampaignManifest {
+    /// The campaign's name (`[campaign] name`).
+    pub campaign: String,
+    /// The campaign file, as given on the command line.
+    pub file: String,
+    /// Every run of the expanded campaign, in order: each is a sub-folder of that name.
+    pub runs: Vec<String>,
+}
+
+impl CampaignManifest {
+    /// Writes `campaign_dir/campaign.json`.
+    pub fn write(&self, campaign_dir: &Path) -> Result<(), ReportError> {
+        write_json(&campaign_dir.join(MANIFEST_FILE), self)
+    }
+
+    /// Reads `campaign_dir/campaign.json`; `Ok(None)` when there is none.
+    pub fn read(campaign_dir: &Path) -> Result<Option<CampaignManifest>, ReportError> {
+        let path = campaign_dir.join(MANIFEST_FILE);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(text) => text,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => return Err(ReportError::Io { path, source }),
+        };
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| ReportError::BadFile {
+                path,
+                reason: e.to_string(),
+            })
+    }
+}
+
+/// The runs a campaign folder is expected to hold: its `campaign.json`, else (a folder written
+/// before manifests existed) the runs of its previous `comparison.json`, else none known.
+pub fn expected_runs(campaign_dir: &Path) -> Result<Vec<String>, ReportError> {
+    if let Some(manifest) = CampaignManifest::read(campaign_dir)? {
+        return Ok(manifest.runs);
+    }
+    let previous = std::fs::read_to_string(campaign_dir.join("comparison.json"))
+        .ok()
+        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok());
+    let Some(previous) = previous else {
+        return Ok(Vec::new());
+    };
+    let names = |key: &str, pointer: &str| -> Vec<String> {
+        previous[key]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|v| v.pointer(pointer)?.as_str().map(str::to_string))
+            .collect()
+    };
+    let mut runs = names("runs", "/run/name");
+    runs.extend(names("missing_runs", "/name"));
+    Ok(runs)
+}
+
+/// The expected runs of `campaign_dir` that `runs` lacks, each with what is missing.
+fn missing_runs(campaign_dir: &Path, runs: &[PathBuf]) -> Result<Vec<MissingRun>, ReportError> {
+    let present: Vec<&std::ffi::OsStr> = runs.iter().filter_map(|r| r.file_name()).collect();
+    let mut missing = Vec::new();
+    for name in expected_runs(campaign_dir)? {
+        if present.contains(&std::ffi::OsStr::new(&name)) {
+            continue;
+        }
+        let dir = campaign_dir.join(&name);
+        let reason = if dir.is_dir() {
+            "samples.csv missing"
+        } else {
+            "run folder missing"
+        };
+        missing.push(MissingRun {
+            name,
+            reason: reason.into(),
+        });
+    }
+    Ok(missing)
 }
 
 /// One run's key metrics.
@@ -62,6 +160,9 @@ pub struct RunRow {
     pub targets_passed: usize,
     /// Targets failed.
     pub targets_failed: usize,
+    /// The run ended without a stop record (killed or still running).
+    #[serde(default)]
+    pub incomplete: bool,
 }
 
 /// The tension of a group of runs.
@@ -152,7 +253,8 @@ pub fn run_dirs(campaign_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
 }
 
 /// Compares `runs` (run folders): uses each run's `summary.json` when it reads, else summarizes
-/// the run; writes `comparison.json` and `comparison.md` into `campaign_dir`.
+/// the run; writes `comparison.json` and `comparison.md` into `campaign_dir`. Every run the
+/// campaign expected ([`expected_runs`]) that `runs` lacks is listed and fails a target.
 pub fn compare_campaign(campaign_dir: &Path, runs: &[PathBuf]) -> Result<Comparison, ReportError> {
     if runs.is_empty() {
         return Err(ReportError::NoRuns {
@@ -171,7 +273,9 @@ pub fn compare_campaign(campaign_dir: &Path, runs: &[PathBuf]) -> Result<Compari
         .ok()
         .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
         .unwrap_or_else(|| "campaign".into());
-    let comparison = Comparison::from_summaries(&name, &summaries);
+    let mut comparison = Comparison::from_summaries(&name, &summaries);
+    comparison.missing_runs = missing_runs(campaign_dir, runs)?;
+    comparison.targets = campaign_targets(&comparison);
     write_json(&campaign_dir.join("comparison.json"), &comparison)?;
     write_text(
         &campaign_dir.join("comparison.md"),
@@ -189,6 +293,7 @@ impl Comparison {
             taut_vs_catenary: taut_vs_catenary(summaries),
             length_error: length_rows(summaries),
             estimator: estimator_rows(summaries),
+            missing_runs: Vec::new(),
             targets: Vec::new(),
         };
         comparison.targets = campaign_targets(&comparison);
@@ -209,6 +314,7 @@ fn run_row(s: &Summary) -> RunRow {
         foh_rmse_m: s.estimator.foh_m.map(|e| e.rmse),
         targets_passed: count(Verdict::Pass),
         targets_failed: count(Verdict::Fail),
+        incomplete: s.end.is_incomplete(),
     }
 }
 
@@ -350,13 +456,13 @@ fn with_totals<R>(
 }
 
 fn campaign_targets(c: &Comparison) -> Vec<Target> {
-    let mut targets = Vec::new();
+    let mut targets: Vec<Target> = c.missing_runs.iter().map(missing_target).collect();
     for r in &c.taut_vs_catenary {
         let name = format!(
             "taut/catenary p-p tension ≥ {TAUT_OVER_CATENARY_PP_MIN}× ({}, {})",
             r.profile, r.catenary_feedback
         );
-        targets.push(if is_still_profile(&r.profile) {
+        let target = if is_still_profile(&r.profile) {
             Target::not_applicable(&name, "still profile")
         } else {
             Target::check(
@@ -365,11 +471,18 @@ fn campaign_targets(c: &Comparison) -> Vec<Target> {
                 |v| v >= TAUT_OVER_CATENARY_PP_MIN,
                 "×",
             )
-        });
+        };
+        let pooled = |run: &RunRow| {
+            run.run.profile == r.profile
+                && (run.run.controller == "taut"
+                    || (run.run.controller == "catenary"
+                        && run.run.feedback == r.catenary_feedback))
+        };
+        targets.push(fail_on_incomplete(target, c, pooled));
     }
     for r in c.estimator.iter().filter(|r| r.profile != "Total") {
         let name = format!("Kalman RMSE < FOH RMSE ({}, {})", r.profile, r.feedback);
-        targets.push(if is_still_profile(&r.profile) {
+        let target = if is_still_profile(&r.profile) {
             Target::not_applicable(&name, "still profile")
         } else {
             Target::check(
@@ -378,7 +491,14 @@ fn campaign_targets(c: &Comparison) -> Vec<Target> {
                 |v| v < 1.0,
                 "Kalman/FOH",
             )
-        });
+        };
+        let pooled = |run: &RunRow| {
+            run.run.profile == r.profile
+                && run.run.feedback == r.feedback
+                && run.kalman_rmse_m.is_some()
+                && run.foh_rmse_m.is_some()
+        };
+        targets.push(fail_on_incomplete(target, c, pooled));
     }
     let failing = c.runs.iter().filter(|r| r.targets_failed > 0).count();
     targets.push(Target::zero_count(
@@ -387,6 +507,39 @@ fn campaign_targets(c: &Comparison) -> Vec<Target> {
         "runs failing",
     ));
     targets
+}
+
+/// The FAIL line of a run the campaign expected but does not hold.
+fn missing_target(m: &MissingRun) -> Target {
+    Target {
+        name: format!("run `{}` present", m.name),
+        value: None,
+        verdict: Verdict::Fail,
+        detail: format!("{}: {}", m.name, m.reason),
+    }
+}
+
+/// `target` failed when any run it pools (`pooled`) is incomplete, naming them.
+fn fail_on_incomplete(
+    mut target: Target,
+    c: &Comparison,
+    pooled: impl Fn(&RunRow) -> bool,
+) -> Target {
+    let incomplete: Vec<String> = c
+        .runs
+        .iter()
+        .filter(|r| r.incomplete && pooled(r))
+        .map(|r| format!("`{}`", r.run.name))
+        .collect();
+    if target.verdict != Verdict::NotApplicable && !incomplete.is_empty() {
+        target.verdict = Verdict::Fail;
+        target.detail = format!(
+            "{}; pools incomplete runs (no stop record): {}",
+            target.detail,
+            incomplete.join(", ")
+        );
+    }
+    target
 }
 
 impl Comparison {

@@ -25,7 +25,8 @@ fn section(title: &str, headers: &[&str], rows: &[Vec<String>]) -> String {
     format!("\n## {title}\n\n{}", table(headers, rows))
 }
 
-/// One row per run: what ran, how it ended, its length, tension and estimator figures.
+/// One row per run: what ran, how it ended, its length, tension and estimator figures; then one
+/// row per missing run.
 fn runs_section(c: &Comparison) -> String {
     let rows: Vec<Vec<String>> = c
         .runs
@@ -48,6 +49,12 @@ fn runs_section(c: &Comparison) -> String {
                 format!("{} pass, {} fail", r.targets_passed, r.targets_failed),
             ]
         })
+        .chain(c.missing_runs.iter().map(|m| {
+            let mut row = vec!["—".to_string(); 14];
+            row[0] = format!("`{}`", m.name);
+            row[4] = format!("**MISSING: {}**", m.reason);
+            row
+        }))
         .collect();
     section(
         "Runs",

@@ -241,19 +241,7 @@ fn controller_and_timing(s: &Summary) -> String {
         let list: Vec<String> = s.events.iter().map(|(k, n)| format!("{k} × {n}")).collect();
         let _ = writeln!(out, "\nEvents: {}.", list.join(", "));
     }
-    let q = &s.data_quality;
-    let _ = writeln!(
-        out,
-        "\nData: {} rows, {} non-finite cells, {} empty required cells{}.",
-        q.rows,
-        q.non_finite_cells,
-        q.empty_required_cells,
-        if q.missing_columns.is_empty() {
-            String::new()
-        } else {
-            format!(", missing columns: {}", q.missing_columns.join(", "))
-        }
-    );
+    out += &data_line(s);
     if !s.plots.is_empty() {
         out += "\n## Plots\n\n";
         for plot in &s.plots {
@@ -261,6 +249,31 @@ fn controller_and_timing(s: &Summary) -> String {
         }
     }
     out
+}
+
+/// `Data: N rows, …`: the data-quality counts, missing columns and late-starting streams.
+fn data_line(s: &Summary) -> String {
+    let q = &s.data_quality;
+    let mut line = format!(
+        "\nData: {} rows, {} non-finite cells, {} empty required cells",
+        q.rows, q.non_finite_cells, q.empty_required_cells
+    );
+    if !q.missing_columns.is_empty() {
+        let _ = write!(line, ", missing columns: {}", q.missing_columns.join(", "));
+    }
+    if !q.first_samples.is_empty() {
+        let first: Vec<String> = q
+            .first_samples
+            .iter()
+            .map(|f| format!("`{}` at t = {:.2} s", f.column, f.t_s))
+            .collect();
+        let _ = write!(
+            line,
+            ", stream columns first filled after row 0 (not counted): {}",
+            first.join(", ")
+        );
+    }
+    line + ".\n"
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::run_info::{EndStatus, RunInfo};
-use super::samples::{Gate, Mode, Samples};
+use super::samples::{FirstSample, Gate, Mode, Samples};
 use super::stats::{ErrorStats, Moments, Stats, percentile_sorted};
 use super::targets::{Target, run_targets};
 
@@ -71,6 +71,10 @@ pub struct Window {
     pub t_last_s: Option<f64>,
     /// Rows × tick period (s): the "test time" of the paper's tables.
     pub duration_s: f64,
+    /// `t_s` of the run's last row with mode `run` (s), whatever the settling time; `None` when
+    /// no row has mode `run`.
+    #[serde(default)]
+    pub t_last_run_s: Option<f64>,
 }
 
 /// Tether length against the model and against the command.
@@ -117,6 +121,9 @@ pub struct EstimatorMetrics {
     pub foh_m: Option<ErrorStats>,
     /// Kalman RMSE / FOH RMSE (< 1: the filter wins).
     pub kalman_over_foh_rmse: Option<f64>,
+    /// Rows of the whole run (window or not) holding `est_dz_m`, `foh_dz_m` and `true_dz_m`.
+    #[serde(default)]
+    pub rows_logged: usize,
 }
 
 /// dGPS gate decisions.
@@ -166,8 +173,12 @@ pub struct DataQuality {
     pub rows: usize,
     /// NaN or infinite cells.
     pub non_finite_cells: usize,
-    /// Empty cells in required columns.
+    /// Empty cells in required columns (a non-finite cell counts only as non-finite).
     pub empty_required_cells: usize,
+    /// Hardware runs: stream columns whose first value came after row 0 (those leading empty
+    /// cells are not counted; one later than `samples::LATE_FIRST_SAMPLE_S` fails the target).
+    #[serde(default)]
+    pub first_samples: Vec<FirstSample>,
     /// Whether the run recorded ground truth (false on the hw backend: the plant-truth columns
     /// are then not required, and theory uses the MoCap-measured relative position).
     #[serde(default = "yes")]
@@ -208,6 +219,10 @@ impl Summary {
                 t_first_s: window.first().map(|&i| samples.t_s[i]),
                 t_last_s: window.last().map(|&i| samples.t_s[i]),
                 duration_s: window.len() as f64 * timing.period_s,
+                t_last_run_s: (0..samples.len())
+                    .rev()
+                    .find(|&i| samples.mode[i] == Mode::Run)
+                    .map(|i| samples.t_s[i]),
             },
             length: LengthMetrics {
                 vs_model_m: w.error("length_m", "model_length_m"),
@@ -225,7 +240,7 @@ impl Summary {
                 error_vs_theory_deg: w.error("arrival_angle_deg", "theory_arrival_angle_deg"),
                 error_vs_geometric_deg: w.error("arrival_angle_deg", "geometric_angle_deg"),
             },
-            estimator: estimator(&w),
+            estimator: estimator(&w, samples),
             low_pass_active_fraction: w.level("low_pass_active").map(|s| s.mean),
             dgps_gate: gate_counts(samples),
             timing,
@@ -233,6 +248,7 @@ impl Summary {
                 rows: samples.len(),
                 non_finite_cells: samples.non_finite_cells,
                 empty_required_cells: samples.empty_required_cells,
+                first_samples: samples.first_samples.clone(),
                 ground_truth: samples.ground_truth,
                 missing_columns: samples.missing_columns.clone(),
                 first_problem: samples.first_problem.clone(),
@@ -277,17 +293,26 @@ impl Rows<'_> {
     }
 }
 
-fn estimator(w: &Rows) -> EstimatorMetrics {
+fn estimator(w: &Rows, samples: &Samples) -> EstimatorMetrics {
     let kalman_m = w.error("est_dz_m", "true_dz_m");
     let foh_m = w.error("foh_dz_m", "true_dz_m");
     let ratio = match (&kalman_m, &foh_m) {
         (Some(k), Some(f)) if f.rmse > 0.0 => Some(k.rmse / f.rmse),
         _ => None,
     };
+    let (est, foh, truth) = (
+        samples.col("est_dz_m"),
+        samples.col("foh_dz_m"),
+        samples.col("true_dz_m"),
+    );
+    let rows_logged = (0..samples.len())
+        .filter(|&i| est[i].is_some() && foh[i].is_some() && truth[i].is_some())
+        .count();
     EstimatorMetrics {
         kalman_m,
         foh_m,
         kalman_over_foh_rmse: ratio,
+        rows_logged,
     }
 }
 

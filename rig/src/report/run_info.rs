@@ -36,6 +36,10 @@ pub struct RunInfo {
     pub git_commit: Option<String>,
     /// Wall-clock duration of the run (s), from provenance `wall_time_s`.
     pub wall_time_s: Option<f64>,
+    /// The profile time the run was to play (s), from provenance `duration_s` (else a
+    /// `duration_s` number in `config.toml`).
+    #[serde(default)]
+    pub duration_s: Option<f64>,
 }
 
 /// How a run ended.
@@ -58,6 +62,14 @@ pub enum EndStatus {
         /// The event's detail.
         reason: String,
     },
+    /// `events.csv` has no `stop` row: the run was killed (SIGKILL, power, a crash) or is still
+    /// running. Its samples do not cover the run, so no target may pass on them.
+    Incomplete {
+        /// `t_s` of the last row of `samples.csv` (s), when it has rows.
+        t_last_s: Option<f64>,
+        /// The profile time the run was to play (s), when provenance says.
+        duration_s: Option<f64>,
+    },
     /// No `events.csv`: not known.
     Unknown,
 }
@@ -71,7 +83,42 @@ impl EndStatus {
             EndStatus::Interrupted { t_s, reason } => {
                 format!("INTERRUPTED at {t_s:.2} s: {reason}")
             }
+            EndStatus::Incomplete { .. } => format!("INCOMPLETE: {}", self.incomplete_reason()),
             EndStatus::Unknown => "unknown (no events.csv)".into(),
+        }
+    }
+
+    /// The outcome word: `completed`, `fault`, `interrupted`, `incomplete` or `unknown`.
+    pub fn outcome(&self) -> &'static str {
+        match self {
+            EndStatus::Completed => "completed",
+            EndStatus::Fault { .. } => "fault",
+            EndStatus::Interrupted { .. } => "interrupted",
+            EndStatus::Incomplete { .. } => "incomplete",
+            EndStatus::Unknown => "unknown",
+        }
+    }
+
+    /// True for [`EndStatus::Incomplete`].
+    pub fn is_incomplete(&self) -> bool {
+        matches!(self, EndStatus::Incomplete { .. })
+    }
+
+    /// Why an incomplete run's figures do not stand, e.g. `the run ended without a stop record
+    /// (killed or still running): samples end at t = 501.20 s of 1200 s`; empty for the others.
+    pub fn incomplete_reason(&self) -> String {
+        let EndStatus::Incomplete {
+            t_last_s,
+            duration_s,
+        } = self
+        else {
+            return String::new();
+        };
+        let head = "the run ended without a stop record (killed or still running)";
+        match (t_last_s, duration_s) {
+            (None, _) => format!("{head}: samples.csv has no rows"),
+            (Some(t), None) => format!("{head}: samples end at t = {t:.2} s"),
+            (Some(t), Some(d)) => format!("{head}: samples end at t = {t:.2} s of {d} s"),
         }
     }
 }
@@ -122,12 +169,25 @@ pub fn read_events(path: &Path) -> Result<Option<Vec<Event>>, ReportError> {
     Ok(Some(events))
 }
 
-/// How the run ended according to its events: the first `fault`/`watchdog`, else the first
-/// `signal`, else completed; [`EndStatus::Unknown`] without events.
-pub fn end_status(events: Option<&[Event]>) -> EndStatus {
+/// How the run ended according to its events: [`EndStatus::Incomplete`] without a `stop` row
+/// (the runner writes one at the very end of every run it finishes, whatever the reason); else
+/// the first `fault`/`watchdog`, else the first `signal`, else completed; [`EndStatus::Unknown`]
+/// without events. `t_last_s` is the last sample's time and `duration_s` the planned profile
+/// time, for the incomplete case's message.
+pub fn end_status(
+    events: Option<&[Event]>,
+    t_last_s: Option<f64>,
+    duration_s: Option<f64>,
+) -> EndStatus {
     let Some(events) = events else {
         return EndStatus::Unknown;
     };
+    if !events.iter().any(|e| e.kind == "stop") {
+        return EndStatus::Incomplete {
+            t_last_s,
+            duration_s,
+        };
+    }
     let first = |kinds: &[&str]| events.iter().find(|e| kinds.contains(&e.kind.as_str()));
     if let Some(e) = first(&["fault", "watchdog"]) {
         return EndStatus::Fault {
@@ -180,6 +240,10 @@ pub fn read_run_info(dir: &Path) -> Result<RunInfo, ReportError> {
         wall_time_s: get("wall_time_s")
             .and_then(Value::as_f64)
             .filter(|w| w.is_finite() && *w > 0.0),
+        duration_s: get("duration_s")
+            .and_then(Value::as_f64)
+            .or_else(|| config.as_ref().and_then(|c| find_number(c, "duration_s")))
+            .filter(|d| d.is_finite() && *d > 0.0),
         name,
     })
 }
@@ -255,6 +319,19 @@ fn find_key(table: &toml::Table, key: &str) -> Option<String> {
     }
     table.values().find_map(|v| match v {
         toml::Value::Table(t) => find_key(t, key),
+        _ => None,
+    })
+}
+
+/// A number `key` at the top level of a TOML table or in any table below it (depth first).
+fn find_number(table: &toml::Table, key: &str) -> Option<f64> {
+    match table.get(key) {
+        Some(toml::Value::Float(v)) => return Some(*v),
+        Some(toml::Value::Integer(v)) => return Some(*v as f64),
+        _ => {}
+    }
+    table.values().find_map(|v| match v {
+        toml::Value::Table(t) => find_number(t, key),
         _ => None,
     })
 }
@@ -371,12 +448,16 @@ mod tests {
             kind: kind.into(),
             detail: "why".into(),
         };
-        assert_eq!(end_status(None), EndStatus::Unknown);
+        assert_eq!(end_status(None, None, None), EndStatus::Unknown);
         assert_eq!(
-            end_status(Some(&[ev("start", 0.0), ev("stop", 9.0)])),
+            end_status(Some(&[ev("start", 0.0), ev("stop", 9.0)]), None, None),
             EndStatus::Completed
         );
-        let fault = end_status(Some(&[ev("signal", 1.0), ev("fault", 2.0)]));
+        let fault = end_status(
+            Some(&[ev("signal", 1.0), ev("fault", 2.0), ev("stop", 3.0)]),
+            None,
+            None,
+        );
         assert_eq!(
             fault,
             EndStatus::Fault {
@@ -384,7 +465,11 @@ mod tests {
                 reason: "fault: why".into()
             }
         );
-        let sig = end_status(Some(&[ev("start", 0.0), ev("signal", 3.0)]));
+        let sig = end_status(
+            Some(&[ev("start", 0.0), ev("signal", 3.0), ev("stop", 4.0)]),
+            None,
+            None,
+        );
         assert_eq!(
             sig,
             EndStatus::Interrupted {
@@ -393,6 +478,30 @@ mod tests {
             }
         );
         assert!(sig.describe().starts_with("INTERRUPTED"));
+    }
+
+    /// Regression (issue #8 C): a SIGKILLed run (no `stop` row) was reported "completed".
+    #[test]
+    fn a_run_without_a_stop_row_is_incomplete() {
+        let ev = |kind: &str, t_s: f64| Event {
+            t_s,
+            kind: kind.into(),
+            detail: String::new(),
+        };
+        let end = end_status(
+            Some(&[ev("start", 0.0), ev("mode", 0.0)]),
+            Some(501.2),
+            Some(1200.0),
+        );
+        assert_eq!(end.outcome(), "incomplete");
+        assert_eq!(
+            end.describe(),
+            "INCOMPLETE: the run ended without a stop record (killed or still running): \
+             samples end at t = 501.20 s of 1200 s"
+        );
+        // A fault without the final stop row: the run did not finish its controlled stop.
+        let faulted = end_status(Some(&[ev("start", 0.0), ev("fault", 3.0)]), None, None);
+        assert!(faulted.is_incomplete());
     }
 
     #[test]

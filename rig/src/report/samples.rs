@@ -121,6 +121,42 @@ pub const TRUTH_COLUMNS: [&str; 9] = [
     "true_departure_angle_deg",
 ];
 
+/// The required columns that a hardware run fills from a device stream (the drives' feedback:
+/// encoder, sliders, motor current; MoCap: the model and theory columns, which use the
+/// MoCap-measured Δ). Tick 0 may come before a stream's first sample, so on a run without
+/// ground truth the empty cells of such a column before its first value are not bad cells: they
+/// are reported as a [`FirstSample`], and one later than [`LATE_FIRST_SAMPLE_S`] fails the
+/// data-quality target. The other required columns (`t_s`, commands, setpoints, lateness) are
+/// the rig's own and must be filled from row 0.
+pub const STREAM_COLUMNS: [&str; 10] = [
+    "slider1_m",
+    "slider2_m",
+    "slider3_m",
+    "length_m",
+    "spool_speed_mps",
+    "motor_current_a",
+    "model_length_m",
+    "theory_tension_n",
+    "theory_arrival_angle_deg",
+    "geometric_angle_deg",
+];
+
+/// A stream column's first value later than this (s of run time) is a late first sample, a
+/// data-quality failure: 100 ticks, ten times the VM's longest measured freeze (~110 ms) and far
+/// above a live stream's first sample (MoCap at 120 Hz: 8 ms), well inside the 5 s settling.
+pub const LATE_FIRST_SAMPLE_S: f64 = 1.0;
+
+/// When a [`STREAM_COLUMNS`] column of a hardware run got its first value, if not in row 0.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FirstSample {
+    /// The column.
+    pub column: String,
+    /// `t_s` of the first row holding a value (s).
+    pub t_s: f64,
+    /// Empty rows before it (not counted as bad cells).
+    pub rows_before: usize,
+}
+
 /// The run phase of a row.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -161,8 +197,13 @@ pub struct Samples {
     /// Cells that held NaN or ±inf.
     pub non_finite_cells: usize,
     /// Empty cells in [`REQUIRED_COLUMNS`] (a missing required column counts every row; the
-    /// [`TRUTH_COLUMNS`] only when the run has ground truth).
+    /// [`TRUTH_COLUMNS`] only when the run has ground truth; a non-finite cell is counted in
+    /// [`Samples::non_finite_cells`] only, never here too).
     pub empty_required_cells: usize,
+    /// On a run without ground truth: the [`STREAM_COLUMNS`] whose first value is not in row 0.
+    pub first_samples: Vec<FirstSample>,
+    /// (column index, row index) of every non-finite cell.
+    non_finite_at: Vec<(usize, usize)>,
     /// Whether any row holds ground truth (`true_dz_m`): false for hw runs.
     pub ground_truth: bool,
     /// The first data-quality problem, as `line N: column: what`.
@@ -250,11 +291,7 @@ impl Samples {
     /// # Panics
     /// When `name` is not one of [`NUMERIC_COLUMNS`] (a programming error, not bad input).
     pub fn col(&self, name: &str) -> &[Option<f64>] {
-        let index = NUMERIC_COLUMNS
-            .iter()
-            .position(|c| *c == name)
-            .unwrap_or_else(|| panic!("`{name}` is not a samples.csv column"));
-        &self.columns[index]
+        &self.columns[column_index(name)]
     }
 
     fn push_row(&mut self, record: &csv::ByteRecord, layout: &Layout) -> Result<(), String> {
@@ -268,7 +305,7 @@ impl Samples {
         let line = record.position().map_or(0, |p| p.line());
         for (k, index) in layout.numeric.iter().enumerate() {
             let value = match index {
-                Some(i) => self.parse_number(&record[*i], NUMERIC_COLUMNS[k], line)?,
+                Some(i) => self.parse_number(&record[*i], k, line)?,
                 None => None,
             };
             self.columns[k].push(value);
@@ -284,12 +321,8 @@ impl Samples {
         Ok(())
     }
 
-    fn parse_number(
-        &mut self,
-        cell: &[u8],
-        column: &str,
-        line: u64,
-    ) -> Result<Option<f64>, String> {
+    fn parse_number(&mut self, cell: &[u8], k: usize, line: u64) -> Result<Option<f64>, String> {
+        let column = NUMERIC_COLUMNS[k];
         let text = std::str::from_utf8(cell)
             .map_err(|_| format!("`{column}`: not UTF-8"))?
             .trim();
@@ -303,6 +336,7 @@ impl Samples {
             return Ok(Some(value));
         }
         self.non_finite_cells += 1;
+        self.non_finite_at.push((k, self.t_s.len()));
         self.note(format!("line {line}: `{column}` is `{text}`"));
         Ok(None)
     }
@@ -318,12 +352,44 @@ impl Samples {
             if !self.ground_truth && TRUTH_COLUMNS.contains(&name) {
                 continue;
             }
-            let empty = self.col(name).iter().filter(|v| v.is_none()).count();
+            let empty = self.empty_cells(name);
             if empty > 0 {
                 self.note(format!("`{name}`: {empty} empty cells"));
             }
             self.empty_required_cells += empty;
         }
+    }
+
+    /// The empty (not non-finite) cells of a required column, leaving out, on a run without
+    /// ground truth, a stream column's rows before its first value (recorded in
+    /// [`Samples::first_samples`]).
+    fn empty_cells(&mut self, name: &str) -> usize {
+        let k = column_index(name);
+        let values = &self.columns[k];
+        let non_finite_before = |row: usize| {
+            self.non_finite_at
+                .iter()
+                .filter(|(c, r)| *c == k && *r < row)
+                .count()
+        };
+        let empty = values.iter().filter(|v| v.is_none()).count() - non_finite_before(usize::MAX);
+        let first = values.iter().position(Option::is_some);
+        let Some(row) = first.filter(|&row| {
+            row > 0 && !self.ground_truth && STREAM_COLUMNS.contains(&name)
+        }) else {
+            return empty;
+        };
+        let rows_before = row - non_finite_before(row);
+        if rows_before == 0 {
+            return empty;
+        }
+        let t_s = self.t_s.get(row).copied().unwrap_or(0.0);
+        self.first_samples.push(FirstSample {
+            column: name.to_string(),
+            t_s,
+            rows_before,
+        });
+        empty - rows_before
     }
 
     fn note(&mut self, problem: String) {
@@ -353,6 +419,17 @@ impl Samples {
         samples.count_missing_required();
         samples
     }
+}
+
+/// The index of a contract column in [`NUMERIC_COLUMNS`].
+///
+/// # Panics
+/// When `name` is not one of them (a programming error, not bad input).
+fn column_index(name: &str) -> usize {
+    NUMERIC_COLUMNS
+        .iter()
+        .position(|c| *c == name)
+        .unwrap_or_else(|| panic!("`{name}` is not a samples.csv column"))
 }
 
 /// Where each wanted column sits in the file.
@@ -439,6 +516,57 @@ mod tests {
         let gap = parse(&format!("{header}\n{}\n{}\n", row("2"), row(""))).unwrap();
         assert!(gap.ground_truth);
         assert_eq!(gap.empty_required_cells, TRUTH_COLUMNS.len());
+    }
+
+    /// Regression (issue #8 M): a hw run's tick 0 before the first MoCap frame left the
+    /// MoCap-derived columns of row 0 empty, failing the data target by chance.
+    #[test]
+    fn a_hw_stream_column_is_checked_from_its_first_sample() {
+        let header = REQUIRED_COLUMNS.join(",") + ",mode";
+        // Row `i` with `empty` cells left empty; truth columns always empty (a hw run).
+        let row = |i: usize, empty: &[&str]| {
+            REQUIRED_COLUMNS
+                .iter()
+                .map(|c| match c {
+                    &"t_s" => format!("{}", i as f64 * 0.01),
+                    c if TRUTH_COLUMNS.contains(c) || empty.contains(c) => String::new(),
+                    _ => "1".into(),
+                })
+                .collect::<Vec<_>>()
+                .join(",")
+                + ",run"
+        };
+        let theory = ["model_length_m", "theory_tension_n"];
+        let text = format!("{header}\n{}\n{}\n{}\n", row(0, &theory), row(1, &[]), row(2, &[]));
+        let hw = parse(&text).unwrap();
+        assert!(!hw.ground_truth);
+        assert_eq!(hw.empty_required_cells, 0, "{:?}", hw.first_problem);
+        assert_eq!(
+            hw.first_samples,
+            theory.map(|c| FirstSample {
+                column: c.into(),
+                t_s: 0.01,
+                rows_before: 1
+            })
+        );
+        // A gap after the first sample, and the rig's own columns, still count.
+        let text = format!(
+            "{header}\n{}\n{}\n{}\n",
+            row(0, &["cmd_heave_m"]),
+            row(1, &[]),
+            row(2, &["model_length_m"])
+        );
+        let gap = parse(&text).unwrap();
+        assert_eq!(gap.empty_required_cells, 2);
+        assert!(gap.first_samples.is_empty());
+        // A NaN in a required column is one non-finite cell, not also an empty one.
+        let text = format!("{header}\n{}\n{}\n", row(0, &[]), row(1, &[])).replacen(
+            ",1,",
+            ",NaN,",
+            1,
+        );
+        let nan = parse(&text).unwrap();
+        assert_eq!((nan.non_finite_cells, nan.empty_required_cells), (1, 0));
     }
 
     #[test]
