@@ -274,7 +274,9 @@ fn estimate_without_any_dgps_sample_exits_2() {
     let dir = common::scratch("cli_estimate_no_dgps");
     let e = estimate_fails(&dir, &trace_without_dgps(false), None);
     assert!(
-        e.contains("in.csv: column `dgps_dz_m` has no sample: the filter needs at least one dGPS fix"),
+        e.contains(
+            "in.csv: column `dgps_dz_m` has no sample: the filter needs at least one dGPS fix"
+        ),
         "{e}"
     );
     assert!(!dir.join("out.csv").exists(), "no output written");

@@ -585,7 +585,10 @@ fn a_killed_run_is_incomplete_and_passes_no_target() {
         assert!(t.detail.contains(reason), "{t:#?}");
     }
     let md = std::fs::read_to_string(dir.join("summary.md")).unwrap();
-    assert!(md.contains(&format!("**Ended: INCOMPLETE: {reason}**")), "{md}");
+    assert!(
+        md.contains(&format!("**Ended: INCOMPLETE: {reason}**")),
+        "{md}"
+    );
 }
 
 /// Regression (issue #8 C): the campaign comparison showed a killed run as completed, and the
@@ -608,7 +611,10 @@ fn a_campaign_shows_a_killed_run_as_incomplete() {
     assert_eq!(ratio.verdict, Verdict::Fail, "{ratio:#?}");
     assert!(ratio.detail.contains("heave-only-taut"), "{ratio:#?}");
     let md = std::fs::read_to_string(dir.join("comparison.md")).unwrap();
-    assert!(md.contains("INCOMPLETE: the run ended without a stop record"), "{md}");
+    assert!(
+        md.contains("INCOMPLETE: the run ended without a stop record"),
+        "{md}"
+    );
 }
 
 /// Regression (issue #8 F): with a settling time longer than the run, the Kalman target said
@@ -654,8 +660,9 @@ fn a_run_shorter_than_the_settling_time_fails_the_kalman_target() {
     let t = target(&s.targets, "Kalman RMSE < FOH RMSE");
     assert_eq!(t.verdict, Verdict::Fail, "{t:#?}");
     assert!(
-        t.detail
-            .starts_with("settling window 5 s leaves no rows (the run's last `run` row is at t = 4.48 s)"),
+        t.detail.starts_with(
+            "settling window 5 s leaves no rows (the run's last `run` row is at t = 4.48 s)"
+        ),
         "{t:#?}"
     );
 }
@@ -688,8 +695,9 @@ fn one_nan_in_a_required_column_is_one_bad_cell() {
     assert_eq!(t.verdict, Verdict::Fail);
     assert_eq!(t.value, Some(1.0));
     assert!(
-        t.detail
-            .starts_with("1 bad cell: 1 non-finite, 0 empty required (first: line 701: `length_m` is `NaN`)"),
+        t.detail.starts_with(
+            "1 bad cell: 1 non-finite, 0 empty required (first: line 701: `length_m` is `NaN`)"
+        ),
         "{t:#?}"
     );
 }
@@ -701,11 +709,19 @@ fn a_missing_campaign_run_fails_naming_it() {
     let (dir, runs) = campaign("summarize-campaign-missing");
     let first = common::rig(&["summarize", "--no-plots", dir.to_str().unwrap()]);
     assert_eq!(first.status.code(), Some(0), "{}", stderr(&first));
-    assert!(stdout(&first).contains("0 campaign targets failed"), "{}", stdout(&first));
+    assert!(
+        stdout(&first).contains("0 campaign targets failed"),
+        "{}",
+        stdout(&first)
+    );
     std::fs::remove_dir_all(&runs[1]).unwrap();
     let out = common::rig(&["summarize", "--no-plots", dir.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    assert!(stdout(&out).contains("1 campaign targets failed"), "{}", stdout(&out));
+    assert!(
+        stdout(&out).contains("1 campaign targets failed"),
+        "{}",
+        stdout(&out)
+    );
     let text = std::fs::read_to_string(dir.join("comparison.json")).unwrap();
     let c: report::Comparison = serde_json::from_str(&text).unwrap();
     let missing = target(&c.targets, "run `heave-only-taut`");
@@ -713,12 +729,19 @@ fn a_missing_campaign_run_fails_naming_it() {
     assert_eq!(missing.detail, "heave-only-taut: run folder missing");
     // Summarized again, the run is still missing (the comparison remembers it).
     let again = common::rig(&["summarize", "--no-plots", dir.to_str().unwrap()]);
-    assert!(stdout(&again).contains("1 campaign targets failed"), "{}", stdout(&again));
+    assert!(
+        stdout(&again).contains("1 campaign targets failed"),
+        "{}",
+        stdout(&again)
+    );
     // A folder without samples.csv is named as such.
     std::fs::create_dir_all(&runs[1]).unwrap();
     report::compare_campaign(&dir, &runs[..1]).unwrap();
     let text = std::fs::read_to_string(dir.join("comparison.json")).unwrap();
-    assert!(text.contains("heave-only-taut: samples.csv missing"), "{text}");
+    assert!(
+        text.contains("heave-only-taut: samples.csv missing"),
+        "{text}"
+    );
 }
 
 /// `rig run CAMPAIGN` records its planned runs in `campaign.json`, so a run folder removed later
@@ -751,11 +774,15 @@ fn a_campaign_records_its_runs_and_a_removed_one_is_missing() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
-    let campaign_dir = std::fs::read_dir(&out).unwrap().next().unwrap().unwrap().path();
-    let manifest: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(campaign_dir.join("campaign.json")).unwrap(),
-    )
-    .unwrap();
+    let campaign_dir = std::fs::read_dir(&out)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(campaign_dir.join("campaign.json")).unwrap())
+            .unwrap();
     assert_eq!(manifest["campaign"], "pair");
     assert_eq!(manifest["runs"], serde_json::json!(["cat", "taut"]));
     std::fs::remove_dir_all(campaign_dir.join("taut")).unwrap();

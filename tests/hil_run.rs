@@ -150,20 +150,29 @@ fn twenty_short_hw_runs_all_pass_the_data_quality_target() {
         common::stdout(&run),
         common::stderr(&run)
     );
-    let campaign_dir = std::fs::read_dir(&out).unwrap().next().unwrap().unwrap().path();
+    let campaign_dir = std::fs::read_dir(&out)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
     for repeat in 0..20 {
         let run_dir = campaign_dir.join(format!("hil-r{repeat}"));
-        let summary: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(run_dir.join("summary.json")).unwrap(),
-        )
-        .unwrap();
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap())
+                .unwrap();
         let quality = summary["targets"]
             .as_array()
             .unwrap()
             .iter()
             .find(|t| t["name"] == "no NaN, no empty required cell")
             .unwrap();
-        assert_eq!(quality["verdict"], "pass", "{}: {quality}", run_dir.display());
+        assert_eq!(
+            quality["verdict"],
+            "pass",
+            "{}: {quality}",
+            run_dir.display()
+        );
     }
     let late = summary_rows_before(&campaign_dir);
     println!("runs whose row 0 lacked a MoCap-derived value: {late} of 20");
@@ -174,7 +183,9 @@ fn summary_rows_before(campaign_dir: &Path) -> usize {
     (0..20)
         .filter(|repeat| {
             let text = std::fs::read_to_string(
-                campaign_dir.join(format!("hil-r{repeat}")).join("summary.json"),
+                campaign_dir
+                    .join(format!("hil-r{repeat}"))
+                    .join("summary.json"),
             )
             .unwrap();
             text.contains("\"rows_before\"")

@@ -124,7 +124,11 @@ pub fn summarize_dir_with(dir: &Path, options: &SummaryOptions) -> Result<Summar
     let samples = Samples::read(&dir.join("samples.csv"))?;
     let events = run_info::read_events(&dir.join("events.csv"))?;
     let info = run_info::read_run_info(dir)?;
-    let end = run_info::end_status(events.as_deref(), samples.t_s.last().copied(), info.duration_s);
+    let end = run_info::end_status(
+        events.as_deref(),
+        samples.t_s.last().copied(),
+        info.duration_s,
+    );
     let mut summary = Summary::compute(&samples, info, end, options.settling_s);
     summary.timing.recorded = timing::read_recorded(dir);
     if let Some(events) = &events {

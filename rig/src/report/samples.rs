@@ -374,9 +374,9 @@ impl Samples {
         };
         let empty = values.iter().filter(|v| v.is_none()).count() - non_finite_before(usize::MAX);
         let first = values.iter().position(Option::is_some);
-        let Some(row) = first.filter(|&row| {
-            row > 0 && !self.ground_truth && STREAM_COLUMNS.contains(&name)
-        }) else {
+        let Some(row) =
+            first.filter(|&row| row > 0 && !self.ground_truth && STREAM_COLUMNS.contains(&name))
+        else {
             return empty;
         };
         let rows_before = row - non_finite_before(row);
@@ -537,7 +537,12 @@ mod tests {
                 + ",run"
         };
         let theory = ["model_length_m", "theory_tension_n"];
-        let text = format!("{header}\n{}\n{}\n{}\n", row(0, &theory), row(1, &[]), row(2, &[]));
+        let text = format!(
+            "{header}\n{}\n{}\n{}\n",
+            row(0, &theory),
+            row(1, &[]),
+            row(2, &[])
+        );
         let hw = parse(&text).unwrap();
         assert!(!hw.ground_truth);
         assert_eq!(hw.empty_required_cells, 0, "{:?}", hw.first_problem);
@@ -560,11 +565,8 @@ mod tests {
         assert_eq!(gap.empty_required_cells, 2);
         assert!(gap.first_samples.is_empty());
         // A NaN in a required column is one non-finite cell, not also an empty one.
-        let text = format!("{header}\n{}\n{}\n", row(0, &[]), row(1, &[])).replacen(
-            ",1,",
-            ",NaN,",
-            1,
-        );
+        let text =
+            format!("{header}\n{}\n{}\n", row(0, &[]), row(1, &[])).replacen(",1,", ",NaN,", 1);
         let nan = parse(&text).unwrap();
         assert_eq!((nan.non_finite_cells, nan.empty_required_cells), (1, 0));
     }

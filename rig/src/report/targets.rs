@@ -118,7 +118,10 @@ pub fn run_targets(s: &Summary) -> Vec<Target> {
     targets.push(quality_target(s));
     if s.end.is_incomplete() {
         let reason = s.end.incomplete_reason();
-        for t in targets.iter_mut().filter(|t| t.verdict != Verdict::NotApplicable) {
+        for t in targets
+            .iter_mut()
+            .filter(|t| t.verdict != Verdict::NotApplicable)
+        {
             t.verdict = Verdict::Fail;
             t.detail = format!("{}; {reason}", t.detail);
         }
