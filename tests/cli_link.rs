@@ -47,6 +47,10 @@ fn gnss_counters_name_the_damage() {
     let out = common::rig(&["link", "gnss", "--file", ubx.to_str().unwrap()]);
     assert!(out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains('{'),
+        "counters as text, not Rust Debug: {stderr}"
+    );
     for what in ["relposned: 234", "nmea_sentences: 9", "bad_checksums: 10"] {
         assert!(stderr.contains(what), "{what} in {stderr}");
     }
@@ -137,16 +141,21 @@ fn surrogate_listener_counts_gaps_duplicates_reordering_and_damage() {
     let rows: Vec<&str> = stdout.lines().skip(1).collect();
     assert_eq!(rows.len(), 5, "{stdout}");
     assert!(
-        rows[0].starts_with("0,1000,2.5,0.5,0x03,InOrder"),
+        rows[0] == "0,1000,2.5,0.5,0x03,in-order",
         "{}",
         rows[0]
     );
     assert!(
-        rows[3].starts_with("2,") && rows[3].ends_with("Late"),
+        rows[3].starts_with("2,") && rows[3].ends_with(",late"),
         "{}",
         rows[3]
     );
+    assert!(rows[2].ends_with(",after-gap-1"), "{}", rows[2]);
     let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains('{'),
+        "counters as text, not Rust Debug: {stderr}"
+    );
     for what in [
         "accepted: 5",
         "lost: 1",

@@ -398,3 +398,236 @@ fn sigint_stops_in_a_controlled_way_with_exit_4() {
     );
     assert!(run_dir.join("summary.json").is_file());
 }
+
+/// `rig run ARGS` expecting exit 2 with nothing written; returns stderr.
+fn refused(args: &[&str], out_dir: &Path) -> String {
+    let mut all = args.to_vec();
+    all.extend_from_slice(&["--out", out_dir.to_str().unwrap(), "--quiet"]);
+    let (code, _, stderr) = run(&all);
+    assert_eq!(code, Some(2), "{args:?}: {stderr}");
+    assert!(!out_dir.exists(), "{args:?}: nothing written: {stderr}");
+    stderr
+}
+
+/// Regression: `[[faults]] at_s = 500.0` in a 30 s run exited 0 and never injected the fault.
+#[test]
+fn a_fault_after_the_end_of_the_run_is_refused() {
+    let dir = common::scratch("cli_run_late_fault");
+    write_profile(&dir);
+    let late = "duration_s = 30.0\n[[faults]]\nat_s = 500.0\nkind = \"spool-drive\"\n";
+    let file = write_experiment(&dir, "late-fault", late);
+    let out_dir = dir.join("results");
+    let stderr = refused(&["run", file.to_str().unwrap()], &out_dir);
+    assert!(
+        stderr.contains("late-fault.toml: key `faults[0].at_s`: 500 s is not before the end")
+            && stderr.contains("duration_s = 30 s"),
+        "{stderr}"
+    );
+    // A campaign's shorter duration_s moves the end before an otherwise good fault.
+    let good = "[[faults]]\nat_s = 20.0\nkind = \"spool-drive\"\n";
+    write_experiment(&dir, "fault-at-20", good);
+    let campaign = dir.join("short.toml");
+    std::fs::write(
+        &campaign,
+        "[campaign]\nname = \"short\"\nexperiments = [\"fault-at-20.toml\"]\nduration_s = 10.0\n",
+    )
+    .unwrap();
+    let stderr = refused(&["run", campaign.to_str().unwrap()], &out_dir);
+    assert!(
+        stderr.contains("fault-at-20.toml: key `faults[0].at_s`: 20 s")
+            && stderr.contains("duration_s = 10 s"),
+        "{stderr}"
+    );
+}
+
+/// Regression: `--seed 18446744073709551615` exited 2 blaming the experiment file ("u64 value
+/// was too large", the seed did not fit config.toml) after creating an empty run folder, and a
+/// campaign with `repeats = 3` and `--seed 9223372036854775807` ran r0, then failed on r1.
+#[test]
+fn every_seed_the_command_line_accepts_works() {
+    let dir = common::scratch("cli_run_seeds");
+    write_profile(&dir);
+    let file = write_experiment(&dir, "seeded", "duration_s = 0.5\n");
+    let file = file.to_str().unwrap();
+    let out_dir = dir.join("results");
+    let (code, _, stderr) = run_into(
+        Path::new(file),
+        &out_dir,
+        &["--quiet", "--seed", "9223372036854775807"],
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    let config = std::fs::read_to_string(only_subfolder(&out_dir).join("config.toml")).unwrap();
+    assert!(config.contains("seed = 9223372036854775807"), "{config}");
+
+    let stderr = refused(
+        &["run", file, "--seed", "18446744073709551615"],
+        &dir.join("r2"),
+    );
+    assert!(
+        stderr.contains("--seed") && stderr.contains("9223372036854775807"),
+        "{stderr}"
+    );
+
+    let campaign = dir.join("repeats.toml");
+    std::fs::write(
+        &campaign,
+        "[campaign]\nname = \"repeats\"\nexperiments = [\"seeded.toml\"]\nrepeats = 3\n",
+    )
+    .unwrap();
+    let campaign = campaign.to_str().unwrap();
+    let stderr = refused(
+        &["run", campaign, "--seed", "9223372036854775807"],
+        &dir.join("r3"),
+    );
+    assert!(
+        stderr.contains("--seed 9223372036854775807") && stderr.contains("3 repeats"),
+        "{stderr}"
+    );
+    let out_dir = dir.join("r4");
+    let (code, _, stderr) = run_into(
+        Path::new(campaign),
+        &out_dir,
+        &["--quiet", "--seed", "9223372036854775805"],
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    let runs = only_subfolder(&out_dir);
+    for (r, seed) in ["9223372036854775805", "9223372036854775806", "9223372036854775807"]
+        .iter()
+        .enumerate()
+    {
+        let p = std::fs::read_to_string(runs.join(format!("seeded-r{r}/provenance.json"))).unwrap();
+        assert!(p.contains(&format!("\"seed\": {seed}")), "r{r}: {p}");
+    }
+}
+
+/// Regression: `[plant.reel] drum_radius_m = -0.1` in an experiment was blamed on
+/// `profiles/rig.toml`; the error now names the file the value came from.
+#[test]
+fn a_bad_plant_override_is_blamed_on_the_experiment_file() {
+    let dir = common::scratch("cli_run_plant_blame");
+    write_profile(&dir);
+    let out_dir = dir.join("results");
+    for (name, extra, want) in [
+        (
+            "negative-drum",
+            "[plant.reel]\ndrum_radius_m = -0.1\n",
+            "negative-drum.toml: key `plant.reel.drum_radius_m`: must be a finite number > 0",
+        ),
+        (
+            "unknown-plant-key",
+            "[plant.reel]\ndrum_radius = 0.1\n",
+            "unknown-plant-key.toml: [plant]: ",
+        ),
+    ] {
+        let file = write_experiment(&dir, name, extra);
+        let stderr = refused(&["run", file.to_str().unwrap()], &out_dir);
+        assert!(stderr.contains(want), "{name}: {stderr}");
+        assert!(!stderr.contains("rig.toml"), "{name}: {stderr}");
+    }
+    // A bad value in the rig file itself is still the rig file's.
+    let rig = std::fs::read_to_string(common::repo_root().join("profiles/rig.toml")).unwrap();
+    let bad_rig = dir.join("bad-rig.toml");
+    let bad = rig.replacen("drum_radius_m = 0.10", "drum_radius_m = -0.1", 1);
+    assert_ne!(bad, rig);
+    std::fs::write(&bad_rig, bad).unwrap();
+    let text = format!(
+        "name = \"own-rig\"\nprofile = \"wave.csv\"\nrig = \"{}\"\ncontroller = \"catenary\"\nfeedback = \"mocap\"\n",
+        bad_rig.display()
+    );
+    let file = dir.join("own-rig.toml");
+    std::fs::write(&file, text).unwrap();
+    let stderr = refused(&["run", file.to_str().unwrap()], &out_dir);
+    assert!(
+        stderr.contains("bad-rig.toml: key `plant.reel.drum_radius_m`"),
+        "{stderr}"
+    );
+}
+
+/// Regression: a campaign listing a campaign (itself or another) said "unknown field campaign".
+#[test]
+fn campaigns_do_not_nest() {
+    let dir = common::scratch("cli_run_nested");
+    write_profile(&dir);
+    write_experiment(&dir, "one", "");
+    let inner = dir.join("inner.toml");
+    std::fs::write(
+        &inner,
+        "[campaign]\nname = \"inner\"\nexperiments = [\"one.toml\"]\n",
+    )
+    .unwrap();
+    let outer = dir.join("outer.toml");
+    std::fs::write(
+        &outer,
+        "[campaign]\nname = \"outer\"\nexperiments = [\"one.toml\", \"inner.toml\"]\n",
+    )
+    .unwrap();
+    let stderr = refused(&["run", outer.to_str().unwrap()], &dir.join("results"));
+    assert!(
+        stderr.contains(
+            "outer.toml: key `campaign.experiments[1]`: campaigns do not nest: \"inner.toml\" is \
+             itself a campaign"
+        ),
+        "{stderr}"
+    );
+    let own = dir.join("own.toml");
+    std::fs::write(
+        &own,
+        "[campaign]\nname = \"own\"\nexperiments = [\"own.toml\"]\n",
+    )
+    .unwrap();
+    let stderr = refused(&["run", own.to_str().unwrap()], &dir.join("results"));
+    assert!(
+        stderr.contains("campaigns do not nest: \"own.toml\" is this campaign itself"),
+        "{stderr}"
+    );
+}
+
+/// Regression: a run folder that became unwritable mid-run (`chmod 555` as an unprivileged
+/// user) gave "warning: no summary" and exit 0. The summary must fail the run with exit 5 once
+/// the run has stopped, with samples and events complete. As root a `chmod` does not stop the
+/// writes, so the test puts a directory where `summary.json` goes while the run is ticking.
+#[test]
+fn an_unwritable_summary_exits_5_and_keeps_the_samples() {
+    let dir = common::scratch("cli_run_unwritable");
+    let file = stored_profile_experiment(&dir, "long", "catenary", "mocap", "");
+    let out_dir = dir.join("results");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
+        .args(["run", file.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--quiet"])
+        .current_dir(common::repo_root())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The run folder gets its samples.csv before the first tick.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let run_dir = loop {
+        let found = std::fs::read_dir(&out_dir)
+            .ok()
+            .and_then(|mut d| d.next())
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.join("samples.csv").exists());
+        if let Some(d) = found {
+            break d;
+        }
+        assert!(std::time::Instant::now() < deadline, "the run never started");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    };
+    std::fs::create_dir(run_dir.join("summary.json"))
+        .expect("the run was still ticking (summary.json not yet written)");
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(5), "{stderr}");
+    assert!(
+        stderr.contains("I/O error: could not write the summary of")
+            && stderr.contains("summary.json"),
+        "{stderr}"
+    );
+    let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
+    assert!(events.contains(",stop,completed"), "{events}");
+    let samples = std::fs::read_to_string(run_dir.join("samples.csv")).unwrap();
+    let provenance = std::fs::read_to_string(run_dir.join("provenance.json")).unwrap();
+    let rows = samples.lines().count() - 1;
+    assert!(
+        provenance.contains(&format!("\"logged_rows\": {rows}")),
+        "every logged row on disk: {rows} rows, {provenance}"
+    );
+}

@@ -7,7 +7,8 @@
 //! | module | what |
 //! |---|---|
 //! | [`config`] | `profiles/rig.toml`: geometry, limits, tether, spool, site, plant parameters |
-//! | [`psr`] | 3-PSR geometry, inverse and forward kinematics, workspace and rate checks |
+//! | [`csv_columns`] | CSV headers: columns by name, byte-order mark stripped, duplicates refused |
+| [`psr`] | 3-PSR geometry, inverse and forward kinematics, workspace and rate checks |
 //! | [`profile`] | wave profile files, validation, generators and playback |
 //! | [`link`] | device links and wire codecs: UDP, serial, CAN |
 //! | [`plant`] | the simulated plant: mechanism, reel and motor, tether, sensors, faults |
@@ -25,6 +26,7 @@
 //! tether exit.
 
 pub mod config;
+pub mod csv_columns;
 pub mod devices;
 pub mod experiment;
 pub mod link;

@@ -226,6 +226,18 @@ pub struct Emergency {
     pub manufacturer: [u8; 5],
 }
 
+impl std::fmt::Display for Emergency {
+    /// `error code 0x8110, error register 0x11, manufacturer 00 00 00 00 00`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let m = self.manufacturer;
+        write!(
+            f,
+            "error code 0x{:04X}, error register 0x{:02X}, manufacturer {:02X} {:02X} {:02X} {:02X} {:02X}",
+            self.error_code, self.error_register, m[0], m[1], m[2], m[3], m[4]
+        )
+    }
+}
+
 /// Decodes an EMCY payload (8 bytes).
 pub fn decode_emcy(frame: &CanFrame) -> Result<Emergency, CodecError> {
     let d = frame.data();
@@ -864,6 +876,19 @@ impl PdoConfig {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn an_emergency_reads_as_text() {
+        let e = Emergency {
+            error_code: 0x8110,
+            error_register: 0x11,
+            manufacturer: [0, 1, 2, 0xAB, 0],
+        };
+        assert_eq!(
+            e.to_string(),
+            "error code 0x8110, error register 0x11, manufacturer 00 01 02 AB 00"
+        );
+    }
 
     #[test]
     fn nmt_and_heartbeat_bytes() {

@@ -162,13 +162,17 @@ struct Columns {
     truth: Option<usize>,
 }
 
-fn find_columns(path: &Path, headers: &csv::StringRecord, truth: bool) -> anyhow::Result<Columns> {
-    let find = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| bad_input(format!("{}: missing column `{name}`", path.display())))
+fn find_columns(
+    path: &Path,
+    headers: &csv::ByteRecord,
+    truth: bool,
+) -> anyhow::Result<Columns> {
+    let at = |e: rig::csv_columns::ColumnError| {
+        let line = headers.position().map_or(1, |p| p.line());
+        bad_input(format!("{}:{line}: {e}", path.display()))
     };
+    let columns = rig::csv_columns::Columns::new(headers.iter()).map_err(at)?;
+    let find = |name: &str| columns.require(name).map_err(at);
     Ok(Columns {
         t: find("t_s")?,
         dgps: find("dgps_dz_m")?,
@@ -184,13 +188,15 @@ fn find_columns(path: &Path, headers: &csv::StringRecord, truth: bool) -> anyhow
 
 /// Reads a trace; every malformed cell is an exit-2 error naming `file:line` and the column.
 fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<LoadedTrace> {
-    let file = std::fs::File::open(path).with_context(|| format!("{}", path.display()))?;
+    // An input that cannot be opened is bad input (exit 2), like every input file.
+    let file = std::fs::File::open(path)
+        .map_err(|e| bad_input(format!("cannot read {}: {e}", path.display())))?;
     let mut reader = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .trim(csv::Trim::Headers)
         .from_reader(std::io::BufReader::with_capacity(1 << 16, file));
     let headers = reader
-        .headers()
+        .byte_headers()
         .map_err(|e| bad_input(format!("{}: {e}", path.display())))?
         .clone();
     let cols = find_columns(path, &headers, truth)?;

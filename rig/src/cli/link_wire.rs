@@ -149,7 +149,7 @@ pub fn run_gnss(args: GnssArgs) -> anyhow::Result<ExitCode> {
     if let Some(e) = failed {
         return Err(e).context("writing to standard output");
     }
-    eprintln!("ubx counters: {:?}", decoder.counters());
+    eprintln!("ubx counters: {}", decoder.counters());
     Ok(ExitCode::from(exit::OK))
 }
 
@@ -184,14 +184,14 @@ pub fn run_surrogate(args: SurrogateListenArgs) -> anyhow::Result<ExitCode> {
             Ok((_, datagram::Arrival::Duplicate)) => {}
             Ok((s, arrival)) => writeln!(
                 out,
-                "{},{},{},{},{:#04x},{arrival:?}",
+                "{},{},{},{},{:#04x},{arrival}",
                 s.sequence, s.sender_time_ns, s.load_n, s.arrival_angle_rad, s.status
             )?,
             Err(e) => tracing::warn!("datagram from {from} dropped: {e}"),
         }
     }
     out.flush()?;
-    eprintln!("surrogate counters: {:?}", tracker.counters());
+    eprintln!("surrogate counters: {}", tracker.counters());
     Ok(ExitCode::from(exit::OK))
 }
 

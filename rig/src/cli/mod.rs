@@ -133,8 +133,26 @@ pub fn report_error(error: &anyhow::Error) -> ExitCode {
         .chain()
         .find_map(|e| e.downcast_ref::<CodedError>().map(|c| c.code))
         .unwrap_or(exit::IO_ERROR);
-    eprintln!("error: {error:#}");
+    eprintln!("error: {}", error_chain(error));
     ExitCode::from(code)
+}
+
+/// The error and its causes joined with `: `, each said once: a library error whose message
+/// already ends with its cause's (`{path}: {source}`) does not repeat it
+/// (`x.csv: No such file or directory (os error 2)`, not `…(os error 2): No such file …`).
+pub fn error_chain(error: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in error.chain() {
+        let message = cause.to_string();
+        if !text.is_empty() && text.ends_with(&message) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&message);
+    }
+    text
 }
 
 /// The error of a subcommand that this build does not provide yet.
@@ -145,4 +163,30 @@ pub fn not_yet(what: &str) -> anyhow::Error {
         message: format!("`{what}` is not available in this build yet"),
     }
     .into()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("{path}: {source}")]
+    struct Wrapped {
+        path: String,
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn an_os_error_is_said_once() {
+        let io = std::io::Error::from(std::io::ErrorKind::NotFound);
+        let once = io.to_string();
+        let error = anyhow::Error::new(Wrapped {
+            path: "x.csv".into(),
+            source: io,
+        })
+        .context("reading the trace");
+        assert_eq!(error_chain(&error), format!("reading the trace: x.csv: {once}"));
+        let plain = anyhow::anyhow!("a").context("b");
+        assert_eq!(error_chain(&plain), "b: a");
+    }
 }

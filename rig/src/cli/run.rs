@@ -17,12 +17,13 @@ use rig::devices::DevicesFile;
 use rig::experiment::ExperimentFile;
 use rig::experiment::campaign::{PlannedRun, expand, is_campaign};
 use rig::experiment::execute::{
-    ExecOptions, ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunRecord, execute, resolve,
+    ExecOptions, ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunRecord, check_fault_times,
+    execute, resolve,
 };
 use rig::experiment::hw::HwBuilder;
 use rig::experiment::results::{create_run_folder, utc_stamp};
 use rig::experiment::sim::SimBuilder;
-use rig::experiment::spec::BackendKind;
+use rig::experiment::spec::{BackendKind, MAX_SEED, repeat_seed};
 
 use super::{CodedError, exit};
 
@@ -34,8 +35,9 @@ pub struct RunArgs {
     /// The results root: each run writes `<out>/<UTC time>-<name>/`.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
-    /// Overrides the seed (a campaign's repeats use seed, seed+1, …).
-    #[arg(long)]
+    /// Overrides the seed, 0 to 9223372036854775807 (2^63 − 1, the largest TOML integer); a
+    /// campaign's repeats use seed, seed+1, …, which must stay in that range.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(..=MAX_SEED))]
     pub seed: Option<u64>,
     /// Overrides the experiment's `backend`: `sim` (lock step) or `hw` (real devices in real
     /// time; needs --devices).
@@ -91,9 +93,7 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         (None, vec![run])
     };
     if let Some(seed) = args.seed {
-        for p in &mut planned {
-            p.experiment.seed = seed.wrapping_add(u64::from(p.repeat));
-        }
+        override_seed(&mut planned, seed)?;
     }
     if let Some(b) = args.backend {
         let kind = match b {
@@ -111,6 +111,7 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     for p in &planned {
         let run = resolve(p, campaign_name.as_deref()).map_err(map_error)?;
         let parts = builder.prepare(&run).map_err(map_error)?;
+        check_fault_times(&run, parts.ramp_in_s).map_err(map_error)?;
         prepared.push((run, parts));
     }
 
@@ -133,6 +134,7 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     };
 
     let mut records: Vec<RunRecord> = Vec::new();
+    let mut unwritten: Vec<String> = Vec::new();
     let total = prepared.len();
     for (index, (run, parts)) in prepared.into_iter().enumerate() {
         if stop_flag.load(Ordering::Relaxed) {
@@ -148,19 +150,64 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         let mut on_progress = |fraction: f64| bar.set_position((fraction * 1000.0) as u64);
         let record = execute(&run, parts, &options, &mut on_progress).map_err(map_error)?;
         bar.finish_and_clear();
-        let summary = summarize_run(&record.dir, quiet);
+        let summary = crate_report::summarize_dir(&record.dir);
         if !quiet {
-            print_record(&record, summary.as_ref());
+            print_record(&record, summary.as_ref().ok());
+        }
+        if let Err(e) = summary {
+            unwritten.push(format!("the summary of {}: {e}", record.dir.display()));
         }
         records.push(record);
     }
     if let Some(dir) = &campaign_dir {
-        compare(dir, &records, quiet);
+        let runs: Vec<PathBuf> = records.iter().map(|r| r.dir.clone()).collect();
+        let compared = if runs.is_empty() {
+            Ok(()) // interrupted before the first run: nothing to compare
+        } else {
+            crate_report::compare_campaign(dir, &runs).map(|_| ())
+        };
+        if let Err(e) = compared {
+            unwritten.push(format!("the comparison of {}: {e}", dir.display()));
+        }
         if !quiet {
             println!("campaign: {}", dir.display());
         }
     }
+    if !unwritten.is_empty() {
+        return Err(unwritten_error(&unwritten));
+    }
     Ok(ExitCode::from(exit_code(&records)))
+}
+
+/// Exit 5 when a summary or comparison could not be written after the runs stopped (in a
+/// controlled way): the samples and events are complete, `rig summarize` redoes the rest.
+fn unwritten_error(unwritten: &[String]) -> anyhow::Error {
+    CodedError {
+        code: exit::IO_ERROR,
+        message: format!(
+            "I/O error: could not write {}; samples.csv and events.csv are complete, \
+             `rig summarize DIR` writes the summary again",
+            unwritten.join("; and ")
+        ),
+    }
+    .into()
+}
+
+/// `--seed S`: repeat `k` gets `S + k`; refused (before anything is written) when that passes
+/// [`MAX_SEED`].
+fn override_seed(planned: &mut [PlannedRun], seed: u64) -> anyhow::Result<()> {
+    let last = planned.iter().map(|p| p.repeat).max().unwrap_or(0);
+    if repeat_seed(seed, last).is_none() {
+        return Err(super::bad_input(format!(
+            "--seed {seed}: the campaign's {} repeats use the seeds {seed} to {seed} + {last}, \
+             above the largest seed {MAX_SEED}",
+            u64::from(last) + 1
+        )));
+    }
+    for p in planned {
+        p.experiment.seed = seed + u64::from(p.repeat);
+    }
+    Ok(())
 }
 
 /// The builder of the runs' backend: the simulation, or the hardware over `--devices`.
@@ -271,35 +318,6 @@ fn print_record(record: &RunRecord, summary: Option<&crate_report::Summary>) {
     for t in &s.targets {
         println!("  [{}] {}: {}", t.verdict.label(), t.name, t.detail);
     }
-}
-
-/// Writes the run's summary (the report module) — a failure there is reported, not fatal: the
-/// samples are on disk and `rig summarize` can redo it.
-fn summarize_run(dir: &Path, quiet: bool) -> Option<crate_report::Summary> {
-    match crate_report::summarize_dir(dir) {
-        Ok(s) => Some(s),
-        Err(e) => {
-            if !quiet {
-                eprintln!("warning: {}: no summary: {e}", dir.display());
-            }
-            None
-        }
-    }
-}
-
-fn compare(dir: &Path, records: &[RunRecord], quiet: bool) {
-    let runs: Vec<PathBuf> = records.iter().map(|r| r.dir.clone()).collect();
-    if let Err(e) = report_comparison(dir, &runs) {
-        if !quiet {
-            eprintln!("warning: {}: no comparison: {e}", dir.display());
-        }
-    }
-}
-
-fn report_comparison(dir: &Path, runs: &[PathBuf]) -> Result<(), String> {
-    crate_report::compare_campaign(dir, runs)
-        .map(|_| ())
-        .map_err(|e| e.to_string())
 }
 
 /// Re-derives every summary (and a campaign's comparison) from the folders' samples.csv.

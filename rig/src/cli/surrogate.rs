@@ -254,7 +254,10 @@ pub fn run(args: SurrogateArgs) -> anyhow::Result<ExitCode> {
         result.map(|()| sender.stats)
     })?;
     let load = state.into_inner().unwrap_or_else(PoisonError::into_inner);
-    eprintln!("surrogate: {stats:?}; load cell {:?}", load.counters);
+    eprintln!(
+        "surrogate: sent: {}, late: {}, skipped_periods: {}, angle_errors: {}; load cell {}",
+        stats.sent, stats.late, stats.skipped_periods, stats.angle_errors, load.counters
+    );
     if let Some(e) = load.error {
         return Err(anyhow::anyhow!(
             "reading load-cell port {}: {e}",

@@ -85,7 +85,7 @@ fn solve_file(input: &Path, output: &Path) -> anyhow::Result<ExitCode> {
 /// Splits the file into rows; errors name `file:line`.
 fn parse(text: &str, path: &Path) -> Result<Vec<InputRow>, String> {
     let at = |line: usize, reason: String| format!("{}:{line}: {reason}", path.display());
-    let mut lines = text
+    let mut lines = rig::csv_columns::strip_bom(text)
         .lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
@@ -93,15 +93,13 @@ fn parse(text: &str, path: &Path) -> Result<Vec<InputRow>, String> {
     let Some((header_line, header)) = lines.next() else {
         return Err(at(text.lines().count().max(1), "no header line".into()));
     };
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let names = rig::csv_columns::Columns::from_line(header)
+        .map_err(|e| at(header_line, format!("{e} (header: `{header}`)")))?;
     let mut index = [0usize; 5];
     for (slot, column) in index.iter_mut().zip(INPUT_COLUMNS) {
-        *slot = names.iter().position(|n| *n == column).ok_or_else(|| {
-            at(
-                header_line,
-                format!("missing column `{column}` (header: `{header}`)"),
-            )
-        })?;
+        *slot = names
+            .require(column)
+            .map_err(|e| at(header_line, format!("{e} (header: `{header}`)")))?;
     }
     lines
         .map(|(line_no, line)| {
@@ -173,6 +171,27 @@ mod tests {
         let text = "dr_m,dz_m,length_m,weight_n_per_m,ea_n\n1,2,3,4,5\n1,2,3\n";
         let err = parse(text, path).err().unwrap();
         assert!(err.starts_with("in.csv:3: 3 fields"), "{err}");
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_accepted_and_a_duplicate_refused() {
+        let path = Path::new("in.csv");
+        let rows = parse(
+            "\u{feff}dr_m,dz_m,length_m,weight_n_per_m,ea_n\n1,2,3,4,5\n",
+            path,
+        )
+        .unwrap();
+        assert_eq!(rows[0].fields[0], "1");
+        let err = parse(
+            "# c\ndr_m,dz_m,length_m,weight_n_per_m,ea_n,dr_m\n1,2,3,4,5,6\n",
+            path,
+        )
+        .err()
+        .unwrap();
+        assert!(
+            err.starts_with("in.csv:2: column `dr_m` appears twice (columns 1 and 6)"),
+            "{err}"
+        );
     }
 
     #[test]

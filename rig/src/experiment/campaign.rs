@@ -23,7 +23,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::spec::{ControllerKind, ExperimentFile, FeedbackKind, check_name, relative_to};
+use super::spec::{
+    ControllerKind, ExperimentFile, FeedbackKind, MAX_SEED, check_name, relative_to, repeat_seed,
+};
 use crate::config::{ConfigError, InvalidValue, Validate, load_validated, positive};
 
 /// A campaign file.
@@ -135,8 +137,7 @@ pub fn expand(path: &Path) -> Result<(CampaignFile, Vec<PlannedRun>), ConfigErro
     let c = &file.campaign;
     let mut bases: Vec<(PathBuf, ExperimentFile, String)> = Vec::new();
     if let Some(base) = &c.base {
-        let base_path = relative_to(path, base);
-        let exp: ExperimentFile = load_validated(&base_path)?;
+        let (base_path, exp) = load_experiment(path, "campaign.base", base)?;
         let profiles: Vec<Option<PathBuf>> = if c.profiles.is_empty() {
             vec![None]
         } else {
@@ -173,21 +174,28 @@ pub fn expand(path: &Path) -> Result<(CampaignFile, Vec<PlannedRun>), ConfigErro
             }
         }
     } else {
-        for rel in &c.experiments {
-            let p = relative_to(path, rel);
-            let exp: ExperimentFile = load_validated(&p)?;
+        for (index, rel) in c.experiments.iter().enumerate() {
+            let key = format!("campaign.experiments[{index}]");
+            let (p, exp) = load_experiment(path, &key, rel)?;
             let name = exp.name.clone();
             bases.push((p, exp, name));
         }
     }
     let mut runs = Vec::new();
     for (source, exp, name) in bases {
+        let seed = c.seed.unwrap_or(exp.seed);
         for repeat in 0..c.repeats {
             let mut e = exp.clone();
-            if let Some(seed) = c.seed {
-                e.seed = seed;
-            }
-            e.seed = e.seed.wrapping_add(u64::from(repeat));
+            e.seed = repeat_seed(seed, repeat).ok_or_else(|| ConfigError::Invalid {
+                path: path.to_owned(),
+                key: "campaign.repeats".into(),
+                reason: format!(
+                    "{} repeats of `{name}` need the seeds {seed} to {seed} + {}, above the \
+                     largest seed {MAX_SEED}",
+                    c.repeats,
+                    c.repeats - 1
+                ),
+            })?;
             if let Some(d) = c.duration_s {
                 e.duration_s = Some(d);
             }
@@ -206,6 +214,41 @@ pub fn expand(path: &Path) -> Result<(CampaignFile, Vec<PlannedRun>), ConfigErro
     }
     check_unique(path, &runs)?;
     Ok((file, runs))
+}
+
+/// Reads the experiment `rel` (relative to the campaign file `campaign`, listed at `key`);
+/// a campaign there is refused: campaigns do not nest.
+fn load_experiment(
+    campaign: &Path,
+    key: &str,
+    rel: &Path,
+) -> Result<(PathBuf, ExperimentFile), ConfigError> {
+    let path = relative_to(campaign, rel);
+    if is_campaign(&path)? {
+        let what = if same_file(&path, campaign) {
+            "this campaign itself"
+        } else {
+            "itself a campaign"
+        };
+        return Err(ConfigError::Invalid {
+            path: campaign.to_owned(),
+            key: key.to_owned(),
+            reason: format!(
+                "campaigns do not nest: {:?} is {what}; list its experiments instead",
+                rel.display().to_string()
+            ),
+        });
+    }
+    let experiment = load_validated(&path)?;
+    Ok((path, experiment))
+}
+
+/// Whether two paths name the same file (compared canonical; lexically when that fails).
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
 }
 
 fn check_unique(path: &Path, runs: &[PlannedRun]) -> Result<(), ConfigError> {
@@ -287,6 +330,37 @@ mod tests {
     }
 
     #[test]
+    fn repeats_past_the_largest_seed_are_refused() {
+        let dir = scratch("seeds");
+        write(&dir, "a.toml", EXP);
+        let c = write(
+            &dir,
+            "c.toml",
+            &format!(
+                "[campaign]\nname = \"c\"\nexperiments = [\"a.toml\"]\nrepeats = 3\nseed = {}\n",
+                MAX_SEED - 2
+            ),
+        );
+        let (_, runs) = expand(&c).unwrap();
+        let seeds: Vec<_> = runs.iter().map(|r| r.experiment.seed).collect();
+        assert_eq!(seeds, [MAX_SEED - 2, MAX_SEED - 1, MAX_SEED]);
+        let c = write(
+            &dir,
+            "c.toml",
+            &format!(
+                "[campaign]\nname = \"c\"\nexperiments = [\"a.toml\"]\nrepeats = 3\nseed = {}\n",
+                MAX_SEED - 1
+            ),
+        );
+        let err = expand(&c).unwrap_err().to_string();
+        assert!(
+            err.contains("c.toml: key `campaign.repeats`") && err.contains("largest seed"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn product_expands_every_combination() {
         let dir = scratch("product");
         write(&dir, "a.toml", EXP);
@@ -337,6 +411,38 @@ mod tests {
             assert!(
                 err.contains(&format!("`{key}`")) && err.contains("c.toml"),
                 "{text}: {err}"
+            );
+        }
+        // Campaigns do not nest: neither itself nor another, as a list entry or as a base.
+        write(
+            &dir,
+            "other.toml",
+            "[campaign]\nname = \"o\"\nexperiments = [\"a.toml\"]\n",
+        );
+        let cases = [
+            (
+                "experiments = [\"a.toml\", \"other.toml\"]",
+                "campaign.experiments[1]",
+                "\"other.toml\" is itself a campaign",
+            ),
+            (
+                "experiments = [\"c.toml\"]",
+                "campaign.experiments[0]",
+                "\"c.toml\" is this campaign itself",
+            ),
+            (
+                "base = \"other.toml\"",
+                "campaign.base",
+                "\"other.toml\" is itself a campaign",
+            ),
+        ];
+        for (list, key, what) in cases {
+            let c = write(&dir, "c.toml", &format!("[campaign]\nname = \"c\"\n{list}\n"));
+            let err = expand(&c).unwrap_err().to_string();
+            assert!(
+                err.contains("c.toml: key `")
+                    && err.contains(&format!("`{key}`: campaigns do not nest: {what}")),
+                "{list}: {err}"
             );
         }
         let c = write(

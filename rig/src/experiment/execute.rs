@@ -134,6 +134,37 @@ pub fn resolve(
     })
 }
 
+/// Checks that every `[[faults]]` entry starts before the run ends (`ramp_in_s` + the run's
+/// `duration_s`): a fault after the end would never be injected, and the run would pass without
+/// the test it was written for. The error names the experiment file and the key.
+pub fn check_fault_times(run: &ResolvedRun, ramp_in_s: f64) -> Result<(), ExperimentError> {
+    let end_s = ramp_in_s + run.profile_s;
+    let Some((index, fault)) = run
+        .experiment
+        .faults
+        .iter()
+        .enumerate()
+        .find(|(_, f)| f.at_s >= end_s)
+    else {
+        return Ok(());
+    };
+    let ramp = if ramp_in_s > 0.0 {
+        format!(" after a {ramp_in_s} s ramp in from neutral")
+    } else {
+        String::new()
+    };
+    Err(ConfigError::Invalid {
+        path: run.experiment_path.clone(),
+        key: format!("faults[{index}].at_s"),
+        reason: format!(
+            "{} s is not before the end of run `{}` at {end_s} s (duration_s = {} s{ramp}): the \
+             fault would never be injected",
+            fault.at_s, run.run_name, run.profile_s
+        ),
+    }
+    .into())
+}
+
 /// Everything a run drives, owned.
 pub struct PreparedRun {
     /// The rig.
@@ -196,13 +227,17 @@ pub fn execute(
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunRecord, ExperimentError> {
     let start = SystemTime::now();
+    // Everything that can fail on the run's own values fails before the folder exists.
+    check_fault_times(run, prepared.ramp_in_s)?;
+    let config = config_text(run, &prepared)?;
     let dir = match options.stamp {
         Some(stamp) => create_run_folder(options.out_dir, stamp, &run.run_name),
         None => std::fs::create_dir_all(options.out_dir)
             .and_then(|_| create_run_folder_plain(options.out_dir, &run.run_name)),
     }
     .map_err(io_error(options.out_dir))?;
-    write_config(&dir, run, &prepared)?;
+    let config_path = dir.join("config.toml");
+    std::fs::write(&config_path, config).map_err(io_error(&config_path))?;
     let mut provenance = provenance(run, options, start);
     provenance.write(&dir).map_err(io_error(&dir))?;
 
@@ -370,12 +405,9 @@ fn provenance(run: &ResolvedRun, options: &ExecOptions<'_>, start: SystemTime) -
     }
 }
 
-/// `config.toml`: `[experiment]` as resolved (paths, duration, seed) plus the builder's tables.
-fn write_config(
-    dir: &Path,
-    run: &ResolvedRun,
-    prepared: &PreparedRun,
-) -> Result<(), ExperimentError> {
+/// The text of `config.toml`: `[experiment]` as resolved (paths, duration, seed) plus the
+/// builder's tables.
+fn config_text(run: &ResolvedRun, prepared: &PreparedRun) -> Result<String, ExperimentError> {
     let mut e = run.experiment.clone();
     e.profile = run.profile_path.clone();
     e.rig = Some(run.rig_path.clone());
@@ -400,8 +432,7 @@ fn write_config(
         path: run.experiment_path.clone(),
         reason: format!("cannot write the resolved configuration: {err}"),
     })?;
-    let path = dir.join("config.toml");
-    std::fs::write(&path, header + &body).map_err(io_error(&path))
+    Ok(header + &body)
 }
 
 #[cfg(test)]

@@ -26,7 +26,8 @@ use super::seams::{
 use super::spec::{ControllerKind, FaultKind, FaultSpec, FilterSection, SensorName, deep_merge};
 use crate::config::{ConfigError, Validate, load_toml};
 use crate::plant::{
-    ActuatorCommand, InjectedFault, Plant, PlantError, PlantSetup, SensorBatch, SensorId,
+    ActuatorCommand, InjectedFault, Plant, PlantConfig, PlantError, PlantSetup, SensorBatch,
+    SensorId,
 };
 use crate::psr::{Mechanism, PlatformTarget, Pose, ProfileCheck, check_profile};
 use crate::rigfile::RigConfig;
@@ -64,32 +65,60 @@ fn setup_error(run: &ResolvedRun, what: impl std::fmt::Display) -> ExperimentErr
     }
 }
 
-/// rig.toml with the experiment's [plant] overrides, as TOML and as a validated RigConfig.
+/// rig.toml with the experiment's [plant] overrides, as TOML and as a validated RigConfig. An
+/// error names the file the bad value came from: the experiment file for a key its `[plant]`
+/// sets, else the rig file.
 fn load_rig(run: &ResolvedRun) -> Result<(toml::Table, RigConfig), ExperimentError> {
     let mut table: toml::Table = load_toml(&run.rig_path)?;
-    if !run.experiment.plant.is_empty() {
-        let mut overrides = toml::Table::new();
-        overrides.insert(
-            "plant".into(),
-            toml::Value::Table(run.experiment.plant.clone()),
-        );
-        deep_merge(&mut table, &overrides);
+    let overrides = &run.experiment.plant;
+    if !overrides.is_empty() {
+        // Unknown keys and wrong types in the overrides are the experiment file's.
+        PlantConfig::deserialize(toml::Value::Table(overrides.clone())).map_err(|e| {
+            ConfigError::Syntax {
+                path: run.experiment_path.clone(),
+                message: format!("[plant]: {e}"),
+            }
+        })?;
+        let mut plant = toml::Table::new();
+        plant.insert("plant".into(), toml::Value::Table(overrides.clone()));
+        deep_merge(&mut table, &plant);
     }
     let rig = RigConfig::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
         ConfigError::Syntax {
             path: run.rig_path.clone(),
-            message: format!(
-                "{e} (with the [plant] overrides of {})",
-                run.experiment_path.display()
-            ),
+            message: e.to_string(),
         }
     })?;
-    rig.validate().map_err(|e| ConfigError::Invalid {
-        path: run.rig_path.clone(),
-        key: e.key,
-        reason: e.reason,
+    rig.validate().map_err(|e| {
+        let path = if sets_key(overrides, &e.key) {
+            run.experiment_path.clone()
+        } else {
+            run.rig_path.clone()
+        };
+        ConfigError::Invalid {
+            path,
+            key: e.key,
+            reason: e.reason,
+        }
     })?;
     Ok((table, rig))
+}
+
+/// Whether the experiment's `[plant]` table sets the dotted key `plant.a.b`.
+fn sets_key(overrides: &toml::Table, key: &str) -> bool {
+    let Some(rest) = key.strip_prefix("plant.") else {
+        return false;
+    };
+    let mut table = overrides;
+    let mut parts = rest.split('.').peekable();
+    while let Some(part) = parts.next() {
+        match (table.get(part), parts.peek()) {
+            (Some(_), None) => return true,
+            (Some(toml::Value::Table(t)), Some(_)) => table = t,
+            _ => return false,
+        }
+    }
+    false
 }
 
 /// Gravity used to turn specific force into Δz̈ until the plant's own constant is wired (m/s²).

@@ -439,6 +439,18 @@ pub struct ExperimentFile {
     pub realtime: crate::rt::RealtimeOptions,
 }
 
+/// The largest seed: TOML integers are 64-bit signed, and every run records its seed in
+/// `config.toml`, so seeds are 0 ..= 2^63 − 1 (`rig run --seed`, experiment and campaign files,
+/// and a campaign's repeats `seed + repeat` alike).
+pub const MAX_SEED: u64 = i64::MAX as u64;
+
+/// The seed of repeat `repeat` of a run seeded `seed` (`seed + repeat`), or `None` above
+/// [`MAX_SEED`].
+pub fn repeat_seed(seed: u64, repeat: u32) -> Option<u64> {
+    seed.checked_add(u64::from(repeat))
+        .filter(|&s| s <= MAX_SEED)
+}
+
 /// Checks that a run name is usable in a folder name.
 pub fn check_name(key: &str, name: &str) -> Result<(), InvalidValue> {
     let ok = !name.is_empty()

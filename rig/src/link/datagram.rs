@@ -145,6 +145,28 @@ pub struct LinkCounters {
     pub bad_since_good: u64,
 }
 
+impl std::fmt::Display for LinkCounters {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        super::write_counts(
+            f,
+            &[
+                ("received", self.received),
+                ("accepted", self.accepted),
+                ("lost", self.lost),
+                ("gaps", self.gaps),
+                ("duplicates", self.duplicates),
+                ("reordered", self.reordered),
+                ("restarts", self.restarts),
+                ("bad_size", self.bad_size),
+                ("bad_magic", self.bad_magic),
+                ("bad_version", self.bad_version),
+                ("bad_crc", self.bad_crc),
+                ("bad_since_good", self.bad_since_good),
+            ],
+        )
+    }
+}
+
 /// What the tracker says of one accepted sequence number.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Arrival {
@@ -159,6 +181,20 @@ pub enum Arrival {
     Duplicate,
     /// A backwards jump beyond the window: the sender restarted; the tracker starts over here.
     Restart,
+}
+
+impl std::fmt::Display for Arrival {
+    /// One CSV-safe word: `in-order`, `after-gap-3` (3 numbers skipped), `late`, `duplicate`,
+    /// `restart`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Arrival::InOrder { skipped: 0 } => f.write_str("in-order"),
+            Arrival::InOrder { skipped } => write!(f, "after-gap-{skipped}"),
+            Arrival::Late => f.write_str("late"),
+            Arrival::Duplicate => f.write_str("duplicate"),
+            Arrival::Restart => f.write_str("restart"),
+        }
+    }
 }
 
 /// How far back (in sequence numbers) duplicates and late arrivals are recognised.

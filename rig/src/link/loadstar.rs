@@ -68,6 +68,21 @@ pub struct LoadstarCounters {
     pub bad_lines_since_good: u64,
 }
 
+impl std::fmt::Display for LoadstarCounters {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        super::write_counts(
+            f,
+            &[
+                ("readings", self.readings),
+                ("blank_lines", self.blank_lines),
+                ("bad_lines", self.bad_lines),
+                ("overlong_lines", self.overlong_lines),
+                ("bad_lines_since_good", self.bad_lines_since_good),
+            ],
+        )
+    }
+}
+
 /// Why a line is not a reading.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum LineError {

@@ -60,6 +60,26 @@ pub struct MipCounters {
     pub bad_frames_since_good: u64,
 }
 
+impl std::fmt::Display for MipCounters {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        super::write_counts(
+            f,
+            &[
+                ("bytes", self.bytes),
+                ("packets", self.packets),
+                ("accel_fields", self.accel_fields),
+                ("other_packets", self.other_packets),
+                ("malformed_fields", self.malformed_fields),
+                ("bad_checksums", self.bad_checksums),
+                ("truncated", self.truncated),
+                ("garbage_bytes", self.garbage_bytes),
+                ("garbage_bytes_since_good", self.garbage_bytes_since_good),
+                ("bad_frames_since_good", self.bad_frames_since_good),
+            ],
+        )
+    }
+}
+
 /// One field to encode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MipField {

@@ -23,3 +23,18 @@ pub mod natnet;
 pub mod ubx;
 pub mod ubx_csv;
 pub mod udp;
+
+/// Writes counters as `name: value, name: value, …` (their `Display`: what the lab reads at the
+/// end of `rig link …`, `rig surrogate` and in run reports).
+pub(crate) fn write_counts(
+    f: &mut std::fmt::Formatter<'_>,
+    counts: &[(&str, u64)],
+) -> std::fmt::Result {
+    for (i, (name, value)) in counts.iter().enumerate() {
+        if i > 0 {
+            f.write_str(", ")?;
+        }
+        write!(f, "{name}: {value}")?;
+    }
+    Ok(())
+}

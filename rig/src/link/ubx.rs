@@ -288,6 +288,27 @@ pub struct UbxCounters {
     pub bad_frames_since_good: u64,
 }
 
+impl std::fmt::Display for UbxCounters {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        super::write_counts(
+            f,
+            &[
+                ("bytes", self.bytes),
+                ("relposned", self.relposned),
+                ("other_messages", self.other_messages),
+                ("bad_relposned", self.bad_relposned),
+                ("nmea_sentences", self.nmea_sentences),
+                ("bad_checksums", self.bad_checksums),
+                ("oversize", self.oversize),
+                ("truncated", self.truncated),
+                ("garbage_bytes", self.garbage_bytes),
+                ("garbage_bytes_since_good", self.garbage_bytes_since_good),
+                ("bad_frames_since_good", self.bad_frames_since_good),
+            ],
+        )
+    }
+}
+
 /// What the decoder delivers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum UbxEvent {

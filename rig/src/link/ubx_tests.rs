@@ -312,3 +312,16 @@ fn million_random_streams() {
         assert_eq!(d.pending(), 0);
     }
 }
+
+#[test]
+fn counters_read_as_text() {
+    let c = UbxCounters {
+        relposned: 234,
+        bad_checksums: 10,
+        ..UbxCounters::default()
+    };
+    let text = c.to_string();
+    assert!(text.starts_with("bytes: 0, relposned: 234, "), "{text}");
+    assert!(text.contains(", bad_checksums: 10, "), "{text}");
+    assert!(!text.contains('{'), "{text}");
+}

@@ -82,7 +82,7 @@ impl Profile {
         let mut profile = Profile::default();
         let mut header_seen = false;
         let mut last_line = 0;
-        for (index, raw) in text.lines().enumerate() {
+        for (index, raw) in crate::csv_columns::strip_bom(text).lines().enumerate() {
             let line_no = index + 1;
             last_line = line_no;
             let line = raw.trim_end_matches('\r');
@@ -207,13 +207,13 @@ fn trim_float(x: f64) -> String {
 }
 
 fn check_header(line: &str) -> Result<(), String> {
-    let names: Vec<&str> = line.split(',').map(str::trim).collect();
+    let columns = crate::csv_columns::Columns::from_line(line).map_err(|e| e.to_string())?;
     let expected: Vec<&str> = HEADER.split(',').collect();
-    if names == expected {
+    if columns.names() == expected.as_slice() {
         return Ok(());
     }
     for want in &expected {
-        if !names.contains(want) {
+        if columns.find(want).is_none() {
             return Err(format!(
                 "missing column `{want}`; the header must be `{HEADER}`, found `{line}`"
             ));
@@ -303,6 +303,24 @@ mod tests {
         assert!(reason.contains("no samples"), "{reason}");
         let (_, reason) = line_and_reason("");
         assert!(reason.contains("no header"), "{reason}");
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_accepted() {
+        let p = parse("\u{feff}# g\nt_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n").unwrap();
+        assert_eq!(p.metadata, ["g"]);
+        let p = parse("\u{feff}t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n").unwrap();
+        assert_eq!(p.samples.len(), 1);
+    }
+
+    #[test]
+    fn a_duplicate_column_is_refused() {
+        let (line, reason) = line_and_reason("t_s,heave_m,pitch_deg,roll_deg,t_s\n0,0,0,0,0\n");
+        assert_eq!(line, 1);
+        assert!(
+            reason.contains("`t_s` appears twice (columns 1 and 5)"),
+            "{reason}"
+        );
     }
 
     #[test]

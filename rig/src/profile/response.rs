@@ -83,7 +83,7 @@ impl ResponseTable {
             rows: Vec::new(),
         };
         let mut header_seen = false;
-        for (index, line) in text.lines().enumerate() {
+        for (index, line) in crate::csv_columns::strip_bom(text).lines().enumerate() {
             let line = line.trim_end_matches('\r');
             let at = |reason: String| format!("{name}:{}: {reason}", index + 1);
             if line.starts_with('#') || line.trim().is_empty() {

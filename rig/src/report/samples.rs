@@ -196,7 +196,9 @@ impl Samples {
             .byte_headers()
             .map_err(|e| malformed(1, e.to_string()))?
             .clone();
-        let find = |name: &str| header.iter().position(|h| h == name.as_bytes());
+        let columns =
+            crate::csv_columns::Columns::new(header.iter()).map_err(|e| malformed(1, e.to_string()))?;
+        let find = |name: &str| columns.find(name);
         let layout = Layout {
             numeric: NUMERIC_COLUMNS.iter().map(|c| find(c)).collect(),
             mode: find("mode").ok_or_else(|| malformed(1, "no `mode` column".into()))?,
@@ -461,6 +463,27 @@ mod tests {
                 }
                 other => panic!("{text}: {other:?}"),
             }
+        }
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_accepted() {
+        let s = parse("\u{feff}t_s,mode,tension_n\n0,run,2\n").unwrap();
+        assert_eq!(s.t_s, [0.0]);
+        assert_eq!(s.col("tension_n"), &[Some(2.0)]);
+    }
+
+    #[test]
+    fn a_duplicate_column_is_refused() {
+        match parse("t_s,mode,tension_n,tension_n\n0,run,2,3\n") {
+            Err(ReportError::Malformed { line, reason, .. }) => {
+                assert_eq!(line, 1);
+                assert!(
+                    reason.contains("`tension_n` appears twice (columns 3 and 4)"),
+                    "{reason}"
+                );
+            }
+            other => panic!("{other:?}"),
         }
     }
 

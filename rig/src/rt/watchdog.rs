@@ -52,6 +52,25 @@ pub enum LostReason {
     },
 }
 
+impl std::fmt::Display for LostReason {
+    /// `never heard from`, `stale: newest good sample 0.25 s old`, `garbage: 12 bad since the
+    /// newest good sample`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LostReason::NeverHeard => f.write_str("never heard from"),
+            LostReason::Stale { age_ns } => write!(
+                f,
+                "stale: newest good sample {} s old",
+                *age_ns as f64 / NANOS_PER_S as f64
+            ),
+            LostReason::Garbage { since_good } => write!(
+                f,
+                "garbage: {since_good} bad datagrams, frames or bytes since the newest good sample"
+            ),
+        }
+    }
+}
+
 /// A stream's health.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -177,6 +196,15 @@ mod tests {
     #[test]
     fn from_seconds_rounds_to_nanoseconds() {
         assert_eq!(limits().max_age_ns, 100 * MS);
+    }
+
+    #[test]
+    fn lost_reasons_read_as_text() {
+        let stale = LostReason::Stale { age_ns: 250 * MS };
+        assert_eq!(stale.to_string(), "stale: newest good sample 0.25 s old");
+        assert_eq!(LostReason::NeverHeard.to_string(), "never heard from");
+        let garbage = LostReason::Garbage { since_good: 12 }.to_string();
+        assert!(garbage.starts_with("garbage: 12 bad"), "{garbage}");
     }
 
     #[test]

@@ -548,7 +548,7 @@ impl<B: CanBus> CanActuators<B> {
                     note(
                         NoteKind::Info,
                         &format!(
-                            "drive node {node} ({}): emergency {emcy:?}",
+                            "drive node {node} ({}): emergency {emcy}",
                             self.plan.describe(node)
                         ),
                     );

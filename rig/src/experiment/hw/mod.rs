@@ -336,7 +336,7 @@ impl HwBackend {
                 Stream::Mocap => out.mocap = None,
                 Stream::Dgps => out.dgps.clear(),
                 stream => {
-                    return Err(format!("device `{}` lost: {reason:?}", stream.key()));
+                    return Err(format!("device `{}` lost: {reason}", stream.key()));
                 }
             }
         }
