@@ -47,15 +47,16 @@ fn a_missing_input_exits_2_for_every_command_and_says_the_os_error_once() {
     let dir = common::scratch("cli_inputs_missing");
     let missing = dir.join("no-such-file.csv");
     let out = dir.join("out.csv");
+    let no_run = dir.join("no-such-run");
     let good_profile = dir.join("p.csv");
     std::fs::write(&good_profile, profile_text()).unwrap();
     let cases: Vec<Vec<&str>> = vec![
         vec!["estimate", "--input", s(&missing), "--output", s(&out)],
-        vec!["tune", s(&dir.join("no-such-run"))],
+        vec!["tune", s(&no_run)],
         vec!["profile", "check", s(&missing)],
         vec!["profile", "check", s(&good_profile), "--rig", s(&missing)],
         vec!["profile", "show", s(&missing)],
-        vec!["summarize", s(&dir.join("no-such-run"))],
+        vec!["summarize", s(&no_run)],
         vec!["link", "gnss", "--file", s(&missing)],
         vec!["tether", "solve", "--input", s(&missing), "--output", s(&out)],
         vec!["run", s(&missing), "--out", s(&dir)],
@@ -74,6 +75,23 @@ fn a_missing_input_exits_2_for_every_command_and_says_the_os_error_once() {
         );
     }
     assert!(!out.exists());
+}
+
+/// Regression: an I/O error from a library error that shows its cause (`{path}: {source}`) was
+/// printed with the cause twice (`…: Is a directory (os error 21): Is a directory (os error 21)`).
+#[test]
+fn an_os_error_is_printed_once() {
+    let dir = common::scratch("cli_inputs_os_error_once");
+    let taken = dir.join("taken.csv");
+    std::fs::create_dir_all(&taken).unwrap();
+    let (code, stderr) = rig(&["profile", "generate", "still", "--out", s(&taken)]);
+    assert_eq!(code, Some(5), "writing an output is I/O: {stderr}");
+    assert_eq!(
+        stderr.matches("(os error 21)").count(),
+        1,
+        "the OS error once: {stderr}"
+    );
+    assert!(stderr.contains("taken.csv: Is a directory"), "{stderr}");
 }
 
 /// Regression: a UTF-8 byte-order mark (as spreadsheet programs write it) made the first column
@@ -107,7 +125,7 @@ fn a_byte_order_mark_is_accepted_by_every_reader() {
     assert_eq!(code, Some(0), "tether solve: {stderr}");
 
     let trace = dir.join("trace.csv");
-    std::fs::write(&trace, format!("{BOM}{}", trace_text())).unwrap();
+    std::fs::write(&trace, format!("{BOM}# a comment first\n{}", trace_text())).unwrap();
     let est = dir.join("est.csv");
     let (code, stderr) = rig(&["estimate", "--input", s(&trace), "--output", s(&est)]);
     assert_eq!(code, Some(0), "estimate: {stderr}");

@@ -591,7 +591,7 @@ fn an_unwritable_summary_exits_5_and_keeps_the_samples() {
     let dir = common::scratch("cli_run_unwritable");
     let file = stored_profile_experiment(&dir, "long", "catenary", "mocap", "");
     let out_dir = dir.join("results");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
         .args(["run", file.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--quiet"])
         .current_dir(common::repo_root())
         .stderr(std::process::Stdio::piped())

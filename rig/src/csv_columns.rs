@@ -24,6 +24,16 @@ pub fn strip_bom_bytes(bytes: &[u8]) -> &[u8] {
     bytes.strip_prefix("\u{feff}".as_bytes()).unwrap_or(bytes)
 }
 
+/// Consumes a leading UTF-8 byte-order mark from a buffered reader (before a CSV parser sees it,
+/// so that a `#` comment on the first line is still a comment).
+pub fn skip_bom(reader: &mut impl std::io::BufRead) -> std::io::Result<()> {
+    let bom = "\u{feff}".as_bytes();
+    if reader.fill_buf()?.starts_with(bom) {
+        reader.consume(bom.len());
+    }
+    Ok(())
+}
+
 /// Why a header does not give the columns a reader needs.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ColumnError {
@@ -121,6 +131,11 @@ mod tests {
         assert_eq!(strip_bom("\u{feff}# a"), "# a");
         assert_eq!(strip_bom("# a"), "# a");
         assert_eq!(strip_bom_bytes(b"\xef\xbb\xbfa"), b"a");
+        let mut reader = std::io::BufReader::new(&b"\xef\xbb\xbf# c\n"[..]);
+        skip_bom(&mut reader).unwrap();
+        let mut rest = String::new();
+        std::io::Read::read_to_string(&mut reader, &mut rest).unwrap();
+        assert_eq!(rest, "# c\n");
     }
 
     #[test]

@@ -8,7 +8,7 @@
 //! |---|---|
 //! | [`config`] | `profiles/rig.toml`: geometry, limits, tether, spool, site, plant parameters |
 //! | [`csv_columns`] | CSV headers: columns by name, byte-order mark stripped, duplicates refused |
-| [`psr`] | 3-PSR geometry, inverse and forward kinematics, workspace and rate checks |
+//! | [`psr`] | 3-PSR geometry, inverse and forward kinematics, workspace and rate checks |
 //! | [`profile`] | wave profile files, validation, generators and playback |
 //! | [`link`] | device links and wire codecs: UDP, serial, CAN |
 //! | [`plant`] | the simulated plant: mechanism, reel and motor, tether, sensors, faults |

@@ -191,10 +191,13 @@ fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<
     // An input that cannot be opened is bad input (exit 2), like every input file.
     let file = std::fs::File::open(path)
         .map_err(|e| bad_input(format!("cannot read {}: {e}", path.display())))?;
+    let mut buffered = std::io::BufReader::with_capacity(1 << 16, file);
+    rig::csv_columns::skip_bom(&mut buffered)
+        .map_err(|e| bad_input(format!("cannot read {}: {e}", path.display())))?;
     let mut reader = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .trim(csv::Trim::Headers)
-        .from_reader(std::io::BufReader::with_capacity(1 << 16, file));
+        .from_reader(buffered);
     let headers = reader
         .byte_headers()
         .map_err(|e| bad_input(format!("{}: {e}", path.display())))?
