@@ -58,16 +58,34 @@ fn a_missing_input_exits_2_for_every_command_and_says_the_os_error_once() {
         vec!["profile", "show", s(&missing)],
         vec!["summarize", s(&no_run)],
         vec!["link", "gnss", "--file", s(&missing)],
-        vec!["tether", "solve", "--input", s(&missing), "--output", s(&out)],
+        vec![
+            "tether",
+            "solve",
+            "--input",
+            s(&missing),
+            "--output",
+            s(&out),
+        ],
         vec!["run", s(&missing), "--out", s(&dir)],
         vec![
-            "ik", "--rig", s(&missing), "--heave", "0", "--pitch", "0", "--roll", "0",
+            "ik",
+            "--rig",
+            s(&missing),
+            "--heave",
+            "0",
+            "--pitch",
+            "0",
+            "--roll",
+            "0",
         ],
     ];
     for args in &cases {
         let (code, stderr) = rig(args);
         assert_eq!(code, Some(2), "{args:?}: {stderr}");
-        assert!(stderr.contains("no-such-"), "{args:?} names the file: {stderr}");
+        assert!(
+            stderr.contains("no-such-"),
+            "{args:?} names the file: {stderr}"
+        );
         let os = "No such file or directory";
         assert!(
             stderr.matches(os).count() <= 1,
@@ -202,7 +220,13 @@ fn a_duplicate_column_exits_2_naming_it() {
     let text: String = text
         .lines()
         .enumerate()
-        .map(|(i, l)| if i == 0 { format!("{l}\n") } else { format!("{l},0\n") })
+        .map(|(i, l)| {
+            if i == 0 {
+                format!("{l}\n")
+            } else {
+                format!("{l},0\n")
+            }
+        })
         .collect();
     std::fs::write(&trace, text).unwrap();
     let (code, stderr) = rig(&["estimate", "--input", s(&trace), "--output", s(&out)]);

@@ -140,11 +140,7 @@ fn surrogate_listener_counts_gaps_duplicates_reordering_and_damage() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     let rows: Vec<&str> = stdout.lines().skip(1).collect();
     assert_eq!(rows.len(), 5, "{stdout}");
-    assert!(
-        rows[0] == "0,1000,2.5,0.5,0x03,in-order",
-        "{}",
-        rows[0]
-    );
+    assert!(rows[0] == "0,1000,2.5,0.5,0x03,in-order", "{}", rows[0]);
     assert!(
         rows[3].starts_with("2,") && rows[3].ends_with(",late"),
         "{}",

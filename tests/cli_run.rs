@@ -491,9 +491,13 @@ fn every_seed_the_command_line_accepts_works() {
     );
     assert_eq!(code, Some(0), "{stderr}");
     let runs = only_subfolder(&out_dir);
-    for (r, seed) in ["9223372036854775805", "9223372036854775806", "9223372036854775807"]
-        .iter()
-        .enumerate()
+    for (r, seed) in [
+        "9223372036854775805",
+        "9223372036854775806",
+        "9223372036854775807",
+    ]
+    .iter()
+    .enumerate()
     {
         let p = std::fs::read_to_string(runs.join(format!("seeded-r{r}/provenance.json"))).unwrap();
         assert!(p.contains(&format!("\"seed\": {seed}")), "r{r}: {p}");
@@ -592,7 +596,13 @@ fn an_unwritable_summary_exits_5_and_keeps_the_samples() {
     let file = stored_profile_experiment(&dir, "long", "catenary", "mocap", "");
     let out_dir = dir.join("results");
     let child = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(["run", file.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--quiet"])
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+            "--quiet",
+        ])
         .current_dir(common::repo_root())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -608,7 +618,10 @@ fn an_unwritable_summary_exits_5_and_keeps_the_samples() {
         if let Some(d) = found {
             break d;
         }
-        assert!(std::time::Instant::now() < deadline, "the run never started");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the run never started"
+        );
         std::thread::sleep(std::time::Duration::from_millis(1));
     };
     std::fs::create_dir(run_dir.join("summary.json"))

@@ -160,7 +160,10 @@ mod tests {
     #[test]
     fn a_missing_name_is_named() {
         let c = Columns::from_line("a,b").unwrap();
-        assert_eq!(c.require("c").unwrap_err().to_string(), "missing column `c`");
+        assert_eq!(
+            c.require("c").unwrap_err().to_string(),
+            "missing column `c`"
+        );
         assert_eq!(c.len(), 2);
         assert!(!c.is_empty());
     }

@@ -162,11 +162,7 @@ struct Columns {
     truth: Option<usize>,
 }
 
-fn find_columns(
-    path: &Path,
-    headers: &csv::ByteRecord,
-    truth: bool,
-) -> anyhow::Result<Columns> {
+fn find_columns(path: &Path, headers: &csv::ByteRecord, truth: bool) -> anyhow::Result<Columns> {
     let at = |e: rig::csv_columns::ColumnError| {
         let line = headers.position().map_or(1, |p| p.line());
         bad_input(format!("{}:{line}: {e}", path.display()))

@@ -185,7 +185,10 @@ mod tests {
             source: io,
         })
         .context("reading the trace");
-        assert_eq!(error_chain(&error), format!("reading the trace: x.csv: {once}"));
+        assert_eq!(
+            error_chain(&error),
+            format!("reading the trace: x.csv: {once}")
+        );
         let plain = anyhow::anyhow!("a").context("b");
         assert_eq!(error_chain(&plain), "b: a");
     }

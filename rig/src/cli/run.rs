@@ -17,8 +17,8 @@ use rig::devices::DevicesFile;
 use rig::experiment::ExperimentFile;
 use rig::experiment::campaign::{PlannedRun, expand, is_campaign};
 use rig::experiment::execute::{
-    ExecOptions, ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunRecord, check_fault_times,
-    execute, resolve,
+    ExecOptions, ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunRecord,
+    check_fault_times, execute, resolve,
 };
 use rig::experiment::hw::HwBuilder;
 use rig::experiment::results::{create_run_folder, utc_stamp};

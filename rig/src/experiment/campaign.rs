@@ -437,7 +437,11 @@ mod tests {
             ),
         ];
         for (list, key, what) in cases {
-            let c = write(&dir, "c.toml", &format!("[campaign]\nname = \"c\"\n{list}\n"));
+            let c = write(
+                &dir,
+                "c.toml",
+                &format!("[campaign]\nname = \"c\"\n{list}\n"),
+            );
             let err = expand(&c).unwrap_err().to_string();
             assert!(
                 err.contains("c.toml: key `")

@@ -196,8 +196,8 @@ impl Samples {
             .byte_headers()
             .map_err(|e| malformed(1, e.to_string()))?
             .clone();
-        let columns =
-            crate::csv_columns::Columns::new(header.iter()).map_err(|e| malformed(1, e.to_string()))?;
+        let columns = crate::csv_columns::Columns::new(header.iter())
+            .map_err(|e| malformed(1, e.to_string()))?;
         let find = |name: &str| columns.find(name);
         let layout = Layout {
             numeric: NUMERIC_COLUMNS.iter().map(|c| find(c)).collect(),
