@@ -266,7 +266,7 @@ pub fn run_gnss(args: GnssArgs) -> anyhow::Result<ExitCode> {
         return Err(e.into());
     }
     printer.out.finish()?;
-    note!("ubx counters: {:?}", decoder.counters());
+    note!("ubx counters: {}", decoder.counters());
     Ok(ExitCode::from(exit::OK))
 }
 
@@ -301,14 +301,14 @@ pub fn run_surrogate(args: SurrogateListenArgs) -> anyhow::Result<ExitCode> {
             Ok((_, datagram::Arrival::Duplicate)) => {}
             Ok((s, arrival)) => writeln!(
                 out,
-                "{},{},{},{},{:#04x},{arrival:?}",
+                "{},{},{},{},{:#04x},{arrival}",
                 s.sequence, s.sender_time_ns, s.load_n, s.arrival_angle_rad, s.status
             )?,
             Err(e) => tracing::warn!("datagram from {from} dropped: {e}"),
         }
     }
     out.finish()?;
-    note!("surrogate counters: {:?}", tracker.counters());
+    note!("surrogate counters: {}", tracker.counters());
     Ok(ExitCode::from(exit::OK))
 }
 
