@@ -257,7 +257,11 @@ pub fn run(args: SurrogateArgs) -> anyhow::Result<ExitCode> {
     let load = state.into_inner().unwrap_or_else(PoisonError::into_inner);
     note!(
         "surrogate: sent: {}, late: {}, skipped_periods: {}, angle_errors: {}; load cell {}",
-        stats.sent, stats.late, stats.skipped_periods, stats.angle_errors, load.counters
+        stats.sent,
+        stats.late,
+        stats.skipped_periods,
+        stats.angle_errors,
+        load.counters
     );
     if let Some(e) = load.error {
         return Err(anyhow::anyhow!(
