@@ -220,6 +220,8 @@ fn mocap_listener_unicast() {
         ]
     );
     let stderr = String::from_utf8_lossy(&out.stderr);
+    // Honest about the frame: the rows are the stream's own coordinates, not the world's.
+    assert!(stderr.contains("stream's own frame"), "{stderr}");
     for what in ["frames 3", "lost 1", "duplicates 1", "malformed 1"] {
         assert!(stderr.contains(what), "{what} in {stderr}");
     }

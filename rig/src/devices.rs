@@ -5,7 +5,9 @@
 //! Every section is optional (a run needs only the devices its experiment uses, see
 //! [`DevicesFile::require`]); unknown keys are rejected and every error names the key. Watchdog
 //! ages are in seconds; the defaults ([`default_limits`]) allow about ten periods of each stream
-//! (dGPS: four, i.e. one second at 4 Hz). The format with an example is in `docs/realtime.md`.
+//! (dGPS: four, i.e. one second at 4 Hz). `[mocap]` states the stream's frame (`up_axis`,
+//! required; `rotation_deg`, `offset_m`): see [`MocapLink`] and [`mocap_frame`]. The format with
+//! an example is in `docs/realtime.md`.
 
 use std::net::{Ipv4Addr, SocketAddr};
 use std::path::{Path, PathBuf};
@@ -14,6 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{self, ConfigError, InvalidValue, Validate};
 use crate::link::can::config::CanConfig;
+pub use self::mocap_frame::UpAxis;
+use self::mocap_frame::{FrameError, StreamToWorld};
 use crate::rt::WatchdogLimits;
 
 /// The devices file.
@@ -52,8 +56,14 @@ pub struct SurrogateLink {
     pub listen: SocketAddr,
 }
 
-/// The motion-capture UDP link.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+/// The motion-capture UDP link and the stream's frame.
+///
+/// `up_axis` is required (checked by [`Validate`], so that the error names the key and says
+/// why): a hardware run always uses the MoCap positions when the section is there (the feedback,
+/// the logged `mocap_dz_m`/`mocap_dr_m`, the theory columns), and Motive streams y-up by default,
+/// where a wrong guess turns a horizontal axis into Δz without any error. `rotation_deg` and
+/// `offset_m` place the levelled stream in the world frame ([`mocap_frame`] has the conversion).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MocapLink {
     /// Where the controller listens (unicast), or the port to bind with `multicast_group`.
@@ -70,6 +80,45 @@ pub struct MocapLink {
     /// The rigid body that is the reel's tether exit.
     #[serde(default = "default_reel_body")]
     pub reel_body_id: i32,
+    /// The stream's up axis, `"y"` (Motive's default) or `"z"`: required (absent only so that
+    /// validation can name it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub up_axis: Option<UpAxis>,
+    /// Yaw of the levelled stream axes about world z, degrees, counter-clockwise from above
+    /// (absent: 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation_deg: Option<f64>,
+    /// The stream's origin in the world frame, m (absent: the world origin).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset_m: Option<[f64; 3]>,
+}
+
+/// The reason of a devices file's `[mocap]` without `up_axis`.
+pub const UP_AXIS_REQUIRED: &str = "required: the up axis of the MoCap stream, \"y\" or \"z\" \
+     (Motive streams y-up by default; its streaming setting \"Up Axis\" can make it z-up). \
+     A run uses the MoCap positions whenever [mocap] is present, and a wrong axis would turn a \
+     horizontal distance into Δz without any error";
+
+impl MocapLink {
+    /// The conversion of this stream's positions into the world frame, validated: an error
+    /// names the key (`mocap.up_axis`, `mocap.rotation_deg`, `mocap.offset_m`).
+    pub fn stream_to_world(&self) -> Result<StreamToWorld, InvalidValue> {
+        let up = self
+            .up_axis
+            .ok_or_else(|| invalid("mocap.up_axis".into(), UP_AXIS_REQUIRED))?;
+        StreamToWorld::new(
+            up,
+            self.rotation_deg.unwrap_or(0.0),
+            self.offset_m.unwrap_or([0.0; 3]),
+        )
+        .map_err(|e| {
+            let key = match e {
+                FrameError::Rotation(_) => "mocap.rotation_deg",
+                FrameError::Offset(_) => "mocap.offset_m",
+            };
+            invalid(key.into(), e.to_string())
+        })
+    }
 }
 
 fn default_uav_body() -> i32 {
@@ -261,7 +310,7 @@ fn check_mocap(m: &MocapLink) -> Result<(), InvalidValue> {
             "must differ from mocap.uav_body_id",
         ));
     }
-    Ok(())
+    m.stream_to_world().map(|_| ())
 }
 
 fn check_watchdog(w: &WatchdogTable) -> Result<(), InvalidValue> {
@@ -349,6 +398,7 @@ impl DevicesFile {
 }
 
 pub mod iio;
+pub mod mocap_frame;
 pub mod receive;
 
 #[cfg(test)]

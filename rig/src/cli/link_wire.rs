@@ -195,7 +195,7 @@ pub fn run_surrogate(args: SurrogateListenArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::from(exit::OK))
 }
 
-/// Arguments of `rig link mocap`.
+/// Arguments of `rig link mocap` (prints the stream frame, raw).
 #[derive(Debug, clap::Args)]
 pub struct MocapListenArgs {
     /// Address to listen on (with --multicast only its port is used).
@@ -219,7 +219,13 @@ struct MocapCounters {
     malformed: u64,
 }
 
-/// Listens for motion-capture frames: one CSV row per rigid body, counters at the end.
+/// What `rig link mocap` says on stderr before the rows: the frame of the numbers it prints.
+pub const MOCAP_FRAME_NOTE: &str = "rig link mocap: positions and quaternions in the stream's own \
+     frame, as Motive sends them (y up on Motive's default), not the rig's world frame (a run \
+     converts them with the devices file's [mocap] up_axis)";
+
+/// Listens for motion-capture frames: one CSV row per rigid body, raw in the stream frame (no
+/// conversion to the world frame; [`MOCAP_FRAME_NOTE`] on stderr says so), counters at the end.
 pub fn run_mocap(args: MocapListenArgs) -> anyhow::Result<ExitCode> {
     let stop = Stop::new(&args.stop)?;
     let socket = match args.multicast {
@@ -228,6 +234,7 @@ pub fn run_mocap(args: MocapListenArgs) -> anyhow::Result<ExitCode> {
         None => udp::bind_unicast(args.listen)
             .with_context(|| format!("binding UDP {}", args.listen))?,
     };
+    eprintln!("{MOCAP_FRAME_NOTE}");
     let mut out = std::io::stdout().lock();
     writeln!(
         out,

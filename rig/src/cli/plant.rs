@@ -11,6 +11,7 @@ use anyhow::Context;
 
 use super::{CodedError, bad_input, exit};
 use rig::config::Validate;
+use rig::devices::UpAxis;
 use rig::config::load_validated;
 use rig::experiment::campaign::{PlannedRun, is_campaign};
 use rig::experiment::execute::resolve;
@@ -32,6 +33,24 @@ pub enum SourceKind {
     /// The simulated plant (`rig::plant`), commanded by its four CAN drives (holding until a
     /// master enables them).
     Plant,
+}
+
+/// The up axis of the NatNet stream `rig plant` sends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MocapUpAxisArg {
+    /// y up, like Motive on its default: stream (x, y, z) = world (x, z, −y).
+    Y,
+    /// z up: world coordinates as they are.
+    Z,
+}
+
+impl MocapUpAxisArg {
+    fn axis(self) -> UpAxis {
+        match self {
+            MocapUpAxisArg::Y => UpAxis::Y,
+            MocapUpAxisArg::Z => UpAxis::Z,
+        }
+    }
 }
 
 /// Arguments of `rig plant`.
@@ -72,6 +91,10 @@ pub struct PlantArgs {
     /// Send the NatNet frames to this multicast group and port instead, e.g. 239.255.42.99:1511.
     #[arg(long = "mocap-multicast", value_name = "GROUP:PORT")]
     pub mocap_multicast: Option<SocketAddrV4>,
+    /// The NatNet stream's up axis (`y` streams like Motive on its default); the devices file
+    /// written gets the matching `[mocap] up_axis`.
+    #[arg(long = "mocap-up-axis", value_enum, value_name = "AXIS", default_value_t = MocapUpAxisArg::Z)]
+    pub mocap_up_axis: MocapUpAxisArg,
     /// The interface address for multicast.
     #[arg(long, value_name = "IP", default_value_t = Ipv4Addr::LOCALHOST)]
     pub interface: Ipv4Addr,
@@ -189,6 +212,7 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
             .map(|m| (*m.ip(), m.port(), args.interface)),
         uav_body_id: 1,
         reel_body_id: 2,
+        mocap_up_axis: args.mocap_up_axis.axis(),
     };
     // Build the source first: a bad rig file is bad input, before any wire exists.
     let plant_source = match args.source {

@@ -12,7 +12,9 @@
 //! after the read returned. The surrogate thread also publishes each new datagram's receive time
 //! in a lock-free [`ArrivalStamp`] ([`Receivers::surrogate_arrival`]) for the run clock's phase
 //! lock. NatNet frames are reduced here to the two rigid bodies the devices file
-//! names. IMU 1 (Linux IIO, [`super::iio`]) has no stream to block on: its thread polls the
+//! names, and their positions converted from the stream frame to the world frame (z up) with
+//! the `[mocap]` frame keys ([`super::mocap_frame::StreamToWorld`], built once when the link
+//! opens; a `[mocap]` without `up_axis` is refused there too). IMU 1 (Linux IIO, [`super::iio`]) has no stream to block on: its thread polls the
 //! sysfs raw files at 100 Hz on absolute deadlines ([`crate::rt::run_loop`]) and stamps each
 //! reading after the third file was read; a failed read or an unparsable value counts as one
 //! garbage unit (and one [`Receivers::read_errors`]), a good reading resets the since-good count.
@@ -28,6 +30,7 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use super::iio::IioAccel;
+use super::mocap_frame::{StreamPosition, StreamToWorld, WorldPosition};
 use super::{DevicesFile, MocapLink, SerialLink, Stream};
 use crate::link::datagram::{self, Arrival, SequenceTracker};
 use crate::link::mip::{MipDecoder, MipEvent};
@@ -37,17 +40,18 @@ use crate::rt::{
     ArrivalStamp, Clock, LoopConfig, MonotonicClock, Nanos, Overrun, ShutdownFlag, TickControl,
 };
 
-/// One motion-capture frame reduced to the rig's two rigid bodies.
+/// One motion-capture frame reduced to the rig's two rigid bodies, in the world frame (the
+/// receiver converted them from the stream frame with the devices file's `[mocap]` frame keys).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MocapInput {
     /// NatNet frame number.
     pub frame_number: i32,
     /// Motive's timestamp, s.
     pub timestamp_s: f64,
-    /// UAV attachment, world, m (None when the body is missing or not tracked).
-    pub uav_m: Option<[f64; 3]>,
-    /// Reel exit, world, m (None when missing or not tracked).
-    pub reel_exit_m: Option<[f64; 3]>,
+    /// UAV attachment (None when the body is missing or not tracked).
+    pub uav: Option<WorldPosition>,
+    /// Reel exit (None when missing or not tracked).
+    pub reel_exit: Option<WorldPosition>,
 }
 
 /// A decoded sample of one stream.
@@ -165,15 +169,21 @@ fn receive_surrogate(socket: UdpSocket, sink: Sink) {
     }
 }
 
-fn body_position(frame: &natnet::MocapFrame, id: i32) -> Option<[f64; 3]> {
+/// A tracked body's position, converted from the stream frame (as decoded) to the world frame:
+/// the one place where MoCap positions change frame.
+fn body_position(
+    frame: &natnet::MocapFrame,
+    id: i32,
+    to_world: &StreamToWorld,
+) -> Option<WorldPosition> {
     frame
         .rigid_bodies
         .iter()
         .find(|b| b.id == id && b.tracking_valid)
-        .map(|b| b.position_m)
+        .map(|b| to_world.to_world(StreamPosition::new(b.position_m)))
 }
 
-fn receive_mocap(socket: UdpSocket, link: MocapLink, sink: Sink) {
+fn receive_mocap(socket: UdpSocket, link: MocapLink, to_world: StreamToWorld, sink: Sink) {
     let mut buf = vec![0u8; udp::MAX_DATAGRAM];
     let mut bad_since_good = 0u64;
     while !sink.stopped() {
@@ -186,8 +196,8 @@ fn receive_mocap(socket: UdpSocket, link: MocapLink, sink: Sink) {
                 sink.send(Input::Mocap(MocapInput {
                     frame_number: frame.frame_number,
                     timestamp_s: frame.timestamp_s,
-                    uav_m: body_position(&frame, link.uav_body_id),
-                    reel_exit_m: body_position(&frame, link.reel_body_id),
+                    uav: body_position(&frame, link.uav_body_id, &to_world),
+                    reel_exit: body_position(&frame, link.reel_body_id, &to_world),
                 }));
             }
             Err(_) => bad_since_good += 1,
@@ -356,9 +366,12 @@ impl Receivers {
                 }
                 Stream::Mocap => {
                     let link = devices.mocap.clone().ok_or_else(|| missing(stream))?;
+                    let to_world = link.stream_to_world().map_err(|e| {
+                        io::Error::new(io::ErrorKind::InvalidInput, e.to_string())
+                    })?;
                     let socket = mocap_socket(&link)?;
                     socket.set_read_timeout(Some(POLL))?;
-                    builder.spawn(move || receive_mocap(socket, link, sink))?
+                    builder.spawn(move || receive_mocap(socket, link, to_world, sink))?
                 }
                 Stream::Dgps => {
                     let port = open_serial(devices.dgps.as_ref().ok_or_else(|| missing(stream))?)?;

@@ -11,6 +11,9 @@ listen = "0.0.0.0:9870"
 listen = "0.0.0.0:1511"
 multicast_group = "239.255.42.99"
 interface = "192.168.1.20"
+up_axis = "y"
+rotation_deg = 90.0
+offset_m = [1.0, 2.0, 0.0]
 
 [dgps]
 port = "/dev/ttyACM0"
@@ -62,6 +65,15 @@ fn a_full_file_parses() {
     let m = d.mocap.unwrap();
     assert_eq!(m.multicast_group, Some(Ipv4Addr::new(239, 255, 42, 99)));
     assert_eq!((m.uav_body_id, m.reel_body_id), (1, 2));
+    assert_eq!(m.up_axis, Some(UpAxis::Y));
+    // y up, then 90° of yaw, then the offset: stream (x, y, z) = (1, 3, 0) → world (1, 3, 3).
+    let w = m
+        .stream_to_world()
+        .unwrap()
+        .to_world(mocap_frame::StreamPosition::new([1.0, 3.0, 0.0]))
+        .xyz_m();
+    assert!((w[0] - 1.0).abs() < 1e-12 && (w[1] - 3.0).abs() < 1e-12, "{w:?}");
+    assert!((w[2] - 3.0).abs() < 1e-12, "{w:?}");
     assert_eq!(d.dgps.unwrap().baud, 38400);
     let can = d.can.clone().unwrap();
     assert_eq!(can.slcan.as_deref(), Some("/dev/ttyACM1"));
@@ -129,12 +141,21 @@ fn bad_values_name_their_key() {
         ("[dgps]\nport = \"\"\nbaud = 9600\n", "dgps.port"),
         ("[imu2]\nport = \"/dev/x\"\nbaud = 0\n", "imu2.baud"),
         (
-            "[mocap]\nlisten = \"0.0.0.0:1511\"\nmulticast_group = \"10.0.0.1\"\ninterface = \"127.0.0.1\"\n",
+            "[mocap]\nlisten = \"0.0.0.0:1511\"\nmulticast_group = \"10.0.0.1\"\ninterface = \"127.0.0.1\"\nup_axis = \"z\"\n",
             "mocap.multicast_group",
         ),
         (
-            "[mocap]\nlisten = \"0.0.0.0:1511\"\nmulticast_group = \"239.255.42.99\"\n",
+            "[mocap]\nlisten = \"0.0.0.0:1511\"\nmulticast_group = \"239.255.42.99\"\nup_axis = \"z\"\n",
             "mocap.interface",
+        ),
+        ("[mocap]\nlisten = \"0.0.0.0:1511\"\n", "mocap.up_axis"),
+        (
+            "[mocap]\nlisten = \"0.0.0.0:1511\"\nup_axis = \"y\"\nrotation_deg = 400.0\n",
+            "mocap.rotation_deg",
+        ),
+        (
+            "[mocap]\nlisten = \"0.0.0.0:1511\"\nup_axis = \"y\"\noffset_m = [0.0, nan, 0.0]\n",
+            "mocap.offset_m",
         ),
         (
             "[can]\nsocketcan = \"can0\"\n[[can.node]]\nnode_id = 0\nrole = \"slider\"\n",
@@ -153,6 +174,25 @@ fn bad_values_name_their_key() {
         );
         assert!(e.starts_with("devices.toml"), "{e}");
     }
+}
+
+#[test]
+fn a_mocap_section_without_up_axis_says_why() {
+    let e = error("[mocap]\nlisten = \"0.0.0.0:1511\"\n");
+    assert!(
+        e.starts_with("devices.toml: key `mocap.up_axis`: required") && e.contains("y-up"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_unknown_up_axis_is_refused_naming_file_and_key() {
+    let e = error("[mocap]\nlisten = \"0.0.0.0:1511\"\nup_axis = \"x\"\n");
+    assert!(e.starts_with("devices.toml:"), "{e}");
+    assert!(e.contains("up_axis") && e.contains("`x`"), "{e}");
+    assert!(e.contains("`y`") && e.contains("`z`"), "{e}");
+    let e = error("[mocap]\nlisten = \"0.0.0.0:1511\"\nup_axis = \"Y\"\n");
+    assert!(e.contains("up_axis") && e.contains("`Y`"), "{e}");
 }
 
 #[test]

@@ -18,8 +18,11 @@
 //!    (bit 0 recording, bit 1 tracked models changed), `end_of_data: i32 = 0` (optional on receive)
 //!
 //! Units and frame: as Motive streams them — positions in metres (Motive's streaming unit must
-//! be metres), the Motive world frame (y up by default; set "Up Axis" = Z in Motive to match the
-//! rig's z-up world frame), quaternion `(x, y, z, w)`. Mean marker error in metres.
+//! be metres), the **stream frame** (Motive's right-handed frame, y up by default, z up when its
+//! "Up Axis" streaming setting is Z), quaternion `(x, y, z, w)`. This module never changes frames:
+//! the receiver (`crate::devices::receive`) converts positions to the rig's z-up world frame
+//! with the devices file's `[mocap] up_axis` (`crate::devices::mocap_frame`). Mean marker error
+//! in metres.
 //! Every read is bounds-checked and every count checked against the bytes left, so hostile
 //! datagrams give [`NatNetError`] and never panic or allocate without bound.
 
@@ -35,9 +38,9 @@ pub const DEFAULT_DATA_PORT: u16 = 1511;
 pub struct RigidBody {
     /// Rigid body id (Motive's streaming id).
     pub id: i32,
-    /// Position x, y, z, m.
+    /// Position x, y, z in the stream frame (as Motive sends it, not converted), m.
     pub position_m: [f64; 3],
-    /// Orientation quaternion (x, y, z, w).
+    /// Orientation quaternion (x, y, z, w), stream frame.
     pub orientation_xyzw: [f64; 4],
     /// Mean marker error, m.
     pub mean_error_m: f64,

@@ -16,6 +16,9 @@
 //!   failed write is counted ([`WireCounters::imu1_errors`]), never fatal. These are file-system
 //!   calls in the real-time tick (six per sample at 100 Hz: 16 µs per sample on tmpfs, about
 //!   300 µs on an ext4 `/tmp`, criterion `benches/iio.rs`).
+//! - NatNet positions: the source's world positions in the stream frame of
+//!   [`WireSetup::mocap_up_axis`] (z up: as they are; y up: like Motive on its default), which
+//!   the devices file's `[mocap] up_axis` names.
 //! - Surrogate datagram `sender_time_ns` is the plant's CLOCK_REALTIME at the sample's time;
 //!   NatNet `timestamp_s` is the sample's source time and the transmit stamp CLOCK_MONOTONIC ns.
 
@@ -30,6 +33,7 @@ use serialport::{SerialPort, TTYPort};
 use super::can_nodes::{CanCounters, CanNodes};
 use super::source::{DgpsOut, ImuOut, MocapOut, SurrogateOut, WireBatch};
 use crate::devices::iio::{IioAccelFolder, MPU9250_2G_SCALE_MPS2_PER_COUNT};
+use crate::devices::mocap_frame::{StreamToWorld, UpAxis, WorldPosition};
 use crate::devices::{DevicesFile, IioLink, MocapLink, SerialLink, SurrogateLink};
 use crate::link::{datagram, mip, natnet, ubx, udp};
 use crate::rt::{Clock, MonotonicClock};
@@ -40,8 +44,8 @@ pub const DGPS_BAUD: u32 = 38_400;
 /// IMU 2's usual baud rate.
 pub const IMU2_BAUD: u32 = 115_200;
 
-/// Where the UDP streams go.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Where the UDP streams go, and the NatNet stream's frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct WireSetup {
     /// Surrogate datagrams to this address (None: a free loopback port).
     pub surrogate_to: Option<SocketAddr>,
@@ -53,6 +57,24 @@ pub struct WireSetup {
     pub uav_body_id: i32,
     /// NatNet rigid-body id of the reel exit.
     pub reel_body_id: i32,
+    /// The NatNet stream's up axis: `Z` streams world coordinates as they are; `Y` streams
+    /// like Motive on its default (stream (x, y, z) = world (x, z, −y), the inverse of
+    /// [`crate::devices::mocap_frame`]'s y-up levelling). The devices file says which.
+    pub mocap_up_axis: UpAxis,
+}
+
+impl Default for WireSetup {
+    /// Free loopback ports, bodies 1 (UAV) and 2 (reel exit), a z-up stream.
+    fn default() -> Self {
+        WireSetup {
+            surrogate_to: None,
+            mocap_to: None,
+            mocap_multicast: None,
+            uav_body_id: 1,
+            reel_body_id: 2,
+            mocap_up_axis: UpAxis::Z,
+        }
+    }
 }
 
 /// What went over the wires.
@@ -161,6 +183,7 @@ pub struct Wires {
     mocap_tx: UdpSocket,
     mocap_to: SocketAddr,
     mocap_link: MocapLink,
+    mocap_to_world: StreamToWorld,
     dgps: Pty,
     imu2: Pty,
     imu1: IioAccelFolder,
@@ -214,6 +237,9 @@ impl Wires {
                     interface: Some(interface),
                     uav_body_id: setup.uav_body_id,
                     reel_body_id: setup.reel_body_id,
+                    up_axis: Some(setup.mocap_up_axis),
+                    rotation_deg: None,
+                    offset_m: None,
                 },
             ),
             None => {
@@ -227,6 +253,9 @@ impl Wires {
                     interface: None,
                     uav_body_id: setup.uav_body_id,
                     reel_body_id: setup.reel_body_id,
+                    up_axis: Some(setup.mocap_up_axis),
+                    rotation_deg: None,
+                    offset_m: None,
                 };
                 (UdpSocket::bind(loopback)?, to, link)
             }
@@ -245,6 +274,9 @@ impl Wires {
                 timestamp_s: 0.0,
                 transmit_ticks: 0,
             },
+            mocap_to_world: mocap_link
+                .stream_to_world()
+                .map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e.to_string()))?,
             mocap_link,
             dgps: Pty::open()?,
             imu2: Pty::open()?,
@@ -353,8 +385,9 @@ impl Wires {
         frame.frame_number = self.frame_number;
         frame.timestamp_s = m.t_s;
         frame.transmit_ticks = MonotonicClock::new().now();
-        frame.rigid_bodies[0].position_m = m.uav_m;
-        frame.rigid_bodies[1].position_m = m.reel_exit_m;
+        let stream = |p| self.mocap_to_world.to_stream(WorldPosition::new(p)).xyz_m();
+        frame.rigid_bodies[0].position_m = stream(m.uav_m);
+        frame.rigid_bodies[1].position_m = stream(m.reel_exit_m);
         // natnet::encode returns a fresh Vec (one small allocation per frame, 120 Hz).
         match self.mocap_tx.send_to(&natnet::encode(frame), self.mocap_to) {
             Ok(_) => self.counters.mocap_sent += 1,
@@ -405,6 +438,7 @@ impl Wires {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::devices::mocap_frame::StreamPosition;
     use crate::plant_process::source::{FakeSource, SampleSource};
     use std::io::Read;
     use std::time::Duration;
@@ -434,6 +468,41 @@ mod tests {
         let c = wires.counters();
         assert_eq!(c.imu2_sent, 200_001);
         assert!(c.pty_dropped_bytes > 1_000_000, "{c:?}");
+    }
+
+    #[test]
+    fn a_y_up_stream_is_streamed_like_motive_and_named_in_the_devices_file() {
+        let mut wires = Wires::open(&WireSetup {
+            mocap_up_axis: UpAxis::Y,
+            ..setup()
+        })
+        .unwrap();
+        let link = wires.devices().mocap.expect("[mocap]");
+        assert_eq!(link.up_axis, Some(UpAxis::Y));
+        let rx = UdpSocket::bind(link.listen).unwrap();
+        rx.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+        let (uav, reel) = ([1.0, 2.0, 5.5], [0.25, -0.5, 0.75]);
+        wires.send(&WireBatch {
+            mocap: vec![MocapOut {
+                t_s: 0.0,
+                uav_m: uav,
+                reel_exit_m: reel,
+            }],
+            ..WireBatch::default()
+        });
+        let mut buf = [0u8; 512];
+        let n = rx.recv(&mut buf).unwrap();
+        let frame = natnet::decode(&buf[..n]).unwrap();
+        let got = frame.rigid_bodies[0].position_m;
+        // Motive's y-up: the height on y, world y on −z.
+        let want = [1.0, 5.5, -2.0];
+        assert!(got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-6), "{got:?}");
+        // The devices file's frame brings both bodies back to the world frame.
+        let to_world = link.stream_to_world().unwrap();
+        for (body, world) in frame.rigid_bodies.iter().zip([uav, reel]) {
+            let w = to_world.to_world(StreamPosition::new(body.position_m)).xyz_m();
+            assert!(w.iter().zip(world).all(|(g, w)| (g - w).abs() < 1e-6), "{w:?}");
+        }
     }
 
     #[test]

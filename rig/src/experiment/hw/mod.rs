@@ -95,6 +95,8 @@ impl RigBuilder for HwBuilder {
             .map_err(|e| setup(run, format!("{devices}: {e}")))?;
         require_accelerometers(&self.devices, run.experiment.feedback)
             .map_err(|e| setup(run, format!("{devices}: {e}")))?;
+        require_mocap(&self.devices, run.experiment.feedback)
+            .map_err(|e| setup(run, format!("{devices}: {e}")))?;
         let can = match &self.devices.can {
             Some(c) => Some(
                 CanPlan::new(
@@ -147,6 +149,25 @@ fn require_accelerometers(devices: &DevicesFile, feedback: FeedbackKind) -> Resu
         }
     }
     Ok(())
+}
+
+/// A MoCap feedback (`mocap`, `mocap-derated-kf`) needs `[mocap]` with its frame: an error
+/// naming the missing section, or the missing `mocap.up_axis` (a devices file that was not
+/// loaded through [`DevicesFile::load`], which already refuses it).
+fn require_mocap(devices: &DevicesFile, feedback: FeedbackKind) -> Result<(), String> {
+    if feedback == FeedbackKind::DgpsKf {
+        return Ok(());
+    }
+    let Some(link) = &devices.mocap else {
+        return Err(format!(
+            "`mocap`: feedback `{}` uses the MoCap positions, but the devices file has no \
+             [mocap] section",
+            feedback.as_str()
+        ));
+    };
+    link.stream_to_world()
+        .map(|_| ())
+        .map_err(|e| e.to_string())
 }
 
 /// The reel's state at the start, from one tick of the simulated backend the builder made.
@@ -354,11 +375,11 @@ fn map_input(t_s: f64, input: Input, out: &mut Readings) {
             });
         }
         Input::Mocap(m) => {
-            if let (Some(uav_m), Some(reel_exit_m)) = (m.uav_m, m.reel_exit_m) {
+            if let (Some(uav), Some(reel_exit)) = (m.uav, m.reel_exit) {
                 out.mocap = Some(MocapReading {
                     capture_time_s: t_s,
-                    uav_m,
-                    reel_exit_m,
+                    uav_m: uav.xyz_m(),
+                    reel_exit_m: reel_exit.xyz_m(),
                 });
             }
         }
@@ -471,6 +492,7 @@ mod can_tests;
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::devices::mocap_frame::WorldPosition;
     use crate::link::datagram::SurrogateSample;
 
     #[test]
@@ -501,13 +523,13 @@ mod tests {
         let m = crate::devices::receive::MocapInput {
             frame_number: 1,
             timestamp_s: 0.0,
-            uav_m: Some([1.0, 0.0, 2.0]),
-            reel_exit_m: None,
+            uav: Some(WorldPosition::new([1.0, 0.0, 2.0])),
+            reel_exit: None,
         };
         map_input(0.1, Input::Mocap(m), &mut out);
         assert_eq!(out.mocap, None);
         let m = crate::devices::receive::MocapInput {
-            reel_exit_m: Some([0.0, 0.0, 0.5]),
+            reel_exit: Some(WorldPosition::new([0.0, 0.0, 0.5])),
             ..m
         };
         map_input(0.2, Input::Mocap(m), &mut out);
@@ -527,6 +549,9 @@ mod tests {
                 interface: None,
                 uav_body_id: 1,
                 reel_body_id: 2,
+                up_axis: Some(crate::devices::UpAxis::Z),
+                rotation_deg: None,
+                offset_m: None,
             }),
             ..DevicesFile::default()
         }
@@ -606,6 +631,23 @@ mod tests {
                 ..DevicesFile::default()
             };
             assert_eq!(require_accelerometers(&both, kf), Ok(()));
+        }
+    }
+
+    #[test]
+    fn mocap_feedback_needs_mocap_with_its_up_axis() {
+        let none = DevicesFile::default();
+        assert_eq!(require_mocap(&none, FeedbackKind::DgpsKf), Ok(()));
+        for fb in [FeedbackKind::Mocap, FeedbackKind::MocapDeratedKf] {
+            let e = require_mocap(&none, fb).unwrap_err();
+            assert!(e.starts_with("`mocap`") && e.contains(fb.as_str()), "{e}");
+            let mut d = loopback_devices();
+            assert_eq!(require_mocap(&d, fb), Ok(()));
+            if let Some(m) = d.mocap.as_mut() {
+                m.up_axis = None;
+            }
+            let e = require_mocap(&d, fb).unwrap_err();
+            assert!(e.contains("`mocap.up_axis`") && e.contains("y-up"), "{e}");
         }
     }
 
