@@ -7,8 +7,8 @@
 //!   other half of the comparison). A receiver that took the y-up positions for world positions
 //!   would log Δz ≈ 0 (the height is on the stream's y) and fail by metres.
 //! - A devices file whose `[mocap]` has no `up_axis` refuses a hw run: exit 2, the message names
-//!   the file and `mocap.up_axis`, nothing runs. A MoCap-feedback run without `[mocap]` is refused
-//!   the same way, naming `mocap`.
+//!   the file and `mocap.up_axis`, nothing runs. A catenary run on MoCap feedback without
+//!   `[mocap]` is refused the same way, naming `mocap`.
 
 mod common;
 
@@ -54,7 +54,11 @@ fn rms_difference(a: &Path, b: &Path, name: &str, from_row: usize) -> (f64, f64)
         .filter(|(p, q)| p.is_finite() && q.is_finite())
         .map(|(p, q)| (*p, *q))
         .collect();
-    assert!(pairs.len() > 500, "{name}: only {} common rows", pairs.len());
+    assert!(
+        pairs.len() > 500,
+        "{name}: only {} common rows",
+        pairs.len()
+    );
     let n = pairs.len() as f64;
     let rms = (pairs.iter().map(|(p, q)| (p - q).powi(2)).sum::<f64>() / n).sqrt();
     (rms, pairs.iter().map(|(p, _)| p).sum::<f64>() / n)
@@ -99,7 +103,9 @@ fn a_y_up_stream_gives_the_lock_step_runs_dz_and_dr() {
     // After the first 3 s (the ramp in and the controller settling).
     let (dz, dz_mean) = rms_difference(&hw, &sim, "mocap_dz_m", 300);
     let (dr, dr_mean) = rms_difference(&hw, &sim, "mocap_dr_m", 300);
-    println!("y-up hw vs lock-step: Δz {dz} m RMS (mean {dz_mean} m), Δr {dr} m RMS (mean {dr_mean} m)");
+    println!(
+        "y-up hw vs lock-step: Δz {dz} m RMS (mean {dz_mean} m), Δr {dr} m RMS (mean {dr_mean} m)"
+    );
     assert!((3.0..8.0).contains(&dz_mean), "hw Δz mean {dz_mean} m");
     assert!(dz <= 0.01, "MoCap Δz differs by {dz} m RMS");
     assert!(dr <= 0.01, "MoCap Δr differs by {dr} m RMS");

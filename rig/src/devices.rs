@@ -14,10 +14,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{self, ConfigError, InvalidValue, Validate};
-use crate::link::can::config::CanConfig;
 pub use self::mocap_frame::UpAxis;
 use self::mocap_frame::{FrameError, StreamToWorld};
+use crate::config::{self, ConfigError, InvalidValue, Validate};
+use crate::link::can::config::CanConfig;
 use crate::rt::WatchdogLimits;
 
 /// The devices file.

@@ -11,8 +11,8 @@ use anyhow::Context;
 
 use super::{CodedError, bad_input, exit};
 use rig::config::Validate;
-use rig::devices::UpAxis;
 use rig::config::load_validated;
+use rig::devices::UpAxis;
 use rig::experiment::campaign::{PlannedRun, is_campaign};
 use rig::experiment::execute::resolve;
 use rig::experiment::sim::initial_plant;

@@ -366,9 +366,9 @@ impl Receivers {
                 }
                 Stream::Mocap => {
                     let link = devices.mocap.clone().ok_or_else(|| missing(stream))?;
-                    let to_world = link.stream_to_world().map_err(|e| {
-                        io::Error::new(io::ErrorKind::InvalidInput, e.to_string())
-                    })?;
+                    let to_world = link
+                        .stream_to_world()
+                        .map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e.to_string()))?;
                     let socket = mocap_socket(&link)?;
                     socket.set_read_timeout(Some(POLL))?;
                     builder.spawn(move || receive_mocap(socket, link, to_world, sink))?

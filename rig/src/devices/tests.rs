@@ -72,7 +72,10 @@ fn a_full_file_parses() {
         .unwrap()
         .to_world(mocap_frame::StreamPosition::new([1.0, 3.0, 0.0]))
         .xyz_m();
-    assert!((w[0] - 1.0).abs() < 1e-12 && (w[1] - 3.0).abs() < 1e-12, "{w:?}");
+    assert!(
+        (w[0] - 1.0).abs() < 1e-12 && (w[1] - 3.0).abs() < 1e-12,
+        "{w:?}"
+    );
     assert!((w[2] - 3.0).abs() < 1e-12, "{w:?}");
     assert_eq!(d.dgps.unwrap().baud, 38400);
     let can = d.can.clone().unwrap();

@@ -496,12 +496,20 @@ mod tests {
         let got = frame.rigid_bodies[0].position_m;
         // Motive's y-up: the height on y, world y on −z.
         let want = [1.0, 5.5, -2.0];
-        assert!(got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-6), "{got:?}");
+        assert!(
+            got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-6),
+            "{got:?}"
+        );
         // The devices file's frame brings both bodies back to the world frame.
         let to_world = link.stream_to_world().unwrap();
         for (body, world) in frame.rigid_bodies.iter().zip([uav, reel]) {
-            let w = to_world.to_world(StreamPosition::new(body.position_m)).xyz_m();
-            assert!(w.iter().zip(world).all(|(g, w)| (g - w).abs() < 1e-6), "{w:?}");
+            let w = to_world
+                .to_world(StreamPosition::new(body.position_m))
+                .xyz_m();
+            assert!(
+                w.iter().zip(world).all(|(g, w)| (g - w).abs() < 1e-6),
+                "{w:?}"
+            );
         }
     }
 

@@ -30,6 +30,10 @@
 //! platform frame. A run whose feedback uses the Kalman filter (`mocap-derated-kf`, `dgps-kf`)
 //! needs both accelerometers: [`HwBuilder::prepare`] refuses it (a setup error, exit 2) when the
 //! devices file lacks `[imu1]` or `[imu2]`, rather than feeding the filter zero acceleration.
+//! A catenary run on MoCap feedback (`mocap`, `mocap-derated-kf`) needs `[mocap]` (exit 2
+//! naming `mocap`); every `[mocap]` states its stream's `up_axis` (the devices file is refused
+//! without it), and the receivers hand over world-frame positions
+//! ([`crate::devices::mocap_frame`]).
 //!
 //! Links open when the run starts ([`Backend::start`], before tick 0: the CAN start-up first,
 //! then the receivers) and close when the backend is dropped at the run's end (the drives are
@@ -50,7 +54,7 @@ use super::seams::{
     Truth,
 };
 use super::sim::SimBuilder;
-use super::spec::{FaultSpec, FeedbackKind};
+use super::spec::{ControllerKind, FaultSpec, FeedbackKind};
 use crate::devices::receive::{Input, Received, Receivers};
 use crate::devices::{DevicesFile, Stream};
 use crate::rt::{Clock as _, MonotonicClock, NANOS_PER_S, Nanos, StreamHealth, StreamWatchdog};
@@ -95,8 +99,11 @@ impl RigBuilder for HwBuilder {
             .map_err(|e| setup(run, format!("{devices}: {e}")))?;
         require_accelerometers(&self.devices, run.experiment.feedback)
             .map_err(|e| setup(run, format!("{devices}: {e}")))?;
-        require_mocap(&self.devices, run.experiment.feedback)
-            .map_err(|e| setup(run, format!("{devices}: {e}")))?;
+        let uses_relative_position = run.experiment.controller == ControllerKind::Catenary;
+        if uses_relative_position {
+            require_mocap(&self.devices, run.experiment.feedback)
+                .map_err(|e| setup(run, format!("{devices}: {e}")))?;
+        }
         let can = match &self.devices.can {
             Some(c) => Some(
                 CanPlan::new(
@@ -151,9 +158,10 @@ fn require_accelerometers(devices: &DevicesFile, feedback: FeedbackKind) -> Resu
     Ok(())
 }
 
-/// A MoCap feedback (`mocap`, `mocap-derated-kf`) needs `[mocap]` with its frame: an error
-/// naming the missing section, or the missing `mocap.up_axis` (a devices file that was not
-/// loaded through [`DevicesFile::load`], which already refuses it).
+/// A controller on MoCap feedback (`mocap`, `mocap-derated-kf`; the catenary controller, the
+/// one that uses the relative position) needs `[mocap]` with its frame: an error naming the
+/// missing section, or the missing `mocap.up_axis` (for a devices file that was not loaded
+/// through [`DevicesFile::load`], which already refuses it).
 fn require_mocap(devices: &DevicesFile, feedback: FeedbackKind) -> Result<(), String> {
     if feedback == FeedbackKind::DgpsKf {
         return Ok(());
