@@ -6,7 +6,7 @@
 //!   metres. Motive (1.7+) uses a right-handed, **y-up** frame by default: its ground plane is
 //!   x–z, set by the calibration square (CS-100/200/400: long arm +z, short arm +x). Its
 //!   streaming setting "Up Axis" can make the stream z-up instead.
-//! - **world** ([`WorldPosition`]): the rig's world frame (docs/DESIGN conventions): right-handed,
+//! - **world** ([`WorldPosition`]): the rig's world frame (the project's convention): right-handed,
 //!   **z up**, metres; Δ = UAV attachment − reel exit, Δz up, Δr the horizontal norm.
 //!
 //! The conversion ([`StreamToWorld`], built once from the devices file's `[mocap]` keys
