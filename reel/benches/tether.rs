@@ -10,7 +10,7 @@ use reel::tether::{self, CatenarySolution, Span, TetherProperties};
 
 const FIXTURE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../shared/fixtures/catenary.csv"
+    "/../tests/fixtures/catenary.csv"
 );
 
 fn cases() -> Vec<(Span, TetherProperties)> {

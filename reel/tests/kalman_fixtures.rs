@@ -1,5 +1,6 @@
 //! Golden tests: the relative-altitude filter against filterpy 2.0.0
-//! (`../shared/fixtures/kalman_*.csv`), every state of every row to 1e-9 absolute.
+//! (`tests/fixtures/kalman_*.csv`, copied from the shared fixtures), every state of every row to
+//! 1e-9 absolute.
 
 use reel::estimate::{KalmanSigmas, RelativeAltitudeFilter};
 
@@ -14,10 +15,7 @@ struct Fixture {
 }
 
 fn load(name: &str) -> Fixture {
-    let path = format!(
-        "{}/../../shared/fixtures/{name}",
-        env!("CARGO_MANIFEST_DIR")
-    );
+    let path = format!("{}/../tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let mut sigmas = None;
     let mut rows = Vec::new();

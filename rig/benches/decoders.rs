@@ -9,14 +9,14 @@ use rig::link::{datagram, mip, natnet, ubx};
 fn ubx_stream() -> Vec<u8> {
     let faulty = std::fs::read(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/fixtures/relposned_faulty.ubx"
+        "/../tests/fixtures/relposned_faulty.ubx"
     ))
-    .unwrap_or_default();
+    .expect("fixture readable");
     let clean = std::fs::read(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/fixtures/relposned_clean.ubx"
+        "/../tests/fixtures/relposned_clean.ubx"
     ))
-    .unwrap_or_default();
+    .expect("fixture readable");
     let mut s = Vec::new();
     while s.len() < 1 << 20 {
         s.extend_from_slice(&clean);

@@ -12,9 +12,9 @@ pub fn repo_root() -> PathBuf {
         .to_owned()
 }
 
-/// The shared fixtures folder (`../shared/fixtures` beside the repository).
+/// The golden fixtures inside the repository (`tests/fixtures`, copied from the shared set).
 pub fn fixtures() -> PathBuf {
-    repo_root().join("../shared/fixtures")
+    repo_root().join("tests/fixtures")
 }
 
 /// Runs the `rig` binary from the repository root and waits for it.

@@ -4,7 +4,7 @@ use super::*;
 
 const FIXTURE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../shared/fixtures/catenary.csv"
+    "/../tests/fixtures/catenary.csv"
 );
 
 /// One fixture row: the span, the properties and MoorPy's outputs.

@@ -3,7 +3,7 @@
 //! Input: CSV with the columns `dr_m,dz_m,length_m,weight_n_per_m,ea_n` (any order, found by
 //! name; other columns are ignored), `#` comment lines allowed anywhere. Output: the five input
 //! columns as written, then `h_top_n,v_top_n,tension_top_n,arrival_angle_deg,tension_bottom_n,
-//! departure_angle_deg,error` with the meanings of `../shared/fixtures/catenary.csv`. A row whose
+//! departure_angle_deg,error` with the meanings of `tests/fixtures/catenary.csv`. A row whose
 //! values are not numbers, are out of range or have no solution keeps its input columns, leaves the
 //! outputs empty and says why in `error`; the other rows still come out. A malformed file (no
 //! header, a missing column, a row with the wrong number of fields) is bad input: exit 2 with

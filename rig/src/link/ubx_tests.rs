@@ -3,11 +3,7 @@ use crate::link::ubx_csv;
 use proptest::prelude::*;
 
 fn fixture(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/fixtures"
-    ))
-    .join(name)
+    std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/fixtures")).join(name)
 }
 
 /// The fixture's data lines (header included), comments dropped.

@@ -173,10 +173,7 @@ mod tests {
     /// Every row of the MHKiT fixture, to 1e-9 relative (or 1e-300 absolute for underflow).
     #[test]
     fn jonswap_density_matches_mhkit_fixture() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../shared/fixtures/jonswap.csv"
-        );
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/fixtures/jonswap.csv");
         let text = std::fs::read_to_string(path).expect("fixture jonswap.csv");
         let mut rows = 0;
         let mut worst = 0.0f64;
