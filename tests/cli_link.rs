@@ -228,19 +228,19 @@ fn mocap_listener_unicast() {
 #[test]
 fn mocap_listener_multicast_on_loopback() {
     let group = Ipv4Addr::new(239, 255, 42, 99);
-    // Can this sandbox do loopback multicast at all? If not, say so and skip.
+    // Can this sandbox do loopback multicast at all? If not, say so and skip (fail in CI).
     let probe_port = free_port();
     let probe = udp::bind_multicast(group, probe_port, Ipv4Addr::LOCALHOST);
     let sender = udp::multicast_sender(Ipv4Addr::LOCALHOST);
     let (Ok(probe), Ok(sender)) = (probe, sender) else {
-        eprintln!("SKIPPED: loopback multicast is not available here");
+        common::skip("loopback multicast is not available here");
         return;
     };
     sender.send_to(b"probe", (group, probe_port)).unwrap();
     let mut buf = [0u8; 16];
     let deadline = std::time::Instant::now() + Duration::from_secs(1);
     if !matches!(udp::recv_until(&probe, &mut buf, deadline), Ok(Some(_))) {
-        eprintln!("SKIPPED: loopback multicast datagrams are not delivered here");
+        common::skip("loopback multicast datagrams are not delivered here");
         return;
     }
     let port = free_port();

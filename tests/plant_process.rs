@@ -285,7 +285,7 @@ fn natnet_by_multicast_on_loopback() {
     let rx = match udp::bind_multicast(group, port, Ipv4Addr::LOCALHOST) {
         Ok(rx) => rx,
         Err(e) => {
-            eprintln!("SKIPPED: cannot join {group} on loopback here: {e}");
+            common::skip(&format!("cannot join {group} on loopback here: {e}"));
             return;
         }
     };

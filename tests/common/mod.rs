@@ -64,6 +64,16 @@ pub fn require_peer(modules: &str, what: &str) -> bool {
     ok
 }
 
+/// A test cannot run here because something it needs from the machine is missing (`why`, e.g.
+/// "loopback multicast is not available"). Prints `SKIPPED: {why}` so that the test can return and
+/// pass, unless RIG_REQUIRE_PEERS=1 (set by CI), in which case it panics: in CI a skip is a failure.
+pub fn skip(why: &str) {
+    if std::env::var("RIG_REQUIRE_PEERS").as_deref() == Ok("1") {
+        panic!("RIG_REQUIRE_PEERS=1 but {why}: CI must run this test, not skip it");
+    }
+    eprintln!("SKIPPED: {why}");
+}
+
 /// A `rig plant` process, killed when dropped (however the test ends).
 pub struct PlantProcess(std::process::Child);
 

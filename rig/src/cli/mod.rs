@@ -54,9 +54,18 @@ pub fn bad_input(message: impl std::fmt::Display) -> anyhow::Error {
     .into()
 }
 
+/// `rig --version`: the crate version and the commit the binary was built from (see `build.rs`),
+/// e.g. `0.1.0 (commit 0123456789ab, dirty)`.
+pub const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (",
+    env!("RIG_BUILD_COMMIT"),
+    ")"
+);
+
 /// The hanging-tether test-rig controller.
 #[derive(Debug, Parser)]
-#[command(name = "rig", version, about, long_about = None)]
+#[command(name = "rig", version = VERSION, about, long_about = None)]
 pub struct Cli {
     /// No progress bars and no informational output (logs still follow RUST_LOG).
     #[arg(long, short, global = true)]
@@ -115,16 +124,28 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
 }
 
 /// Logs go to standard error through tracing; `RUST_LOG` sets the filter (default `warn`, or
-/// `info` when not quiet).
+/// `info` when not quiet). Colour (ANSI escapes) only when standard error is a terminal and
+/// `NO_COLOR` is unset or empty, so that logs captured to a file or a pipe stay plain text.
 pub fn init_logging(quiet: bool) {
+    use std::io::IsTerminal;
     use tracing_subscriber::EnvFilter;
     let default = if quiet { "warn" } else { "info" };
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default));
+    let colour = log_colour(
+        std::io::stderr().is_terminal(),
+        std::env::var_os("NO_COLOR").as_deref(),
+    );
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(colour)
         .with_target(false)
         .try_init();
+}
+
+/// Whether logs get ANSI colour: on a terminal, unless `NO_COLOR` is set to a non-empty value.
+fn log_colour(stderr_is_terminal: bool, no_color: Option<&std::ffi::OsStr>) -> bool {
+    stderr_is_terminal && no_color.is_none_or(|v| v.is_empty())
 }
 
 /// Prints an error chain and returns its exit code.
@@ -145,4 +166,18 @@ pub fn not_yet(what: &str) -> anyhow::Error {
         message: format!("`{what}` is not available in this build yet"),
     }
     .into()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn logs_are_coloured_only_on_a_terminal_without_no_color() {
+        use std::ffi::OsStr;
+        assert!(log_colour(true, None));
+        assert!(log_colour(true, Some(OsStr::new(""))));
+        assert!(!log_colour(true, Some(OsStr::new("1"))));
+        assert!(!log_colour(false, None));
+    }
 }

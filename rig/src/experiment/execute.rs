@@ -13,7 +13,7 @@ use super::campaign::PlannedRun;
 use super::clock::{Clock, MonotonicClock, RealTimeSetup, SimClock};
 use super::logger::{EventDetail, EventKind, Logger};
 use super::results::{
-    Provenance, RealtimeRecord, RunTiming, create_run_folder, git_commit, utc_rfc3339,
+    Provenance, RealtimeRecord, RunTiming, create_run_folder, git_commit, git_dirty, utc_rfc3339,
 };
 use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
 use super::seams::{
@@ -341,6 +341,7 @@ fn provenance(run: &ResolvedRun, options: &ExecOptions<'_>, start: SystemTime) -
     Provenance {
         version: env!("CARGO_PKG_VERSION").to_owned(),
         git_commit: git_commit(),
+        git_dirty: git_dirty(),
         experiment: e.name.clone(),
         run: run.run_name.clone(),
         campaign: run.campaign.clone(),

@@ -72,8 +72,10 @@ pub fn create_run_folder(root: &Path, stamp: &str, name: &str) -> io::Result<Pat
 pub struct Provenance {
     /// The `rig` crate version.
     pub version: String,
-    /// `git rev-parse HEAD` of the working directory, when available.
+    /// The commit the `rig` binary was built from, when it was built from a git checkout.
     pub git_commit: Option<String>,
+    /// Whether that build's source tree had uncommitted changes (`None`: unknown).
+    pub git_dirty: Option<bool>,
     /// The experiment's name.
     pub experiment: String,
     /// The run's folder name (the experiment name, with `-r<repeat>` in campaigns).
@@ -164,19 +166,22 @@ impl Provenance {
     }
 }
 
-/// `git rev-parse HEAD` in the current directory, or `None`.
+/// The commit this binary was built from (`git rev-parse HEAD` of its source tree at build time,
+/// recorded by `rig/build.rs`), or `None` for a build outside a git checkout. Never the commit of
+/// whatever repository the current directory is in.
 pub fn git_commit() -> Option<String> {
-    let out = std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .stderr(std::process::Stdio::null())
-        .output()
-        .ok()?;
-    if !out.status.success() {
-        return None;
-    }
-    let text = String::from_utf8(out.stdout).ok()?;
-    let hash = text.trim();
+    let hash = env!("RIG_GIT_COMMIT");
     (hash.len() >= 7 && hash.chars().all(|c| c.is_ascii_hexdigit())).then(|| hash.to_owned())
+}
+
+/// Whether the source tree differed from [`git_commit`] when this binary was built (uncommitted or
+/// untracked files), or `None` when that is unknown.
+pub fn git_dirty() -> Option<bool> {
+    match env!("RIG_GIT_DIRTY") {
+        "true" => Some(true),
+        "false" => Some(false),
+        _ => None,
+    }
 }
 
 #[cfg(test)]
