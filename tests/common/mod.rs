@@ -12,9 +12,9 @@ pub fn repo_root() -> PathBuf {
         .to_owned()
 }
 
-/// The shared fixtures folder (`../shared/fixtures` beside the repository).
+/// The golden fixtures inside the repository (`tests/fixtures`, copied from the shared set).
 pub fn fixtures() -> PathBuf {
-    repo_root().join("../shared/fixtures")
+    repo_root().join("tests/fixtures")
 }
 
 /// Runs the `rig` binary from the repository root and waits for it.
@@ -62,6 +62,16 @@ pub fn require_peer(modules: &str, what: &str) -> bool {
         println!("SKIPPED: {what} not available");
     }
     ok
+}
+
+/// A test cannot run here because something it needs from the machine is missing (`why`, e.g.
+/// "loopback multicast is not available"). Prints `SKIPPED: {why}` so that the test can return and
+/// pass, unless RIG_REQUIRE_PEERS=1 (set by CI), in which case it panics: in CI a skip is a failure.
+pub fn skip(why: &str) {
+    if std::env::var("RIG_REQUIRE_PEERS").as_deref() == Ok("1") {
+        panic!("RIG_REQUIRE_PEERS=1 but {why}: CI must run this test, not skip it");
+    }
+    eprintln!("SKIPPED: {why}");
 }
 
 /// A `rig plant` process, killed when dropped (however the test ends).
