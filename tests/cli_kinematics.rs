@@ -275,13 +275,13 @@ fn every_stored_wave_profile_passes_the_check() {
 
 #[test]
 fn profile_check_of_an_absurd_duration_exits_2_instead_of_walking_it() {
-    // Two rows 1e30 s apart: without the bound the check would walk ~1e32 setpoints (and the
-    // setpoint count overflowed).
+    // Two rows 1e8 s apart (the format refuses times beyond ±1e9 s): without the bound the check
+    // would walk ~1e10 setpoints.
     let dir = common::scratch("cli_kinematics_absurd_duration");
     let path = dir.join("forever.csv");
     std::fs::write(
         &path,
-        "t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n1e30,0,0,0\n",
+        "t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n1e8,0,0,0\n",
     )
     .unwrap();
     let out = common::rig(&["profile", "check", path.to_str().unwrap()]);

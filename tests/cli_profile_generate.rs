@@ -249,3 +249,200 @@ fn stored_profiles_regenerate_byte_for_byte() {
         );
     }
 }
+
+/// The heave column of a profile file's rows with `from_s <= t < to_s`.
+fn heave_between(text: &str, from_s: f64, to_s: f64) -> Vec<f64> {
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("t_s"))
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            (v[0], v[1])
+        })
+        .filter(|(t, _)| *t >= from_s - 1e-9 && *t < to_s - 1e-9)
+        .map(|(_, h)| h)
+        .collect()
+}
+
+/// Issue 8 item 3: `--hs 0.9 --tp 12 --gamma 5 --duration 1800 --seed 13` wrote a header saying
+/// Hs 1.0037 m. The file's own non-ramp part (10 s to 1790 s) must hold Hs 0.9 m within 2 % in
+/// m0, and the header says what it holds.
+#[test]
+fn jonswap_hs_is_the_realised_hs_of_the_record() {
+    let dir = common::scratch("generate_exact_hs");
+    let file = dir.join("sea.csv");
+    let out = common::rig(&[
+        "profile",
+        "generate",
+        "jonswap",
+        "--hs",
+        "0.9",
+        "--tp",
+        "12",
+        "--gamma",
+        "5",
+        "--duration",
+        "1800",
+        "--seed",
+        "13",
+        "--out",
+        path_str(&file),
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    let written = std::fs::read_to_string(&file).unwrap();
+    let heave = heave_between(&written, 10.0, 1790.0);
+    assert_eq!(heave.len(), 178_000);
+    let mean = heave.iter().sum::<f64>() / heave.len() as f64;
+    let m0 = heave.iter().map(|h| (h - mean).powi(2)).sum::<f64>() / heave.len() as f64;
+    let wanted = (0.9f64 / 4.0).powi(2);
+    assert!(
+        (m0 - wanted).abs() <= 0.02 * wanted,
+        "m0 {m0} vs {wanted}: Hs {}",
+        4.0 * m0.sqrt()
+    );
+    assert!(
+        written.contains("over the non-ramp part (one period, t = 10 to 1790 s) 0.9000 m\n"),
+        "{}",
+        &written[..1500]
+    );
+}
+
+/// Issue 8 item O: the band's defaults derive from --tp, so a bad --tp used to be reported as
+/// `--f-min inf: must be a positive frequency`.
+#[test]
+fn a_bad_tp_is_named_as_given() {
+    let dir = common::scratch("generate_bad_tp");
+    let out_file = dir.join("x.csv");
+    for generator in [&["jonswap"][..], &["hpr"], &["still", "--minimal-motion"]] {
+        for tp in ["0", "-3", "NaN"] {
+            let mut args = vec!["profile", "generate"];
+            args.extend_from_slice(generator);
+            args.extend(["--tp", tp, "--out", path_str(&out_file)]);
+            let result = common::rig(&args);
+            let msg = text(&result);
+            assert_eq!(result.status.code(), Some(2), "{args:?}: {msg}");
+            assert!(
+                msg.contains(&format!("--tp {tp}: must be a positive peak period")),
+                "{args:?}: {msg}"
+            );
+            assert!(!msg.contains("f-min"), "{args:?}: {msg}");
+            assert!(!out_file.exists(), "{args:?} wrote a file");
+        }
+    }
+}
+
+/// A profile file from `(t, heave)` rows.
+fn write_rows(path: &Path, rows: impl Iterator<Item = (f64, f64)>) {
+    let mut text = String::from("t_s,heave_m,pitch_deg,roll_deg\n");
+    for (t, h) in rows {
+        text.push_str(&format!("{t:.6},{h:.6},0,0\n"));
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+/// The peak period `rig profile show` prints (s), and its whole output.
+fn shown_peak_period(path: &Path) -> (f64, String) {
+    let out = common::rig(&["profile", "show", path_str(path)]);
+    let shown = text(&out);
+    assert!(out.status.success(), "{shown}");
+    let peak = shown
+        .split("peak period ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no peak period in {shown}"));
+    (peak, shown)
+}
+
+/// Issue 8 item D: `show` took irregular rows as uniform at their mean rate. A 10 s sine with 30 s
+/// of rows missing reported 11.55 s; with a 100 000 s gap, 25548.9 s; a 1.28 s sine after a row at
+/// t = −1 s, 1.53 s. The spectrum is now of the profile as played (interpolated linearly).
+#[test]
+fn show_resamples_irregular_rows() {
+    let dir = common::scratch("show_irregular");
+    let sine = |period_s: f64| move |t: f64| (2.0 * std::f64::consts::PI * t / period_s).sin();
+    let ten = sine(10.0);
+    let gap30 = dir.join("gap30.csv");
+    write_rows(
+        &gap30,
+        (0..=24_000)
+            .filter(|k| !(9_001..12_000).contains(k))
+            .map(|k| (f64::from(k) / 100.0, ten(f64::from(k) / 100.0))),
+    );
+    let (peak, shown) = shown_peak_period(&gap30);
+    assert!((peak - 10.0).abs() < 0.3, "{shown}");
+    assert!(
+        shown.contains("largest gap 30 s from t = 90 s to 120 s (after sample 9001)"),
+        "{shown}"
+    );
+    let gap1e5 = dir.join("gap1e5.csv");
+    write_rows(
+        &gap1e5,
+        (0..=24_000).map(|k| {
+            let t = f64::from(k) / 100.0;
+            (if k > 12_000 { t + 100_000.0 } else { t }, ten(t))
+        }),
+    );
+    let (peak, shown) = shown_peak_period(&gap1e5);
+    assert!((peak - 10.0).abs() < 0.3, "{shown}");
+    assert!(
+        shown.contains("largest gap 100000.0") && shown.contains("from t = 120 s"),
+        "{shown}"
+    );
+    let lead = dir.join("lead.csv");
+    let fast = sine(1.28);
+    write_rows(
+        &lead,
+        std::iter::once((-1.0, 0.0))
+            .chain((0..=500).map(|k| (f64::from(k) / 100.0, fast(f64::from(k) / 100.0)))),
+    );
+    let (peak, shown) = shown_peak_period(&lead);
+    assert!((peak - 1.28).abs() < 0.02, "{shown}");
+    // Uniform rows, from t = −1 s: no sampling line, the same peak as from t = 0.
+    let uniform = dir.join("uniform.csv");
+    write_rows(
+        &uniform,
+        (0..=600).map(|k| (f64::from(k) / 100.0 - 1.0, fast(f64::from(k) / 100.0))),
+    );
+    let (peak, shown) = shown_peak_period(&uniform);
+    assert!((peak - 1.28).abs() < 0.02, "{shown}");
+    assert!(!shown.contains("sampling:"), "{shown}");
+}
+
+/// A gap too large to resample is refused, naming it.
+#[test]
+fn show_refuses_a_gap_too_large_to_resample() {
+    let dir = common::scratch("show_huge_gap");
+    let file = dir.join("huge.csv");
+    write_rows(&file, [(0.0, 0.0), (0.01, 0.1), (0.02, 0.0), (5e8, 0.0)].into_iter());
+    let out = common::rig(&["profile", "show", path_str(&file)]);
+    let msg = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{msg}");
+    assert!(
+        msg.contains("huge.csv") && msg.contains("from t = 0.02 s to 500000000 s"),
+        "{msg}"
+    );
+}
+
+/// Issue 8 item E: one `heave_m` of 1e308 was accepted: `show` printed `Hs … inf m`, `check`
+/// `|speed| ≤ inf m/s`. Both now refuse the file at its line.
+#[test]
+fn a_huge_value_is_refused_at_its_line_by_show_and_check() {
+    let dir = common::scratch("show_huge_value");
+    let file = dir.join("huge.csv");
+    let mut text_rows = String::from("# one absurd cell\nt_s,heave_m,pitch_deg,roll_deg\n");
+    for k in 0..200 {
+        let heave = if k == 100 { "1e308".to_owned() } else { "0".to_owned() };
+        text_rows.push_str(&format!("{},{heave},0,0\n", f64::from(k) / 100.0));
+    }
+    std::fs::write(&file, text_rows).unwrap();
+    for command in ["show", "check"] {
+        let out = common::rig(&["profile", command, path_str(&file)]);
+        let msg = text(&out);
+        assert_eq!(out.status.code(), Some(2), "{command}: {msg}");
+        assert!(
+            msg.contains(&format!("{}:103:", file.display())) && msg.contains("heave_m"),
+            "{command}: {msg}"
+        );
+        assert!(!msg.contains("inf"), "{command}: {msg}");
+    }
+}

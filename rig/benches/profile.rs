@@ -1,5 +1,5 @@
-//! Generating the stored profiles' kind: a 4-minute 100 Hz profile (24,001 samples) with 1000
-//! sinusoids, heave only and heave-pitch-roll, and the statistics of such a profile.
+//! Generating the stored profiles' kind: a 4-minute 100 Hz profile (24,001 samples) with the
+//! record grid's sinusoids, heave only and heave-pitch-roll, and the statistics of such a profile.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rig::profile::hpr::{self, HprOptions, HprTargets};
@@ -29,7 +29,7 @@ fn bench_generate(c: &mut Criterion) {
         band: Band::default_for(10.0, 1000),
         seed: 1,
     };
-    c.bench_function("jonswap 4 min 100 Hz 1000 components", |b| {
+    c.bench_function("jonswap 4 min 100 Hz (grid: 56 components)", |b| {
         b.iter(|| jonswap::generate(std::hint::black_box(&heave)).unwrap())
     });
     let hpr_options = HprOptions {
@@ -49,12 +49,13 @@ fn bench_generate(c: &mut Criterion) {
         response: ResponseTable::default_table(),
         response_name: "default".into(),
     };
-    c.bench_function("hpr 4 min 100 Hz 1000 components", |b| {
+    c.bench_function("hpr 4 min 100 Hz (grid: 61 components)", |b| {
         b.iter(|| hpr::generate(std::hint::black_box(&hpr_options)).unwrap())
     });
-    let components = Components::jonswap(&heave.spectrum, &heave.band, 1).unwrap();
-    let identity = [ComponentResponse::identity(1000)];
-    c.bench_function("synthesis alone, 4 min 100 Hz 1000 components", |b| {
+    let components =
+        Components::jonswap(&heave.spectrum, &heave.band, &heave.timing, 1).unwrap();
+    let identity = [ComponentResponse::identity(components.len())];
+    c.bench_function("synthesis alone, 4 min 100 Hz, the grid's 56 components", |b| {
         b.iter(|| synthesize(&components, std::hint::black_box(&identity), &heave.timing))
     });
     let profile = jonswap::generate(&heave).unwrap().profile;

@@ -46,7 +46,8 @@ pub struct CommonArgs {
     /// Seed of the random phases (ChaCha8).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Number of sinusoids.
+    /// The most sinusoids: they sit on the record's grid k/P (P = duration − 2·ramp); when the
+    /// band holds more grid frequencies than this, every m-th is used.
     #[arg(long, default_value_t = 1000)]
     pub components: usize,
     /// Lowest component frequency (Hz); default 0.5/Tp.
@@ -64,7 +65,7 @@ pub struct CommonArgs {
 #[derive(Debug, Args)]
 #[command(allow_negative_numbers = true)]
 pub struct JonswapArgs {
-    /// Significant wave height (m); exact (4·√m0 of the components).
+    /// Significant wave height (m); exact: 4·√m0 of the non-ramp part of the record.
     #[arg(long, conflicts_with = "peak_amplitude")]
     pub hs: Option<f64>,
     /// Scale the series so that its largest |heave| is this (m) instead of fixing Hs.

@@ -3,12 +3,15 @@
 //! Prints the samples, duration, rate, ranges of heave (m), pitch and roll (deg), the heave
 //! spectrum's significant height Hs = 4·√m0 and peak period (Welch), and the maximum rates. With
 //! `--plot` writes an SVG of the time series and the heave amplitude spectrum. A malformed file
-//! exits 2 with `file:line` and the reason.
+//! exits 2 with `file:line` and the reason. Rows that are not uniformly spaced are resampled for
+//! the spectrum (linear interpolation every median interval, as the rig plays them; a `sampling:`
+//! line names the largest gap); a gap so large that the resampled profile would exceed
+//! [`MAX_RESAMPLED`] samples exits 2 naming it.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use rig::profile::stats::ProfileStats;
+use rig::profile::stats::{MAX_RESAMPLED, ProfileStats};
 use rig::profile::{Profile, ProfileError, plot};
 
 /// Arguments of `rig profile show`.
@@ -39,6 +42,21 @@ pub fn run(args: ShowArgs) -> anyhow::Result<ExitCode> {
         ProfileError::Io { .. } => super::bad_input(e),
     })?;
     let stats = ProfileStats::of(&profile);
+    let sampling = &stats.sampling;
+    if let Some(gap) = sampling.largest_gap {
+        if sampling.grid_len(stats.samples) > MAX_RESAMPLED as f64 {
+            return Err(super::bad_input(format!(
+                "{}: the rows are not uniformly spaced: the gap of {} s from t = {} s to {} s (after sample {}) is {:.0} median intervals ({} s), and the profile resampled every median interval would take more than {MAX_RESAMPLED} samples",
+                args.file.display(),
+                gap.length_s(),
+                gap.from_s,
+                gap.to_s,
+                gap.index + 1,
+                gap.length_s() / sampling.median_s,
+                sampling.median_s
+            )));
+        }
+    }
     println!("{}", args.file.display());
     for line in stats.lines() {
         println!("  {line}");

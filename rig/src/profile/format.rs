@@ -8,14 +8,23 @@
 //! profile, strictly increasing. Inside the program angles are radians ([`ProfileSample`]).
 //!
 //! Reading validates the whole file: a missing or misnamed column, a non-numeric or non-finite
-//! value, a time that does not increase, or a file without samples is a [`ProfileError::Parse`]
-//! naming `file:line` and the reason.
+//! value, a value beyond [`LIMITS`], a time that does not increase by at least [`MIN_STEP_S`], or
+//! a file without samples is a [`ProfileError::Parse`] naming `file:line` and the reason.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The exact header line of a profile file.
 pub const HEADER: &str = "t_s,heave_m,pitch_deg,roll_deg";
+
+/// The largest magnitude of each column, in the file's units (s, m, deg, deg). No wave profile
+/// comes near them (the mechanism moves about a metre and twenty degrees); they keep every
+/// quantity derived from a profile finite: ranges, rates, accelerations and spectra (with
+/// [`MIN_STEP_S`], |rate| ≤ 2e9 per second and |acceleration| ≤ 4e15 per second squared).
+pub const LIMITS: [f64; 4] = [1.0e9, 1.0e3, 360.0, 360.0];
+
+/// The smallest time step between rows (s): the format's resolution (times are written to 1 µs).
+pub const MIN_STEP_S: f64 = 1.0e-6;
 
 /// One commanded platform state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -107,6 +116,15 @@ impl Profile {
                         line_no,
                         format!(
                             "time {} s does not increase (previous row {} s)",
+                            sample.t_s, previous.t_s
+                        ),
+                    ));
+                }
+                if sample.t_s - previous.t_s < MIN_STEP_S {
+                    return Err(err(
+                        line_no,
+                        format!(
+                            "time {} s is less than 1 µs after the previous row ({} s), the format's resolution",
                             sample.t_s, previous.t_s
                         ),
                     ));
@@ -230,12 +248,22 @@ fn parse_row(line: &str) -> Result<ProfileSample, String> {
         return Err(format!("expected 4 fields, found {}", fields.len()));
     }
     let mut values = [0.0; 4];
-    for ((value, field), name) in values.iter_mut().zip(&fields).zip(HEADER.split(',')) {
+    for (((value, field), name), limit) in values
+        .iter_mut()
+        .zip(&fields)
+        .zip(HEADER.split(','))
+        .zip(LIMITS)
+    {
         let parsed: f64 = field
             .parse()
             .map_err(|_| format!("column `{name}`: `{field}` is not a number"))?;
         if !parsed.is_finite() {
             return Err(format!("column `{name}`: `{field}` is not finite"));
+        }
+        if parsed.abs() > limit {
+            return Err(format!(
+                "column `{name}`: `{field}` is beyond ±{limit}: no profile goes that far, and what is derived from it (ranges, rates, spectra) would overflow"
+            ));
         }
         *value = parsed;
     }
@@ -299,6 +327,21 @@ mod tests {
         let (line, reason) = line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n0,0,0,0\n");
         assert_eq!(line, 3);
         assert!(reason.contains("does not increase"), "{reason}");
+        let (line, reason) =
+            line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n1,1e308,0,0\n");
+        assert_eq!(line, 3);
+        assert!(reason.contains("`heave_m`: `1e308` is beyond ±1000"), "{reason}");
+        let (line, reason) = line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,-400,0\n");
+        assert_eq!(line, 2);
+        assert!(reason.contains("`pitch_deg`"), "{reason}");
+        let (line, reason) = line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n-2e9,0,0,0\n");
+        assert_eq!(line, 2);
+        assert!(reason.contains("`t_s`"), "{reason}");
+        let (line, reason) =
+            line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n0.0000001,0,0,0\n");
+        assert_eq!(line, 3);
+        assert!(reason.contains("less than 1 µs"), "{reason}");
+        assert!(parse("t_s,heave_m,pitch_deg,roll_deg\n-1,1000,-360,360\n0.000001,0,0,0\n").is_ok());
         let (_, reason) = line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n");
         assert!(reason.contains("no samples"), "{reason}");
         let (_, reason) = line_and_reason("");

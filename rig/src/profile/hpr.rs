@@ -9,12 +9,13 @@
 //! between the DOFs; it changes their amplitude ratios, which the mechanism's limits set instead.
 //! Heave in m, angles in rad inside (degrees in files and options).
 
-use super::jonswap::{sea_lines, stored_with_stats};
+use super::jonswap::{realised_heave_hs, realised_line, sea_lines, stored_with_stats};
 use super::response::{Dof, ResponseTable};
 use super::spectrum::Jonswap;
 use super::stats::ProfileStats;
 use super::waves::{
     Band, ComponentResponse, Components, GenerateError, Timing, require, scale_to_peak, synthesize,
+    validate_spectrum,
 };
 use super::{Profile, ProfileSample};
 
@@ -38,7 +39,7 @@ pub struct HprOptions {
     pub timing: Timing,
     /// Frequency band and number of sinusoids.
     pub band: Band,
-    /// The seed of the phases and in-bin frequency offsets.
+    /// The seed of the phases.
     pub seed: u64,
     /// The targets the DOFs are scaled to.
     pub targets: HprTargets,
@@ -84,10 +85,17 @@ impl HprTargets {
 
 /// Generates a heave-pitch-roll profile.
 pub fn generate(options: &HprOptions) -> Result<GeneratedHpr, GenerateError> {
+    // The sea first: the band's defaults derive from --tp, so a bad --tp must be named as such.
+    validate_spectrum(&options.spectrum)?;
     options.timing.validate()?;
     options.band.validate(options.timing.rate_hz)?;
     options.targets.validate()?;
-    let components = Components::jonswap(&options.spectrum, &options.band, options.seed)?;
+    let components = Components::jonswap(
+        &options.spectrum,
+        &options.band,
+        &options.timing,
+        options.seed,
+    )?;
     let responses: Vec<ComponentResponse> = [Dof::Heave, Dof::Pitch, Dof::Roll]
         .iter()
         .map(|&dof| {
@@ -132,6 +140,8 @@ pub fn generate(options: &HprOptions) -> Result<GeneratedHpr, GenerateError> {
         scales[2],
         peaks[2]
     ));
+    let realised_hs_m = realised_heave_hs(&profile, &options.timing);
+    lines.push(realised_line(&options.timing, realised_hs_m));
     lines.extend(stats.lines().into_iter().map(|l| format!("stats {l}")));
     profile.metadata = lines;
     Ok(GeneratedHpr {

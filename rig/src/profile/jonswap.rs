@@ -7,8 +7,8 @@
 use super::spectrum::Jonswap;
 use super::stats::ProfileStats;
 use super::waves::{
-    Band, ComponentResponse, Components, GenerateError, Timing, require, scale_to_peak,
-    scale_to_range, synthesize,
+    Band, ComponentResponse, Components, GenerateError, Timing, non_ramp_variance, require,
+    scale_to_peak, scale_to_range, synthesize, validate_spectrum,
 };
 use super::{Profile, ProfileSample};
 
@@ -34,7 +34,7 @@ pub struct JonswapOptions {
     pub timing: Timing,
     /// Frequency band and number of sinusoids.
     pub band: Band,
-    /// The seed of the phases and in-bin frequency offsets.
+    /// The seed of the phases.
     pub seed: u64,
 }
 
@@ -47,6 +47,9 @@ pub struct GeneratedHeave {
     pub components: Components,
     /// The factor applied to the series for the peak amplitude (1 without).
     pub heave_scale: f64,
+    /// The stored heave's 4·√m0 over one period of the non-ramp part (m): the requested Hs
+    /// without scaling, Hs times `heave_scale` with it.
+    pub realised_hs_m: f64,
     /// The profile's statistics.
     pub stats: ProfileStats,
 }
@@ -61,6 +64,8 @@ impl GeneratedHeave {
 
 /// Generates a heave-only profile.
 pub fn generate(options: &JonswapOptions) -> Result<GeneratedHeave, GenerateError> {
+    // The sea first: the band's defaults derive from --tp, so a bad --tp must be named as such.
+    validate_spectrum(&options.spectrum)?;
     options.timing.validate()?;
     options.band.validate(options.timing.rate_hz)?;
     match options.scaling {
@@ -78,8 +83,13 @@ pub fn generate(options: &JonswapOptions) -> Result<GeneratedHeave, GenerateErro
             "must be above 0 and at most 20 m",
         )?,
     }
-    let components = Components::jonswap(&options.spectrum, &options.band, options.seed)?;
-    let identity = ComponentResponse::identity(options.band.components);
+    let components = Components::jonswap(
+        &options.spectrum,
+        &options.band,
+        &options.timing,
+        options.seed,
+    )?;
+    let identity = ComponentResponse::identity(components.len());
     let mut heave = synthesize(&components, &[identity], &options.timing).remove(0);
     let heave_scale = match options.scaling {
         HeaveScaling::ExactHs => 1.0,
@@ -97,11 +107,13 @@ pub fn generate(options: &JonswapOptions) -> Result<GeneratedHeave, GenerateErro
         })
         .collect();
     let (mut profile, stats) = stored_with_stats(samples);
-    profile.metadata = metadata(options, &components, heave_scale, &stats);
+    let realised_hs_m = realised_heave_hs(&profile, &options.timing);
+    profile.metadata = metadata(options, &components, heave_scale, realised_hs_m, &stats);
     Ok(GeneratedHeave {
         profile,
         components,
         heave_scale,
+        realised_hs_m,
         stats,
     })
 }
@@ -119,28 +131,55 @@ pub(crate) fn stored_with_stats(samples: Vec<ProfileSample>) -> (Profile, Profil
     (profile, stats)
 }
 
+/// The stored heave's significant height over one period of the non-ramp part (m):
+/// 4·√(variance), the realised Hs the generators promise (see [`super::waves`]).
+pub fn realised_heave_hs(profile: &Profile, timing: &Timing) -> f64 {
+    let heave: Vec<f64> = profile.samples.iter().map(|s| s.heave_m).collect();
+    4.0 * non_ramp_variance(&heave, timing).sqrt()
+}
+
+/// The header line stating the realised heave Hs and the span it is measured over.
+pub fn realised_line(timing: &Timing, realised_hs_m: f64) -> String {
+    let range = timing.non_ramp();
+    format!(
+        "realised: heave Hs = 4 sqrt(m0) over the non-ramp part (one period, t = {} to {} s) {:.4} m",
+        timing.time_s(range.start),
+        timing.time_s(range.end),
+        realised_hs_m
+    )
+}
+
 /// The sea, band and timing lines shared by the wave generators.
 pub fn sea_lines(components: &Components, timing: &Timing, seed: u64) -> Vec<String> {
     let s = &components.spectrum;
     let b = &components.band;
+    let g = &components.grid;
     vec![
         format!(
             "spectrum: JONSWAP, IEC TS 62600-2 form, hs {} m, tp {} s, gamma {}, sigma 0.07 below / 0.09 above the peak",
             s.hs_m, s.tp_s, s.gamma
         ),
         format!(
-            "components: {} sinusoids over {} to {} Hz, one per {:.6} Hz bin at a random offset inside it",
-            b.components, b.f_min_hz, b.f_max_hz, components.df_hz
+            "components: {} sinusoids at k/{} Hz for k = {} to {} step {} (the non-ramp span's own grid, spacing {:.6} Hz) inside {} to {} Hz, at most {}",
+            components.len(),
+            g.period_s,
+            g.harmonics.start() * g.stride,
+            g.harmonics.end() * g.stride,
+            g.stride,
+            components.df_hz,
+            b.f_min_hz,
+            b.f_max_hz,
+            b.components
         ),
         format!(
-            "exact-Hs rescale: IEC density times {:.6} so that 4 sqrt(sum a^2/2) = hs",
+            "amplitudes: sqrt(2 S(f) df), IEC density times {:.6} so that 4 sqrt(sum a^2/2) = hs",
             components.variance_scale
         ),
         format!(
             "timing: duration {} s, rate {} Hz, cosine ramps {} s in and out",
             timing.duration_s, timing.rate_hz, timing.ramp_s
         ),
-        format!("seed: {seed} (ChaCha8Rng::seed_from_u64; in-bin offset then phase, bin by bin)"),
+        format!("seed: {seed} (ChaCha8Rng::seed_from_u64; one phase per component, ascending frequency)"),
     ]
 }
 
@@ -148,6 +187,7 @@ fn metadata(
     options: &JonswapOptions,
     components: &Components,
     heave_scale: f64,
+    realised_hs_m: f64,
     stats: &ProfileStats,
 ) -> Vec<String> {
     let mut lines = vec!["generator: jonswap (heave only; pitch and roll zero)".to_owned()];
@@ -161,6 +201,7 @@ fn metadata(
         }
         HeaveScaling::ExactHs => "scaling: none (exact hs)".to_owned(),
     });
+    lines.push(realised_line(&options.timing, realised_hs_m));
     lines.extend(stats.lines().into_iter().map(|l| format!("stats {l}")));
     lines
 }
@@ -259,5 +300,127 @@ mod tests {
     fn bad_peak_amplitude_is_rejected() {
         let err = generate(&options(1, HeaveScaling::PeakAmplitude(-2.0))).unwrap_err();
         assert!(err.to_string().contains("--peak-amplitude -2"), "{err}");
+    }
+
+    /// The variance of the stored heave over the non-ramp part: the samples from the first at or
+    /// after the in-ramp's end up to (not including) the first of the out-ramp's last sample
+    /// mirror, i.e. one period of the grid series.
+    fn non_ramp_variance(g: &GeneratedHeave, timing: &Timing) -> f64 {
+        let ramp = (timing.ramp_s * timing.rate_hz - 1e-9).ceil() as usize;
+        let last = g.profile.samples.len() - 1;
+        let x: Vec<f64> = g.profile.samples[ramp..last - ramp]
+            .iter()
+            .map(|s| s.heave_m)
+            .collect();
+        let mean = x.iter().sum::<f64>() / x.len() as f64;
+        x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / x.len() as f64
+    }
+
+    /// The issue's example: `--hs 0.9 --tp 12 --gamma 5 --duration 1800 --seed 13` used to give
+    /// 4 sqrt(m0) = 1.0037 m (+24 % in m0) because its 1000 components sat closer than 1/duration.
+    #[test]
+    fn the_issue_example_gets_the_hs_it_asks_for() {
+        let timing = Timing {
+            duration_s: 1800.0,
+            rate_hz: 10.0,
+            ramp_s: 10.0,
+        };
+        let options = JonswapOptions {
+            spectrum: Jonswap {
+                hs_m: 0.9,
+                tp_s: 12.0,
+                gamma: 5.0,
+            },
+            scaling: HeaveScaling::ExactHs,
+            timing,
+            band: Band::default_for(12.0, 1000),
+            seed: 13,
+        };
+        let g = generate(&options).unwrap();
+        let hs = 4.0 * non_ramp_variance(&g, &timing).sqrt();
+        assert!((hs - 0.9).abs() < 0.01 * 0.9, "realised Hs {hs} m");
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+        /// Any duration 240–3600 s, γ 1–7, seed, Tp and Hs: the non-ramp part's m0 is within 2 %
+        /// of (Hs/4)².
+        #[test]
+        fn realised_m0_matches_the_request(
+            duration in 240u32..=3600,
+            gamma in 1.0f64..=7.0,
+            seed in proptest::prelude::any::<u64>(),
+            tp_s in 4.0f64..=14.0,
+            hs_m in 0.2f64..=4.0,
+            ramp in 0u32..=30,
+        ) {
+            let timing = Timing {
+                duration_s: f64::from(duration),
+                rate_hz: 4.0,
+                ramp_s: f64::from(ramp),
+            };
+            let options = JonswapOptions {
+                spectrum: Jonswap { hs_m, tp_s, gamma },
+                scaling: HeaveScaling::ExactHs,
+                timing,
+                band: Band::default_for(tp_s, 1000),
+                seed,
+            };
+            let g = generate(&options).unwrap();
+            let m0 = non_ramp_variance(&g, &timing);
+            let wanted = (hs_m / 4.0).powi(2);
+            proptest::prop_assert!(
+                (m0 - wanted).abs() <= 0.02 * wanted,
+                "m0 {m0} vs {wanted} ({:+.2} %)", 100.0 * (m0 / wanted - 1.0)
+            );
+        }
+    }
+
+    #[test]
+    #[ignore]
+    fn experiment_peak_estimators() {
+        use crate::profile::spectrum::{default_segment_len, welch};
+        let mut worst = [0.0f64; 6];
+        let mut fails = [0usize; 6];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
+        use rand::{RngExt, SeedableRng};
+        let cases = 300;
+        for _ in 0..cases {
+            let duration = rng.random_range(240..=3600) as f64;
+            let gamma = rng.random_range(1.0..=7.0);
+            let tp_s = rng.random_range(4.0..=14.0);
+            let seed: u64 = rng.random();
+            let rate = 4.0;
+            let timing = Timing { duration_s: duration, rate_hz: rate, ramp_s: 10.0 };
+            let o = JonswapOptions {
+                spectrum: Jonswap { hs_m: 1.0, tp_s, gamma },
+                scaling: HeaveScaling::ExactHs,
+                timing,
+                band: Band::default_for(tp_s, 1000),
+                seed,
+            };
+            let g = generate(&o).unwrap();
+            let x: Vec<f64> = g.profile.samples.iter().map(|s| s.heave_m).collect();
+            let r = timing.non_ramp();
+            let xr = &x[r.clone()];
+            let n = xr.len();
+            let mut two = xr.to_vec();
+            two.extend_from_slice(xr);
+            let fp = 1.0 / tp_s;
+            let est = [
+                welch(xr, rate, n).unwrap().peak_hz().unwrap(),
+                welch(&x, rate, default_segment_len(x.len())).unwrap().peak_hz().unwrap(),
+                welch(xr, rate, n / 2).unwrap().peak_hz().unwrap(),
+                welch(&two, rate, 2 * n).unwrap().peak_hz().unwrap(),
+                welch(&x, rate, x.len()).unwrap().peak_hz().unwrap(),
+                welch(xr, rate, n / 4).unwrap().peak_hz().unwrap(),
+            ];
+            for (i, e) in est.iter().enumerate() {
+                let err = (e / fp - 1.0).abs();
+                worst[i] = worst[i].max(err);
+                if err > 0.05 { fails[i] += 1; }
+            }
+        }
+        eprintln!("worst {worst:?}\nfails {fails:?} of {cases}");
     }
 }

@@ -4,7 +4,9 @@
 //! ends): velocity (x[k+1] − x[k−1]) / (t[k+1] − t[k−1]) and acceleration from the three-point
 //! second difference on the (possibly non-uniform) time grid. Heave in m, m/s, m/s²; pitch and roll
 //! in rad, rad/s, rad/s² (the printed forms convert to degrees). The spectrum is Welch's estimate
-//! of heave with [`spectrum::default_segment_len`] at the mean sampling rate.
+//! of heave with [`spectrum::default_segment_len`] on a uniform grid: the samples themselves when
+//! their intervals are uniform ([`Sampling`]), otherwise the profile interpolated linearly (as the
+//! rig plays it, [`Profile::at`]) every median interval from the first sample.
 
 use super::spectrum::{self, Psd};
 use super::{Profile, ProfileSample};
@@ -34,6 +36,128 @@ impl DofStats {
     }
 }
 
+/// The most samples a profile is resampled to for its spectrum (the cap `rig profile check` and
+/// the generators also apply).
+pub const MAX_RESAMPLED: usize = 20_000_000;
+
+/// Intervals within this of the median (s), or within [`UNIFORM_FRACTION`] of it, count as
+/// uniform: the file's 1 µs time resolution, twice.
+const UNIFORM_ABS_S: f64 = 2e-6;
+/// Intervals within this fraction of the median count as uniform.
+const UNIFORM_FRACTION: f64 = 1e-3;
+
+/// The largest interval between consecutive samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gap {
+    /// The time of the sample before the gap (s).
+    pub from_s: f64,
+    /// The time of the sample after it (s).
+    pub to_s: f64,
+    /// The index of the sample before the gap (0-based among the samples).
+    pub index: usize,
+}
+
+impl Gap {
+    /// Its length (s).
+    pub fn length_s(&self) -> f64 {
+        self.to_s - self.from_s
+    }
+}
+
+/// How a profile's samples are spaced in time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sampling {
+    /// The median interval between samples (s); 0 for fewer than two samples.
+    pub median_s: f64,
+    /// The largest interval; `None` for fewer than two samples.
+    pub largest_gap: Option<Gap>,
+    /// Whether every interval is within 2 µs or 0.1 % of the median.
+    pub uniform: bool,
+    /// The first sample's time (s).
+    pub start_s: f64,
+    /// First to last sample (s).
+    pub duration_s: f64,
+}
+
+impl Sampling {
+    /// The spacing of `profile`'s samples.
+    pub fn of(profile: &Profile) -> Sampling {
+        let s = &profile.samples;
+        let mut intervals: Vec<f64> = s.windows(2).map(|w| w[1].t_s - w[0].t_s).collect();
+        let largest_gap = s
+            .windows(2)
+            .enumerate()
+            .max_by(|a, b| (a.1[1].t_s - a.1[0].t_s).total_cmp(&(b.1[1].t_s - b.1[0].t_s)))
+            .map(|(index, w)| Gap {
+                from_s: w[0].t_s,
+                to_s: w[1].t_s,
+                index,
+            });
+        let median_s = if intervals.is_empty() {
+            0.0
+        } else {
+            let mid = intervals.len() / 2;
+            *intervals.select_nth_unstable_by(mid, f64::total_cmp).1
+        };
+        let tolerance = UNIFORM_ABS_S.max(UNIFORM_FRACTION * median_s);
+        let uniform = intervals.iter().all(|d| (d - median_s).abs() <= tolerance);
+        Sampling {
+            median_s,
+            largest_gap,
+            uniform,
+            start_s: s.first().map_or(0.0, |x| x.t_s),
+            duration_s: profile.duration_s(),
+        }
+    }
+
+    /// How many samples the uniform grid at the median interval holds (the samples themselves
+    /// when uniform).
+    pub fn grid_len(&self, samples: usize) -> f64 {
+        if self.uniform || self.median_s <= 0.0 {
+            samples as f64
+        } else {
+            (self.duration_s / self.median_s + 1e-9).floor() + 1.0
+        }
+    }
+
+    /// The heave on the uniform grid the spectrum is taken on, and that grid's rate (Hz). `None`
+    /// when that grid would exceed [`MAX_RESAMPLED`] samples.
+    fn uniform_heave(&self, profile: &Profile) -> Option<(Vec<f64>, f64)> {
+        let s = &profile.samples;
+        if self.uniform || s.len() < 2 {
+            let rate = if self.duration_s > 0.0 {
+                (s.len() - 1) as f64 / self.duration_s
+            } else {
+                0.0
+            };
+            return Some((s.iter().map(|x| x.heave_m).collect(), rate));
+        }
+        let n = self.grid_len(s.len());
+        if n > MAX_RESAMPLED as f64 {
+            return None;
+        }
+        let heave = (0..n as usize)
+            .filter_map(|k| profile.at(self.start_s + k as f64 * self.median_s))
+            .map(|x| x.heave_m)
+            .collect();
+        Some((heave, 1.0 / self.median_s))
+    }
+
+    /// The line `rig profile show` prints for a non-uniform profile; `None` when uniform.
+    pub fn line(&self) -> Option<String> {
+        let gap = self.largest_gap.filter(|_| !self.uniform)?;
+        Some(format!(
+            "sampling: not uniform; median interval {} s, largest gap {} s from t = {} s to {} s (after sample {}); the spectrum is of the profile interpolated linearly every {} s, as the rig plays it",
+            self.median_s,
+            gap.length_s(),
+            gap.from_s,
+            gap.to_s,
+            gap.index + 1,
+            self.median_s
+        ))
+    }
+}
+
 /// The statistics of a whole profile.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProfileStats {
@@ -53,8 +177,11 @@ pub struct ProfileStats {
     pub heave_hs_m: f64,
     /// Peak period of the heave spectrum (s); `None` when the heave does not move.
     pub heave_peak_period_s: Option<f64>,
-    /// The heave spectrum (m²/Hz); `None` for fewer than 4 samples.
+    /// The heave spectrum (m²/Hz) on the uniform grid of [`Sampling`]; `None` for fewer than 4
+    /// samples or a grid over [`MAX_RESAMPLED`] samples.
     pub heave_psd: Option<Psd>,
+    /// How the samples are spaced.
+    pub sampling: Sampling,
 }
 
 impl ProfileStats {
@@ -67,8 +194,10 @@ impl ProfileStats {
         } else {
             0.0
         };
-        let heave: Vec<f64> = s.iter().map(|x| x.heave_m).collect();
-        let heave_psd = spectrum::welch(&heave, rate_hz, spectrum::default_segment_len(s.len()));
+        let sampling = Sampling::of(profile);
+        let heave_psd = sampling.uniform_heave(profile).and_then(|(heave, rate)| {
+            spectrum::welch(&heave, rate, spectrum::default_segment_len(heave.len()))
+        });
         let heave_hs_m = heave_psd.as_ref().map_or(0.0, |p| 4.0 * p.m0().sqrt());
         let heave_peak_period_s = heave_psd
             .as_ref()
@@ -85,6 +214,7 @@ impl ProfileStats {
             heave_hs_m,
             heave_peak_period_s,
             heave_psd,
+            sampling,
         }
     }
 
@@ -95,10 +225,13 @@ impl ProfileStats {
         let peak = self
             .heave_peak_period_s
             .map_or("none (no heave)".to_owned(), |t| format!("{t:.2} s"));
-        vec![
+        let mut lines = vec![
             format!("samples: {}", self.samples),
             format!("duration: {:.3} s", self.duration_s),
             format!("rate: {:.3} Hz", self.rate_hz),
+        ];
+        lines.extend(self.sampling.line());
+        lines.extend([
             format!(
                 "heave: min {:.4} m, max {:.4} m, range {:.4} m",
                 self.heave.min,
@@ -128,7 +261,8 @@ impl ProfileStats {
                 deg(self.roll.max_rate),
                 deg(self.roll.max_accel)
             ),
-        ]
+        ]);
+        lines
     }
 }
 

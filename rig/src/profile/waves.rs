@@ -1,24 +1,38 @@
-//! Random-phase wave synthesis: a JONSWAP spectrum as a sum of sinusoids, passed through per-DOF
-//! responses, with cosine ramps in and out.
+//! Random-phase wave synthesis: a JONSWAP spectrum as a sum of sinusoids on the record's own
+//! frequency grid, passed through per-DOF responses, with cosine ramps in and out.
 //!
-//! The wave elevation is η(t) = Σᵢ aᵢ cos(2π fᵢ t + φᵢ) (m). The band [f_min, f_max] is cut into
-//! `components` equal bins of width Δf; component i sits at a frequency drawn uniformly inside its
-//! bin (so the sum does not repeat with period 1/Δf) and has amplitude aᵢ = √(2 S(fᵢ) Δf) and a
-//! phase φᵢ uniform in [0, 2π). Both come from `ChaCha8Rng::seed_from_u64(seed)`, drawn in bin
-//! order (offset, then phase), so a seed fixes the series on every platform.
+//! **The grid.** Let P be the *non-ramp span*: the time from the first sample at or after the end
+//! of the in-ramp to the last sample at or before the start of the out-ramp (duration − 2·ramp when
+//! both are whole numbers of samples; [`Timing::period_samples`]). The components sit at the
+//! frequencies k/P (Hz) for the integers k with k/P in [f_min, f_max], so the unramped series is
+//! exactly periodic with period P and the non-ramp part of the record is exactly one period of it.
+//! When the band holds more than `components` grid frequencies, every m-th is used (k = m·j, m the
+//! smallest integer that brings the count within `components`): the series then repeats m times
+//! over the non-ramp part, which is still a whole number of its periods.
+//!
+//! **Amplitudes and phases.** Component j at f_j has amplitude a_j = √(2 S(f_j) Δf) with
+//! Δf = m/P (deterministic, no random scatter) and a phase φ_j uniform in [0, 2π) from
+//! `ChaCha8Rng::seed_from_u64(seed)`, drawn in ascending frequency, so a seed fixes the series on
+//! every platform. Over one period the sinusoids are orthogonal, also on the samples (the period is
+//! a whole number of samples and every f_j is below a quarter of the rate), so the variance of the
+//! non-ramp part is Σ a_j²/2 and its periodogram is the a_j²/2 themselves: the record holds exactly
+//! the spectrum asked for, for any duration and seed, instead of a random realisation of it.
 //!
 //! **Exact-Hs rescale.** The IEC density with its normalising factor does not integrate to Hs²/16
-//! exactly, and a finite band loses a little of the tail. After drawing, every amplitude is
-//! multiplied by √(Hs²/16 / Σ aᵢ²/2), so the components' variance is exactly (Hs/4)². The factor is
-//! reported ([`Components::variance_scale`]); the *target* spectrum of the series is then
+//! exactly, and a finite band loses a little of the tail. After the amplitudes are computed, every
+//! one is multiplied by √(Hs²/16 / Σ a_j²/2), so the components' variance, and with it the variance
+//! of the non-ramp part, is exactly (Hs/4)². The factor is reported
+//! ([`Components::variance_scale`]); the *target* spectrum of the series is then
 //! `variance_scale · S_IEC(f)` inside the band and zero outside.
 //!
-//! A degree of freedom d responds as x_d(t) = Σᵢ aᵢ Gᵢ cos(2π fᵢ t + φᵢ + θᵢ) with gain Gᵢ and
-//! phase θᵢ from its response table. The series is then multiplied by a cosine ramp
+//! A degree of freedom d responds as x_d(t) = Σ_j a_j G_j cos(2π f_j t + φ_j + θ_j) with gain G_j
+//! and phase θ_j from its response table. The series is then multiplied by a cosine ramp
 //! w(t) = ½(1 − cos(π t / T_ramp)) over the first and last T_ramp seconds, so that it starts and
-//! ends at zero with zero velocity.
+//! ends at zero with zero velocity. The ramps lie outside the period: the whole record holds
+//! less variance than the non-ramp part (the mean of w² over a ramp is 3/8).
 
 use std::f64::consts::PI;
+use std::ops::Range;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -61,14 +75,15 @@ pub fn require(
     }
 }
 
-/// The frequency band and the number of sinusoids.
+/// The frequency band and the most sinusoids to place in it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Band {
     /// Lowest frequency (Hz).
     pub f_min_hz: f64,
     /// Highest frequency (Hz).
     pub f_max_hz: f64,
-    /// Number of sinusoids.
+    /// The most sinusoids: when the record's grid holds more inside the band, every m-th grid
+    /// frequency is used (see the module documentation).
     pub components: usize,
 }
 
@@ -161,6 +176,30 @@ impl Timing {
         k as f64 / self.rate_hz
     }
 
+    /// Samples inside each ramp: the first non-ramp sample is the first at or after `ramp_s`.
+    fn ramp_samples(&self) -> usize {
+        (self.ramp_s * self.rate_hz - 1e-9).ceil().max(0.0) as usize
+    }
+
+    /// The non-ramp span P in samples: from the first sample at or after the end of the in-ramp
+    /// to its mirror, the last sample at or before the start of the out-ramp (0 when the ramps
+    /// leave nothing between them).
+    pub fn period_samples(&self) -> usize {
+        (self.sample_count() - 1).saturating_sub(2 * self.ramp_samples())
+    }
+
+    /// The non-ramp span P (s), the period of the synthesised series.
+    pub fn period_s(&self) -> f64 {
+        self.period_samples() as f64 / self.rate_hz
+    }
+
+    /// The samples of one period of the non-ramp part: from the first non-ramp sample, P·rate of
+    /// them (the sample after the last of these, one period later, repeats the first).
+    pub fn non_ramp(&self) -> Range<usize> {
+        let first = self.ramp_samples();
+        first..first + self.period_samples()
+    }
+
     /// The ramp weight at sample `k`: 0 at both ends, 1 in the middle, smooth (zero slope) at the
     /// ends of each ramp.
     pub fn ramp_weight(&self, k: usize) -> f64 {
@@ -178,7 +217,66 @@ impl Timing {
     }
 }
 
-/// Random-phase wave components.
+/// Where the components sit on the record's grid: f = k/P for k = stride·j, j in `harmonics`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grid {
+    /// The period P (s): the non-ramp span.
+    pub period_s: f64,
+    /// Every `stride`-th grid frequency is used (1 unless the band holds more than the cap).
+    pub stride: usize,
+    /// The multiples j of stride/P that are used, lowest to highest.
+    pub harmonics: std::ops::RangeInclusive<usize>,
+}
+
+impl Grid {
+    /// The grid of `band` over `timing`'s non-ramp span, thinned to at most `band.components`.
+    pub fn new(band: &Band, timing: &Timing) -> Result<Grid, GenerateError> {
+        let period_s = timing.period_s();
+        let harmonics = |stride: usize| {
+            let step = stride as f64 / period_s;
+            let lo = (band.f_min_hz / step - 1e-9).ceil().max(1.0) as usize;
+            let hi = (band.f_max_hz / step + 1e-9).floor() as usize;
+            lo..=hi
+        };
+        let all = harmonics(1);
+        if period_s <= 0.0 || all.is_empty() {
+            return Err(GenerateError::InvalidOption {
+                option: "duration",
+                value: timing.duration_s.to_string(),
+                reason: format!(
+                    "its non-ramp span (duration - 2 x --ramp {} s = {period_s} s) is the period \
+                     of the series and holds no frequency k/{period_s} Hz between --f-min {} and \
+                     --f-max {} Hz; lengthen the record or shorten the ramps",
+                    timing.ramp_s, band.f_min_hz, band.f_max_hz
+                ),
+            });
+        }
+        let cap = band.components.max(1);
+        let mut stride = all.clone().count().div_ceil(cap).max(1);
+        while harmonics(stride).count() > cap {
+            stride += 1;
+        }
+        Ok(Grid {
+            period_s,
+            stride,
+            harmonics: harmonics(stride),
+        })
+    }
+
+    /// The spacing of the used frequencies, Δf = stride/P (Hz).
+    pub fn df_hz(&self) -> f64 {
+        self.stride as f64 / self.period_s
+    }
+
+    /// The used frequencies (Hz), ascending.
+    pub fn frequencies_hz(&self) -> impl Iterator<Item = f64> + '_ {
+        self.harmonics
+            .clone()
+            .map(|j| (j * self.stride) as f64 / self.period_s)
+    }
+}
+
+/// Random-phase wave components on the record's grid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Components {
     /// Frequency of each sinusoid (Hz).
@@ -187,8 +285,10 @@ pub struct Components {
     pub amplitude_m: Vec<f64>,
     /// Phase of each sinusoid (rad).
     pub phase_rad: Vec<f64>,
-    /// Bin width Δf (Hz).
+    /// Frequency spacing Δf (Hz).
     pub df_hz: f64,
+    /// Where the frequencies sit.
+    pub grid: Grid,
     /// The exact-Hs rescale: the factor applied to the IEC density (variance ratio).
     pub variance_scale: f64,
     /// The spectrum drawn from.
@@ -198,27 +298,27 @@ pub struct Components {
 }
 
 impl Components {
-    /// Draws components of `spectrum` over `band` with phases from `seed`.
+    /// Components of `spectrum` on the grid of `band` over `timing`'s non-ramp span, with phases
+    /// from `seed`.
     pub fn jonswap(
         spectrum: &Jonswap,
         band: &Band,
+        timing: &Timing,
         seed: u64,
     ) -> Result<Components, GenerateError> {
         validate_spectrum(spectrum)?;
+        let grid = Grid::new(band, timing)?;
+        let df_hz = grid.df_hz();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let n = band.components;
-        let df_hz = (band.f_max_hz - band.f_min_hz) / n as f64;
-        let mut freq_hz = Vec::with_capacity(n);
-        let mut amplitude_m = Vec::with_capacity(n);
-        let mut phase_rad = Vec::with_capacity(n);
-        for i in 0..n {
-            let offset: f64 = rng.random();
-            let phase: f64 = rng.random();
-            let f = band.f_min_hz + (i as f64 + offset) * df_hz;
-            freq_hz.push(f);
-            amplitude_m.push((2.0 * spectrum.density(f) * df_hz).sqrt());
-            phase_rad.push(2.0 * PI * phase);
-        }
+        let freq_hz: Vec<f64> = grid.frequencies_hz().collect();
+        let mut amplitude_m: Vec<f64> = freq_hz
+            .iter()
+            .map(|&f| (2.0 * spectrum.density(f) * df_hz).sqrt())
+            .collect();
+        let phase_rad = freq_hz
+            .iter()
+            .map(|_| 2.0 * PI * rng.random::<f64>())
+            .collect();
         let drawn: f64 = amplitude_m.iter().map(|a| a * a / 2.0).sum();
         let wanted = (spectrum.hs_m / 4.0).powi(2);
         if !(drawn > 0.0 && drawn.is_finite()) {
@@ -238,10 +338,21 @@ impl Components {
             amplitude_m,
             phase_rad,
             df_hz,
+            grid,
             variance_scale,
             spectrum: *spectrum,
             band: *band,
         })
+    }
+
+    /// The number of sinusoids.
+    pub fn len(&self) -> usize {
+        self.freq_hz.len()
+    }
+
+    /// Whether there are none (never, for components built by [`Components::jonswap`]).
+    pub fn is_empty(&self) -> bool {
+        self.freq_hz.is_empty()
     }
 
     /// The target spectral density of the heave series (m²/Hz): the rescaled IEC density inside
@@ -260,6 +371,18 @@ impl Components {
     }
 }
 
+/// The variance of `series` over one period of its non-ramp part (m² for heave): the realised m0
+/// of what the generators promise. 0 when that span is empty.
+pub fn non_ramp_variance(series: &[f64], timing: &Timing) -> f64 {
+    let range = timing.non_ramp();
+    let Some(x) = series.get(range).filter(|x| !x.is_empty()) else {
+        return 0.0;
+    };
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n
+}
+
 /// Checks Hs, Tp and γ.
 pub fn validate_spectrum(spectrum: &Jonswap) -> Result<(), GenerateError> {
     require(
@@ -272,7 +395,7 @@ pub fn validate_spectrum(spectrum: &Jonswap) -> Result<(), GenerateError> {
         spectrum.tp_s.is_finite() && spectrum.tp_s > 0.0 && spectrum.tp_s <= 100.0,
         "tp",
         spectrum.tp_s,
-        "must be a peak period above 0 and at most 100 s",
+        "must be a positive peak period in seconds, at most 100 s",
     )?;
     require(
         spectrum.gamma.is_finite() && (1.0..=10.0).contains(&spectrum.gamma),
@@ -438,9 +561,20 @@ mod tests {
         }
     }
 
+    fn timing(duration_s: f64, rate_hz: f64, ramp_s: f64) -> Timing {
+        Timing {
+            duration_s,
+            rate_hz,
+            ramp_s,
+        }
+    }
+
     #[test]
-    fn components_have_the_exact_hs() {
-        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 500), 3).unwrap();
+    fn components_sit_on_the_grid_with_the_exact_hs() {
+        let t = timing(240.0, 100.0, 10.0);
+        assert_eq!(t.period_samples(), 22_000);
+        assert_eq!(t.non_ramp(), 1000..23_000);
+        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 500), &t, 3).unwrap();
         assert!((4.0 * c.variance_m2().sqrt() - 1.0).abs() < 1e-12);
         // The IEC normalisation is within about 1 % of Hs²/16 over a wide band.
         assert!(
@@ -448,34 +582,81 @@ mod tests {
             "{}",
             c.variance_scale
         );
-        for (k, f) in c.freq_hz.iter().enumerate() {
-            let lo = c.band.f_min_hz + k as f64 * c.df_hz;
-            assert!(*f >= lo && *f <= lo + c.df_hz);
+        // 0.05 … 0.3 Hz on the 1/220 s grid: k = 11 … 66.
+        assert_eq!(c.grid.harmonics, 11..=66);
+        assert_eq!((c.len(), c.grid.stride), (56, 1));
+        for (j, f) in c.freq_hz.iter().enumerate() {
+            assert!((f * 220.0 - (11 + j) as f64).abs() < 1e-9, "{f}");
+        }
+        // Deterministic amplitudes: each is √(2 S Δf) times the one rescale.
+        for (f, a) in c.freq_hz.iter().zip(&c.amplitude_m) {
+            let expected = (2.0 * c.variance_scale * sea().density(*f) * c.df_hz).sqrt();
+            assert!((a - expected).abs() < 1e-12 * expected.max(1e-300));
+        }
+    }
+
+    #[test]
+    fn more_grid_frequencies_than_the_cap_take_every_mth() {
+        let t = timing(3600.0, 10.0, 0.0);
+        // 0.05 … 0.3 Hz over 3600 s: k = 180 … 1080, 901 frequencies; at most 300: every 4th.
+        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 300), &t, 3).unwrap();
+        assert_eq!(c.grid.stride, 4);
+        assert_eq!(c.grid.harmonics, 45..=270);
+        assert!(c.len() <= 300);
+        assert!((c.df_hz - 4.0 / 3600.0).abs() < 1e-15);
+        let x = &synthesize(&c, &[ComponentResponse::identity(c.len())], &t)[0];
+        let m0 = non_ramp_variance(x, &t);
+        assert!((m0 - 1.0 / 16.0).abs() < 1e-9, "{m0}");
+        // The series repeats every 900 s.
+        assert!((x[100] - x[100 + 9000]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_span_without_grid_frequencies_is_refused_naming_the_duration() {
+        let t = timing(20.0, 10.0, 10.0);
+        let err = Components::jonswap(&sea(), &Band::default_for(10.0, 100), &t, 1).unwrap_err();
+        assert!(err.to_string().starts_with("--duration 20:"), "{err}");
+        let t = timing(12.0, 10.0, 0.0);
+        // 0.05 … 0.3 Hz over 12 s: k/12 for k = 1 … 3 fits.
+        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 100), &t, 1).unwrap();
+        assert_eq!(c.grid.harmonics, 1..=3);
+    }
+
+    /// Over one period the samples of the grid sinusoids are orthogonal: the non-ramp variance is
+    /// Σa²/2 to rounding, whatever the ramps, durations and rates.
+    #[test]
+    fn the_non_ramp_part_holds_exactly_the_components_variance() {
+        for (d, rate, ramp) in [(240.0, 100.0, 10.0), (301.0, 7.0, 13.3), (1000.0, 2.0, 0.0)] {
+            let t = timing(d, rate, ramp);
+            let c = Components::jonswap(&sea(), &Band::default_for(10.0, 1000), &t, 9).unwrap();
+            let x = &synthesize(&c, &[ComponentResponse::identity(c.len())], &t)[0];
+            let m0 = non_ramp_variance(x, &t);
+            assert!((m0 - c.variance_m2()).abs() < 1e-9, "{d} s: {m0}");
+            let range = t.non_ramp();
+            assert!((x[range.start] - x[range.end]).abs() < 1e-9, "{d} s");
         }
     }
 
     #[test]
     fn the_same_seed_gives_the_same_components_and_another_does_not() {
         let band = Band::default_for(10.0, 64);
-        let a = Components::jonswap(&sea(), &band, 11).unwrap();
-        let b = Components::jonswap(&sea(), &band, 11).unwrap();
-        let c = Components::jonswap(&sea(), &band, 12).unwrap();
+        let t = timing(240.0, 10.0, 10.0);
+        let a = Components::jonswap(&sea(), &band, &t, 11).unwrap();
+        let b = Components::jonswap(&sea(), &band, &t, 11).unwrap();
+        let c = Components::jonswap(&sea(), &band, &t, 12).unwrap();
         assert_eq!(a, b);
+        assert_eq!(a.amplitude_m, c.amplitude_m);
         assert_ne!(a.phase_rad, c.phase_rad);
     }
 
     #[test]
     fn synthesis_by_rotation_matches_direct_cosines() {
-        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 40), 5).unwrap();
-        let timing = Timing {
-            duration_s: 60.0,
-            rate_hz: 50.0,
-            ramp_s: 0.0,
-        };
-        let series = synthesize(&c, &[ComponentResponse::identity(40)], &timing);
+        let timing = timing(60.0, 50.0, 0.0);
+        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 40), &timing, 5).unwrap();
+        let series = synthesize(&c, &[ComponentResponse::identity(c.len())], &timing);
         for k in (0..timing.sample_count()).step_by(97) {
             let t = timing.time_s(k);
-            let direct: f64 = (0..40)
+            let direct: f64 = (0..c.len())
                 .map(|i| c.amplitude_m[i] * (2.0 * PI * c.freq_hz[i] * t + c.phase_rad[i]).cos())
                 .sum();
             assert!((series[0][k] - direct).abs() < 1e-12, "t {t}");
@@ -484,13 +665,9 @@ mod tests {
 
     #[test]
     fn ramps_start_and_end_at_rest() {
-        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 200), 9).unwrap();
-        let timing = Timing {
-            duration_s: 120.0,
-            rate_hz: 100.0,
-            ramp_s: 10.0,
-        };
-        let x = &synthesize(&c, &[ComponentResponse::identity(200)], &timing)[0];
+        let timing = timing(120.0, 100.0, 10.0);
+        let c = Components::jonswap(&sea(), &Band::default_for(10.0, 200), &timing, 9).unwrap();
+        let x = &synthesize(&c, &[ComponentResponse::identity(c.len())], &timing)[0];
         let n = x.len();
         assert_eq!(n, 12_001);
         assert_eq!(x[0], 0.0);
@@ -512,20 +689,23 @@ mod tests {
             gamma in 1.0f64..7.0,
             components in 1usize..200,
             seed in proptest::prelude::any::<u64>(),
-            duration_s in 20.0f64..90.0,
-            ramp_fraction in 0.01f64..0.5,
+            duration_s in 40.0f64..90.0,
+            ramp_fraction in 0.01f64..0.3,
         ) {
             let spectrum = Jonswap { hs_m, tp_s, gamma };
             let band = Band::default_for(tp_s, components);
-            let c = Components::jonswap(&spectrum, &band, seed).unwrap();
-            proptest::prop_assert!((4.0 * c.variance_m2().sqrt() - hs_m).abs() < 1e-9 * hs_m);
             let timing = Timing { duration_s, rate_hz: 20.0, ramp_s: ramp_fraction * duration_s };
             timing.validate().unwrap();
-            let x = &synthesize(&c, &[ComponentResponse::identity(components)], &timing)[0];
+            let c = Components::jonswap(&spectrum, &band, &timing, seed).unwrap();
+            proptest::prop_assert!(c.len() <= components);
+            proptest::prop_assert!((4.0 * c.variance_m2().sqrt() - hs_m).abs() < 1e-9 * hs_m);
+            let x = &synthesize(&c, &[ComponentResponse::identity(c.len())], &timing)[0];
             proptest::prop_assert_eq!(x.len(), timing.sample_count());
             proptest::prop_assert!(x.iter().all(|v| v.is_finite()));
             proptest::prop_assert_eq!(x[0], 0.0);
             proptest::prop_assert!(x[x.len() - 1].abs() < 1e-9 * hs_m);
+            let m0 = non_ramp_variance(x, &timing);
+            proptest::prop_assert!((m0 - c.variance_m2()).abs() < 1e-9 * c.variance_m2());
         }
     }
 
@@ -535,13 +715,15 @@ mod tests {
             hs_m: -1.0,
             ..sea()
         };
-        let err = Components::jonswap(&bad, &Band::default_for(10.0, 10), 1).unwrap_err();
+        let t = timing(240.0, 10.0, 10.0);
+        let err = Components::jonswap(&bad, &Band::default_for(10.0, 10), &t, 1).unwrap_err();
         assert!(err.to_string().starts_with("--hs -1"), "{err}");
-        let timing = Timing {
-            duration_s: 10.0,
-            rate_hz: 100.0,
-            ramp_s: 6.0,
-        };
+        for tp_s in [0.0, -3.0, f64::NAN] {
+            let bad = Jonswap { tp_s, ..sea() };
+            let err = validate_spectrum(&bad).unwrap_err().to_string();
+            assert!(err.starts_with(&format!("--tp {tp_s}: must be a positive")), "{err}");
+        }
+        let timing = timing(10.0, 100.0, 6.0);
         assert!(
             timing
                 .validate()
