@@ -341,12 +341,35 @@ mod tests {
         assert!((hs - 0.9).abs() < 0.01 * 0.9, "realised Hs {hs} m");
     }
 
+    /// The Welch peak (Hz) of the non-ramp part, from one Hann segment over two of its periods.
+    ///
+    /// The series is exactly periodic over the non-ramp part, so two copies of it are the unramped
+    /// series over two periods. A Hann segment of two whole periods puts component k in bin 2k
+    /// with a quarter of its power and nothing of its neighbours (the Hann kernel vanishes two
+    /// bins away): the estimate is the target itself. A segment that is not a whole number of
+    /// periods (the record's default, or one 220 s segment) mixes neighbouring components with
+    /// their random phases: over 300 random cases one segment of the non-ramp part missed 1/Tp by
+    /// up to 16 % (37 beyond 5 %), the whole-record default by up to 9.5 % (15 beyond 5 %); that
+    /// is the estimator's scatter on one realisation, not the series' spectrum.
+    fn welch_peak_hz(g: &GeneratedHeave, timing: &Timing) -> f64 {
+        let range = timing.non_ramp();
+        let period: Vec<f64> = g.profile.samples[range]
+            .iter()
+            .map(|s| s.heave_m)
+            .collect();
+        let two: Vec<f64> = period.iter().chain(&period).copied().collect();
+        let psd = welch(&two, timing.rate_hz, two.len()).unwrap();
+        // Bin width 1/(2P) ≤ 1/360 Hz (P ≥ 180 s): under 4 % of 1/Tp for Tp ≤ 14 s, and the
+        // parabola through the top three bins refines the peak well inside a bin.
+        psd.peak_hz().unwrap()
+    }
+
     proptest::proptest! {
-        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(32))]
         /// Any duration 240–3600 s, γ 1–7, seed, Tp and Hs: the non-ramp part's m0 is within 2 %
-        /// of (Hs/4)².
+        /// of (Hs/4)², its Welch peak within 5 % of 1/Tp, and the header says the realised Hs.
         #[test]
-        fn realised_m0_matches_the_request(
+        fn realised_m0_and_peak_match_the_request(
             duration in 240u32..=3600,
             gamma in 1.0f64..=7.0,
             seed in proptest::prelude::any::<u64>(),
@@ -373,54 +396,12 @@ mod tests {
                 (m0 - wanted).abs() <= 0.02 * wanted,
                 "m0 {m0} vs {wanted} ({:+.2} %)", 100.0 * (m0 / wanted - 1.0)
             );
+            proptest::prop_assert!((g.realised_hs_m - 4.0 * m0.sqrt()).abs() < 1e-9);
+            let fp = welch_peak_hz(&g, &timing);
+            proptest::prop_assert!(
+                (fp * tp_s - 1.0).abs() <= 0.05,
+                "Welch peak {fp} Hz vs 1/Tp {} Hz", 1.0 / tp_s
+            );
         }
-    }
-
-    #[test]
-    #[ignore]
-    fn experiment_peak_estimators() {
-        use crate::profile::spectrum::{default_segment_len, welch};
-        let mut worst = [0.0f64; 6];
-        let mut fails = [0usize; 6];
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
-        use rand::{RngExt, SeedableRng};
-        let cases = 300;
-        for _ in 0..cases {
-            let duration = rng.random_range(240..=3600) as f64;
-            let gamma = rng.random_range(1.0..=7.0);
-            let tp_s = rng.random_range(4.0..=14.0);
-            let seed: u64 = rng.random();
-            let rate = 4.0;
-            let timing = Timing { duration_s: duration, rate_hz: rate, ramp_s: 10.0 };
-            let o = JonswapOptions {
-                spectrum: Jonswap { hs_m: 1.0, tp_s, gamma },
-                scaling: HeaveScaling::ExactHs,
-                timing,
-                band: Band::default_for(tp_s, 1000),
-                seed,
-            };
-            let g = generate(&o).unwrap();
-            let x: Vec<f64> = g.profile.samples.iter().map(|s| s.heave_m).collect();
-            let r = timing.non_ramp();
-            let xr = &x[r.clone()];
-            let n = xr.len();
-            let mut two = xr.to_vec();
-            two.extend_from_slice(xr);
-            let fp = 1.0 / tp_s;
-            let est = [
-                welch(xr, rate, n).unwrap().peak_hz().unwrap(),
-                welch(&x, rate, default_segment_len(x.len())).unwrap().peak_hz().unwrap(),
-                welch(xr, rate, n / 2).unwrap().peak_hz().unwrap(),
-                welch(&two, rate, 2 * n).unwrap().peak_hz().unwrap(),
-                welch(&x, rate, x.len()).unwrap().peak_hz().unwrap(),
-                welch(xr, rate, n / 4).unwrap().peak_hz().unwrap(),
-            ];
-            for (i, e) in est.iter().enumerate() {
-                let err = (e / fp - 1.0).abs();
-                worst[i] = worst[i].max(err);
-                if err > 0.05 { fails[i] += 1; }
-            }
-        }
-        eprintln!("worst {worst:?}\nfails {fails:?} of {cases}");
     }
 }
