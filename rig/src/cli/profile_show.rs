@@ -11,7 +11,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use rig::profile::stats::{MAX_RESAMPLED, ProfileStats};
+use rig::profile::stats::{MAX_RESAMPLED, ProfileStats, to_us};
 use rig::profile::{Profile, ProfileError, plot};
 
 /// Arguments of `rig profile show`.
@@ -48,12 +48,12 @@ pub fn run(args: ShowArgs) -> anyhow::Result<ExitCode> {
             return Err(super::bad_input(format!(
                 "{}: the rows are not uniformly spaced: the gap of {} s from t = {} s to {} s (after sample {}) is {:.0} median intervals ({} s), and the profile resampled every median interval would take more than {MAX_RESAMPLED} samples",
                 args.file.display(),
-                gap.length_s(),
-                gap.from_s,
-                gap.to_s,
+                to_us(gap.length_s()),
+                to_us(gap.from_s),
+                to_us(gap.to_s),
                 gap.index + 1,
                 gap.length_s() / sampling.median_s,
-                sampling.median_s
+                to_us(sampling.median_s)
             )));
         }
     }

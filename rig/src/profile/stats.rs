@@ -6,7 +6,8 @@
 //! in rad, rad/s, rad/s² (the printed forms convert to degrees). The spectrum is Welch's estimate
 //! of heave with [`spectrum::default_segment_len`] on a uniform grid: the samples themselves when
 //! their intervals are uniform ([`Sampling`]), otherwise the profile interpolated linearly (as the
-//! rig plays it, [`Profile::at`]) every median interval from the first sample.
+//! rig plays it, [`Profile::at`]) every median interval from the first sample. The significant
+//! height is 4·√m0 with m0 the variance of heave on that grid, the whole profile.
 
 use super::spectrum::{self, Psd};
 use super::{Profile, ProfileSample};
@@ -116,7 +117,7 @@ impl Sampling {
         if self.uniform || self.median_s <= 0.0 {
             samples as f64
         } else {
-            (self.duration_s / self.median_s + 1e-9).floor() + 1.0
+            (self.duration_s / self.median_s + 1e-6).floor() + 1.0
         }
     }
 
@@ -147,15 +148,20 @@ impl Sampling {
     pub fn line(&self) -> Option<String> {
         let gap = self.largest_gap.filter(|_| !self.uniform)?;
         Some(format!(
-            "sampling: not uniform; median interval {} s, largest gap {} s from t = {} s to {} s (after sample {}); the spectrum is of the profile interpolated linearly every {} s, as the rig plays it",
-            self.median_s,
-            gap.length_s(),
-            gap.from_s,
-            gap.to_s,
+            "sampling: not uniform; median interval {} s, largest gap {} s from t = {} s to {} s (after sample {}); the spectrum and Hs are of the profile interpolated linearly every {} s, as the rig plays it",
+            to_us(self.median_s),
+            to_us(gap.length_s()),
+            to_us(gap.from_s),
+            to_us(gap.to_s),
             gap.index + 1,
-            self.median_s
+            to_us(self.median_s)
         ))
     }
+}
+
+/// A time rounded to the file format's 1 µs, for messages (`0.01`, not `0.010000000000000009`).
+pub fn to_us(t_s: f64) -> f64 {
+    (t_s * 1e6).round() / 1e6
 }
 
 /// The statistics of a whole profile.
@@ -173,7 +179,10 @@ pub struct ProfileStats {
     pub pitch: DofStats,
     /// Roll (rad).
     pub roll: DofStats,
-    /// Significant height of heave, 4·√m0 from the Welch spectrum (m).
+    /// Significant height of heave (m): 4·√m0 with m0 the variance of the heave over the whole
+    /// profile on the uniform grid of [`Sampling`] (by Parseval, the integral of its periodogram).
+    /// Not Welch's m0: its Hann segments weight the record unevenly and need not reach its end,
+    /// which on one deterministic record moves m0 by tens of per cent.
     pub heave_hs_m: f64,
     /// Peak period of the heave spectrum (s); `None` when the heave does not move.
     pub heave_peak_period_s: Option<f64>,
@@ -195,10 +204,16 @@ impl ProfileStats {
             0.0
         };
         let sampling = Sampling::of(profile);
-        let heave_psd = sampling.uniform_heave(profile).and_then(|(heave, rate)| {
-            spectrum::welch(&heave, rate, spectrum::default_segment_len(heave.len()))
+        let uniform = sampling.uniform_heave(profile);
+        let heave_psd = uniform.as_ref().and_then(|(heave, rate)| {
+            spectrum::welch(heave, *rate, spectrum::default_segment_len(heave.len()))
         });
-        let heave_hs_m = heave_psd.as_ref().map_or(0.0, |p| 4.0 * p.m0().sqrt());
+        let heave_hs_m = 4.0
+            * match &uniform {
+                Some((heave, _)) => variance(heave),
+                None => variance(&s.iter().map(|x| x.heave_m).collect::<Vec<f64>>()),
+            }
+            .sqrt();
         let heave_peak_period_s = heave_psd
             .as_ref()
             .and_then(Psd::peak_hz)
@@ -264,6 +279,16 @@ impl ProfileStats {
         ]);
         lines
     }
+}
+
+/// The variance of a series about its mean (0 when empty).
+fn variance(x: &[f64]) -> f64 {
+    if x.is_empty() {
+        return 0.0;
+    }
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n
 }
 
 fn dof_stats(samples: &[ProfileSample], value: impl Fn(&ProfileSample) -> f64) -> DofStats {
@@ -357,5 +382,48 @@ mod tests {
         assert_eq!(s.heave_peak_period_s, None);
         assert_eq!(s.heave_hs_m, 0.0);
         assert!(s.lines().iter().any(|l| l.contains("none (no heave)")));
+    }
+
+    /// Hs is the whole record's: Welch's default segments of a 240 s record at 100 Hz stop at
+    /// 204.8 s, so motion only after that used to give Hs 0.
+    #[test]
+    fn hs_is_the_variance_of_the_whole_record() {
+        let mut p = sinusoid(1.0, 0.1, 100.0, 240.0);
+        for x in &mut p.samples {
+            if x.t_s < 210.0 {
+                x.heave_m = 0.0;
+            }
+        }
+        let s = ProfileStats::of(&p);
+        let heave: Vec<f64> = p.samples.iter().map(|x| x.heave_m).collect();
+        let expected = 4.0 * variance(&heave).sqrt();
+        assert!(expected > 0.5, "{expected}");
+        assert!((s.heave_hs_m - expected).abs() < 1e-12, "{} vs {expected}", s.heave_hs_m);
+    }
+
+    /// Irregular rows: the spectrum is of the profile as played, resampled every median interval;
+    /// a lone row 1 s before a 1.28 s sine at 100 Hz used to give a peak period of 1.53 s.
+    #[test]
+    fn irregular_rows_are_resampled_for_the_spectrum() {
+        let mut p = sinusoid(1.0, 1.0 / 1.28, 100.0, 5.0);
+        p.samples.insert(
+            0,
+            ProfileSample {
+                t_s: -1.0,
+                heave_m: 0.0,
+                pitch_rad: 0.0,
+                roll_rad: 0.0,
+            },
+        );
+        let s = ProfileStats::of(&p);
+        assert!(!s.sampling.uniform);
+        assert!((s.sampling.median_s - 0.01).abs() < 1e-12);
+        let gap = s.sampling.largest_gap.unwrap();
+        assert_eq!((gap.from_s, gap.to_s, gap.index), (-1.0, 0.0, 0));
+        assert_eq!(s.sampling.grid_len(s.samples), 601.0);
+        let tp = s.heave_peak_period_s.unwrap();
+        assert!((tp - 1.28).abs() < 0.01, "{tp}");
+        assert!(s.lines().iter().any(|l| l.starts_with("sampling: not uniform")));
+        assert!(ProfileStats::of(&sinusoid(1.0, 0.1, 100.0, 5.0)).sampling.uniform);
     }
 }
