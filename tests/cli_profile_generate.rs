@@ -413,7 +413,10 @@ fn show_resamples_irregular_rows() {
 fn show_refuses_a_gap_too_large_to_resample() {
     let dir = common::scratch("show_huge_gap");
     let file = dir.join("huge.csv");
-    write_rows(&file, [(0.0, 0.0), (0.01, 0.1), (0.02, 0.0), (5e8, 0.0)].into_iter());
+    write_rows(
+        &file,
+        [(0.0, 0.0), (0.01, 0.1), (0.02, 0.0), (5e8, 0.0)].into_iter(),
+    );
     let out = common::rig(&["profile", "show", path_str(&file)]);
     let msg = text(&out);
     assert_eq!(out.status.code(), Some(2), "{msg}");
@@ -431,7 +434,11 @@ fn a_huge_value_is_refused_at_its_line_by_show_and_check() {
     let file = dir.join("huge.csv");
     let mut text_rows = String::from("# one absurd cell\nt_s,heave_m,pitch_deg,roll_deg\n");
     for k in 0..200 {
-        let heave = if k == 100 { "1e308".to_owned() } else { "0".to_owned() };
+        let heave = if k == 100 {
+            "1e308".to_owned()
+        } else {
+            "0".to_owned()
+        };
         text_rows.push_str(&format!("{},{heave},0,0\n", f64::from(k) / 100.0));
     }
     std::fs::write(&file, text_rows).unwrap();

@@ -52,12 +52,12 @@ fn bench_generate(c: &mut Criterion) {
     c.bench_function("hpr 4 min 100 Hz (grid: 61 components)", |b| {
         b.iter(|| hpr::generate(std::hint::black_box(&hpr_options)).unwrap())
     });
-    let components =
-        Components::jonswap(&heave.spectrum, &heave.band, &heave.timing, 1).unwrap();
+    let components = Components::jonswap(&heave.spectrum, &heave.band, &heave.timing, 1).unwrap();
     let identity = [ComponentResponse::identity(components.len())];
-    c.bench_function("synthesis alone, 4 min 100 Hz, the grid's 56 components", |b| {
-        b.iter(|| synthesize(&components, std::hint::black_box(&identity), &heave.timing))
-    });
+    c.bench_function(
+        "synthesis alone, 4 min 100 Hz, the grid's 56 components",
+        |b| b.iter(|| synthesize(&components, std::hint::black_box(&identity), &heave.timing)),
+    );
     let profile = jonswap::generate(&heave).unwrap().profile;
     c.bench_function("as_stored of a 4 min 100 Hz profile", |b| {
         b.iter(|| std::hint::black_box(&profile).as_stored())

@@ -330,7 +330,10 @@ mod tests {
         let (line, reason) =
             line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n1,1e308,0,0\n");
         assert_eq!(line, 3);
-        assert!(reason.contains("`heave_m`: `1e308` is beyond ±1000"), "{reason}");
+        assert!(
+            reason.contains("`heave_m`: `1e308` is beyond ±1000"),
+            "{reason}"
+        );
         let (line, reason) = line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,-400,0\n");
         assert_eq!(line, 2);
         assert!(reason.contains("`pitch_deg`"), "{reason}");
@@ -341,7 +344,9 @@ mod tests {
             line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n0.0000001,0,0,0\n");
         assert_eq!(line, 3);
         assert!(reason.contains("less than 1 µs"), "{reason}");
-        assert!(parse("t_s,heave_m,pitch_deg,roll_deg\n-1,1000,-360,360\n0.000001,0,0,0\n").is_ok());
+        assert!(
+            parse("t_s,heave_m,pitch_deg,roll_deg\n-1,1000,-360,360\n0.000001,0,0,0\n").is_ok()
+        );
         let (_, reason) = line_and_reason("t_s,heave_m,pitch_deg,roll_deg\n");
         assert!(reason.contains("no samples"), "{reason}");
         let (_, reason) = line_and_reason("");

@@ -179,7 +179,9 @@ pub fn sea_lines(components: &Components, timing: &Timing, seed: u64) -> Vec<Str
             "timing: duration {} s, rate {} Hz, cosine ramps {} s in and out",
             timing.duration_s, timing.rate_hz, timing.ramp_s
         ),
-        format!("seed: {seed} (ChaCha8Rng::seed_from_u64; one phase per component, ascending frequency)"),
+        format!(
+            "seed: {seed} (ChaCha8Rng::seed_from_u64; one phase per component, ascending frequency)"
+        ),
     ]
 }
 
@@ -353,10 +355,7 @@ mod tests {
     /// is the estimator's scatter on one realisation, not the series' spectrum.
     fn welch_peak_hz(g: &GeneratedHeave, timing: &Timing) -> f64 {
         let range = timing.non_ramp();
-        let period: Vec<f64> = g.profile.samples[range]
-            .iter()
-            .map(|s| s.heave_m)
-            .collect();
+        let period: Vec<f64> = g.profile.samples[range].iter().map(|s| s.heave_m).collect();
         let two: Vec<f64> = period.iter().chain(&period).copied().collect();
         let psd = welch(&two, timing.rate_hz, two.len()).unwrap();
         // Bin width 1/(2P) ≤ 1/360 Hz (P ≥ 180 s): under 4 % of 1/Tp for Tp ≤ 14 s, and the

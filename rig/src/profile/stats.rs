@@ -398,7 +398,11 @@ mod tests {
         let heave: Vec<f64> = p.samples.iter().map(|x| x.heave_m).collect();
         let expected = 4.0 * variance(&heave).sqrt();
         assert!(expected > 0.5, "{expected}");
-        assert!((s.heave_hs_m - expected).abs() < 1e-12, "{} vs {expected}", s.heave_hs_m);
+        assert!(
+            (s.heave_hs_m - expected).abs() < 1e-12,
+            "{} vs {expected}",
+            s.heave_hs_m
+        );
     }
 
     /// Irregular rows: the spectrum is of the profile as played, resampled every median interval;
@@ -423,7 +427,15 @@ mod tests {
         assert_eq!(s.sampling.grid_len(s.samples), 601.0);
         let tp = s.heave_peak_period_s.unwrap();
         assert!((tp - 1.28).abs() < 0.01, "{tp}");
-        assert!(s.lines().iter().any(|l| l.starts_with("sampling: not uniform")));
-        assert!(ProfileStats::of(&sinusoid(1.0, 0.1, 100.0, 5.0)).sampling.uniform);
+        assert!(
+            s.lines()
+                .iter()
+                .any(|l| l.starts_with("sampling: not uniform"))
+        );
+        assert!(
+            ProfileStats::of(&sinusoid(1.0, 0.1, 100.0, 5.0))
+                .sampling
+                .uniform
+        );
     }
 }

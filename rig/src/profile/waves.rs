@@ -721,7 +721,10 @@ mod tests {
         for tp_s in [0.0, -3.0, f64::NAN] {
             let bad = Jonswap { tp_s, ..sea() };
             let err = validate_spectrum(&bad).unwrap_err().to_string();
-            assert!(err.starts_with(&format!("--tp {tp_s}: must be a positive")), "{err}");
+            assert!(
+                err.starts_with(&format!("--tp {tp_s}: must be a positive")),
+                "{err}"
+            );
         }
         let timing = timing(10.0, 100.0, 6.0);
         assert!(
