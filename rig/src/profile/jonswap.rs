@@ -1,8 +1,10 @@
 //! The heave-only generator: a JONSWAP sea as a sum of random-phase sinusoids (see [`super::waves`]).
 //!
 //! Heave in m about the neutral height; pitch and roll are zero. The series is either left at the
-//! exact Hs of its components, or scaled so that its largest |heave| equals a target peak amplitude
-//! (the spectrum it follows is then the rescaled target times the square of that factor).
+//! exact Hs of its components (which, on the record's grid, is the Hs of its non-ramp part), or
+//! scaled so that its largest |heave| (or max − min) equals a target: both are quantities of the
+//! realised, stored series, and the spectrum it follows is then the rescaled target times the
+//! square of that factor. The header's `realised:` line states the Hs the record holds.
 
 use super::spectrum::Jonswap;
 use super::stats::ProfileStats;
@@ -319,7 +321,8 @@ mod tests {
     }
 
     /// The issue's example: `--hs 0.9 --tp 12 --gamma 5 --duration 1800 --seed 13` used to give
-    /// 4 sqrt(m0) = 1.0037 m (+24 % in m0) because its 1000 components sat closer than 1/duration.
+    /// a header Hs of 1.0037 m, and 0.942 m (+9.6 % in m0) over its non-ramp part, because its
+    /// 1000 components sat closer than 1/duration (at 10 Hz here: the rate does not matter).
     #[test]
     fn the_issue_example_gets_the_hs_it_asks_for() {
         let timing = Timing {
