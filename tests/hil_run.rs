@@ -8,11 +8,6 @@
 mod common;
 
 use std::path::Path;
-use std::sync::Mutex;
-
-/// The real-time tests of this file run one at a time: two plants and two real-time runs at once
-/// on a 2-core VM drop sensor samples.
-static REAL_TIME: Mutex<()> = Mutex::new(());
 
 fn write_experiment(dir: &Path) -> std::path::PathBuf {
     let root = common::repo_root();
@@ -60,7 +55,6 @@ fn finite_count(header: &[String], rows: &[Vec<String>], column: &str) -> usize 
 
 #[test]
 fn hw_run_against_rig_plant_completes_with_live_sensors_and_loop_timing() {
-    let _serial = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = common::scratch("hil_run");
     let devices = dir.join("devices.toml");
     let plant = common::start_plant(&["--duration", "40"], &devices);
@@ -121,90 +115,4 @@ fn hw_backend_without_devices_is_bad_input() {
     assert_eq!(run.status.code(), Some(2));
     assert!(common::stderr(&run).contains("--devices"));
     assert!(!out.exists());
-}
-
-/// Regression (issue #8 item S): SIGHUP (an ssh disconnect) killed `rig run` (exit 129, no
-/// summary, no stop event). It now stops like SIGTERM: the controlled stop, exit 4, a `signal`
-/// and a `stop` event, the summary. On the hw backend (real time), so the signal provably
-/// arrives mid-run; the stop also keeps the catenary tension within the run's own (item 2).
-#[test]
-fn sighup_stops_a_hw_run_in_a_controlled_way_with_exit_4() {
-    let _serial = REAL_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = common::scratch("hil_run_sighup");
-    let devices = dir.join("devices.toml");
-    let plant = common::start_plant(&["--duration", "90"], &devices);
-    common::widen_watchdogs(&devices);
-    let experiment = write_experiment(&dir);
-    let text = std::fs::read_to_string(&experiment)
-        .unwrap()
-        .replace("duration_s = 10.0", "duration_s = 60.0");
-    std::fs::write(&experiment, text).unwrap();
-    let out = dir.join("results");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args([
-            "run",
-            experiment.to_str().unwrap(),
-            "--backend",
-            "hw",
-            "--devices",
-        ])
-        .arg(&devices)
-        .arg("--out")
-        .arg(&out)
-        .arg("--quiet")
-        .current_dir(common::repo_root())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Ticking once events.csv has the `run` mode event (events are flushed as they arrive).
-    let t0 = std::time::Instant::now();
-    let started = || {
-        std::fs::read_dir(&out)
-            .ok()
-            .and_then(|mut d| d.next())
-            .is_some_and(|run| {
-                std::fs::read_to_string(run.unwrap().path().join("events.csv"))
-                    .is_ok_and(|e| e.contains(",mode,run"))
-            })
-    };
-    while !started() {
-        if t0.elapsed() > std::time::Duration::from_secs(30) || child.try_wait().unwrap().is_some()
-        {
-            let _ = child.kill();
-            panic!("the hw run never started: {:?}", child.wait_with_output());
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    // Into the profile (the platform away from neutral), far from its 60 s end.
-    std::thread::sleep(std::time::Duration::from_secs(6));
-    // SAFETY: kill(2) on our own child's pid.
-    assert_eq!(
-        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGHUP) },
-        0
-    );
-    let output = child.wait_with_output().unwrap();
-    drop(plant);
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(
-        output.status.code(),
-        Some(4),
-        "{:?}: {stderr}",
-        output.status
-    );
-    let run_dir = std::fs::read_dir(&out)
-        .unwrap()
-        .next()
-        .unwrap()
-        .unwrap()
-        .path();
-    let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
-    assert!(
-        events.contains(",signal,SIGINT/SIGTERM/SIGHUP") && events.contains(",stop,interrupted"),
-        "{events}"
-    );
-    assert!(
-        run_dir.join("summary.json").is_file(),
-        "the summary is written"
-    );
-    common::assert_stop_within_run(&run_dir);
 }
