@@ -28,8 +28,8 @@
 //! A degree of freedom d responds as x_d(t) = Σ_j a_j G_j cos(2π f_j t + φ_j + θ_j) with gain G_j
 //! and phase θ_j from its response table. The series is then multiplied by a cosine ramp
 //! w(t) = ½(1 − cos(π t / T_ramp)) over the first and last T_ramp seconds, so that it starts and
-//! ends at zero with zero velocity. The ramps lie outside the period: the whole record holds
-//! less variance than the non-ramp part (the mean of w² over a ramp is 3/8).
+//! ends at zero with zero velocity. The ramps lie outside the period, so the whole record's
+//! variance differs from the non-ramp part's by what the ramps hold (w² averages 3/8 over a ramp).
 
 use std::f64::consts::PI;
 use std::ops::Range;
