@@ -49,7 +49,7 @@ enum Controller {
 /// tick lateness 0 except 0.02 s (row 100), 0.015 s (row 200), 0.005 s (row 300).
 fn row(i: usize, controller: Controller) -> Vec<String> {
     let t = i as f64 * 0.01;
-    let even = i % 2 == 0;
+    let even = i.is_multiple_of(2);
     let in_window = (500..STOP_ROW).contains(&i);
     let catenary = controller == Controller::Catenary;
     let pick = |a: f64, b: f64| if even { a } else { b };
@@ -72,7 +72,7 @@ fn row(i: usize, controller: Controller) -> Vec<String> {
     let gate = match i {
         13 | 1013 => "stale",
         513 => "jump",
-        _ if i % 25 == 0 => "accepted",
+        _ if i.is_multiple_of(25) => "accepted",
         _ => "",
     };
     let lateness = match i {
@@ -112,8 +112,8 @@ fn row(i: usize, controller: Controller) -> Vec<String> {
         f(2.6),
         f(61.0),
         f(-5.0),
-        opt(i % 3 == 0, true_dz),
-        opt(i % 3 == 0, 2.3),
+        opt(i.is_multiple_of(3), true_dz),
+        opt(i.is_multiple_of(3), 2.3),
         opt(!gate.is_empty(), true_dz),
         gate.to_string(),
         opt(gate == "accepted", true_dz),

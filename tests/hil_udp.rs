@@ -63,7 +63,7 @@ fn surrogate_sends_load_and_angle_at_100_hz() {
         }
         if command.starts_with(loadstar::CMD_STREAM) {
             line += 1;
-            let text = if line % 50 == 0 {
+            let text = if line.is_multiple_of(50) {
                 "#garbage#\r\n".to_owned()
             } else {
                 format!("  {:.3}\r\n", 12.5)
@@ -71,12 +71,11 @@ fn surrogate_sends_load_and_angle_at_100_hz() {
             let _ = master.write_all(text.as_bytes());
         }
         let mut d = [0u8; 128];
-        if let Ok((n, _)) = rx.recv_from(&mut d) {
-            if let Ok((s, arrival)) = tracker.receive(&d[..n]) {
+        if let Ok((n, _)) = rx.recv_from(&mut d)
+            && let Ok((s, arrival)) = tracker.receive(&d[..n]) {
                 assert_ne!(arrival, Arrival::Duplicate);
                 samples.push((s, Instant::now()));
             }
-        }
     }
     let out = child.wait_with_output().unwrap();
     assert!(

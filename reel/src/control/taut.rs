@@ -86,11 +86,10 @@ impl TautController {
         let p = &self.params;
         let v = input.spool_speed_mps;
         let mut torque = p.torque_nm;
-        if let Some(limit) = p.speed_limit_mps {
-            if v.is_finite() && v.abs() > limit {
+        if let Some(limit) = p.speed_limit_mps
+            && v.is_finite() && v.abs() > limit {
                 torque -= v.signum() * p.speed_limit_gain_nm_per_mps * (v.abs() - limit);
             }
-        }
         SpoolCommand::Torque {
             newton_metres: torque.clamp(-p.max_torque_nm, 0.0),
         }

@@ -33,12 +33,11 @@ impl FirstOrderHold {
             self.ignored += 1;
             return;
         }
-        if let Some((t1, _)) = self.latest {
-            if t_s <= t1 {
+        if let Some((t1, _)) = self.latest
+            && t_s <= t1 {
                 self.ignored += 1;
                 return;
             }
-        }
         self.previous = self.latest;
         self.latest = Some((t_s, dz_m));
     }

@@ -336,7 +336,7 @@ pub fn run_loop(
 
         // The controller at its rate, in run mode and while it keeps the reel in a stop.
         let in_charge = stop.as_ref().is_none_or(|s| s.reel == StopReel::Controller);
-        if in_charge && tick % divider == 0 {
+        if in_charge && tick.is_multiple_of(divider) {
             let input = control_in.unwrap_or(ControlInputs {
                 length_m: readings.reel.length_m,
                 spool_speed_mps: readings.reel.spool_speed_mps,
@@ -454,7 +454,7 @@ pub fn run_loop(
             }
         }
         tick += 1;
-        if tick % 256 == 0 {
+        if tick.is_multiple_of(256) {
             progress((tick as f64 / total_ticks_estimate).min(1.0));
         }
     }

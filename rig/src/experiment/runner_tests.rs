@@ -73,7 +73,7 @@ impl Backend for FakeRig {
             uav_m: [2.3, 0.0, 6.0],
             reel_exit_m: [0.0, 0.0, 1.0 + self.heave_m],
         });
-        if self.tick % 25 == 0 && !lost {
+        if self.tick.is_multiple_of(25) && !lost {
             // UAV − mast, with the mast 0.5 m along x and 1 m above the reel exit.
             out.dgps.push(DgpsReading {
                 arrival_time_s: self.t_s,

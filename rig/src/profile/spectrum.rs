@@ -142,7 +142,7 @@ pub fn welch(series: &[f64], rate_hz: f64, segment_len: usize) -> Option<Psd> {
     let scale = 1.0 / (rate_hz * window_power * segments as f64);
     let last = density.len() - 1;
     for (k, d) in density.iter_mut().enumerate() {
-        let one_sided = if k == 0 || (n % 2 == 0 && k == last) {
+        let one_sided = if k == 0 || (n.is_multiple_of(2) && k == last) {
             1.0
         } else {
             2.0
