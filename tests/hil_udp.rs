@@ -72,10 +72,11 @@ fn surrogate_sends_load_and_angle_at_100_hz() {
         }
         let mut d = [0u8; 128];
         if let Ok((n, _)) = rx.recv_from(&mut d)
-            && let Ok((s, arrival)) = tracker.receive(&d[..n]) {
-                assert_ne!(arrival, Arrival::Duplicate);
-                samples.push((s, Instant::now()));
-            }
+            && let Ok((s, arrival)) = tracker.receive(&d[..n])
+        {
+            assert_ne!(arrival, Arrival::Duplicate);
+            samples.push((s, Instant::now()));
+        }
     }
     let out = child.wait_with_output().unwrap();
     assert!(

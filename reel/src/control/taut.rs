@@ -87,9 +87,11 @@ impl TautController {
         let v = input.spool_speed_mps;
         let mut torque = p.torque_nm;
         if let Some(limit) = p.speed_limit_mps
-            && v.is_finite() && v.abs() > limit {
-                torque -= v.signum() * p.speed_limit_gain_nm_per_mps * (v.abs() - limit);
-            }
+            && v.is_finite()
+            && v.abs() > limit
+        {
+            torque -= v.signum() * p.speed_limit_gain_nm_per_mps * (v.abs() - limit);
+        }
         SpoolCommand::Torque {
             newton_metres: torque.clamp(-p.max_torque_nm, 0.0),
         }

@@ -34,10 +34,11 @@ impl FirstOrderHold {
             return;
         }
         if let Some((t1, _)) = self.latest
-            && t_s <= t1 {
-                self.ignored += 1;
-                return;
-            }
+            && t_s <= t1
+        {
+            self.ignored += 1;
+            return;
+        }
         self.previous = self.latest;
         self.latest = Some((t_s, dz_m));
     }

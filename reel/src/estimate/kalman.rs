@@ -242,9 +242,10 @@ impl RelativeAltitudeFilter {
     ) {
         self.predict_state();
         if let Some(z) = dgps_dz_m
-            && gains.rows & 1 != 0 {
-                self.apply(&H_DGPS, z, &gains.k[0]);
-            }
+            && gains.rows & 1 != 0
+        {
+            self.apply(&H_DGPS, z, &gains.k[0]);
+        }
         if gains.rows & 2 != 0 {
             self.apply(&H_ACC1, acc1_mps2, &gains.k[1]);
         }

@@ -200,10 +200,13 @@ pub fn solve_near(
         return Ok(solve_vertical(span, props));
     }
     let (h, v) = (guess.horizontal_tension_n, guess.v_top_n);
-    if h.is_finite() && v.is_finite() && h > 0.0
-        && let Ok(solution) = newton::solve_from(span, props, (h, v)) {
-            return Ok(solution);
-        }
+    if h.is_finite()
+        && v.is_finite()
+        && h > 0.0
+        && let Ok(solution) = newton::solve_from(span, props, (h, v))
+    {
+        return Ok(solution);
+    }
     solve(span, props)
 }
 

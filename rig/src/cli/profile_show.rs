@@ -46,18 +46,19 @@ pub fn run(args: ShowArgs) -> anyhow::Result<ExitCode> {
     let stats = ProfileStats::of(&profile);
     let sampling = &stats.sampling;
     if let Some(gap) = sampling.largest_gap
-        && sampling.grid_len(stats.samples) > MAX_RESAMPLED as f64 {
-            return Err(super::bad_input(format!(
-                "{}: the rows are not uniformly spaced: the gap of {} s from t = {} s to {} s (after sample {}) is {:.0} median intervals ({} s), and the profile resampled every median interval would take more than {MAX_RESAMPLED} samples",
-                args.file.display(),
-                to_us(gap.length_s()),
-                to_us(gap.from_s),
-                to_us(gap.to_s),
-                gap.index + 1,
-                gap.length_s() / sampling.median_s,
-                to_us(sampling.median_s)
-            )));
-        }
+        && sampling.grid_len(stats.samples) > MAX_RESAMPLED as f64
+    {
+        return Err(super::bad_input(format!(
+            "{}: the rows are not uniformly spaced: the gap of {} s from t = {} s to {} s (after sample {}) is {:.0} median intervals ({} s), and the profile resampled every median interval would take more than {MAX_RESAMPLED} samples",
+            args.file.display(),
+            to_us(gap.length_s()),
+            to_us(gap.from_s),
+            to_us(gap.to_s),
+            gap.index + 1,
+            gap.length_s() / sampling.median_s,
+            to_us(sampling.median_s)
+        )));
+    }
     if let Some(path) = &args.plot {
         // Written before anything is printed: a closed standard output must not lose the plot.
         plot::write_svg(&profile, &stats, path)?;

@@ -120,9 +120,11 @@ impl FeedbackProcessor {
     ) -> TickFeedback {
         let mut fb = TickFeedback::default();
         if let Some(s) = r.surrogate
-            && s.arrival_angle_rad > MIN_ANGLE_FOR_TENSION_RAD && s.load_n.is_finite() {
-                fb.tension_sample_n = Some(s.load_n / s.arrival_angle_rad.sin());
-            }
+            && s.arrival_angle_rad > MIN_ANGLE_FOR_TENSION_RAD
+            && s.load_n.is_finite()
+        {
+            fb.tension_sample_n = Some(s.load_n / s.arrival_angle_rad.sin());
+        }
         fb.tension_n = fb.tension_sample_n;
         self.mocap(t_s, r, &mut fb);
         self.dgps(r, geometry, gate, logger, &mut fb);

@@ -213,9 +213,10 @@ impl Logger {
     /// Sends a row, waiting while the channel is full (lock-step simulation: nothing is lost).
     pub fn sample(&mut self, row: &SampleRow) {
         if let Some(tx) = &self.tx
-            && tx.send(Slot::Sample(*row)).is_err() {
-                self.dropped += 1;
-            }
+            && tx.send(Slot::Sample(*row)).is_err()
+        {
+            self.dropped += 1;
+        }
     }
 
     /// Sends a row if the channel has room, else counts it as dropped (real time).

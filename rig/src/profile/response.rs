@@ -98,9 +98,10 @@ impl ResponseTable {
             }
             let values = parse_row(line).map_err(at)?;
             if let Some(&last) = table.f_hz.last()
-                && values[0] <= last {
-                    return Err(at(format!("f_hz {} does not increase", values[0])));
-                }
+                && values[0] <= last
+            {
+                return Err(at(format!("f_hz {} does not increase", values[0])));
+            }
             table.f_hz.push(values[0]);
             table.rows.push([1, 3, 5].map(|c| Rao {
                 gain: values[c],
