@@ -625,8 +625,9 @@ pub fn stop_reel(reason: &StopReason, ramp_s: f64, length_m: f64) -> StopReel {
 }
 
 /// Switches a stop whose controller keeps the reel to the hold when the relative position is
-/// lost during it: a stop reason without valid relative position this tick (watchdog, drive
-/// fault) or no feedback for the controller. Logs the switch.
+/// lost during it: the supervisor's [`SafetyVerdict::position_lost`](super::supervisor::SafetyVerdict)
+/// this tick (watchdog, drive fault; reported even beside a more severe limit) or no feedback for
+/// the controller. Logs the switch.
 fn reel_in_stop(
     s: &mut StopState,
     verdict: &super::supervisor::SafetyVerdict,
@@ -639,10 +640,7 @@ fn reel_in_stop(
     if s.reel != StopReel::Controller {
         return;
     }
-    let lost = verdict
-        .stop
-        .as_ref()
-        .filter(|r| !r.relative_position_valid());
+    let lost = verdict.position_lost.as_ref();
     if lost.is_none() && (have_feedback || !plan.uses_relative_position) {
         return;
     }

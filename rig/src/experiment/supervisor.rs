@@ -195,8 +195,12 @@ pub struct SafetyInputs {
 /// The supervisor's answer for one tick.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SafetyVerdict {
-    /// Stop the run for this reason.
+    /// Stop the run for this reason (the most severe one this tick).
     pub stop: Option<StopReason>,
+    /// The relative position is lost or the drive failed this tick (a reason whose
+    /// [`StopReason::relative_position_valid`] is false), whatever more severe reason `stop`
+    /// names: a stop in progress must hand the reel to the hold on it.
+    pub position_lost: Option<StopReason>,
     /// Override the spool command: pay out.
     pub pay_out: bool,
     /// The pay-out limit changed this tick: (active, measured tension).
@@ -247,7 +251,30 @@ impl Supervisor {
         }
         verdict.pay_out = self.paying_out;
         verdict.stop = self.stop_reason(input);
+        verdict.position_lost = self.position_lost(input);
         verdict
+    }
+
+    /// A drive fault or a stale relative position this tick, whatever else is wrong.
+    fn position_lost(&self, input: &SafetyInputs) -> Option<StopReason> {
+        if input.drive_fault {
+            return Some(StopReason::DriveFault);
+        }
+        self.stale(input)
+    }
+
+    /// A relative position older than the limit (only when the controller uses it).
+    fn stale(&self, input: &SafetyInputs) -> Option<StopReason> {
+        let max_age_s = self.limits.relative_position_max_age_s;
+        match input.relative_position_age_s {
+            Some(age) if age.is_nan() || age > max_age_s => {
+                Some(StopReason::StaleRelativePosition {
+                    age_s: age,
+                    max_age_s,
+                })
+            }
+            _ => None,
+        }
     }
 
     fn stop_reason(&self, input: &SafetyInputs) -> Option<StopReason> {
@@ -276,15 +303,7 @@ impl Supervisor {
                 limit_mps: l.max_spool_speed_mps,
             });
         }
-        match input.relative_position_age_s {
-            Some(age) if age.is_nan() || age > l.relative_position_max_age_s => {
-                Some(StopReason::StaleRelativePosition {
-                    age_s: age,
-                    max_age_s: l.relative_position_max_age_s,
-                })
-            }
-            _ => None,
-        }
+        self.stale(input)
     }
 }
 
@@ -300,6 +319,33 @@ mod tests {
             relative_position_age_s: Some(0.01),
             drive_fault: false,
         }
+    }
+
+    /// Regression (review of issue #8): a stop for a limit that is still exceeded hid a stale
+    /// relative position (only the most severe reason was reported), so a stop in progress kept
+    /// the controller on a frozen Δ. The loss is now reported on its own.
+    #[test]
+    fn a_lost_position_is_reported_beside_a_more_severe_limit() {
+        let limits = SafetyConfig::default();
+        let mut sup = Supervisor::new(&limits);
+        let input = SafetyInputs {
+            length_m: limits.max_length_m + 1.0,
+            relative_position_age_s: Some(limits.relative_position_max_age_s + 1.0),
+            ..ok_inputs()
+        };
+        let v = sup.check(&input);
+        assert!(
+            matches!(v.stop, Some(StopReason::LengthOutOfRange { .. })),
+            "{v:?}"
+        );
+        assert!(
+            matches!(
+                v.position_lost,
+                Some(StopReason::StaleRelativePosition { .. })
+            ),
+            "{v:?}"
+        );
+        assert_eq!(sup.check(&ok_inputs()).position_lost, None);
     }
 
     #[test]
