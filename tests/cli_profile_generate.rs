@@ -294,8 +294,9 @@ fn jonswap_hs_is_the_realised_hs_of_the_record() {
     let mean = heave.iter().sum::<f64>() / heave.len() as f64;
     let m0 = heave.iter().map(|h| (h - mean).powi(2)).sum::<f64>() / heave.len() as f64;
     let wanted = (0.9f64 / 4.0).powi(2);
+    // The issue asks for 2 %; the grid makes it exact (to the file's 1 µm), so hold it to 0.1 %.
     assert!(
-        (m0 - wanted).abs() <= 0.02 * wanted,
+        (m0 - wanted).abs() <= 1e-3 * wanted,
         "m0 {m0} vs {wanted}: Hs {}",
         4.0 * m0.sqrt()
     );

@@ -14,6 +14,9 @@
 /// The UTF-8 byte-order mark.
 pub const BOM: char = '\u{feff}';
 
+/// The UTF-8 byte-order mark's bytes (`EF BB BF`).
+const BOM_BYTES: &[u8] = "\u{feff}".as_bytes();
+
 /// `text` without a leading UTF-8 byte-order mark.
 pub fn strip_bom(text: &str) -> &str {
     text.strip_prefix(BOM).unwrap_or(text)
@@ -21,15 +24,14 @@ pub fn strip_bom(text: &str) -> &str {
 
 /// `bytes` without a leading UTF-8 byte-order mark.
 pub fn strip_bom_bytes(bytes: &[u8]) -> &[u8] {
-    bytes.strip_prefix("\u{feff}".as_bytes()).unwrap_or(bytes)
+    bytes.strip_prefix(BOM_BYTES).unwrap_or(bytes)
 }
 
 /// Consumes a leading UTF-8 byte-order mark from a buffered reader (before a CSV parser sees it,
 /// so that a `#` comment on the first line is still a comment).
 pub fn skip_bom(reader: &mut impl std::io::BufRead) -> std::io::Result<()> {
-    let bom = "\u{feff}".as_bytes();
-    if reader.fill_buf()?.starts_with(bom) {
-        reader.consume(bom.len());
+    if reader.fill_buf()?.starts_with(BOM_BYTES) {
+        reader.consume(BOM_BYTES.len());
     }
     Ok(())
 }
@@ -106,16 +108,6 @@ impl Columns {
     pub fn names(&self) -> &[String] {
         &self.names
     }
-
-    /// The number of columns.
-    pub fn len(&self) -> usize {
-        self.names.len()
-    }
-
-    /// True for an empty header.
-    pub fn is_empty(&self) -> bool {
-        self.names.is_empty()
-    }
 }
 
 #[cfg(test)]
@@ -164,7 +156,6 @@ mod tests {
             c.require("c").unwrap_err().to_string(),
             "missing column `c`"
         );
-        assert_eq!(c.len(), 2);
-        assert!(!c.is_empty());
+        assert_eq!(c.names(), ["a", "b"]);
     }
 }

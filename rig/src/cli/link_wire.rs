@@ -5,8 +5,6 @@ use std::io::Read;
 use std::net::{Ipv4Addr, SocketAddr};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -31,7 +29,7 @@ pub struct StopArgs {
 pub struct Stop {
     count: Option<u64>,
     deadline: Option<Instant>,
-    interrupted: Arc<AtomicBool>,
+    interrupted: rig::rt::ShutdownFlag,
 }
 
 impl Stop {
@@ -44,11 +42,8 @@ impl Stop {
             Some(s) => Some(Instant::now() + Duration::from_secs_f64(s)),
             None => None,
         };
-        let interrupted = Arc::new(AtomicBool::new(false));
-        for signal in rig::rt::shutdown::SHUTDOWN_SIGNALS {
-            signal_hook::flag::register(signal, Arc::clone(&interrupted))
-                .context("installing the signal handler")?;
-        }
+        let interrupted =
+            rig::rt::ShutdownFlag::on_signals().context("installing the signal handler")?;
         Ok(Self {
             count: args.count,
             deadline,
@@ -60,7 +55,7 @@ impl Stop {
     pub fn done(&self, done: u64) -> bool {
         self.count.is_some_and(|c| done >= c)
             || self.deadline.is_some_and(|d| Instant::now() >= d)
-            || self.interrupted.load(Ordering::Relaxed)
+            || self.interrupted.is_requested()
     }
 
     /// The wait for the next read: until the deadline, at most 200 ms (to notice signals).
@@ -122,7 +117,6 @@ struct FixPrinter {
     csv: bool,
     limit: Option<u64>,
     printed: u64,
-    failed: Option<StdoutError>,
 }
 
 impl FixPrinter {
@@ -130,12 +124,12 @@ impl FixPrinter {
         let ubx::UbxEvent::RelPosNed(m) = event else {
             return;
         };
-        if self.failed.is_some() || self.limit.is_some_and(|n| self.printed >= n) {
+        if self.out.has_failed() || self.limit.is_some_and(|n| self.printed >= n) {
             return;
         }
-        match print_fix(&mut self.out, &m, self.csv) {
-            Ok(()) => self.printed += 1,
-            Err(e) => self.failed = Some(e),
+        // A failed write stays in `out`: the loop ends and `finish` returns it.
+        if print_fix(&mut self.out, &m, self.csv).is_ok() {
+            self.printed += 1;
         }
     }
 }
@@ -247,14 +241,13 @@ pub fn run_gnss(args: GnssArgs) -> anyhow::Result<ExitCode> {
         csv: args.csv,
         limit: args.stop.count,
         printed: 0,
-        failed: None,
     };
     if args.csv {
         write!(printer.out, "{}\r\n", ubx_csv::HEADER)?;
     }
     let mut decoder = ubx::UbxDecoder::new();
     let mut ended = false;
-    while !ended && printer.failed.is_none() && !stop.done(printer.printed) {
+    while !ended && !printer.out.has_failed() && !stop.done(printer.printed) {
         match source.next(stop.next_wait())? {
             Chunk::Bytes(bytes) => decoder.push(&bytes, &mut |e| printer.event(e)),
             Chunk::Nothing => {}
@@ -262,9 +255,6 @@ pub fn run_gnss(args: GnssArgs) -> anyhow::Result<ExitCode> {
         }
     }
     decoder.finish(&mut |e| printer.event(e));
-    if let Some(e) = printer.failed {
-        return Err(e.into());
-    }
     printer.out.finish()?;
     note!("ubx counters: {}", decoder.counters());
     Ok(ExitCode::from(exit::OK))

@@ -72,6 +72,11 @@ impl Out {
         let _ = print(self);
     }
 
+    /// Whether a write has failed (every later write is skipped).
+    pub fn has_failed(&self) -> bool {
+        self.failed.is_some()
+    }
+
     /// Flushes and returns the first write error, if any.
     pub fn finish(mut self) -> Result<(), StdoutError> {
         match self.failed.take() {

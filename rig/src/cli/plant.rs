@@ -36,24 +36,6 @@ pub enum SourceKind {
     Plant,
 }
 
-/// The up axis of the NatNet stream `rig plant` sends.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum MocapUpAxisArg {
-    /// y up, like Motive on its default: stream (x, y, z) = world (x, z, −y).
-    Y,
-    /// z up: world coordinates as they are.
-    Z,
-}
-
-impl MocapUpAxisArg {
-    fn axis(self) -> UpAxis {
-        match self {
-            MocapUpAxisArg::Y => UpAxis::Y,
-            MocapUpAxisArg::Z => UpAxis::Z,
-        }
-    }
-}
-
 /// Arguments of `rig plant`.
 #[derive(Debug, clap::Args)]
 pub struct PlantArgs {
@@ -94,8 +76,8 @@ pub struct PlantArgs {
     pub mocap_multicast: Option<SocketAddrV4>,
     /// The NatNet stream's up axis (`y` streams like Motive on its default); the devices file
     /// written gets the matching `[mocap] up_axis`.
-    #[arg(long = "mocap-up-axis", value_enum, value_name = "AXIS", default_value_t = MocapUpAxisArg::Z)]
-    pub mocap_up_axis: MocapUpAxisArg,
+    #[arg(long = "mocap-up-axis", value_enum, value_name = "AXIS", default_value_t = UpAxis::Z)]
+    pub mocap_up_axis: UpAxis,
     /// The interface address for multicast.
     #[arg(long, value_name = "IP", default_value_t = Ipv4Addr::LOCALHOST)]
     pub interface: Ipv4Addr,
@@ -213,7 +195,7 @@ pub fn run(args: PlantArgs, quiet: bool) -> anyhow::Result<ExitCode> {
             .map(|m| (*m.ip(), m.port(), args.interface)),
         uav_body_id: 1,
         reel_body_id: 2,
-        mocap_up_axis: args.mocap_up_axis.axis(),
+        mocap_up_axis: args.mocap_up_axis,
     };
     // Build the source first: a bad rig file is bad input, before any wire exists.
     let plant_source = match args.source {

@@ -150,10 +150,8 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     let mut records: Vec<RunRecord> = Vec::new();
     let mut unwritten: Vec<String> = Vec::new();
     let total = prepared.len();
-    let mut skipped = false;
     for (index, (run, parts)) in prepared.into_iter().enumerate() {
         if shutdown.is_requested() {
-            skipped = true;
             break;
         }
         let options = ExecOptions {
@@ -193,7 +191,7 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
         return Err(unwritten_error(&unwritten));
     }
     out.finish()?;
-    if skipped {
+    if records.len() < total {
         note!("interrupted (SIGINT, SIGTERM or SIGHUP): the remaining runs were not run");
         return Ok(ExitCode::from(exit::INTERRUPTED));
     }

@@ -104,10 +104,14 @@ fn parse(text: &str, path: &Path) -> Result<Vec<InputRow>, String> {
     lines
         .map(|(line_no, line)| {
             let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            if fields.len() != names.len() {
+            if fields.len() != names.names().len() {
                 return Err(at(
                     line_no,
-                    format!("{} fields, the header has {}", fields.len(), names.len()),
+                    format!(
+                        "{} fields, the header has {}",
+                        fields.len(),
+                        names.names().len()
+                    ),
                 ));
             }
             Ok(InputRow {

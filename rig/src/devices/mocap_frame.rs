@@ -38,11 +38,11 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Which stream axis points up.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+/// Which stream axis points up (also `rig plant --mocap-up-axis`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum UpAxis {
-    /// y up: Motive's default (right-handed x, y-up, z).
+    /// y up: Motive's default (right-handed x, y-up, z); stream (x, y, z) = world (x, z, −y).
     Y,
     /// z up: as the rig's world frame (Motive's "Up Axis" streaming setting = Z).
     Z,

@@ -343,7 +343,9 @@ mod tests {
         };
         let g = generate(&options).unwrap();
         let hs = 4.0 * non_ramp_variance(&g, &timing).sqrt();
-        assert!((hs - 0.9).abs() < 0.01 * 0.9, "realised Hs {hs} m");
+        // Exact by construction (the non-ramp part is one period of the grid): far inside the
+        // issue's 2 %, so a drift of a percent fails.
+        assert!((hs - 0.9).abs() < 1e-3 * 0.9, "realised Hs {hs} m");
     }
 
     /// The Welch peak (Hz) of the non-ramp part, from one Hann segment over two of its periods.
@@ -395,7 +397,7 @@ mod tests {
             let m0 = non_ramp_variance(&g, &timing);
             let wanted = (hs_m / 4.0).powi(2);
             proptest::prop_assert!(
-                (m0 - wanted).abs() <= 0.02 * wanted,
+                (m0 - wanted).abs() <= 1e-3 * wanted,
                 "m0 {m0} vs {wanted} ({:+.2} %)", 100.0 * (m0 / wanted - 1.0)
             );
             proptest::prop_assert!((g.realised_hs_m - 4.0 * m0.sqrt()).abs() < 1e-9);
