@@ -184,16 +184,6 @@ fn stored_profile_experiment(
     path
 }
 
-fn only_subfolder(dir: &Path) -> PathBuf {
-    let entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.is_dir())
-        .collect();
-    assert_eq!(entries.len(), 1, "{entries:?}");
-    entries[0].clone()
-}
-
 #[test]
 fn a_short_run_writes_every_file_without_nan_and_is_deterministic() {
     let dir = common::scratch("cli_run_short");
@@ -209,7 +199,7 @@ fn a_short_run_writes_every_file_without_nan_and_is_deterministic() {
         let out_dir = dir.join(attempt);
         let (code, stdout, stderr) = run_into(&file, &out_dir, &[]);
         assert_eq!(code, Some(0), "{stdout}{stderr}");
-        let run_dir = only_subfolder(&out_dir);
+        let run_dir = common::only_subfolder(&out_dir);
         let name = run_dir.file_name().unwrap().to_string_lossy().into_owned();
         assert!(
             name.ends_with("Z-short") && name.len() == "YYYYMMDDTHHMMSSZ-short".len(),
@@ -277,7 +267,7 @@ fn a_drive_fault_stops_in_a_controlled_way_with_exit_3() {
     let out_dir = dir.join("results");
     let (code, stdout, stderr) = run_into(&file, &out_dir, &[]);
     assert_eq!(code, Some(3), "{stdout}{stderr}");
-    let run_dir = only_subfolder(&out_dir);
+    let run_dir = common::only_subfolder(&out_dir);
     let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
     assert!(
         events.contains(",fault,") && events.contains("drive-fault"),
@@ -314,7 +304,7 @@ fn a_tiny_tension_limit_stops_with_exit_3() {
     let out_dir = dir.join("results");
     let (code, stdout, stderr) = run_into(&file, &out_dir, &["--quiet"]);
     assert_eq!(code, Some(3), "{stdout}{stderr}");
-    let run_dir = only_subfolder(&out_dir);
+    let run_dir = common::only_subfolder(&out_dir);
     let events = std::fs::read_to_string(run_dir.join("events.csv")).unwrap();
     assert!(events.contains("tension-limit"), "{events}");
     assert!(run_dir.join("samples.csv").is_file() && run_dir.join("summary.json").is_file());
@@ -334,7 +324,7 @@ fn a_campaign_writes_its_runs_and_the_comparison() {
     let out_dir = dir.join("results");
     let (code, stdout, stderr) = run_into(&campaign, &out_dir, &["--seed", "9"]);
     assert_eq!(code, Some(0), "{stdout}{stderr}");
-    let campaign_dir = only_subfolder(&out_dir);
+    let campaign_dir = common::only_subfolder(&out_dir);
     assert!(campaign_dir.to_string_lossy().ends_with("Z-pair"));
     for run in ["cat", "taut"] {
         let p = campaign_dir.join(run);
@@ -384,7 +374,7 @@ fn sigint_stops_in_a_controlled_way_with_exit_4() {
         libc::kill(child.id() as libc::pid_t, libc::SIGINT);
     }
     let status = child.wait().unwrap();
-    let run_dir = only_subfolder(&out_dir);
+    let run_dir = common::only_subfolder(&out_dir);
     if status.code() == Some(0) {
         // The whole 240 s profile finished before the signal arrived: nothing to check.
         eprintln!("note: the run completed before SIGINT arrived");
@@ -415,7 +405,7 @@ fn the_demo_stops_without_loading_the_tether() {
         "--quiet",
     ]);
     assert_eq!(code, Some(0), "{stdout}{stderr}");
-    let campaign = only_subfolder(&out_dir);
+    let campaign = common::only_subfolder(&out_dir);
     let mut catenary = 0;
     for entry in std::fs::read_dir(&campaign).unwrap() {
         let dir = entry.unwrap().path();
@@ -603,7 +593,8 @@ fn every_seed_the_command_line_accepts_works() {
         &["--quiet", "--seed", "9223372036854775807"],
     );
     assert_eq!(code, Some(0), "{stderr}");
-    let config = std::fs::read_to_string(only_subfolder(&out_dir).join("config.toml")).unwrap();
+    let config =
+        std::fs::read_to_string(common::only_subfolder(&out_dir).join("config.toml")).unwrap();
     assert!(config.contains("seed = 9223372036854775807"), "{config}");
 
     let stderr = refused(
@@ -637,7 +628,7 @@ fn every_seed_the_command_line_accepts_works() {
         &["--quiet", "--seed", "9223372036854775805"],
     );
     assert_eq!(code, Some(0), "{stderr}");
-    let runs = only_subfolder(&out_dir);
+    let runs = common::only_subfolder(&out_dir);
     for (r, seed) in [
         "9223372036854775805",
         "9223372036854775806",

@@ -239,16 +239,6 @@ fn small_campaign(dir: &Path, duration_s: f64) -> PathBuf {
     campaign
 }
 
-fn only_subfolder(dir: &Path) -> PathBuf {
-    let entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.is_dir())
-        .collect();
-    assert_eq!(entries.len(), 1, "{entries:?}");
-    entries[0].clone()
-}
-
 /// Every run of the campaign folder has its summary, and the campaign its comparison.
 fn assert_campaign_complete(campaign_dir: &Path) {
     for run in ["cat", "taut", "kf"] {
@@ -278,7 +268,7 @@ fn a_campaign_piped_into_head_finishes_every_run_and_the_comparison() {
     ]);
     assert!(line.starts_with("results: "), "{line}");
     assert_quiet_5("rig run campaign | head -1", &out);
-    let campaign_dir = only_subfolder(&out_dir);
+    let campaign_dir = common::only_subfolder(&out_dir);
     assert_campaign_complete(&campaign_dir);
 
     // `rig summarize` of the campaign with its stdout closed redoes every file all the same.
@@ -306,7 +296,7 @@ fn a_run_into_a_full_stdout_writes_its_results_and_exits_5() {
         out_dir.to_str().unwrap(),
     ]);
     assert_full_5("rig run campaign > /dev/full", &out);
-    assert_campaign_complete(&only_subfolder(&out_dir));
+    assert_campaign_complete(&common::only_subfolder(&out_dir));
 }
 
 #[test]
@@ -323,7 +313,7 @@ fn a_run_with_a_closed_stderr_does_not_panic() {
     ]);
     assert_no_panic("rig run, stderr closed", &out);
     assert_eq!(out.status.code(), Some(0));
-    assert_campaign_complete(&only_subfolder(&out_dir));
+    assert_campaign_complete(&common::only_subfolder(&out_dir));
 }
 
 /// Runs `rig tune` into a closed and a full stdout: the tuned file is written first.
@@ -340,7 +330,7 @@ fn tune_ends_with_exit_5_on_a_closed_or_full_stdout() {
         "--quiet",
     ]);
     assert_eq!(run.status.code(), Some(0), "{}", common::stderr(&run));
-    let run_dir = only_subfolder(&out_dir).join("kf");
+    let run_dir = common::only_subfolder(&out_dir).join("kf");
     let tuned = dir.join("tuned.toml");
     let args = [
         "tune",

@@ -56,10 +56,7 @@ pub fn require_peer(modules: &str, what: &str) -> bool {
         .status()
         .is_ok_and(|s| s.success());
     if !ok {
-        if std::env::var("RIG_REQUIRE_PEERS").as_deref() == Ok("1") {
-            panic!("RIG_REQUIRE_PEERS=1 but python3 with {modules} is missing");
-        }
-        println!("SKIPPED: {what} not available");
+        skip(&format!("{what} not available (python3 with {modules})"));
     }
     ok
 }
@@ -72,6 +69,17 @@ pub fn skip(why: &str) {
         panic!("RIG_REQUIRE_PEERS=1 but {why}: CI must run this test, not skip it");
     }
     eprintln!("SKIPPED: {why}");
+}
+
+/// The one folder in `dir` (a run or campaign folder under `--out`); panics unless exactly one.
+pub fn only_subfolder(dir: &Path) -> PathBuf {
+    let entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
+        .collect();
+    assert_eq!(entries.len(), 1, "{entries:?}");
+    entries[0].clone()
 }
 
 /// A `rig plant` process, killed when dropped (however the test ends).
