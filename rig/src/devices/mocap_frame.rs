@@ -48,16 +48,6 @@ pub enum UpAxis {
     Z,
 }
 
-impl UpAxis {
-    /// The value's name in files and options (`y`, `z`).
-    pub fn as_str(self) -> &'static str {
-        match self {
-            UpAxis::Y => "y",
-            UpAxis::Z => "z",
-        }
-    }
-}
-
 /// A position in the MoCap stream's own frame (as Motive sends it), m.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StreamPosition([f64; 3]);

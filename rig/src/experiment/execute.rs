@@ -19,7 +19,7 @@ use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
 use super::seams::{
     AltitudeFilter, Backend, DgpsGateCheck, HoldEstimate, Kinematics, SpoolController, TheoryModel,
 };
-use super::spec::{BackendKind, ControllerKind, ExperimentFile};
+use super::spec::{BackendKind, ExperimentFile};
 use crate::config::ConfigError;
 use crate::profile::{Profile, ProfileError};
 use crate::rt::{PhaseLockState, ThreadRealtime};
@@ -263,7 +263,7 @@ pub fn execute(
         safety: e.safety,
         faults: &e.faults,
         feedback: e.feedback,
-        uses_relative_position: e.controller == ControllerKind::Catenary,
+        uses_relative_position: e.controller.uses_relative_position(),
         gravity_mps2: prepared.gravity_mps2,
     };
     // The hardware backend runs in real time (absolute deadlines, `[realtime]` applied to this

@@ -42,6 +42,14 @@ pub enum ControllerKind {
     Taut,
 }
 
+impl ControllerKind {
+    /// Whether the controller needs the relative position Δ (the catenary reference does; the
+    /// taut torque does not): decides the stale-position watchdog and MoCap's frame requirement.
+    pub fn uses_relative_position(self) -> bool {
+        self == ControllerKind::Catenary
+    }
+}
+
 /// Which relative-position feedback the controller uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]

@@ -54,7 +54,7 @@ use super::seams::{
     Truth,
 };
 use super::sim::SimBuilder;
-use super::spec::{ControllerKind, FaultSpec, FeedbackKind};
+use super::spec::{FaultSpec, FeedbackKind};
 use crate::devices::receive::{Input, Received, Receivers};
 use crate::devices::{DevicesFile, Stream};
 use crate::rt::{Clock as _, MonotonicClock, NANOS_PER_S, Nanos, StreamHealth, StreamWatchdog};
@@ -99,7 +99,7 @@ impl RigBuilder for HwBuilder {
             .map_err(|e| setup(run, format!("{devices}: {e}")))?;
         require_accelerometers(&self.devices, run.experiment.feedback)
             .map_err(|e| setup(run, format!("{devices}: {e}")))?;
-        let uses_relative_position = run.experiment.controller == ControllerKind::Catenary;
+        let uses_relative_position = run.experiment.controller.uses_relative_position();
         if uses_relative_position {
             require_mocap(&self.devices, run.experiment.feedback)
                 .map_err(|e| setup(run, format!("{devices}: {e}")))?;
