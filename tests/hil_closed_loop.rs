@@ -89,24 +89,12 @@ fn number(v: &serde_json::Value, pointer: &str) -> f64 {
         .unwrap_or_else(|| panic!("no number at {pointer} in {v}"))
 }
 
-/// One column of samples.csv, by name (NaN for an empty cell).
-fn column(dir: &Path, name: &str) -> Vec<f64> {
-    let mut reader = csv::Reader::from_path(dir.join("samples.csv")).unwrap();
-    let i = reader
-        .headers()
-        .unwrap()
-        .iter()
-        .position(|h| h == name)
-        .unwrap_or_else(|| panic!("no column {name}"));
-    reader
-        .records()
-        .map(|r| r.unwrap()[i].parse().unwrap_or(f64::NAN))
-        .collect()
-}
-
 /// RMS of the tick-by-tick difference of a column, over the rows both runs have from `from_row`.
 fn rms_difference(a: &Path, b: &Path, name: &str, from_row: usize) -> f64 {
-    let (x, y) = (column(a, name), column(b, name));
+    let (x, y) = (
+        common::samples_column(a, name),
+        common::samples_column(b, name),
+    );
     let pairs: Vec<f64> = x
         .iter()
         .zip(&y)

@@ -230,3 +230,18 @@ pub fn run_controller(run_dir: &Path) -> String {
         .unwrap_or_else(|| panic!("{}: no controller", path.display()))
         .to_owned()
 }
+
+/// One column of samples.csv, by name (NaN for an empty cell).
+pub fn samples_column(dir: &Path, name: &str) -> Vec<f64> {
+    let mut reader = csv::Reader::from_path(dir.join("samples.csv")).unwrap();
+    let i = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"));
+    reader
+        .records()
+        .map(|r| r.unwrap()[i].parse().unwrap_or(f64::NAN))
+        .collect()
+}
