@@ -282,7 +282,7 @@ impl ProfileStats {
 }
 
 /// The variance of a series about its mean (0 when empty).
-fn variance(x: &[f64]) -> f64 {
+pub(crate) fn variance(x: &[f64]) -> f64 {
     if x.is_empty() {
         return 0.0;
     }

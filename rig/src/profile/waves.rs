@@ -375,12 +375,7 @@ impl Components {
 /// of what the generators promise. 0 when that span is empty.
 pub fn non_ramp_variance(series: &[f64], timing: &Timing) -> f64 {
     let range = timing.non_ramp();
-    let Some(x) = series.get(range).filter(|x| !x.is_empty()) else {
-        return 0.0;
-    };
-    let n = x.len() as f64;
-    let mean = x.iter().sum::<f64>() / n;
-    x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n
+    series.get(range).map_or(0.0, super::stats::variance)
 }
 
 /// Checks Hs, Tp and γ.
