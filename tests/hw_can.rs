@@ -15,8 +15,8 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use reel::drive::sim::SimDrive;
-use reel::drive::{CanFrame, Cia402State};
+use canopen::sim::SimDrive;
+use canopen::{CanFrame, Cia402State};
 use rig::link::can::slcan::{SlcanDecoder, SlcanLine, encode_frame};
 use rig::link::datagram::{SurrogateSample, encode};
 use serialport::{SerialPort, TTYPort};

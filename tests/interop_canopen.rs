@@ -19,10 +19,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
-use reel::drive::cia402::{Cia402State, PowerTarget};
-use reel::drive::codec::{ABORT_NO_OBJECT, AbortCode, NmtCommand, nmt_frame};
-use reel::drive::master::{SDO_MAX_VALUE_LEN, SdoError, SdoRequestId, SdoValue};
-use reel::drive::{DriveRole, DriveScaling, Master, MasterConfig, MasterEvent, NodeConfig};
+use canopen::cia402::{Cia402State, PowerTarget};
+use canopen::codec::{ABORT_NO_OBJECT, AbortCode, NmtCommand, nmt_frame};
+use canopen::master::{SDO_MAX_VALUE_LEN, SdoError, SdoRequestId, SdoValue};
+use canopen::{DriveRole, DriveScaling, Master, MasterConfig, MasterEvent, NodeConfig};
 use rig::link::can::{CanBus, CanopenDriver, SlcanBus};
 use serialport::{SerialPort, TTYPort};
 

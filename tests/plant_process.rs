@@ -355,8 +355,8 @@ fn the_simulated_plant_on_the_wires() {
 
 // ---- The CAN drives (node 1 spool, nodes 2–4 sliders) on the SLCAN pseudo-terminal ----
 
-use reel::drive::cia402::{Cia402State, PowerTarget};
-use reel::drive::{DriveRole, Master, MasterEvent};
+use canopen::cia402::{Cia402State, PowerTarget};
+use canopen::{DriveRole, Master, MasterEvent};
 use rig::link::can::config::CanConfig;
 use rig::link::can::{CanopenDriver, SlcanBus};
 

@@ -9,7 +9,10 @@
 //! | [`reference`] | the paper's reference tether length model (eqs. 4, 5 and the 1.1–1.3 blend) |
 //! | [`control`] | the gain-scheduled PD reel controller with the Schmitt-trigger low-pass; the taut baseline |
 //! | [`estimate`] | the 5-state relative-altitude Kalman filter, the dGPS gate, first-order hold, Twiddle |
-//! | [`drive`] | the CiA 402 drive state machine and the CANopen PDO/SDO codec, bus-agnostic |
+//!
+//! The CANopen master and the CiA 402 drive profile that moves the reel's spool and the sliders are
+//! their own crate, `canopen` (a protocol, not reel physics: its SI ↔ drive-unit scaling is a
+//! property of the drive, so it moved with it).
 //!
 //! ## Frames, signs and units
 //!
@@ -20,7 +23,6 @@
 //! downward). Tether length grows when the reel pays out.
 
 pub mod control;
-pub mod drive;
 pub mod estimate;
 pub mod reference;
 pub mod tether;

@@ -6,8 +6,8 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use reel::drive::codec::{CobKind, SdoMessage, classify};
-use reel::drive::{
+use canopen::codec::{CobKind, SdoMessage, classify};
+use canopen::{
     CanFrame, CanId, DriveRole, DriveScaling, Master, MasterConfig, NodeConfig, PowerTarget,
 };
 use rig::link::can::slcan::{SlcanDecoder, encode_frame};

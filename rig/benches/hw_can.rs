@@ -13,9 +13,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use reel::drive::CanFrame;
-use reel::drive::codec::{NmtState, heartbeat_frame, tpdo_cob_id};
-use reel::drive::sim::SimDrive;
+use canopen::CanFrame;
+use canopen::codec::{NmtState, heartbeat_frame, tpdo_cob_id};
+use canopen::sim::SimDrive;
 use rig::config::{Validate, parse_toml};
 use rig::experiment::hw::can::{AnyBus, CanActuators, CanPlan, TickStamp};
 use rig::experiment::seams::{Actuation, Readings, SpoolDemand};

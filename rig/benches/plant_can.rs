@@ -10,7 +10,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use reel::drive::{CanFrame, Master, PowerTarget};
+use canopen::{CanFrame, Master, PowerTarget};
 use rig::link::can::slcan::{SlcanDecoder, SlcanLine, encode_frame};
 use rig::plant::PlantConfig;
 use rig::plant_process::{DriveBus, DriveState, DriveUnits};

@@ -16,9 +16,9 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::Context;
-use reel::drive::cia402::{Cia402State, mode_name, statusword};
-use reel::drive::codec::is_valid_node;
-use reel::drive::master::{SdoError, SdoValue};
+use canopen::cia402::{Cia402State, mode_name, statusword};
+use canopen::codec::is_valid_node;
+use canopen::master::{SdoError, SdoValue};
 use rig::link::can::driver::{FoundNode, scan, sdo_read_blocking};
 use rig::link::can::{CanBus, SlcanBus, SocketCanBus};
 

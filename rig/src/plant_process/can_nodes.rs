@@ -30,9 +30,9 @@
 
 use std::io;
 
-use reel::drive::codec::{self, CobKind};
-use reel::drive::sim::{SimDrive, SimFeedback};
-use reel::drive::{CanFrame, DriveScaling, OperationMode};
+use canopen::codec::{self, CobKind};
+use canopen::sim::{SimDrive, SimFeedback};
+use canopen::{CanFrame, DriveScaling, OperationMode};
 use serde::Serialize;
 
 use super::source::{DriveCommands, DriveState, SliderTarget, SpoolTarget};
@@ -80,7 +80,7 @@ impl DriveUnits {
             spool: DriveScaling {
                 counts_per_unit: counts_per_rad,
                 velocity_units_per_unit_s: counts_per_rad
-                    * reel::drive::scaling::SMARTMOTOR_VELOCITY_UNITS_PER_COUNT_S,
+                    * canopen::scaling::SMARTMOTOR_VELOCITY_UNITS_PER_COUNT_S,
                 rated_torque_nm: SPOOL_RATED_TORQUE_NM,
                 rated_current_a: SPOOL_RATED_CURRENT_A,
             },
@@ -381,7 +381,7 @@ mod tests {
     use crate::link::can::slcan::{SlcanDecoder, SlcanLine, encode_frame};
     use crate::plant_process::{PlantSource, SampleSource, WireBatch};
     use crate::rigfile::RigConfig;
-    use reel::drive::{Cia402State, DriveRole, Master, PowerTarget};
+    use canopen::{Cia402State, DriveRole, Master, PowerTarget};
 
     fn bus() -> DriveBus {
         DriveBus::new(DriveUnits::for_plant(&PlantConfig::default()))

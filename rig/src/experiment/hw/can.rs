@@ -1,5 +1,5 @@
 //! The hardware backend's actuators: the spool and the three slider drives over CAN (CiA 402),
-//! through the sans-I/O [`reel::drive::Master`] bound to a bus by [`CanopenDriver`].
+//! through the sans-I/O [`canopen::Master`] bound to a bus by [`CanopenDriver`].
 //!
 //! - **Plan** ([`CanPlan::new`], while the run is prepared): the `[can]` table must have a spool
 //!   and a slider on each of rails 1, 2, 3 (else an error naming `can.node`). The spool's mode
@@ -36,9 +36,9 @@
 
 use std::time::{Duration, Instant};
 
-use reel::drive::codec::{self, NmtState};
-use reel::drive::master::{SdoError, StartupError};
-use reel::drive::{
+use canopen::codec::{self, NmtState};
+use canopen::master::{SdoError, StartupError};
+use canopen::{
     Cia402State, DriveRole, DriveScaling, Master, MasterConfig, MasterEvent, NodePhase, PowerTarget,
 };
 

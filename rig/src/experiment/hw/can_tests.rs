@@ -7,9 +7,9 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use reel::drive::codec::{self, CobKind};
-use reel::drive::sim::SimDrive;
-use reel::drive::{CanFrame, Cia402State};
+use canopen::codec::{self, CobKind};
+use canopen::sim::SimDrive;
+use canopen::{CanFrame, Cia402State};
 
 use super::can::{AnyBus, CanActuators, CanPlan, TickStamp};
 use super::*;
@@ -527,7 +527,7 @@ fn a_rebooted_drive_faults_the_run() {
     let (can, mut notes) = start(bus, &plan(ControllerKind::Catenary));
     let mut can = can.expect("start-up");
     // A reset drive sends the boot-up heartbeat (NMT state 0x00).
-    drives.with(2, |d| d.nmt = reel::drive::codec::NmtState::BootUp);
+    drives.with(2, |d| d.nmt = canopen::codec::NmtState::BootUp);
     tick_until(&mut can, &Actuation::default(), &mut notes, |r, _| {
         r.reel.drive_fault
     });

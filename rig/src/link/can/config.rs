@@ -43,8 +43,8 @@
 
 use std::collections::HashSet;
 
-use reel::drive::codec::is_valid_node;
-use reel::drive::{DriveRole, DriveScaling, MasterConfig, NodeConfig};
+use canopen::codec::is_valid_node;
+use canopen::{DriveRole, DriveScaling, MasterConfig, NodeConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{InvalidValue, Validate, positive};
@@ -380,7 +380,7 @@ velocity_units_per_unit_s = 100000.0
         assert_eq!(m.nodes[1].role, DriveRole::Slider);
         assert_eq!(m.sync_period_s, 0.01);
         assert_eq!(m.nodes[0].heartbeat_timeout_s, 0.15);
-        reel::drive::Master::new(m).unwrap();
+        canopen::Master::new(m).unwrap();
         assert_eq!(f.can.slider(1).map(|n| n.node_id), Some(2));
         assert_eq!(f.can.spool().map(|n| n.volts_per_rad_s()), Some(1.0));
     }

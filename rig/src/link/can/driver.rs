@@ -3,9 +3,9 @@
 
 use std::time::{Duration, Instant};
 
-use reel::drive::codec::{self, CobKind, NmtState, SdoMessage};
-use reel::drive::master::{SdoError, SdoProgress, SdoTransfer, SdoValue};
-use reel::drive::{Master, MasterEvent};
+use canopen::codec::{self, CobKind, NmtState, SdoMessage};
+use canopen::master::{SdoError, SdoProgress, SdoTransfer, SdoValue};
+use canopen::{Master, MasterEvent};
 
 use super::{CanBus, CanFrame};
 
@@ -129,7 +129,7 @@ impl<B: CanBus> CanopenDriver<B> {
 }
 
 /// One SDO read without a master (expedited or segmented, values up to
-/// [`reel::drive::master::SDO_MAX_VALUE_LEN`] bytes): request, follow the transfer to its end
+/// [`canopen::master::SDO_MAX_VALUE_LEN`] bytes): request, follow the transfer to its end
 /// or until the node stays silent for `timeout` (then abort 0x05040000 is sent). The timeout
 /// runs per answer. Frames of other nodes and services are skipped.
 pub fn sdo_read_blocking<B: CanBus>(
@@ -281,7 +281,7 @@ pub fn scan<B: CanBus>(bus: &mut B, listen: Duration) -> Result<Vec<FoundNode>, 
 mod tests {
     use super::*;
     use crate::link::can::MemoryBus;
-    use reel::drive::codec::heartbeat_frame;
+    use canopen::codec::heartbeat_frame;
 
     #[test]
     fn scan_and_sdo_read_over_memory_bus() {

@@ -1,5 +1,5 @@
 //! CAN links: the [`CanBus`] trait, its three backends and the CANopen driver that runs
-//! [`reel::drive::Master`] over a bus.
+//! [`canopen::Master`] over a bus.
 //!
 //! | module | what |
 //! |---|---|
@@ -8,10 +8,10 @@
 //! | [`slcan_bus`] | [`SlcanBus`]: the host side of an SLCAN adapter over a serial port |
 //! | [`socketcan_bus`] | [`SocketCanBus`]: Linux SocketCAN (`can0`, `vcan0`) |
 //! | [`memory`] | [`MemoryBus`]: a connected pair of in-process buses for tests |
-//! | [`config`] | the `[can]` table of a devices file → [`reel::drive::MasterConfig`] |
+//! | [`config`] | the `[can]` table of a devices file → [`canopen::MasterConfig`] |
 //! | [`driver`] | [`CanopenDriver`]: the master over a bus on the wall clock; blocking SDO helpers |
 //!
-//! Frames ([`CanFrame`]) come from `reel::drive`; they carry no timestamp: the driver stamps them
+//! Frames ([`CanFrame`]) come from `canopen`; they carry no timestamp: the driver stamps them
 //! with its monotonic clock on receipt.
 
 pub mod config;
@@ -26,7 +26,7 @@ use std::time::Duration;
 
 pub use driver::CanopenDriver;
 pub use memory::MemoryBus;
-pub use reel::drive::{CanFrame, CanId};
+pub use canopen::{CanFrame, CanId};
 pub use slcan_bus::SlcanBus;
 pub use socketcan_bus::SocketCanBus;
 

@@ -11,7 +11,7 @@
 //! counted and dropped; a line longer than any valid line is counted and the decoder discards
 //! bytes until the next `\r` (resynchronisation). `\n` is ignored. It never panics.
 
-use reel::drive::{CanFrame, CanId};
+use canopen::{CanFrame, CanId};
 use thiserror::Error;
 
 /// The longest valid line without its `\r`: `T` + 8 id + 1 dlc + 16 data + 4 timestamp.

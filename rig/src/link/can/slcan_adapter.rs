@@ -15,7 +15,7 @@
 //! counted. Timestamps are never added to frames sent to the host. Nothing here allocates in
 //! steady state: the caller owns and reuses the output buffers.
 
-use reel::drive::CanFrame;
+use canopen::CanFrame;
 use serde::Serialize;
 
 use super::slcan::{SlcanDecoder, SlcanLine, adapter_reply, encode_frame};

@@ -45,13 +45,13 @@ use std::collections::VecDeque;
 
 use thiserror::Error;
 
-use super::cia402::{Cia402State, OperationMode, PowerTarget, next_controlword};
-use super::codec::{
+use crate::cia402::{Cia402State, OperationMode, PowerTarget, next_controlword};
+use crate::codec::{
     self, CobKind, Emergency, NmtCommand, NmtState, PdoConfig, PdoDirection, PdoEntry, SdoMessage,
     SdoWrite,
 };
-use super::frame::CanFrame;
-use super::scaling::DriveScaling;
+use crate::frame::CanFrame;
+use crate::scaling::DriveScaling;
 
 #[path = "sdo_transfer.rs"]
 mod transfer;

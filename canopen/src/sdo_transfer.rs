@@ -1,5 +1,5 @@
 //! One client-side SDO transfer (CiA 301 §7.2.4.3) as a sans-I/O state machine, used by the
-//! [`crate::drive::Master`] (one transfer in flight per node) and by the blocking diagnostic helpers in
+//! [`crate::Master`] (one transfer in flight per node) and by the blocking diagnostic helpers in
 //! the `rig` crate.
 //!
 //! [`SdoTransfer::read`] / [`SdoTransfer::write`] choose the protocol from the value: writes of
@@ -23,10 +23,10 @@
 
 use thiserror::Error;
 
-use crate::drive::codec::{
+use crate::codec::{
     self, AbortCode, CodecError, SDO_SEGMENT_DATA_LEN, SdoMessage, SdoSegment,
 };
-use crate::drive::frame::CanFrame;
+use crate::frame::CanFrame;
 
 /// The longest SDO value the client handles (bytes).
 pub const SDO_MAX_VALUE_LEN: usize = 256;

@@ -19,9 +19,9 @@
 
 use std::collections::HashMap;
 
-use super::cia402::Cia402State;
-use super::codec::{self, CobKind, NmtState, PdoEntry, SdoMessage};
-use super::frame::CanFrame;
+use crate::cia402::Cia402State;
+use crate::codec::{self, CobKind, NmtState, PdoEntry, SdoMessage};
+use crate::frame::CanFrame;
 
 /// The actual values a plant writes into the drive (drive units, see
 /// [`super::scaling::DriveScaling`]).

@@ -3,8 +3,8 @@
 //! CiA 402 transitions on controlword writes.
 
 use super::*;
-use crate::drive::cia402::controlword as cw;
-use crate::drive::sim::SimDrive;
+use crate::cia402::controlword as cw;
+use crate::sim::SimDrive;
 
 fn config(role: DriveRole) -> MasterConfig {
     MasterConfig {

@@ -9,7 +9,7 @@
 
 use thiserror::Error;
 
-use super::frame::CanFrame;
+use crate::frame::CanFrame;
 
 /// The lowest valid CANopen node id.
 pub const MIN_NODE_ID: u8 = 1;
