@@ -16,7 +16,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use canopen::sim::SimDrive;
-use canopen::{CanFrame, Cia402State};
+use canopen::{CanFrame, Cia402State, NodeId};
 use rig::link::can::slcan::{SlcanDecoder, SlcanLine, encode_frame};
 use rig::link::datagram::{SurrogateSample, encode};
 use serialport::{SerialPort, TTYPort};
@@ -50,7 +50,7 @@ fn peers(surrogate_port: u16, silence: Option<(u8, Duration)>, drives: u8) -> Pe
     adapter.set_timeout(Duration::from_millis(1)).unwrap();
     let drives = Arc::new(Mutex::new(
         (1..=drives)
-            .map(|id| SimDrive::new(id, SUPPORTED))
+            .map(|id| SimDrive::new(NodeId::new(id).unwrap(), SUPPORTED))
             .collect::<Vec<_>>(),
     ));
     let heard = Arc::new(Mutex::new(Vec::new()));
@@ -82,7 +82,7 @@ fn peers(surrogate_port: u16, silence: Option<(u8, Duration)>, drives: u8) -> Pe
             let now = epoch.elapsed();
             for dr in drives.iter_mut() {
                 if let Some((node, after)) = silence
-                    && dr.id == node
+                    && dr.id.get() == node
                 {
                     if dr.state == Cia402State::OperationEnabled {
                         enabled_at.get_or_insert(now);

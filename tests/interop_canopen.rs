@@ -22,11 +22,14 @@ use std::time::{Duration, Instant};
 use canopen::cia402::{Cia402State, PowerTarget};
 use canopen::codec::{ABORT_NO_OBJECT, AbortCode, NmtCommand, nmt_frame};
 use canopen::master::{SDO_MAX_VALUE_LEN, SdoError, SdoRequestId, SdoValue};
-use canopen::{DriveRole, DriveScaling, Master, MasterConfig, MasterEvent, NodeConfig};
+use canopen::{
+    DriveRole, DriveScaling, Master, MasterConfig, MasterEvent, NodeConfig, NodeId, RadPerS,
+    Setpoint,
+};
 use rig::link::can::{CanBus, CanopenDriver, SlcanBus};
 use serialport::{SerialPort, TTYPort};
 
-const NODE: u8 = 5;
+const NODE: NodeId = NodeId::new_const(5);
 
 mod common;
 
@@ -227,7 +230,9 @@ fn master_drives_python_canopen_peer() {
 
     // Power up and command 1 rev/s (65536 SmartMotor velocity units).
     drv.master().set_power_target(NODE, PowerTarget::Enabled);
-    drv.master().set_setpoint(NODE, std::f64::consts::TAU);
+    drv.master()
+        .set_setpoint(NODE, Setpoint::Velocity(RadPerS(std::f64::consts::TAU)))
+        .unwrap();
     let (ev, ok) = drv
         .run_until(
             Duration::from_secs(5),
@@ -445,7 +450,7 @@ fn segmented_sdo_and_reboot_against_peer() {
     // Reboot: NMT reset node → boot-up → DriveRebooted, and the node counts as lost.
     assert!(!drv.master().is_lost(NODE));
     drv.bus()
-        .send(&nmt_frame(NmtCommand::ResetNode, NODE))
+        .send(&nmt_frame(NmtCommand::ResetNode, Some(NODE)))
         .unwrap();
     let (ev, ok) = drv
         .run_until(Duration::from_secs(5), |e| {
@@ -648,7 +653,9 @@ fn blocking_sdo_helpers_segmented_over_memory_bus() {
             assert_eq!(f.cob_id(), Some(0x605));
             assert_eq!(f.data(), &expect);
             // Unrelated traffic in between is skipped by the helper.
-            server.send(&nmt_frame(NmtCommand::Start, 9)).unwrap();
+            server
+                .send(&nmt_frame(NmtCommand::Start, Some(NodeId::new_const(9))))
+                .unwrap();
             if let Some(a) = answer {
                 server
                     .send(&rig::link::can::CanFrame::standard(0x585, &a))

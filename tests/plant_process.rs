@@ -356,7 +356,7 @@ fn the_simulated_plant_on_the_wires() {
 // ---- The CAN drives (node 1 spool, nodes 2–4 sliders) on the SLCAN pseudo-terminal ----
 
 use canopen::cia402::{Cia402State, PowerTarget};
-use canopen::{DriveRole, Master, MasterEvent};
+use canopen::{DriveRole, Master, MasterEvent, Metres, NewtonMetres, NodeId, RadPerS, Setpoint};
 use rig::link::can::config::CanConfig;
 use rig::link::can::{CanopenDriver, SlcanBus};
 
@@ -445,10 +445,10 @@ fn the_can_pty_answers_as_an_slcan_adapter() {
 /// Starts our master over `SlcanBus` on the plant's `[can]` and enables every drive.
 fn enabled_driver(can: &CanConfig, spool: DriveRole) -> CanopenDriver<SlcanBus> {
     let bus = SlcanBus::open(can.slcan.as_deref().unwrap(), can.bitrate).unwrap();
-    let master = Master::new(can.master_config_with_spool(spool)).unwrap();
+    let master = Master::new(can.master_config_with_spool(spool).unwrap()).unwrap();
     let mut driver = CanopenDriver::new(bus, master);
     driver.start().unwrap();
-    let nodes: Vec<u8> = can.nodes.iter().map(|n| n.node_id).collect();
+    let nodes: Vec<NodeId> = can.nodes.iter().map(|n| n.id().unwrap()).collect();
     for &n in &nodes {
         driver.master().set_power_target(n, PowerTarget::Enabled);
     }
@@ -473,7 +473,7 @@ fn enabled_driver(can: &CanConfig, spool: DriveRole) -> CanopenDriver<SlcanBus> 
 /// Paid-out length from the spool's 0x6064 with the devices file's scaling (m).
 fn spool_length_m(driver: &mut CanopenDriver<SlcanBus>, can: &CanConfig) -> f64 {
     let spool = can.spool().unwrap();
-    let f = driver.master().feedback(spool.node_id).unwrap();
+    let f = driver.master().feedback(spool.id().unwrap()).unwrap();
     spool.length_offset_m()
         + spool.drum_radius_m() * spool.drive_scaling().counts_to_position(f.position_counts)
 }
@@ -488,23 +488,30 @@ fn rig_plant_is_driven_by_our_master_in_profile_velocity() {
     let mut targets = [0.0; 3];
     for rail in 1..=3u8 {
         let node = can.slider(rail).unwrap();
-        let f = driver.master().feedback(node.node_id).unwrap();
+        let f = driver.master().feedback(node.id().unwrap()).unwrap();
         let now = node.drive_scaling().counts_to_position(f.position_counts);
         targets[usize::from(rail - 1)] = now + offsets[usize::from(rail - 1)];
         driver
             .master()
-            .set_setpoint(node.node_id, now + offsets[usize::from(rail - 1)]);
+            .set_setpoint(
+                node.id().unwrap(),
+                Setpoint::Position(Metres(now + offsets[usize::from(rail - 1)])),
+            )
+            .unwrap();
     }
     let omega = 0.5;
     let spool = can.spool().unwrap().clone();
-    driver.master().set_setpoint(spool.node_id, omega);
+    driver
+        .master()
+        .set_setpoint(spool.id().unwrap(), Setpoint::Velocity(RadPerS(omega)))
+        .unwrap();
     driver.run_for(Duration::from_millis(1500)).unwrap();
     let (length_a, t_a) = (spool_length_m(&mut driver, &can), driver.now_s());
     let mut current_sum = 0.0;
     let mut samples = 0.0;
     for _ in 0..20 {
         driver.run_for(Duration::from_millis(50)).unwrap();
-        let f = driver.master().feedback(spool.node_id).unwrap();
+        let f = driver.master().feedback(spool.id().unwrap()).unwrap();
         current_sum += spool
             .drive_scaling()
             .per_mille_to_current(f.current_per_mille);
@@ -515,7 +522,7 @@ fn rig_plant_is_driven_by_our_master_in_profile_velocity() {
     // well under that; the drives report 1 µm counts).
     for rail in 1..=3u8 {
         let node = can.slider(rail).unwrap();
-        let f = driver.master().feedback(node.node_id).unwrap();
+        let f = driver.master().feedback(node.id().unwrap()).unwrap();
         let got = node.drive_scaling().counts_to_position(f.position_counts);
         let want = targets[usize::from(rail - 1)];
         assert!(
@@ -554,9 +561,12 @@ fn rig_plant_is_driven_by_our_master_in_profile_torque() {
     let mut driver = enabled_driver(&can, DriveRole::SpoolTorque);
     let spool = can.spool().unwrap().clone();
     let length0 = spool_length_m(&mut driver, &can);
-    driver.master().set_setpoint(spool.node_id, -0.5);
+    driver
+        .master()
+        .set_setpoint(spool.id().unwrap(), Setpoint::Torque(NewtonMetres(-0.5)))
+        .unwrap();
     driver.run_for(Duration::from_millis(1000)).unwrap();
-    let f = driver.master().feedback(spool.node_id).unwrap();
+    let f = driver.master().feedback(spool.id().unwrap()).unwrap();
     // The plant's torque mode: exactly the commanded −0.5 N·m (−500 ‰ of the 1 N·m rating),
     // and the current i = τ/K = −0.5 A (±0.1 A of noise).
     assert_eq!(f.torque_per_mille, -500, "{f:?}");
@@ -668,7 +678,7 @@ fn plant_config_serves_the_experiments_plant_in_its_initial_state() {
     let expected = lock_step_plant(&experiment);
     let truth = expected.truth();
     let mut bus = SlcanBus::open(can.slcan.as_deref().unwrap(), can.bitrate).unwrap();
-    let mut read_i32 = |node: u8| {
+    let mut read_i32 = |node: NodeId| {
         let v = sdo_read_blocking(&mut bus, node, 0x6064, 0, Duration::from_millis(500))
             .unwrap()
             .unwrap();
@@ -678,7 +688,7 @@ fn plant_config_serves_the_experiments_plant_in_its_initial_state() {
     // profile's first sample is not neutral: the platform starts at neutral and the tether at
     // the reference length there). Spool length within one encoder count (0.15 mm on the
     // 0.12 m drum), sliders within 1 µm.
-    let counts = read_i32(spool.node_id);
+    let counts = read_i32(spool.id().unwrap());
     let length = spool.drum_radius_m() * spool.drive_scaling().counts_to_position(counts);
     assert!(
         (length - truth.length_m).abs() < 2e-4,
@@ -689,7 +699,7 @@ fn plant_config_serves_the_experiments_plant_in_its_initial_state() {
         let node = can.slider(rail).unwrap();
         let got = node
             .drive_scaling()
-            .counts_to_position(read_i32(node.node_id));
+            .counts_to_position(read_i32(node.id().unwrap()));
         let want = truth.sliders_m[usize::from(rail - 1)];
         assert!((got - want).abs() < 2e-6, "rail {rail}: {got} vs {want}");
     }

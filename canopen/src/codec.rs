@@ -10,16 +10,8 @@
 use thiserror::Error;
 
 use crate::frame::CanFrame;
-
-/// The lowest valid CANopen node id.
-pub const MIN_NODE_ID: u8 = 1;
-/// The highest valid CANopen node id.
-pub const MAX_NODE_ID: u8 = 127;
-
-/// True when `node` is a valid CANopen node id (1..=127).
-pub fn is_valid_node(node: u8) -> bool {
-    (MIN_NODE_ID..=MAX_NODE_ID).contains(&node)
-}
+use crate::node::NodeId;
+use crate::objects::{RPDO_COMMUNICATION, RPDO_MAPPING, TPDO_COMMUNICATION, TPDO_MAPPING};
 
 /// Why a CANopen frame could not be decoded.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
@@ -64,7 +56,9 @@ pub enum CodecError {
 // ---------------------------------------------------------------------------------------------
 // Classification
 
-/// What a standard frame is, by COB-ID (predefined connection set).
+/// What a standard frame is, by COB-ID (predefined connection set). The node numbers are the
+/// COB-ID's 7-bit field as received (0 included: any frame can arrive); [`NodeId::new`] checks
+/// one before it addresses anything.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CobKind {
     /// NMT command (0x000).
@@ -115,13 +109,13 @@ pub fn classify(frame: &CanFrame) -> CobKind {
 }
 
 /// The default COB-ID of RPDO `n` (1..=4) of `node`.
-pub fn rpdo_cob_id(n: u8, node: u8) -> u16 {
-    0x200 + 0x100 * u16::from(n.clamp(1, 4) - 1) + u16::from(node & 0x7F)
+pub fn rpdo_cob_id(n: u8, node: NodeId) -> u16 {
+    0x200 + 0x100 * u16::from(n.clamp(1, 4) - 1) + u16::from(node)
 }
 
 /// The default COB-ID of TPDO `n` (1..=4) of `node`.
-pub fn tpdo_cob_id(n: u8, node: u8) -> u16 {
-    0x180 + 0x100 * u16::from(n.clamp(1, 4) - 1) + u16::from(node & 0x7F)
+pub fn tpdo_cob_id(n: u8, node: NodeId) -> u16 {
+    0x180 + 0x100 * u16::from(n.clamp(1, 4) - 1) + u16::from(node)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -155,9 +149,9 @@ impl NmtCommand {
     }
 }
 
-/// The NMT frame commanding `node` (0 = all nodes).
-pub fn nmt_frame(command: NmtCommand, node: u8) -> CanFrame {
-    CanFrame::standard(0x000, &[command.code(), node])
+/// The NMT frame commanding `node` (`None` = all nodes: node byte 0).
+pub fn nmt_frame(command: NmtCommand, node: Option<NodeId>) -> CanFrame {
+    CanFrame::standard(0x000, &[command.code(), node.map_or(0, NodeId::get)])
 }
 
 /// The SYNC frame (no counter).
@@ -191,8 +185,8 @@ impl NmtState {
 }
 
 /// A heartbeat frame from `node` in `state`.
-pub fn heartbeat_frame(node: u8, state: NmtState) -> CanFrame {
-    CanFrame::standard(0x700 + u16::from(node & 0x7F), &[state.code()])
+pub fn heartbeat_frame(node: NodeId, state: NmtState) -> CanFrame {
+    CanFrame::standard(0x700 + u16::from(node), &[state.code()])
 }
 
 /// Decodes a heartbeat payload (the node comes from the COB-ID). The node-guarding toggle bit
@@ -254,12 +248,12 @@ pub fn decode_emcy(frame: &CanFrame) -> Result<Emergency, CodecError> {
 }
 
 /// Encodes an EMCY frame from `node`.
-pub fn emcy_frame(node: u8, emcy: &Emergency) -> CanFrame {
+pub fn emcy_frame(node: NodeId, emcy: &Emergency) -> CanFrame {
     let mut d = [0u8; 8];
     d[..2].copy_from_slice(&emcy.error_code.to_le_bytes());
     d[2] = emcy.error_register;
     d[3..].copy_from_slice(&emcy.manufacturer);
-    CanFrame::standard(0x080 + u16::from(node & 0x7F), &d)
+    CanFrame::standard(0x080 + u16::from(node), &d)
 }
 
 fn bad_len(service: &'static str, frame: &CanFrame, expected: &'static str) -> CodecError {
@@ -597,13 +591,13 @@ impl SdoMessage {
     }
 
     /// The request frame (client → server) to `node`.
-    pub fn request_frame(&self, node: u8) -> CanFrame {
-        CanFrame::standard(0x600 + u16::from(node & 0x7F), &self.encode())
+    pub fn request_frame(&self, node: NodeId) -> CanFrame {
+        CanFrame::standard(0x600 + u16::from(node), &self.encode())
     }
 
     /// The response frame (server → client) from `node`.
-    pub fn response_frame(&self, node: u8) -> CanFrame {
-        CanFrame::standard(0x580 + u16::from(node & 0x7F), &self.encode())
+    pub fn response_frame(&self, node: NodeId) -> CanFrame {
+        CanFrame::standard(0x580 + u16::from(node), &self.encode())
     }
 
     /// Decodes a server → client frame (0x580 + node).
@@ -826,8 +820,8 @@ impl PdoConfig {
     pub fn sdo_writes(&self) -> Vec<SdoWrite> {
         let n = u16::from(self.number.clamp(1, 4) - 1);
         let (comm, map) = match self.direction {
-            PdoDirection::Receive => (0x1400 + n, 0x1600 + n),
-            PdoDirection::Transmit => (0x1800 + n, 0x1A00 + n),
+            PdoDirection::Receive => (RPDO_COMMUNICATION + n, RPDO_MAPPING + n),
+            PdoDirection::Transmit => (TPDO_COMMUNICATION + n, TPDO_MAPPING + n),
         };
         let cob = u32::from(self.cob_id);
         let mut w = vec![
@@ -875,6 +869,10 @@ impl PdoConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn nid(n: u8) -> NodeId {
+        NodeId::new(n).unwrap()
+    }
     use proptest::prelude::*;
 
     #[test]
@@ -892,14 +890,14 @@ mod tests {
 
     #[test]
     fn nmt_and_heartbeat_bytes() {
-        let f = nmt_frame(NmtCommand::Start, 5);
+        let f = nmt_frame(NmtCommand::Start, Some(nid(5)));
         assert_eq!(f.cob_id(), Some(0));
         assert_eq!(f.data(), &[0x01, 5]);
         assert_eq!(
-            nmt_frame(NmtCommand::ResetCommunication, 0).data(),
+            nmt_frame(NmtCommand::ResetCommunication, None).data(),
             &[0x82, 0]
         );
-        let hb = heartbeat_frame(3, NmtState::PreOperational);
+        let hb = heartbeat_frame(nid(3), NmtState::PreOperational);
         assert_eq!(hb.cob_id(), Some(0x703));
         assert_eq!(classify(&hb), CobKind::Heartbeat(3));
         assert_eq!(decode_heartbeat(&hb), Ok(NmtState::PreOperational));
@@ -995,7 +993,7 @@ mod tests {
         let cfg = PdoConfig {
             direction: PdoDirection::Receive,
             number: 1,
-            cob_id: rpdo_cob_id(1, 5),
+            cob_id: rpdo_cob_id(1, nid(5)),
             transmission_type: 1,
             entries: vec![
                 PdoEntry {
@@ -1015,7 +1013,7 @@ mod tests {
         assert_eq!(f.data(), &[0x0F, 0, 0x18, 0xFC, 0xFF, 0xFF]);
         assert_eq!(cfg.unpack(&f).unwrap(), vec![0x000F, (-1000i32) as u32]);
         assert!(cfg.unpack(&CanFrame::standard(0x205, &[1, 2])).is_err());
-        assert_eq!(tpdo_cob_id(2, 5), 0x285);
+        assert_eq!(tpdo_cob_id(2, nid(5)), 0x285);
     }
 
     proptest! {
@@ -1042,25 +1040,25 @@ mod tests {
                 SdoMessage::DownloadSegment(seg),
                 SdoMessage::UploadSegmentRequest { toggle },
             ] {
-                prop_assert_eq!(SdoMessage::decode_request(&m.request_frame(3)), Ok(m));
+                prop_assert_eq!(SdoMessage::decode_request(&m.request_frame(nid(3))), Ok(m));
             }
             for m in [
                 SdoMessage::UploadSegmented { index, subindex: sub, size },
                 SdoMessage::UploadSegment(seg),
                 SdoMessage::DownloadSegmentResponse { toggle },
             ] {
-                prop_assert_eq!(SdoMessage::decode_response(&m.response_frame(3)), Ok(m));
+                prop_assert_eq!(SdoMessage::decode_response(&m.response_frame(nid(3))), Ok(m));
             }
         }
 
         #[test]
         fn sdo_round_trip(index in any::<u16>(), sub in any::<u8>(), v in proptest::collection::vec(any::<u8>(), 1..=4)) {
             let w = SdoMessage::download(index, sub, &v).unwrap();
-            let back = SdoMessage::decode_request(&w.request_frame(9)).unwrap();
+            let back = SdoMessage::decode_request(&w.request_frame(nid(9))).unwrap();
             prop_assert_eq!(back, w);
             let SdoMessage::DownloadRequest { value, len, .. } = w else { unreachable!() };
             let up = SdoMessage::UploadResponse { index, subindex: sub, value, len };
-            prop_assert_eq!(SdoMessage::decode_response(&up.response_frame(9)).unwrap(), up);
+            prop_assert_eq!(SdoMessage::decode_response(&up.response_frame(nid(9))).unwrap(), up);
         }
     }
 }

@@ -51,7 +51,14 @@ use crate::codec::{
     SdoWrite,
 };
 use crate::frame::CanFrame;
+use crate::node::NodeId;
+use crate::objects::{
+    CONTROLWORD, CURRENT_ACTUAL, MODES_OF_OPERATION, POSITION_ACTUAL, PRODUCER_HEARTBEAT_TIME,
+    STATUSWORD, SUPPORTED_DRIVE_MODES, TARGET_POSITION, TARGET_TORQUE, TARGET_VELOCITY,
+    TORQUE_ACTUAL, VELOCITY_ACTUAL,
+};
 use crate::scaling::DriveScaling;
+use crate::setpoint::{Setpoint, SetpointKind};
 
 #[path = "sdo_transfer.rs"]
 mod transfer;
@@ -78,20 +85,29 @@ impl DriveRole {
         }
     }
 
+    /// The kind of [`Setpoint`] the role takes: velocity, torque or position.
+    pub fn setpoint_kind(self) -> SetpointKind {
+        match self {
+            DriveRole::SpoolVelocity => SetpointKind::Velocity,
+            DriveRole::SpoolTorque => SetpointKind::Torque,
+            DriveRole::Slider => SetpointKind::Position,
+        }
+    }
+
     fn setpoint_entry(self) -> PdoEntry {
         match self {
             DriveRole::SpoolVelocity => PdoEntry {
-                index: 0x60FF,
+                index: TARGET_VELOCITY,
                 subindex: 0,
                 bits: 32,
             },
             DriveRole::SpoolTorque => PdoEntry {
-                index: 0x6071,
+                index: TARGET_TORQUE,
                 subindex: 0,
                 bits: 16,
             },
             DriveRole::Slider => PdoEntry {
-                index: 0x607A,
+                index: TARGET_POSITION,
                 subindex: 0,
                 bits: 32,
             },
@@ -102,8 +118,8 @@ impl DriveRole {
 /// One drive on the bus.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeConfig {
-    /// CANopen node id 1..=127.
-    pub node_id: u8,
+    /// CANopen node id.
+    pub node_id: NodeId,
     /// What the drive does.
     pub role: DriveRole,
     /// SI ↔ drive unit scaling.
@@ -130,12 +146,9 @@ pub struct MasterConfig {
 /// Why a configuration was refused.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum MasterConfigError {
-    /// Node id outside 1..=127.
-    #[error("node id {0} is outside 1..=127")]
-    BadNodeId(u8),
     /// The same node id twice.
     #[error("node id {0} appears twice")]
-    DuplicateNode(u8),
+    DuplicateNode(NodeId),
     /// A time that must be positive and finite is not.
     #[error("{what} must be positive and finite, got {value}")]
     BadTime {
@@ -169,6 +182,24 @@ pub enum StartupError {
     },
 }
 
+/// Why [`Master::set_setpoint`] refused a setpoint (nothing changed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+pub enum SetpointError {
+    /// No such node on this master.
+    #[error("node {0} is not on this master")]
+    UnknownNode(NodeId),
+    /// The setpoint's kind is not the one the node's role takes.
+    #[error("node {node} runs as {role:?} and takes {}, not {got}", role.setpoint_kind())]
+    WrongKind {
+        /// The node.
+        node: NodeId,
+        /// Its configured role.
+        role: DriveRole,
+        /// The kind that was offered.
+        got: SetpointKind,
+    },
+}
+
 /// A handle for a user SDO request.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct SdoRequestId(pub u64);
@@ -183,19 +214,19 @@ pub enum MasterEvent {
     /// The node's PDOs are mapped and NMT start was sent.
     Started {
         /// Node id.
-        node: u8,
+        node: NodeId,
     },
     /// Start-up failed; the node stays pre-operational and gets no PDOs.
     StartupFailed {
         /// Node id.
-        node: u8,
+        node: NodeId,
         /// Why.
         error: StartupError,
     },
     /// The CiA 402 state decoded from the statusword changed.
     StateChanged {
         /// Node id.
-        node: u8,
+        node: NodeId,
         /// Previous state (None before the first statusword).
         from: Option<Cia402State>,
         /// New state.
@@ -204,14 +235,14 @@ pub enum MasterEvent {
     /// The NMT state in the node's heartbeat changed (boot-up included).
     NmtChanged {
         /// Node id.
-        node: u8,
+        node: NodeId,
         /// The state reported.
         state: NmtState,
     },
     /// No heartbeat for longer than the node's timeout: the runner must stop in a controlled way.
     DriveLost {
         /// Node id.
-        node: u8,
+        node: NodeId,
         /// Seconds since the last heartbeat (or since start).
         silent_s: f64,
     },
@@ -219,28 +250,28 @@ pub enum MasterEvent {
     /// PDO mapping and is back in switch on disabled. It is marked lost (controlled stop).
     DriveRebooted {
         /// Node id.
-        node: u8,
+        node: NodeId,
     },
     /// A running node's heartbeat says pre-operational or stopped after it had reported
     /// operational (or longer than its heartbeat timeout after NMT start): its PDOs no longer
     /// flow, so it is marked lost (controlled stop).
     DriveLeftOperational {
         /// Node id.
-        node: u8,
+        node: NodeId,
         /// The NMT state reported.
         state: NmtState,
     },
     /// The node sent more than `malformed_limit` undecodable frames: treated as lost.
     DriveGarbage {
         /// Node id.
-        node: u8,
+        node: NodeId,
         /// Undecodable frames counted from it.
         malformed: u64,
     },
     /// An emergency message.
     Emergency {
         /// Node id.
-        node: u8,
+        node: NodeId,
         /// Its content.
         emcy: Emergency,
     },
@@ -249,7 +280,7 @@ pub enum MasterEvent {
         /// The request.
         id: SdoRequestId,
         /// Node id.
-        node: u8,
+        node: NodeId,
         /// Object index.
         index: u16,
         /// Sub-index.
@@ -370,7 +401,7 @@ impl Node {
             transmission_type: 1,
             entries: vec![
                 PdoEntry {
-                    index: 0x6040,
+                    index: CONTROLWORD,
                     subindex: 0,
                     bits: 16,
                 },
@@ -384,17 +415,17 @@ impl Node {
             transmission_type: 1,
             entries: vec![
                 PdoEntry {
-                    index: 0x6041,
+                    index: STATUSWORD,
                     subindex: 0,
                     bits: 16,
                 },
                 PdoEntry {
-                    index: 0x6064,
+                    index: POSITION_ACTUAL,
                     subindex: 0,
                     bits: 32,
                 },
                 PdoEntry {
-                    index: 0x6077,
+                    index: TORQUE_ACTUAL,
                     subindex: 0,
                     bits: 16,
                 },
@@ -407,12 +438,12 @@ impl Node {
             transmission_type: 1,
             entries: vec![
                 PdoEntry {
-                    index: 0x606C,
+                    index: VELOCITY_ACTUAL,
                     subindex: 0,
                     bits: 32,
                 },
                 PdoEntry {
-                    index: 0x6078,
+                    index: CURRENT_ACTUAL,
                     subindex: 0,
                     bits: 16,
                 },
@@ -451,15 +482,15 @@ impl Node {
             })
         };
         let mut writes = vec![
-            SdoWrite::u16(0x1017, 0, self.cfg.producer_heartbeat_ms),
-            SdoWrite::u8(0x6060, 0, self.cfg.role.mode().code() as u8),
+            SdoWrite::u16(PRODUCER_HEARTBEAT_TIME, 0, self.cfg.producer_heartbeat_ms),
+            SdoWrite::u8(MODES_OF_OPERATION, 0, self.cfg.role.mode().code() as u8),
         ];
         for pdo in [&self.rpdo, &self.tpdo1, &self.tpdo2] {
             writes.extend(pdo.sdo_writes());
         }
         let mut jobs = vec![SdoJob {
             purpose: JobPurpose::CheckModes,
-            transfer: SdoTransfer::read(id, 0x6502, 0),
+            transfer: SdoTransfer::read(id, SUPPORTED_DRIVE_MODES, 0),
         }];
         jobs.extend(writes.into_iter().filter_map(job));
         jobs
@@ -542,9 +573,6 @@ impl Master {
         }
         let mut nodes: Vec<Node> = Vec::new();
         for n in config.nodes {
-            if !codec::is_valid_node(n.node_id) {
-                return Err(MasterConfigError::BadNodeId(n.node_id));
-            }
             if nodes.iter().any(|m| m.cfg.node_id == n.node_id) {
                 return Err(MasterConfigError::DuplicateNode(n.node_id));
             }
@@ -564,11 +592,11 @@ impl Master {
         })
     }
 
-    fn node_mut(&mut self, node: u8) -> Option<&mut Node> {
+    fn node_mut(&mut self, node: NodeId) -> Option<&mut Node> {
         self.nodes.iter_mut().find(|n| n.cfg.node_id == node)
     }
 
-    fn node(&self, node: u8) -> Option<&Node> {
+    fn node(&self, node: NodeId) -> Option<&Node> {
         self.nodes.iter().find(|n| n.cfg.node_id == node)
     }
 
@@ -578,7 +606,7 @@ impl Master {
         for n in &mut self.nodes {
             out.push(codec::nmt_frame(
                 NmtCommand::EnterPreOperational,
-                n.cfg.node_id,
+                Some(n.cfg.node_id),
             ));
             n.phase = NodePhase::Configuring;
             let jobs = n.startup_jobs();
@@ -593,15 +621,15 @@ impl Master {
         }
     }
 
-    /// Sends an NMT command to one node (or 0 = all) directly.
-    pub fn nmt(&self, command: NmtCommand, node: u8, out: &mut Vec<CanFrame>) {
+    /// Sends an NMT command to one node (or `None` = all nodes) directly.
+    pub fn nmt(&self, command: NmtCommand, node: Option<NodeId>, out: &mut Vec<CanFrame>) {
         out.push(codec::nmt_frame(command, node));
     }
 
     /// Queues an SDO read (expedited or segmented, whichever the drive answers; values up to
     /// [`SDO_MAX_VALUE_LEN`] bytes); the answer comes as [`MasterEvent::SdoDone`]. Returns None
     /// for an unknown node.
-    pub fn sdo_read(&mut self, node: u8, index: u16, subindex: u8) -> Option<SdoRequestId> {
+    pub fn sdo_read(&mut self, node: NodeId, index: u16, subindex: u8) -> Option<SdoRequestId> {
         self.queue_user(node, SdoTransfer::read(node, index, subindex))
     }
 
@@ -609,7 +637,7 @@ impl Master {
     /// segmented above. Returns None for an unknown node or a bad length.
     pub fn sdo_write(
         &mut self,
-        node: u8,
+        node: NodeId,
         index: u16,
         subindex: u8,
         value: &[u8],
@@ -618,7 +646,7 @@ impl Master {
         self.queue_user(node, transfer)
     }
 
-    fn queue_user(&mut self, node: u8, transfer: SdoTransfer) -> Option<SdoRequestId> {
+    fn queue_user(&mut self, node: NodeId, transfer: SdoTransfer) -> Option<SdoRequestId> {
         let id = SdoRequestId(self.next_request);
         let n = self.node_mut(node)?;
         n.jobs.push_back(SdoJob {
@@ -630,21 +658,31 @@ impl Master {
     }
 
     /// Sets where a node's power state should go. Returns false for an unknown node.
-    pub fn set_power_target(&mut self, node: u8, target: PowerTarget) -> bool {
+    pub fn set_power_target(&mut self, node: NodeId, target: PowerTarget) -> bool {
         self.node_mut(node).map(|n| n.target = target).is_some()
     }
 
-    /// Sets a node's setpoint in SI units: rad/s (spool velocity), N·m (spool torque) or m
-    /// (slider position; also ends a hold). Returns false for an unknown node.
-    pub fn set_setpoint(&mut self, node: u8, value_si: f64) -> bool {
-        self.node_mut(node)
-            .map(|n| {
-                if !n.lost {
-                    n.setpoint_si = value_si;
-                    n.hold_position = false;
-                }
-            })
-            .is_some()
+    /// Sets a node's setpoint: [`Setpoint::Velocity`] for a spool in profile velocity,
+    /// [`Setpoint::Torque`] in profile torque, [`Setpoint::Position`] for a slider (also ends a
+    /// hold). A lost node keeps its hold (`Ok`, nothing changes). A setpoint of another kind than
+    /// the node's role, or an unknown node, is refused and changes nothing.
+    pub fn set_setpoint(&mut self, node: NodeId, setpoint: Setpoint) -> Result<(), SetpointError> {
+        let n = self
+            .node_mut(node)
+            .ok_or(SetpointError::UnknownNode(node))?;
+        let role = n.cfg.role;
+        if setpoint.kind() != role.setpoint_kind() {
+            return Err(SetpointError::WrongKind {
+                node,
+                role,
+                got: setpoint.kind(),
+            });
+        }
+        if !n.lost {
+            n.setpoint_si = setpoint.si();
+            n.hold_position = false;
+        }
+        Ok(())
     }
 
     /// Controlled stop: spool setpoints to zero, sliders hold their last reported position.
@@ -656,27 +694,27 @@ impl Master {
     }
 
     /// The node's phase, None for an unknown node.
-    pub fn phase(&self, node: u8) -> Option<NodePhase> {
+    pub fn phase(&self, node: NodeId) -> Option<NodePhase> {
         self.node(node).map(|n| n.phase)
     }
 
     /// The node's last decoded CiA 402 state.
-    pub fn state(&self, node: u8) -> Option<Cia402State> {
+    pub fn state(&self, node: NodeId) -> Option<Cia402State> {
         self.node(node).and_then(|n| n.state)
     }
 
     /// The node's last TPDO feedback.
-    pub fn feedback(&self, node: u8) -> Option<DriveFeedback> {
+    pub fn feedback(&self, node: NodeId) -> Option<DriveFeedback> {
         self.node(node).map(|n| n.feedback)
     }
 
     /// The node's scaling.
-    pub fn scaling(&self, node: u8) -> Option<DriveScaling> {
+    pub fn scaling(&self, node: NodeId) -> Option<DriveScaling> {
         self.node(node).map(|n| n.cfg.scaling)
     }
 
     /// True when the node has been declared lost.
-    pub fn is_lost(&self, node: u8) -> bool {
+    pub fn is_lost(&self, node: NodeId) -> bool {
         self.node(node).is_some_and(|n| n.lost)
     }
 
@@ -693,24 +731,31 @@ impl Master {
     /// Feeds one received frame. Unknown or malformed frames are counted and dropped.
     pub fn handle_frame(&mut self, now_s: f64, frame: &CanFrame) {
         self.stats.frames_in += 1;
-        let (ok, id) = match codec::classify(frame) {
-            CobKind::Heartbeat(id) => (self.on_heartbeat(now_s, id, frame), id),
-            CobKind::SdoResponse(id) => (self.on_sdo(now_s, id, frame), id),
-            CobKind::Tpdo(n @ 1..=2, id) => (self.on_tpdo(now_s, n, id, frame), id),
-            CobKind::Emcy(id) => (self.on_emcy(id, frame), id),
-            _ => (None, 0),
+        let kind = codec::classify(frame);
+        let id = match kind {
+            CobKind::Heartbeat(id)
+            | CobKind::SdoResponse(id)
+            | CobKind::Tpdo(1..=2, id)
+            | CobKind::Emcy(id) => NodeId::new(id).ok(),
+            _ => None,
         };
-        match ok {
-            Some(true) => {}
-            Some(false) => {
+        let ok = id.and_then(|id| match kind {
+            CobKind::Heartbeat(_) => self.on_heartbeat(now_s, id, frame),
+            CobKind::SdoResponse(_) => self.on_sdo(now_s, id, frame),
+            CobKind::Tpdo(n, _) => self.on_tpdo(now_s, n, id, frame),
+            _ => self.on_emcy(id, frame),
+        });
+        match (ok, id) {
+            (Some(true), _) => {}
+            (Some(false), Some(id)) => {
                 self.stats.malformed += 1;
                 self.count_garbage(id);
             }
-            None => self.stats.ignored += 1,
+            _ => self.stats.ignored += 1,
         }
     }
 
-    fn count_garbage(&mut self, id: u8) {
+    fn count_garbage(&mut self, id: NodeId) {
         let limit = self.malformed_limit;
         let Some(n) = self.node_mut(id) else { return };
         n.malformed += 1;
@@ -724,7 +769,7 @@ impl Master {
         }
     }
 
-    fn on_heartbeat(&mut self, now_s: f64, id: u8, frame: &CanFrame) -> Option<bool> {
+    fn on_heartbeat(&mut self, now_s: f64, id: NodeId, frame: &CanFrame) -> Option<bool> {
         let n = self.nodes.iter_mut().find(|n| n.cfg.node_id == id)?;
         let Ok(state) = codec::decode_heartbeat(frame) else {
             return Some(false);
@@ -745,7 +790,7 @@ impl Master {
         Some(true)
     }
 
-    fn on_emcy(&mut self, id: u8, frame: &CanFrame) -> Option<bool> {
+    fn on_emcy(&mut self, id: NodeId, frame: &CanFrame) -> Option<bool> {
         self.node(id)?;
         match codec::decode_emcy(frame) {
             Ok(emcy) => {
@@ -756,7 +801,7 @@ impl Master {
         }
     }
 
-    fn on_tpdo(&mut self, now_s: f64, number: u8, id: u8, frame: &CanFrame) -> Option<bool> {
+    fn on_tpdo(&mut self, now_s: f64, number: u8, id: NodeId, frame: &CanFrame) -> Option<bool> {
         let n = self.nodes.iter_mut().find(|n| n.cfg.node_id == id)?;
         if n.phase != NodePhase::Running {
             // PDOs still in flight from before start-up: normal traffic, not garbage.
@@ -787,7 +832,7 @@ impl Master {
         Some(true)
     }
 
-    fn on_sdo(&mut self, now_s: f64, id: u8, frame: &CanFrame) -> Option<bool> {
+    fn on_sdo(&mut self, now_s: f64, id: NodeId, frame: &CanFrame) -> Option<bool> {
         let idx = self.nodes.iter().position(|n| n.cfg.node_id == id)?;
         let timeout = self.sdo_timeout_s;
         let Some((job, deadline)) = self.nodes[idx].in_flight.as_mut() else {
@@ -921,7 +966,7 @@ impl Master {
             n.phase = NodePhase::Running;
             n.running_since_s = Some(now_s);
             n.seen_operational = false;
-            out.push(codec::nmt_frame(NmtCommand::Start, node));
+            out.push(codec::nmt_frame(NmtCommand::Start, Some(node)));
             self.events.push(MasterEvent::Started { node });
         }
     }

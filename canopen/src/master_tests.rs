@@ -4,12 +4,16 @@
 
 use super::*;
 use crate::cia402::controlword as cw;
+use crate::setpoint::{Metres, NewtonMetres, RadPerS};
 use crate::sim::SimDrive;
+
+const N5: NodeId = NodeId::new_const(5);
+const N9: NodeId = NodeId::new_const(9);
 
 fn config(role: DriveRole) -> MasterConfig {
     MasterConfig {
         nodes: vec![NodeConfig {
-            node_id: 5,
+            node_id: N5,
             role,
             scaling: DriveScaling::smartmotor_spool(),
             producer_heartbeat_ms: 50,
@@ -50,7 +54,7 @@ fn run(
 #[test]
 fn starts_maps_pdos_and_enables_a_velocity_spool() {
     let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
-    let mut d = SimDrive::new(5, 0b1101);
+    let mut d = SimDrive::new(N5, 0b1101);
     let mut out = Vec::new();
     m.start(0.0, &mut out);
     for f in &out {
@@ -58,18 +62,21 @@ fn starts_maps_pdos_and_enables_a_velocity_spool() {
     }
     let mut ev = Vec::new();
     let t = run(&mut m, &mut d, 0.0, 0.5, &mut ev);
-    assert!(ev.contains(&MasterEvent::Started { node: 5 }), "{ev:?}");
+    assert!(ev.contains(&MasterEvent::Started { node: N5 }), "{ev:?}");
     assert_eq!(d.od[&(0x6060, 0)], 3);
     assert_eq!(d.od[&(0x1017, 0)], 50);
     assert_eq!(d.od[&(0x1600, 2)], 0x60FF_0020);
     assert_eq!(d.nmt, NmtState::Operational);
-    assert_eq!(m.phase(5), Some(NodePhase::Running));
-    assert_eq!(m.state(5), Some(Cia402State::SwitchOnDisabled));
-    assert_eq!(m.feedback(5).unwrap().position_counts, 1234);
-    assert_eq!(m.feedback(5).unwrap().velocity_units, -50);
+    assert_eq!(m.phase(N5), Some(NodePhase::Running));
+    assert_eq!(m.state(N5), Some(Cia402State::SwitchOnDisabled));
+    assert_eq!(m.feedback(N5).unwrap().position_counts, 1234);
+    assert_eq!(m.feedback(N5).unwrap().velocity_units, -50);
 
-    assert!(m.set_power_target(5, PowerTarget::Enabled));
-    assert!(m.set_setpoint(5, std::f64::consts::TAU));
+    assert!(m.set_power_target(N5, PowerTarget::Enabled));
+    assert_eq!(
+        m.set_setpoint(N5, Setpoint::Velocity(RadPerS(std::f64::consts::TAU))),
+        Ok(())
+    );
     run(&mut m, &mut d, t, 0.2, &mut ev);
     assert_eq!(
         d.states_seen,
@@ -80,7 +87,7 @@ fn starts_maps_pdos_and_enables_a_velocity_spool() {
             Cia402State::OperationEnabled
         ]
     );
-    assert_eq!(m.state(5), Some(Cia402State::OperationEnabled));
+    assert_eq!(m.state(N5), Some(Cia402State::OperationEnabled));
     assert_eq!(d.od[&(0x60FF, 0)], 65536, "1 rev/s in SmartMotor units");
     assert!(
         !ev.iter()
@@ -92,44 +99,89 @@ fn starts_maps_pdos_and_enables_a_velocity_spool() {
 #[test]
 fn refuses_a_mode_the_drive_does_not_support() {
     let mut m = Master::new(config(DriveRole::SpoolTorque)).unwrap();
-    let mut d = SimDrive::new(5, 0b0101);
+    let mut d = SimDrive::new(N5, 0b0101);
     let mut ev = Vec::new();
     m.start(0.0, &mut Vec::new());
     run(&mut m, &mut d, 0.0, 0.1, &mut ev);
     assert!(ev.iter().any(|e| matches!(
         e,
         MasterEvent::StartupFailed {
-            node: 5,
+            node: N5,
             error: StartupError::ModeNotSupported { .. }
         }
     )));
-    assert_eq!(m.phase(5), Some(NodePhase::Failed));
+    assert_eq!(m.phase(N5), Some(NodePhase::Failed));
     assert_eq!(d.od[&(0x6060, 0)], 0, "mode never written");
     assert_eq!(d.nmt, NmtState::PreOperational);
 }
 
 #[test]
+fn a_setpoint_of_the_wrong_kind_is_refused_and_nothing_changes_on_the_wire() {
+    let (mut m, mut d, t, mut ev) = running(DriveRole::SpoolVelocity);
+    m.set_power_target(N5, PowerTarget::Enabled);
+    let tau = std::f64::consts::TAU;
+    m.set_setpoint(N5, Setpoint::Velocity(RadPerS(tau)))
+        .unwrap();
+    let t = run(&mut m, &mut d, t, 0.2, &mut ev);
+    assert_eq!(m.state(N5), Some(Cia402State::OperationEnabled));
+    assert_eq!(d.od[&(0x60FF, 0)], 65536, "1 rev/s in SmartMotor units");
+    // A torque (1 N·m) offered to the velocity-mode spool: refused, not sent as 1 rad/s.
+    assert_eq!(
+        m.set_setpoint(N5, Setpoint::Torque(NewtonMetres(1.0))),
+        Err(SetpointError::WrongKind {
+            node: N5,
+            role: DriveRole::SpoolVelocity,
+            got: SetpointKind::Torque,
+        })
+    );
+    assert!(m.set_setpoint(N5, Setpoint::Position(Metres(0.2))).is_err());
+    assert_eq!(
+        m.set_setpoint(N9, Setpoint::Velocity(RadPerS(1.0))),
+        Err(SetpointError::UnknownNode(N9))
+    );
+    let mut out = Vec::new();
+    m.poll(t + 0.02, &mut out);
+    let rpdo = out.iter().find(|f| f.cob_id() == Some(0x205)).unwrap();
+    assert_eq!(
+        &rpdo.data()[2..6],
+        &65536u32.to_le_bytes(),
+        "the old setpoint"
+    );
+    run(&mut m, &mut d, t + 0.02, 0.05, &mut ev);
+    assert_eq!(d.od[&(0x60FF, 0)], 65536);
+    assert_eq!(
+        SetpointError::WrongKind {
+            node: N5,
+            role: DriveRole::SpoolVelocity,
+            got: SetpointKind::Torque,
+        }
+        .to_string(),
+        "node 5 runs as SpoolVelocity and takes a velocity (rad/s), not a torque (N·m)"
+    );
+}
+
+#[test]
 fn heartbeat_loss_raises_drive_lost_once() {
     let mut m = Master::new(config(DriveRole::Slider)).unwrap();
-    let mut d = SimDrive::new(5, 0x80);
+    let mut d = SimDrive::new(N5, 0x80);
     let mut ev = Vec::new();
     m.start(0.0, &mut Vec::new());
-    m.set_power_target(5, PowerTarget::Enabled);
-    m.set_setpoint(5, 0.3);
+    m.set_power_target(N5, PowerTarget::Enabled);
+    m.set_setpoint(N5, Setpoint::Position(Metres(0.3))).unwrap();
     let t = run(&mut m, &mut d, 0.0, 0.5, &mut ev);
-    assert!(!m.is_lost(5));
+    assert!(!m.is_lost(N5));
     let counts = DriveScaling::smartmotor_spool().position_to_counts(0.3) as u32;
     assert_eq!(d.od[&(0x607A, 0)], counts);
     d.heartbeats = false;
     run(&mut m, &mut d, t, 0.5, &mut ev);
     let lost: Vec<_> = ev
         .iter()
-        .filter(|e| matches!(e, MasterEvent::DriveLost { node: 5, .. }))
+        .filter(|e| matches!(e, MasterEvent::DriveLost { node: N5, .. }))
         .collect();
     assert_eq!(lost.len(), 1, "{ev:?}");
-    assert!(m.is_lost(5));
+    assert!(m.is_lost(N5));
     // The lost drive is told to hold, and new set-points are refused.
-    m.set_setpoint(5, 0.7);
+    m.set_setpoint(N5, Setpoint::Position(Metres(0.7))).unwrap();
     run(&mut m, &mut d, t + 0.5, 0.05, &mut ev);
     assert_eq!(d.od[&(0x607A, 0)], 1234);
 }
@@ -137,22 +189,22 @@ fn heartbeat_loss_raises_drive_lost_once() {
 #[test]
 fn fault_is_reset_and_slider_holds_position() {
     let mut m = Master::new(config(DriveRole::Slider)).unwrap();
-    let mut d = SimDrive::new(5, 0x80);
+    let mut d = SimDrive::new(N5, 0x80);
     let mut ev = Vec::new();
     m.start(0.0, &mut Vec::new());
     let t = run(&mut m, &mut d, 0.0, 0.4, &mut ev);
     d.state = Cia402State::Fault;
-    m.set_power_target(5, PowerTarget::Enabled);
+    m.set_power_target(N5, PowerTarget::Enabled);
     m.hold_all();
     let t = run(&mut m, &mut d, t, 0.2, &mut ev);
     assert_eq!(d.state, Cia402State::OperationEnabled);
     assert_eq!(d.od[&(0x607A, 0)], 1234, "held at the reported position");
     assert!(ev.contains(&MasterEvent::StateChanged {
-        node: 5,
+        node: N5,
         from: Some(Cia402State::Fault),
         to: Cia402State::SwitchOnDisabled
     }));
-    m.set_setpoint(5, 0.5);
+    m.set_setpoint(N5, Setpoint::Position(Metres(0.5))).unwrap();
     run(&mut m, &mut d, t, 0.05, &mut ev);
     let counts = DriveScaling::smartmotor_spool().position_to_counts(0.5) as u32;
     assert_eq!(d.od[&(0x607A, 0)], counts);
@@ -162,14 +214,14 @@ fn fault_is_reset_and_slider_holds_position() {
 #[test]
 fn user_sdo_abort_and_timeout() {
     let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
-    let mut d = SimDrive::new(5, 0b101);
+    let mut d = SimDrive::new(N5, 0b101);
     let mut ev = Vec::new();
     m.start(0.0, &mut Vec::new());
     let t = run(&mut m, &mut d, 0.0, 0.3, &mut ev);
-    let missing = m.sdo_read(5, 0x2345, 0).unwrap();
-    let read = m.sdo_read(5, 0x1000, 0).unwrap();
-    let write = m.sdo_write(5, 0x6071, 0, &[0x10, 0x00]).unwrap();
-    assert!(m.sdo_read(9, 0x1000, 0).is_none());
+    let missing = m.sdo_read(N5, 0x2345, 0).unwrap();
+    let read = m.sdo_read(N5, 0x1000, 0).unwrap();
+    let write = m.sdo_write(N5, 0x6071, 0, &[0x10, 0x00]).unwrap();
+    assert!(m.sdo_read(N9, 0x1000, 0).is_none());
     let t = run(&mut m, &mut d, t, 0.05, &mut ev);
     let result = |id| {
         ev.iter().find_map(|e| match e {
@@ -186,14 +238,14 @@ fn user_sdo_abort_and_timeout() {
     assert_eq!(d.od[&(0x6071, 0)], 0x10);
     // A node that never answers: timeout after sdo_timeout_s.
     let mut m2 = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
-    let id = m2.sdo_read(5, 0x1000, 0).unwrap();
+    let id = m2.sdo_read(N5, 0x1000, 0).unwrap();
     let mut out = Vec::new();
     m2.poll(t, &mut out);
     m2.poll(t + 0.06, &mut out);
     let ev2 = m2.drain_events();
     assert!(ev2.contains(&MasterEvent::SdoDone {
         id,
-        node: 5,
+        node: N5,
         index: 0x1000,
         subindex: 0,
         result: Err(SdoError::Timeout)
@@ -217,14 +269,14 @@ fn bad_frames_are_counted_not_fatal() {
         "TPDO before start-up, unknown COB-ID, unknown node"
     );
     m.handle_frame(0.0, &CanFrame::standard(0x705, &[0x44]));
-    assert!(!m.is_lost(5), "3 bad frames are within the limit");
+    assert!(!m.is_lost(N5), "3 bad frames are within the limit");
     m.handle_frame(0.0, &CanFrame::standard(0x705, &[0x44]));
-    assert!(m.is_lost(5));
+    assert!(m.is_lost(N5));
     let ev = m.drain_events();
     assert_eq!(
         ev,
         vec![MasterEvent::DriveGarbage {
-            node: 5,
+            node: N5,
             malformed: 4
         }]
     );
@@ -232,17 +284,13 @@ fn bad_frames_are_counted_not_fatal() {
 
 #[test]
 fn config_is_validated() {
+    // A node id outside 1..=127 cannot be configured at all: `NodeId::new` refuses it.
+    assert_eq!(NodeId::new(0), Err(crate::BadNodeId(0)));
     let mut c = config(DriveRole::Slider);
-    c.nodes[0].node_id = 0;
-    assert_eq!(
-        Master::new(c.clone()).unwrap_err(),
-        MasterConfigError::BadNodeId(0)
-    );
-    c.nodes[0].node_id = 5;
     c.nodes.push(c.nodes[0].clone());
     assert_eq!(
         Master::new(c.clone()).unwrap_err(),
-        MasterConfigError::DuplicateNode(5)
+        MasterConfigError::DuplicateNode(N5)
     );
     c.nodes.pop();
     c.sdo_timeout_s = f64::NAN;
@@ -252,11 +300,11 @@ fn config_is_validated() {
 /// Runs to Running with operational heartbeats seen; returns the time.
 fn running(role: DriveRole) -> (Master, SimDrive, f64, Vec<MasterEvent>) {
     let mut m = Master::new(config(role)).unwrap();
-    let mut d = SimDrive::new(5, 0xFF);
+    let mut d = SimDrive::new(N5, 0xFF);
     let mut ev = Vec::new();
     m.start(0.0, &mut Vec::new());
     let t = run(&mut m, &mut d, 0.0, 0.4, &mut ev);
-    assert_eq!(m.phase(5), Some(NodePhase::Running));
+    assert_eq!(m.phase(N5), Some(NodePhase::Running));
     (m, d, t, ev)
 }
 
@@ -267,15 +315,16 @@ fn boot_up_of_a_running_drive_is_a_reboot() {
         e,
         MasterEvent::DriveRebooted { .. } | MasterEvent::DriveLeftOperational { .. }
     )));
-    m.handle_frame(t, &codec::heartbeat_frame(5, NmtState::BootUp));
+    m.handle_frame(t, &codec::heartbeat_frame(N5, NmtState::BootUp));
     let ev = m.drain_events();
     assert!(
-        ev.contains(&MasterEvent::DriveRebooted { node: 5 }),
+        ev.contains(&MasterEvent::DriveRebooted { node: N5 }),
         "{ev:?}"
     );
-    assert!(m.is_lost(5));
+    assert!(m.is_lost(N5));
     // Lost: set-points are refused, the spool is held at 0.
-    m.set_setpoint(5, 3.0);
+    m.set_setpoint(N5, Setpoint::Velocity(RadPerS(3.0)))
+        .unwrap();
     let mut out = Vec::new();
     m.poll(t + 0.02, &mut out);
     let rpdo = out.iter().find(|f| f.cob_id() == Some(0x205)).unwrap();
@@ -285,7 +334,7 @@ fn boot_up_of_a_running_drive_is_a_reboot() {
 #[test]
 fn boot_up_while_configuring_restarts_configuration() {
     let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
-    let mut d = SimDrive::new(5, 0xFF);
+    let mut d = SimDrive::new(N5, 0xFF);
     let mut out = Vec::new();
     m.start(0.0, &mut out);
     let mode_reads = |frames: &[CanFrame]| {
@@ -300,8 +349,8 @@ fn boot_up_while_configuring_restarts_configuration() {
     for i in 0..400 {
         if i == 8 {
             // The drive resets half-way through its configuration.
-            d = SimDrive::new(5, 0xFF);
-            m.handle_frame(t, &codec::heartbeat_frame(5, NmtState::BootUp));
+            d = SimDrive::new(N5, 0xFF);
+            m.handle_frame(t, &codec::heartbeat_frame(N5, NmtState::BootUp));
         }
         let mut to_drive = Vec::new();
         m.poll(t, &mut to_drive);
@@ -318,8 +367,8 @@ fn boot_up_while_configuring_restarts_configuration() {
         t += 0.001;
     }
     assert_eq!(mode_reads(&sent), 2, "0x6502 read again after the boot-up");
-    assert_eq!(m.phase(5), Some(NodePhase::Running));
-    assert!(!m.is_lost(5));
+    assert_eq!(m.phase(N5), Some(NodePhase::Running));
+    assert!(!m.is_lost(N5));
     assert_eq!(
         d.od[&(0x1600, 2)],
         0x60FF_0020,
@@ -328,7 +377,7 @@ fn boot_up_while_configuring_restarts_configuration() {
     assert_eq!(d.od[&(0x1017, 0)], 50);
     let started = ev
         .iter()
-        .filter(|e| **e == MasterEvent::Started { node: 5 });
+        .filter(|e| **e == MasterEvent::Started { node: N5 });
     assert_eq!(started.count(), 1);
     assert!(
         !ev.iter()
@@ -344,12 +393,12 @@ fn falling_out_of_operational_marks_the_drive_lost() {
     run(&mut m, &mut d, t, 0.1, &mut ev);
     assert!(
         ev.contains(&MasterEvent::DriveLeftOperational {
-            node: 5,
+            node: N5,
             state: NmtState::PreOperational
         }),
         "{ev:?}"
     );
-    assert!(m.is_lost(5));
+    assert!(m.is_lost(N5));
     let left = ev
         .iter()
         .filter(|e| matches!(e, MasterEvent::DriveLeftOperational { .. }));
@@ -376,23 +425,25 @@ fn a_stale_pre_operational_heartbeat_after_start_is_tolerated() {
             a[4] = 0xFF;
             m.handle_frame(t, &CanFrame::standard(0x585, &a));
         }
-        if m.drain_events().contains(&MasterEvent::Started { node: 5 }) {
+        if m.drain_events()
+            .contains(&MasterEvent::Started { node: N5 })
+        {
             started_at = Some(t);
         }
         t += 0.001;
     }
     let t0 = started_at.expect("started");
-    let pre_op = codec::heartbeat_frame(5, NmtState::PreOperational);
+    let pre_op = codec::heartbeat_frame(N5, NmtState::PreOperational);
     m.handle_frame(t0 + 0.01, &pre_op);
-    assert!(!m.is_lost(5), "sent before the node saw NMT start");
+    assert!(!m.is_lost(N5), "sent before the node saw NMT start");
     // Still pre-operational longer than the heartbeat timeout (0.2 s) after NMT start: the node
     // never started.
     m.handle_frame(t0 + 0.25, &pre_op);
-    assert!(m.is_lost(5));
+    assert!(m.is_lost(N5));
     assert!(
         m.drain_events()
             .contains(&MasterEvent::DriveLeftOperational {
-                node: 5,
+                node: N5,
                 state: NmtState::PreOperational
             })
     );
@@ -401,10 +452,10 @@ fn a_stale_pre_operational_heartbeat_after_start_is_tolerated() {
 #[test]
 fn segmented_user_sdos_through_the_master() {
     let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
-    let read = m.sdo_read(5, 0x1008, 0).unwrap();
-    let write = m.sdo_write(5, 0x2100, 0, b"0123456789").unwrap();
+    let read = m.sdo_read(N5, 0x1008, 0).unwrap();
+    let write = m.sdo_write(N5, 0x2100, 0, b"0123456789").unwrap();
     assert!(
-        m.sdo_write(5, 0x2100, 0, &[0; SDO_MAX_VALUE_LEN + 1])
+        m.sdo_write(N5, 0x2100, 0, &[0; SDO_MAX_VALUE_LEN + 1])
             .is_none()
     );
     let answer = |m: &mut Master, t: f64, b: [u8; 8]| {
@@ -461,7 +512,7 @@ fn segmented_user_sdos_through_the_master() {
     );
     assert!(m.drain_events().contains(&MasterEvent::SdoDone {
         id: write,
-        node: 5,
+        node: N5,
         index: 0x2100,
         subindex: 0,
         result: Err(SdoError::Timeout)
@@ -471,7 +522,7 @@ fn segmented_user_sdos_through_the_master() {
 #[test]
 fn a_toggle_error_counts_as_garbage() {
     let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
-    let id = m.sdo_read(5, 0x1008, 0).unwrap();
+    let id = m.sdo_read(N5, 0x1008, 0).unwrap();
     let mut out = Vec::new();
     m.poll(0.0, &mut out);
     m.handle_frame(
@@ -488,7 +539,7 @@ fn a_toggle_error_counts_as_garbage() {
     assert_eq!(m.stats().malformed, 1);
     assert!(m.drain_events().contains(&MasterEvent::SdoDone {
         id,
-        node: 5,
+        node: N5,
         index: 0x1008,
         subindex: 0,
         result: Err(SdoError::ClientAbort(codec::ABORT_TOGGLE))
@@ -515,9 +566,9 @@ mod random_replies {
             m.start(0.0, &mut out);
             for (write, len) in user_sdos {
                 if write {
-                    m.sdo_write(5, 0x2100, 0, &vec![7; len]).unwrap();
+                    m.sdo_write(N5, 0x2100, 0, &vec![7; len]).unwrap();
                 } else {
-                    m.sdo_read(5, 0x1008, 0).unwrap();
+                    m.sdo_read(N5, 0x1008, 0).unwrap();
                 }
             }
             let mut t = 0.0;
@@ -539,7 +590,7 @@ mod random_replies {
 fn boot_up_mid_segmented_transfer_drops_its_segment_requests() {
     let mut m = Master::new(config(DriveRole::SpoolVelocity)).unwrap();
     m.start(0.0, &mut Vec::new());
-    let user = m.sdo_read(5, 0x1008, 0).unwrap();
+    let user = m.sdo_read(N5, 0x1008, 0).unwrap();
     // Acknowledge the start-up SDOs until the user read (behind them) goes out.
     let mut t = 0.0;
     loop {
@@ -560,13 +611,13 @@ fn boot_up_mid_segmented_transfer_drops_its_segment_requests() {
         t += 0.001;
         assert!(t < 1.0);
     }
-    assert_eq!(m.phase(5), Some(NodePhase::Configuring));
+    assert_eq!(m.phase(N5), Some(NodePhase::Configuring));
     // The segmented answer queues a segment request; the drive resets before it goes out.
     m.handle_frame(
         t,
         &CanFrame::standard(0x585, &[0x41, 0x08, 0x10, 0, 20, 0, 0, 0]),
     );
-    m.handle_frame(t, &codec::heartbeat_frame(5, NmtState::BootUp));
+    m.handle_frame(t, &codec::heartbeat_frame(N5, NmtState::BootUp));
     let mut out = Vec::new();
     m.poll(t + 0.001, &mut out);
     let sdo: Vec<&[u8]> = out
@@ -579,7 +630,7 @@ fn boot_up_mid_segmented_transfer_drops_its_segment_requests() {
         [&[0x40, 0x02, 0x65, 0, 0, 0, 0, 0][..]],
         "start-up again"
     );
-    assert!(!m.is_lost(5));
+    assert!(!m.is_lost(N5));
     assert!(
         !m.drain_events()
             .iter()

@@ -23,10 +23,9 @@
 
 use thiserror::Error;
 
-use crate::codec::{
-    self, AbortCode, CodecError, SDO_SEGMENT_DATA_LEN, SdoMessage, SdoSegment,
-};
+use crate::codec::{self, AbortCode, CodecError, SDO_SEGMENT_DATA_LEN, SdoMessage, SdoSegment};
 use crate::frame::CanFrame;
+use crate::node::NodeId;
 
 /// The longest SDO value the client handles (bytes).
 pub const SDO_MAX_VALUE_LEN: usize = 256;
@@ -162,7 +161,7 @@ enum Stage {
 /// One client-side SDO transfer (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SdoTransfer {
-    node: u8,
+    node: NodeId,
     index: u16,
     subindex: u8,
     write: bool,
@@ -173,7 +172,7 @@ pub struct SdoTransfer {
 
 impl SdoTransfer {
     /// A read (upload) of `index:subindex` from `node`.
-    pub fn read(node: u8, index: u16, subindex: u8) -> Self {
+    pub fn read(node: NodeId, index: u16, subindex: u8) -> Self {
         SdoTransfer {
             node,
             index,
@@ -186,7 +185,7 @@ impl SdoTransfer {
 
     /// A write (download) of `value` (1..=[`SDO_MAX_VALUE_LEN`] bytes; None otherwise):
     /// expedited up to 4 bytes, segmented above.
-    pub fn write(node: u8, index: u16, subindex: u8, value: &[u8]) -> Option<Self> {
+    pub fn write(node: NodeId, index: u16, subindex: u8, value: &[u8]) -> Option<Self> {
         if value.is_empty() {
             return None;
         }
@@ -211,7 +210,7 @@ impl SdoTransfer {
     }
 
     /// The node.
-    pub fn node(&self) -> u8 {
+    pub fn node(&self) -> NodeId {
         self.node
     }
 

@@ -4,7 +4,7 @@
 use super::*;
 use proptest::prelude::*;
 
-const NODE: u8 = 5;
+const NODE: NodeId = NodeId::new_const(5);
 
 fn resp(bytes: [u8; 8]) -> CanFrame {
     CanFrame::standard(0x585, &bytes)

@@ -22,6 +22,13 @@ use std::collections::HashMap;
 use crate::cia402::Cia402State;
 use crate::codec::{self, CobKind, NmtState, PdoEntry, SdoMessage};
 use crate::frame::CanFrame;
+use crate::node::NodeId;
+use crate::objects::{
+    CONTROLWORD, CURRENT_ACTUAL, DEVICE_TYPE, ERROR_CODE, ERROR_REGISTER, MODES_OF_OPERATION,
+    MODES_OF_OPERATION_DISPLAY, POSITION_ACTUAL, PRODUCER_HEARTBEAT_TIME, RPDO_COMMUNICATION,
+    RPDO_MAPPING, STATUSWORD, SUPPORTED_DRIVE_MODES, TARGET_POSITION, TARGET_TORQUE,
+    TARGET_VELOCITY, TORQUE_ACTUAL, TPDO_COMMUNICATION, TPDO_MAPPING, VELOCITY_ACTUAL,
+};
 
 /// The actual values a plant writes into the drive (drive units, see
 /// [`super::scaling::DriveScaling`]).
@@ -57,7 +64,7 @@ pub const ERROR_CODE_DRIVE_FAULT: u16 = 0x5441;
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimDrive {
     /// Node id.
-    pub id: u8,
+    pub id: NodeId,
     /// The object dictionary: raw values zero-extended to u32.
     pub od: HashMap<(u16, u8), u32>,
     /// NMT state.
@@ -75,28 +82,33 @@ pub struct SimDrive {
 impl SimDrive {
     /// A drive with node id `id` whose 0x6502 is `supported`, pre-operational, switch on
     /// disabled, position 1234 counts, velocity −50 units, torque 10 ‰, current 20 ‰.
-    pub fn new(id: u8, supported: u32) -> Self {
+    pub fn new(id: NodeId, supported: u32) -> Self {
         let mut od = HashMap::new();
-        od.insert((0x1000, 0), 0x0002_0192);
-        od.insert((0x6502, 0), supported);
+        od.insert((DEVICE_TYPE, 0), 0x0002_0192);
+        od.insert((SUPPORTED_DRIVE_MODES, 0), supported);
         for k in [
-            (0x6040, 0),
-            (0x6060, 0),
-            (0x60FF, 0),
-            (0x6071, 0),
-            (0x607A, 0),
-            (0x1017, 0),
-            (0x6061, 0),
-            (0x603F, 0),
-            (0x1001, 0),
+            (CONTROLWORD, 0),
+            (MODES_OF_OPERATION, 0),
+            (TARGET_VELOCITY, 0),
+            (TARGET_TORQUE, 0),
+            (TARGET_POSITION, 0),
+            (PRODUCER_HEARTBEAT_TIME, 0),
+            (MODES_OF_OPERATION_DISPLAY, 0),
+            (ERROR_CODE, 0),
+            (ERROR_REGISTER, 0),
         ] {
             od.insert(k, 0);
         }
-        od.insert((0x6064, 0), 1234);
-        od.insert((0x606C, 0), (-50i32) as u32);
-        od.insert((0x6077, 0), 10);
-        od.insert((0x6078, 0), 20);
-        for base in [0x1400u16, 0x1600, 0x1800, 0x1A00] {
+        od.insert((POSITION_ACTUAL, 0), 1234);
+        od.insert((VELOCITY_ACTUAL, 0), (-50i32) as u32);
+        od.insert((TORQUE_ACTUAL, 0), 10);
+        od.insert((CURRENT_ACTUAL, 0), 20);
+        for base in [
+            RPDO_COMMUNICATION,
+            RPDO_MAPPING,
+            TPDO_COMMUNICATION,
+            TPDO_MAPPING,
+        ] {
             for n in 0..4 {
                 for s in 0..=8 {
                     od.insert((base + n, s), 0);
@@ -129,10 +141,10 @@ impl SimDrive {
 
     /// Writes the actual values (0x6064, 0x606C, 0x6077, 0x6078) a SYNC will report.
     pub fn set_feedback(&mut self, f: &SimFeedback) {
-        self.put(0x6064, f.position_counts as u32);
-        self.put(0x606C, f.velocity_units as u32);
-        self.put(0x6077, u32::from(f.torque_per_mille as u16));
-        self.put(0x6078, u32::from(f.current_per_mille as u16));
+        self.put(POSITION_ACTUAL, f.position_counts as u32);
+        self.put(VELOCITY_ACTUAL, f.velocity_units as u32);
+        self.put(TORQUE_ACTUAL, u32::from(f.torque_per_mille as u16));
+        self.put(CURRENT_ACTUAL, u32::from(f.current_per_mille as u16));
     }
 
     /// While `faulted`, the drive is in Fault (entered at once; 0x603F = drive fault, 0x1001
@@ -140,22 +152,22 @@ impl SimDrive {
     /// has cleared; until then the drive falls back into Fault at the next call.
     pub fn set_fault(&mut self, faulted: bool) {
         if faulted {
-            self.put(0x603F, u32::from(ERROR_CODE_DRIVE_FAULT));
-            self.put(0x1001, 1);
+            self.put(ERROR_CODE, u32::from(ERROR_CODE_DRIVE_FAULT));
+            self.put(ERROR_REGISTER, 1);
             self.enter(Cia402State::Fault);
         } else if self.state != Cia402State::Fault {
-            self.put(0x603F, 0);
-            self.put(0x1001, 0);
+            self.put(ERROR_CODE, 0);
+            self.put(ERROR_REGISTER, 0);
         }
     }
 
     /// The commanded mode and set-points.
     pub fn targets(&self) -> SimTargets {
         SimTargets {
-            mode: self.get(0x6060, 0) as u8 as i8,
-            velocity_units: self.get(0x60FF, 0) as i32,
-            torque_per_mille: self.get(0x6071, 0) as u16 as i16,
-            position_counts: self.get(0x607A, 0) as i32,
+            mode: self.get(MODES_OF_OPERATION, 0) as u8 as i8,
+            velocity_units: self.get(TARGET_VELOCITY, 0) as i32,
+            torque_per_mille: self.get(TARGET_TORQUE, 0) as u16 as i16,
+            position_counts: self.get(TARGET_POSITION, 0) as i32,
         }
     }
 
@@ -221,19 +233,21 @@ impl SimDrive {
     /// Handles one frame from the bus; answers go to `out`.
     pub fn handle(&mut self, f: &CanFrame, out: &mut Vec<CanFrame>) {
         match codec::classify(f) {
-            CobKind::Nmt if f.data().len() == 2 && (f.data()[1] == 0 || f.data()[1] == self.id) => {
+            CobKind::Nmt
+                if f.data().len() == 2 && (f.data()[1] == 0 || f.data()[1] == self.id.get()) =>
+            {
                 self.nmt = match f.data()[0] {
                     0x01 => NmtState::Operational,
                     0x02 => NmtState::Stopped,
                     _ => NmtState::PreOperational,
                 }
             }
-            CobKind::SdoRequest(id) if id == self.id => self.on_sdo(f, out),
-            CobKind::Rpdo(1, id) if id == self.id && self.nmt == NmtState::Operational => {
-                if self.get(0x1400, 1) & 0x8000_0000 != 0 {
+            CobKind::SdoRequest(id) if id == self.id.get() => self.on_sdo(f, out),
+            CobKind::Rpdo(1, id) if id == self.id.get() && self.nmt == NmtState::Operational => {
+                if self.get(RPDO_COMMUNICATION, 1) & 0x8000_0000 != 0 {
                     return;
                 }
-                let (entries, count) = self.mapping(0x1600);
+                let (entries, count) = self.mapping(RPDO_MAPPING);
                 let mut at = 0;
                 for e in &entries[..count] {
                     if at + e.bytes() > f.data().len() {
@@ -248,14 +262,14 @@ impl SimDrive {
                         Some(slot) => *slot = v,
                         None => continue,
                     }
-                    if e.index == 0x6040 {
+                    if e.index == CONTROLWORD {
                         self.on_controlword(v as u16);
                     }
                 }
             }
             CobKind::Sync if self.nmt == NmtState::Operational => {
-                for (n, map) in [(0u16, 0x1A00u16), (1, 0x1A01)] {
-                    let cob = self.get(0x1800 + n, 1);
+                for (n, map) in [(0u16, TPDO_MAPPING), (1, TPDO_MAPPING + 1)] {
+                    let cob = self.get(TPDO_COMMUNICATION + n, 1);
                     if cob & 0x8000_0000 != 0 {
                         continue;
                     }
@@ -263,7 +277,7 @@ impl SimDrive {
                     let mut d = [0u8; 8];
                     let mut len = 0;
                     for e in &entries[..count] {
-                        let v = if e.index == 0x6041 {
+                        let v = if e.index == STATUSWORD {
                             u32::from(self.statusword())
                         } else {
                             self.get(e.index, e.subindex)
@@ -306,9 +320,9 @@ impl SimDrive {
             }) => {
                 if let Some(slot) = self.od.get_mut(&(index, subindex)) {
                     *slot = u32::from_le_bytes(value);
-                    if (index, subindex) == (0x6060, 0) {
+                    if (index, subindex) == (MODES_OF_OPERATION, 0) {
                         let mode = u32::from_le_bytes(value);
-                        self.put(0x6061, mode);
+                        self.put(MODES_OF_OPERATION_DISPLAY, mode);
                     }
                     SdoMessage::DownloadResponse { index, subindex }
                 } else {
@@ -326,7 +340,7 @@ impl SimDrive {
 
     /// Advances time: heartbeats at the 0x1017 period.
     pub fn tick(&mut self, now_s: f64, out: &mut Vec<CanFrame>) {
-        let period = f64::from(self.get(0x1017, 0) as u16) / 1000.0;
+        let period = f64::from(self.get(PRODUCER_HEARTBEAT_TIME, 0) as u16) / 1000.0;
         if self.heartbeats && period > 0.0 && now_s >= self.next_hb_s {
             out.push(codec::heartbeat_frame(self.id, self.nmt));
             self.next_hb_s = now_s + period;
@@ -342,7 +356,7 @@ mod tests {
     /// Configures TPDO1 (statusword, position, torque) and TPDO2 (velocity, current) by SDO, as
     /// the master does, and makes the drive operational.
     fn configured() -> SimDrive {
-        let mut d = SimDrive::new(1, 0b1100);
+        let mut d = SimDrive::new(NodeId::new_const(1), 0b1100);
         let mut out = Vec::new();
         let writes = [
             (0x1800, 1, 0x181),
@@ -363,7 +377,7 @@ mod tests {
                 value: u32::to_le_bytes(v),
                 len: 4,
             };
-            d.handle(&req.request_frame(1), &mut out);
+            d.handle(&req.request_frame(NodeId::new_const(1)), &mut out);
         }
         d.handle(&CanFrame::standard(0, &[0x01, 1]), &mut out);
         d
@@ -406,7 +420,7 @@ mod tests {
                 value: u32::to_le_bytes(v),
                 len: 4,
             };
-            d.handle(&req.request_frame(1), &mut out);
+            d.handle(&req.request_frame(NodeId::new_const(1)), &mut out);
         }
         for cw in [0x06u16, 0x07, 0x0F] {
             d.handle(&CanFrame::standard(0x201, &cw.to_le_bytes()), &mut out);
@@ -449,7 +463,7 @@ mod tests {
         fn arbitrary_frames_never_panic(
             frames in proptest::collection::vec((0u16..0x800, proptest::collection::vec(any::<u8>(), 0..=8)), 0..64)
         ) {
-            let mut d = SimDrive::new(5, 0xFF);
+            let mut d = SimDrive::new(NodeId::new_const(5), 0xFF);
             d.nmt = NmtState::Operational;
             let mut out = Vec::new();
             for (id, data) in frames {

@@ -5,11 +5,12 @@
 
 use std::hint::black_box;
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use canopen::codec::{CobKind, SdoMessage, classify};
 use canopen::{
-    CanFrame, CanId, DriveRole, DriveScaling, Master, MasterConfig, NodeConfig, PowerTarget,
+    CanFrame, CanId, DriveRole, DriveScaling, Master, MasterConfig, Metres, NodeConfig, NodeId,
+    PowerTarget, RadPerS, Setpoint,
 };
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rig::link::can::slcan::{SlcanDecoder, encode_frame};
 
 fn slcan_stream() -> Vec<u8> {
@@ -46,7 +47,7 @@ fn bench_slcan(c: &mut Criterion) {
 /// A master whose four nodes have finished start-up (SDOs answered in place).
 fn running_master() -> Master {
     let node = |id, role| NodeConfig {
-        node_id: id,
+        node_id: NodeId::new_const(id),
         role,
         scaling: DriveScaling::smartmotor_spool(),
         producer_heartbeat_ms: 100,
@@ -73,6 +74,7 @@ fn running_master() -> Master {
             let CobKind::SdoRequest(n) = classify(f) else {
                 continue;
             };
+            let Ok(n) = NodeId::new(n) else { continue };
             let reply = match SdoMessage::decode_request(f) {
                 Ok(SdoMessage::UploadRequest { index, subindex }) => SdoMessage::UploadResponse {
                     index,
@@ -88,9 +90,14 @@ fn running_master() -> Master {
             m.handle_frame(0.0, &reply.response_frame(n));
         }
     }
-    for n in 1..=4 {
+    for n in NodeId::all().take(4) {
         m.set_power_target(n, PowerTarget::Enabled);
-        m.set_setpoint(n, 0.1);
+        let setpoint = if n == NodeId::MIN {
+            Setpoint::Velocity(RadPerS(0.1))
+        } else {
+            Setpoint::Position(Metres(0.1))
+        };
+        m.set_setpoint(n, setpoint).unwrap();
     }
     m.drain_events();
     m

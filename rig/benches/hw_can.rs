@@ -12,10 +12,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use criterion::{Criterion, criterion_group, criterion_main};
-use canopen::CanFrame;
 use canopen::codec::{NmtState, heartbeat_frame, tpdo_cob_id};
 use canopen::sim::SimDrive;
+use canopen::{CanFrame, NodeId};
+use criterion::{Criterion, criterion_group, criterion_main};
 use rig::config::{Validate, parse_toml};
 use rig::experiment::hw::can::{AnyBus, CanActuators, CanPlan, TickStamp};
 use rig::experiment::seams::{Actuation, Readings, SpoolDemand};
@@ -56,7 +56,10 @@ struct File {
 /// Serves four SimDrives on `end` until `stop`; returns the end.
 fn serve(mut end: MemoryBus, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<MemoryBus> {
     std::thread::spawn(move || {
-        let mut drives: Vec<SimDrive> = (1..=4).map(|i| SimDrive::new(i, 0x8C)).collect();
+        let mut drives: Vec<SimDrive> = NodeId::all()
+            .take(4)
+            .map(|i| SimDrive::new(i, 0x8C))
+            .collect();
         let epoch = Instant::now();
         let mut out = Vec::new();
         while !stop.load(Ordering::Relaxed) {
@@ -88,14 +91,19 @@ fn bench_tick(c: &mut Criterion) {
         CanActuators::start(AnyBus::Memory(master_end), &plan, &mut |_, _| {}).expect("start-up");
     stop.store(true, Ordering::Relaxed);
     let drive_end = Mutex::new(server.join().unwrap());
-    let feedback: Vec<CanFrame> = (1..=4u8)
+    let feedback: Vec<CanFrame> = NodeId::all()
+        .take(4)
         .flat_map(|n| {
             [
                 CanFrame::standard(tpdo_cob_id(1, n), &[0x37, 0x02, 0xD2, 0x04, 0, 0, 10, 0]),
                 CanFrame::standard(tpdo_cob_id(2, n), &[0xCE, 0xFF, 0xFF, 0xFF, 20, 0]),
             ]
         })
-        .chain((1..=4u8).map(|n| heartbeat_frame(n, NmtState::Operational)))
+        .chain(
+            NodeId::all()
+                .take(4)
+                .map(|n| heartbeat_frame(n, NmtState::Operational)),
+        )
         .collect();
     let clock = MonotonicClock::new();
     let mut out = Readings::default();

@@ -9,8 +9,8 @@
 
 use std::hint::black_box;
 
+use canopen::{CanFrame, Master, NodeId, PowerTarget};
 use criterion::{Criterion, criterion_group, criterion_main};
-use canopen::{CanFrame, Master, PowerTarget};
 use rig::link::can::slcan::{SlcanDecoder, SlcanLine, encode_frame};
 use rig::plant::PlantConfig;
 use rig::plant_process::{DriveBus, DriveState, DriveUnits};
@@ -18,7 +18,7 @@ use rig::plant_process::{DriveBus, DriveState, DriveUnits};
 /// The drives after our master's start-up and enable, and the bytes of one SYNC cycle.
 fn running_bus() -> (DriveBus, Vec<u8>, DriveState) {
     let mut bus = DriveBus::new(DriveUnits::for_plant(&PlantConfig::default()));
-    let config = bus.devices_section("bench").master_config();
+    let config = bus.devices_section("bench").master_config().unwrap();
     let mut master = Master::new(config).unwrap();
     let state = DriveState {
         spool_position_rad: 60.0,
@@ -29,7 +29,7 @@ fn running_bus() -> (DriveBus, Vec<u8>, DriveState) {
     bus.service(0.0, &state, b"S6\rO\r", &mut out);
     let mut frames: Vec<CanFrame> = Vec::new();
     master.start(0.0, &mut frames);
-    for n in 1..=4 {
+    for n in NodeId::all().take(4) {
         master.set_power_target(n, PowerTarget::Enabled);
     }
     let mut decoder = SlcanDecoder::new();

@@ -16,8 +16,8 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::Context;
+use canopen::NodeId;
 use canopen::cia402::{Cia402State, mode_name, statusword};
-use canopen::codec::is_valid_node;
 use canopen::master::{SdoError, SdoValue};
 use rig::link::can::driver::{FoundNode, scan, sdo_read_blocking};
 use rig::link::can::{CanBus, SlcanBus, SocketCanBus};
@@ -63,26 +63,30 @@ pub enum CanAction {
 
 /// Runs a CAN diagnostic.
 pub fn run(args: CanArgs) -> anyhow::Result<ExitCode> {
-    if let CanAction::Status { node } = args.action
-        && !is_valid_node(node)
-    {
-        return Err(bad_input(format!("node id {node} is outside 1..=127")));
-    }
+    let node = match args.action {
+        CanAction::Status { node } => Some(NodeId::new(node).map_err(bad_input)?),
+        CanAction::Scan => None,
+    };
     if let Some(port) = &args.slcan {
         let bus = SlcanBus::open(port, args.bitrate).map_err(|e| match e {
             rig::link::can::slcan_bus::SlcanBusError::UnsupportedBitrate(_) => bad_input(e),
             e => anyhow::Error::new(e),
         })?;
-        return run_on(bus, &args);
+        return run_on(bus, &args, node);
     }
     let iface = args.socketcan.as_deref().unwrap_or_default();
     let bus = SocketCanBus::open(iface).context("opening the CAN interface")?;
-    run_on(bus, &args)
+    run_on(bus, &args, node)
 }
 
-fn run_on<B: CanBus>(mut bus: B, args: &CanArgs) -> anyhow::Result<ExitCode> {
-    match args.action {
-        CanAction::Scan => {
+fn run_on<B: CanBus>(
+    mut bus: B,
+    args: &CanArgs,
+    status_node: Option<NodeId>,
+) -> anyhow::Result<ExitCode> {
+    // `status_node` is the checked node of `status`; None is `scan`.
+    match status_node {
+        None => {
             let found = scan(&mut bus, Duration::from_millis(args.listen_ms))?;
             let mut out = Out::new();
             for f in &found {
@@ -96,9 +100,7 @@ fn run_on<B: CanBus>(mut bus: B, args: &CanArgs) -> anyhow::Result<ExitCode> {
             out.finish()?;
             Ok(ExitCode::from(exit::OK))
         }
-        CanAction::Status { node } => {
-            status(&mut bus, node, Duration::from_millis(args.timeout_ms))
-        }
+        Some(node) => status(&mut bus, node, Duration::from_millis(args.timeout_ms)),
     }
 }
 
@@ -115,7 +117,7 @@ fn describe_found(f: &FoundNode) -> String {
     format!("node {:3}  {device}  {hb}", f.node)
 }
 
-fn status<B: CanBus>(bus: &mut B, node: u8, timeout: Duration) -> anyhow::Result<ExitCode> {
+fn status<B: CanBus>(bus: &mut B, node: NodeId, timeout: Duration) -> anyhow::Result<ExitCode> {
     let mut read_sub = |index: u16, sub: u8| sdo_read_blocking(bus, node, index, sub, timeout);
     let mut read = |index: u16| read_sub(index, 0);
     let mut out = Out::new();

@@ -32,7 +32,7 @@ use std::io;
 
 use canopen::codec::{self, CobKind};
 use canopen::sim::{SimDrive, SimFeedback};
-use canopen::{CanFrame, DriveScaling, OperationMode};
+use canopen::{CanFrame, DriveScaling, NodeId, OperationMode};
 use serde::Serialize;
 
 use super::source::{DriveCommands, DriveState, SliderTarget, SpoolTarget};
@@ -42,9 +42,13 @@ use crate::link::can::slcan_adapter::{AdapterStats, SlcanAdapter};
 use crate::plant::PlantConfig;
 
 /// The spool drive's node id.
-pub const SPOOL_NODE: u8 = 1;
+pub const SPOOL_NODE: NodeId = NodeId::new_const(1);
 /// The slider drives' node ids, rails 1, 2, 3.
-pub const SLIDER_NODES: [u8; 3] = [2, 3, 4];
+pub const SLIDER_NODES: [NodeId; 3] = [
+    NodeId::new_const(2),
+    NodeId::new_const(3),
+    NodeId::new_const(4),
+];
 /// The bitrate written into the devices file (a pty has none; the host's `S` code is accepted).
 pub const BITRATE: u32 = 500_000;
 /// The SYNC period written into the devices file, and the CSP interpolation period (ms).
@@ -153,7 +157,7 @@ impl DriveBus {
     }
 
     /// The drive with node id `node`.
-    pub fn drive(&self, node: u8) -> Option<&SimDrive> {
+    pub fn drive(&self, node: NodeId) -> Option<&SimDrive> {
         self.drives.iter().find(|d| d.id == node)
     }
 
@@ -268,8 +272,8 @@ impl DriveBus {
     /// The `[can]` section of the devices file for an adapter at `slcan_path`.
     pub fn devices_section(&self, slcan_path: &str) -> CanConfig {
         let u = &self.units;
-        let node = |node_id, role, rail, s: &DriveScaling| CanNodeConfig {
-            node_id,
+        let node = |id: NodeId, role, rail, s: &DriveScaling| CanNodeConfig {
+            node_id: id.get(),
             role,
             rail,
             counts_per_unit: Some(s.counts_per_unit),
@@ -381,7 +385,9 @@ mod tests {
     use crate::link::can::slcan::{SlcanDecoder, SlcanLine, encode_frame};
     use crate::plant_process::{PlantSource, SampleSource, WireBatch};
     use crate::rigfile::RigConfig;
-    use canopen::{Cia402State, DriveRole, Master, PowerTarget};
+    use canopen::{
+        Cia402State, DriveRole, Master, Metres, NewtonMetres, PowerTarget, RadPerS, Setpoint,
+    };
 
     fn bus() -> DriveBus {
         DriveBus::new(DriveUnits::for_plant(&PlantConfig::default()))
@@ -453,7 +459,10 @@ mod tests {
     impl Loop {
         fn new(spool: DriveRole) -> Self {
             let b = bus();
-            let config = b.devices_section("pty").master_config_with_spool(spool);
+            let config = b
+                .devices_section("pty")
+                .master_config_with_spool(spool)
+                .unwrap();
             let mut master = Master::new(config).unwrap();
             let mut frames = Vec::new();
             master.start(0.0, &mut frames);
@@ -504,11 +513,21 @@ mod tests {
         }
 
         fn enable_all(&mut self) {
-            for n in [SPOOL_NODE, 2, 3, 4] {
+            for n in [
+                SPOOL_NODE,
+                SLIDER_NODES[0],
+                SLIDER_NODES[1],
+                SLIDER_NODES[2],
+            ] {
                 self.master.set_power_target(n, PowerTarget::Enabled);
             }
             self.run(0.5);
-            for n in [SPOOL_NODE, 2, 3, 4] {
+            for n in [
+                SPOOL_NODE,
+                SLIDER_NODES[0],
+                SLIDER_NODES[1],
+                SLIDER_NODES[2],
+            ] {
                 assert_eq!(
                     self.master.state(n),
                     Some(Cia402State::OperationEnabled),
@@ -535,10 +554,14 @@ mod tests {
         l.enable_all();
         let targets = [start[0] + 0.05, start[1] - 0.03, start[2] + 0.02];
         for (i, t) in targets.iter().enumerate() {
-            l.master.set_setpoint(SLIDER_NODES[i], *t);
+            l.master
+                .set_setpoint(SLIDER_NODES[i], Setpoint::Position(Metres(*t)))
+                .unwrap();
         }
         let omega = 0.5;
-        l.master.set_setpoint(SPOOL_NODE, omega);
+        l.master
+            .set_setpoint(SPOOL_NODE, Setpoint::Velocity(RadPerS(omega)))
+            .unwrap();
         l.run(1.0);
         let (len_a, t_a) = (l.length_m(), l.t_s);
         l.run(1.0);
@@ -566,7 +589,9 @@ mod tests {
         let mut l = Loop::new(DriveRole::SpoolTorque);
         l.enable_all();
         let length0 = l.length_m();
-        l.master.set_setpoint(SPOOL_NODE, -0.5);
+        l.master
+            .set_setpoint(SPOOL_NODE, Setpoint::Torque(NewtonMetres(-0.5)))
+            .unwrap();
         l.run(1.0);
         let truth = l.source.plant().truth();
         assert!((truth.motor_torque_nm + 0.5).abs() < 1e-9, "{truth:?}");

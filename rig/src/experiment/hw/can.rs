@@ -37,14 +37,18 @@
 use std::time::{Duration, Instant};
 
 use canopen::codec::{self, NmtState};
-use canopen::master::{SdoError, StartupError};
+use canopen::master::{MasterConfigError, SdoError, StartupError};
 use canopen::{
-    Cia402State, DriveRole, DriveScaling, Master, MasterConfig, MasterEvent, NodePhase, PowerTarget,
+    Cia402State, DriveRole, DriveScaling, Master, MasterConfig, MasterEvent, Metres, NewtonMetres,
+    NodeId, NodePhase, PowerTarget, RadPerS, Setpoint,
 };
 
 use super::super::seams::{Actuation, NoteKind, Readings, SpoolDemand};
 use super::super::spec::ControllerKind;
 use crate::link::can::config::{CanConfig, RoleName};
+use crate::link::can::memory::Disconnected;
+use crate::link::can::slcan_bus::SlcanBusError;
+use crate::link::can::socketcan_bus::SocketCanError;
 use crate::link::can::{CanBus, CanFrame, CanopenDriver, MemoryBus, SlcanBus, SocketCanBus};
 use crate::rt::{LatenessHistogram, Nanos};
 
@@ -66,7 +70,7 @@ pub fn sync_period_s(tick_period_s: f64) -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpoolMap {
     /// Node id.
-    pub node: u8,
+    pub node: NodeId,
     /// Velocity (voltage demand) or torque mode.
     pub role: DriveRole,
     /// Back-EMF, V per rad/s of the spool shaft.
@@ -83,7 +87,7 @@ pub struct SpoolMap {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SliderMap {
     /// Node id.
-    pub node: u8,
+    pub node: NodeId,
     /// Unit scaling (counts per m).
     pub scaling: DriveScaling,
 }
@@ -144,30 +148,38 @@ impl CanPlan {
             ControllerKind::Taut => DriveRole::SpoolTorque,
         };
         check_pinned_role(index, spool.role, controller)?;
-        let mut sliders = [SliderMap {
-            node: 0,
-            scaling: DriveScaling::linear(1.0),
-        }; 3];
-        for (rail, slot) in (1u8..=3).zip(sliders.iter_mut()) {
-            let n = config.slider(rail).ok_or_else(|| {
-                plan_error(
-                    "can.node",
-                    format!("no slider drive on rail {rail}: add a [[can.node]] with role = \"slider\", rail = {rail}"),
-                )
-            })?;
-            *slot = SliderMap {
-                node: n.node_id,
+        let mut master = config
+            .master_config_with_spool(mode)
+            .map_err(|e| plan_error(e.key, e.reason))?;
+        let id = |i: usize, n: &crate::link::can::config::CanNodeConfig| {
+            n.id()
+                .map_err(|e| plan_error(format!("can.node[{i}].node_id"), e.to_string()))
+        };
+        let slider = |rail: u8| {
+            let (i, n) = config
+                .nodes
+                .iter()
+                .enumerate()
+                .find(|(_, n)| n.role == RoleName::Slider && n.rail == Some(rail))
+                .ok_or_else(|| {
+                    plan_error(
+                        "can.node",
+                        format!("no slider drive on rail {rail}: add a [[can.node]] with role = \"slider\", rail = {rail}"),
+                    )
+                })?;
+            Ok::<_, PlanError>(SliderMap {
+                node: id(i, n)?,
                 scaling: n.drive_scaling(),
-            };
-        }
-        let mut master = config.master_config_with_spool(mode);
+            })
+        };
+        let sliders = [slider(1)?, slider(2)?, slider(3)?];
         master.sync_period_s = sync_period_s(tick_period_s);
         Master::new(master.clone()).map_err(|e| plan_error("can", e.to_string()))?;
         Ok(CanPlan {
             config: config.clone(),
             master,
             spool: SpoolMap {
-                node: spool.node_id,
+                node: id(index, spool)?,
                 role: mode,
                 volts_per_rad_s: spool.volts_per_rad_s(),
                 drum_radius_m: spool.drum_radius_m(),
@@ -180,7 +192,7 @@ impl CanPlan {
     }
 
     /// The role of `node` for messages: `spool` or `slider (rail r)`.
-    pub fn describe(&self, node: u8) -> String {
+    pub fn describe(&self, node: NodeId) -> String {
         if node == self.spool.node {
             return "spool".into();
         }
@@ -190,7 +202,7 @@ impl CanPlan {
         }
     }
 
-    fn nodes(&self) -> impl Iterator<Item = u8> + '_ {
+    fn nodes(&self) -> impl Iterator<Item = NodeId> + '_ {
         std::iter::once(self.spool.node).chain(self.sliders.iter().map(|s| s.node))
     }
 }
@@ -216,6 +228,27 @@ fn check_pinned_role(
     }
 }
 
+/// The start-up failure an event means, if any: the node and what went wrong.
+fn startup_event_failure(e: &MasterEvent) -> Option<(NodeId, DriveStartupFault)> {
+    match *e {
+        MasterEvent::StartupFailed { node, error } => {
+            Some((node, DriveStartupFault::Startup { error }))
+        }
+        MasterEvent::DriveLost { node, silent_s } => {
+            Some((node, DriveStartupFault::Silent { silent_s }))
+        }
+        MasterEvent::DriveGarbage { node, malformed } => {
+            Some((node, DriveStartupFault::Garbage { malformed }))
+        }
+        MasterEvent::StateChanged {
+            node,
+            to: Cia402State::Fault,
+            ..
+        } => Some((node, DriveStartupFault::Fault)),
+        _ => None,
+    }
+}
+
 /// A bus of any backend, so that the backend is one type.
 pub enum AnyBus {
     /// An SLCAN adapter.
@@ -226,23 +259,30 @@ pub enum AnyBus {
     Memory(MemoryBus),
 }
 
-/// A bus error of any backend (its message).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct AnyBusError(pub String);
+/// A bus error of any backend: the backend's own error, which names its port or interface.
+#[derive(Debug, thiserror::Error)]
+pub enum AnyBusError {
+    /// The SLCAN adapter (names its port).
+    #[error(transparent)]
+    Slcan(#[from] SlcanBusError),
+    /// The SocketCAN interface (names it).
+    #[error(transparent)]
+    SocketCan(#[from] SocketCanError),
+    /// The in-process bus.
+    #[error(transparent)]
+    Memory(#[from] Disconnected),
+    /// The `[can]` table names neither `slcan` nor `socketcan`.
+    #[error("[can] names no bus")]
+    NoBus,
+}
 
 impl AnyBus {
     /// Opens the bus the `[can]` table names (`slcan` port at `bitrate`, or `socketcan`).
     pub fn open(config: &CanConfig) -> Result<Self, AnyBusError> {
-        let err = |e: &dyn std::fmt::Display| AnyBusError(e.to_string());
         match (&config.slcan, &config.socketcan) {
-            (Some(port), _) => SlcanBus::open(port, config.bitrate)
-                .map(AnyBus::Slcan)
-                .map_err(|e| err(&e)),
-            (None, Some(iface)) => SocketCanBus::open(iface)
-                .map(AnyBus::SocketCan)
-                .map_err(|e| err(&e)),
-            (None, None) => Err(AnyBusError("[can] names no bus".into())),
+            (Some(port), _) => Ok(AnyBus::Slcan(SlcanBus::open(port, config.bitrate)?)),
+            (None, Some(iface)) => Ok(AnyBus::SocketCan(SocketCanBus::open(iface)?)),
+            (None, None) => Err(AnyBusError::NoBus),
         }
     }
 }
@@ -252,17 +292,17 @@ impl CanBus for AnyBus {
 
     fn send(&mut self, frame: &CanFrame) -> Result<(), AnyBusError> {
         match self {
-            AnyBus::Slcan(b) => b.send(frame).map_err(|e| AnyBusError(e.to_string())),
-            AnyBus::SocketCan(b) => b.send(frame).map_err(|e| AnyBusError(e.to_string())),
-            AnyBus::Memory(b) => b.send(frame).map_err(|e| AnyBusError(e.to_string())),
+            AnyBus::Slcan(b) => Ok(b.send(frame)?),
+            AnyBus::SocketCan(b) => Ok(b.send(frame)?),
+            AnyBus::Memory(b) => Ok(b.send(frame)?),
         }
     }
 
     fn receive(&mut self, timeout: Duration) -> Result<Option<CanFrame>, AnyBusError> {
         match self {
-            AnyBus::Slcan(b) => b.receive(timeout).map_err(|e| AnyBusError(e.to_string())),
-            AnyBus::SocketCan(b) => b.receive(timeout).map_err(|e| AnyBusError(e.to_string())),
-            AnyBus::Memory(b) => b.receive(timeout).map_err(|e| AnyBusError(e.to_string())),
+            AnyBus::Slcan(b) => Ok(b.receive(timeout)?),
+            AnyBus::SocketCan(b) => Ok(b.receive(timeout)?),
+            AnyBus::Memory(b) => Ok(b.receive(timeout)?),
         }
     }
 }
@@ -277,10 +317,103 @@ impl std::fmt::Debug for AnyBus {
     }
 }
 
-/// Why the drives did not come up.
+/// Why the drives did not come up; `E` is the bus's error.
+#[derive(Debug, thiserror::Error)]
+pub enum StartupFailure<E: std::error::Error + 'static = AnyBusError> {
+    /// The master refused the plan's configuration.
+    #[error("CAN start-up failed: {0}")]
+    Config(#[from] MasterConfigError),
+    /// The bus failed.
+    #[error("CAN start-up failed: CAN bus: {0}")]
+    Bus(#[source] E),
+    /// One drive failed during start-up.
+    #[error("CAN start-up failed: node {node} ({role}): {fault}")]
+    Drive {
+        /// The node.
+        node: NodeId,
+        /// What it does on the rig: `spool` or `slider (rail r)`.
+        role: String,
+        /// What went wrong.
+        fault: DriveStartupFault,
+    },
+    /// Not every drive reached operation enabled in time.
+    #[error(
+        "CAN start-up failed: not every drive reached operation enabled within \
+         startup_timeout_ms = {timeout_ms}: {}",
+        list(.nodes)
+    )]
+    NotUp {
+        /// The time allowed (ms).
+        timeout_ms: u128,
+        /// The drives that did not make it.
+        nodes: Vec<NotUp>,
+    },
+}
+
+/// What went wrong with one drive during start-up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("CAN start-up failed: {0}")]
-pub struct StartupFailure(pub String);
+pub enum DriveStartupFault {
+    /// Its start-up SDOs failed or 0x6502 lacks the mode.
+    #[error("start-up failed: {error}{}", abort_note(.error))]
+    Startup {
+        /// The master's reason.
+        error: StartupError,
+    },
+    /// Its heartbeat stopped.
+    #[error("no heartbeat for {silent_s:.3} s during start-up")]
+    Silent {
+        /// Seconds of silence.
+        silent_s: f64,
+    },
+    /// It sent garbage past the limit.
+    #[error("{malformed} undecodable frames during start-up")]
+    Garbage {
+        /// Undecodable frames counted.
+        malformed: u64,
+    },
+    /// Its statusword says fault.
+    #[error("CiA 402 fault during start-up")]
+    Fault,
+}
+
+/// A drive that did not reach operation enabled in time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NotUp {
+    /// The node.
+    pub node: NodeId,
+    /// `spool` or `slider (rail r)`.
+    pub role: String,
+    /// Its start-up phase.
+    pub phase: NodePhase,
+    /// Its last CiA 402 state (None before the first statusword).
+    pub state: Option<Cia402State>,
+}
+
+impl std::fmt::Display for NotUp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let state = self.state.map_or("no statusword yet", Cia402State::name);
+        write!(
+            f,
+            "node {} ({}): phase {:?}, CiA 402 state {state}",
+            self.node, self.role, self.phase
+        )
+    }
+}
+
+fn list(nodes: &[NotUp]) -> String {
+    let parts: Vec<String> = nodes.iter().map(NotUp::to_string).collect();
+    parts.join("; ")
+}
+
+fn abort_note(error: &StartupError) -> String {
+    match error {
+        StartupError::Sdo {
+            error: SdoError::Aborted(code),
+            ..
+        } => format!(" (SDO abort code 0x{:08X})", code.0),
+        _ => String::new(),
+    }
+}
 
 /// The spool and slider drives, started (see the module docs).
 pub struct CanActuators<B: CanBus> {
@@ -292,7 +425,8 @@ pub struct CanActuators<B: CanBus> {
     mismatch_noted: bool,
     latency: LatenessHistogram,
     shut: bool,
-    bus_error: Option<String>,
+    /// The first bus error (the bus has failed; later ones are not noted).
+    bus_error: Option<B::Error>,
 }
 
 impl<B: CanBus> std::fmt::Debug for CanActuators<B> {
@@ -320,8 +454,8 @@ impl<B: CanBus> CanActuators<B> {
         bus: B,
         plan: &CanPlan,
         note: &mut dyn FnMut(NoteKind, &str),
-    ) -> Result<Self, StartupFailure> {
-        let master = Master::new(plan.master.clone()).map_err(|e| StartupFailure(e.to_string()))?;
+    ) -> Result<Self, StartupFailure<B::Error>> {
+        let master = Master::new(plan.master.clone())?;
         let mut me = CanActuators {
             driver: CanopenDriver::new(bus, master),
             plan: plan.clone(),
@@ -353,18 +487,24 @@ impl<B: CanBus> CanActuators<B> {
         }
     }
 
-    fn bring_up(&mut self) -> Result<(), StartupFailure> {
-        let bus = |e: B::Error| StartupFailure(format!("CAN bus: {e}"));
-        self.driver.start().map_err(bus)?;
-        let nodes: Vec<u8> = self.plan.nodes().collect();
+    fn bring_up(&mut self) -> Result<(), StartupFailure<B::Error>> {
+        self.driver.start().map_err(StartupFailure::Bus)?;
+        let nodes: Vec<NodeId> = self.plan.nodes().collect();
         let end = Instant::now() + self.plan.startup_timeout;
         // Enable only once every drive is configured: a drive that fails leaves all disabled.
         let mut enabling = false;
         while Instant::now() < end {
-            let events = self.driver.run_for(Duration::from_millis(2)).map_err(bus)?;
+            let events = self
+                .driver
+                .run_for(Duration::from_millis(2))
+                .map_err(StartupFailure::Bus)?;
             for e in &events {
-                if let Some(why) = self.startup_event_failure(e) {
-                    return Err(StartupFailure(why));
+                if let Some((node, fault)) = startup_event_failure(e) {
+                    return Err(StartupFailure::Drive {
+                        node,
+                        role: self.plan.describe(node),
+                        fault,
+                    });
                 }
             }
             let m = self.driver.master();
@@ -385,59 +525,25 @@ impl<B: CanBus> CanActuators<B> {
                 return Ok(());
             }
         }
-        Err(StartupFailure(self.not_up_report(&nodes)))
+        Err(self.not_up(&nodes))
     }
 
-    fn startup_event_failure(&self, e: &MasterEvent) -> Option<String> {
-        let d = |n: u8| format!("node {n} ({})", self.plan.describe(n));
-        match e {
-            MasterEvent::StartupFailed { node, error } => {
-                let abort = match error {
-                    StartupError::Sdo {
-                        error: SdoError::Aborted(code),
-                        ..
-                    } => format!(" (SDO abort code 0x{:08X})", code.0),
-                    _ => String::new(),
-                };
-                Some(format!("{}: start-up failed: {error}{abort}", d(*node)))
-            }
-            MasterEvent::DriveLost { node, silent_s } => Some(format!(
-                "{}: no heartbeat for {silent_s:.3} s during start-up",
-                d(*node)
-            )),
-            MasterEvent::DriveGarbage { node, malformed } => Some(format!(
-                "{}: {malformed} undecodable frames during start-up",
-                d(*node)
-            )),
-            MasterEvent::StateChanged {
+    fn not_up(&mut self, nodes: &[NodeId]) -> StartupFailure<B::Error> {
+        let m = self.driver.master();
+        let nodes = nodes
+            .iter()
+            .filter(|&&n| m.state(n) != Some(Cia402State::OperationEnabled))
+            .map(|&node| NotUp {
                 node,
-                to: Cia402State::Fault,
-                ..
-            } => Some(format!("{}: CiA 402 fault during start-up", d(*node))),
-            _ => None,
+                role: self.plan.describe(node),
+                phase: m.phase(node).unwrap_or(NodePhase::Idle),
+                state: m.state(node),
+            })
+            .collect();
+        StartupFailure::NotUp {
+            timeout_ms: self.plan.startup_timeout.as_millis(),
+            nodes,
         }
-    }
-
-    fn not_up_report(&mut self, nodes: &[u8]) -> String {
-        let timeout_ms = self.plan.startup_timeout.as_millis();
-        let mut parts = Vec::new();
-        for &n in nodes {
-            let m = self.driver.master();
-            let state = m.state(n);
-            if state == Some(Cia402State::OperationEnabled) {
-                continue;
-            }
-            let phase = m.phase(n).unwrap_or(NodePhase::Idle);
-            let state = state.map_or("no statusword yet", Cia402State::name);
-            parts.push(format!(
-                "node {n} ({}): phase {phase:?}, CiA 402 state {state}",
-                self.plan.describe(n)
-            ));
-        }
-        format!(
-            "not every drive reached operation enabled within startup_timeout_ms = {timeout_ms}: {}",
-            parts.join("; ")
-        )
     }
 
     /// One whole tick (see the module docs): [`CanActuators::receive`] then
@@ -460,7 +566,7 @@ impl<B: CanBus> CanActuators<B> {
     /// fills the reel and slider readings. Allocation-free unless a note is raised.
     pub fn receive(&mut self, out: &mut Readings, note: &mut dyn FnMut(NoteKind, &str)) {
         if let Err(e) = self.driver.receive_pending(MAX_FRAMES_PER_TICK) {
-            self.bus_failed(e.to_string(), note);
+            self.bus_failed(e, note);
         }
         self.check_events(note);
         self.check_nodes(note);
@@ -481,7 +587,7 @@ impl<B: CanBus> CanActuators<B> {
         if let Err(e) = self.driver.poll_and_send(|f| {
             spool_sent |= f.cob_id() == Some(spool_rpdo);
         }) {
-            self.bus_failed(e.to_string(), note);
+            self.bus_failed(e, note);
         }
         if spool_sent && let Some(t) = stamp.newest_datagram_ns {
             use crate::rt::Clock as _;
@@ -489,18 +595,18 @@ impl<B: CanBus> CanActuators<B> {
         }
     }
 
-    fn bus_failed(&mut self, why: String, note: &mut dyn FnMut(NoteKind, &str)) {
+    fn bus_failed(&mut self, why: B::Error, note: &mut dyn FnMut(NoteKind, &str)) {
         if self.bus_error.is_none() {
             note(NoteKind::Fault, &format!("CAN bus failed: {why}"));
             self.bus_error = Some(why);
         }
     }
 
-    fn slot(&self, node: u8) -> Option<usize> {
+    fn slot(&self, node: NodeId) -> Option<usize> {
         self.plan.nodes().position(|n| n == node)
     }
 
-    fn fault(&mut self, node: u8, why: &str, note: &mut dyn FnMut(NoteKind, &str)) {
+    fn fault(&mut self, node: NodeId, why: &str, note: &mut dyn FnMut(NoteKind, &str)) {
         let Some(i) = self.slot(node) else { return };
         if self.faulted[i] {
             return;
@@ -573,14 +679,14 @@ impl<B: CanBus> CanActuators<B> {
 
     fn set_setpoints(&mut self, command: &Actuation, note: &mut dyn FnMut(NoteKind, &str)) {
         let spool = self.plan.spool;
-        let value = match (spool.role, command.spool) {
+        let setpoint = match (spool.role, command.spool) {
             (DriveRole::SpoolTorque, SpoolDemand::Torque(t)) => {
                 self.last_torque_nm = Some(t);
-                t
+                Setpoint::Torque(NewtonMetres(t))
             }
             // The runner's demand before the controller's first step is Voltage(0): 0 N·m.
             (DriveRole::SpoolTorque, SpoolDemand::Voltage(_)) if self.last_torque_nm.is_none() => {
-                0.0
+                Setpoint::Torque(NewtonMetres(0.0))
             }
             (DriveRole::SpoolTorque, SpoolDemand::Voltage(_)) => {
                 self.note_mismatch(
@@ -588,21 +694,29 @@ impl<B: CanBus> CanActuators<B> {
                      spool: the last torque is kept",
                     note,
                 );
-                self.last_torque_nm.unwrap_or(0.0)
+                Setpoint::Torque(NewtonMetres(self.last_torque_nm.unwrap_or(0.0)))
             }
-            (_, SpoolDemand::Voltage(v)) => v / spool.volts_per_rad_s,
+            (_, SpoolDemand::Voltage(v)) => Setpoint::Velocity(RadPerS(v / spool.volts_per_rad_s)),
             (_, SpoolDemand::Torque(_)) => {
                 self.note_mismatch(
                     "a torque demand on the velocity-mode spool: 0 rad/s is commanded",
                     note,
                 );
-                0.0
+                Setpoint::Velocity(RadPerS(0.0))
             }
         };
-        let m = self.driver.master();
-        m.set_setpoint(spool.node, value);
-        for (s, x) in self.plan.sliders.iter().zip(command.slider_setpoints_m) {
-            m.set_setpoint(s.node, x);
+        let sliders = self.plan.sliders;
+        let targets = std::iter::once((spool.node, setpoint)).chain(
+            sliders
+                .iter()
+                .zip(command.slider_setpoints_m)
+                .map(|(s, x)| (s.node, Setpoint::Position(Metres(x)))),
+        );
+        for (node, setpoint) in targets {
+            // The plan maps every node to its role, so a refusal is a bug: stop the run.
+            if let Err(e) = self.driver.master().set_setpoint(node, setpoint) {
+                self.fault(node, &format!("setpoint refused: {e}"), note);
+            }
         }
     }
 
@@ -657,7 +771,7 @@ impl<B: CanBus> CanActuators<B> {
             return;
         }
         self.shut = true;
-        let nodes: Vec<u8> = self.plan.nodes().collect();
+        let nodes: Vec<NodeId> = self.plan.nodes().collect();
         let m = self.driver.master();
         m.hold_all();
         for &n in &nodes {

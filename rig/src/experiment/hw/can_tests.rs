@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use canopen::codec::{self, CobKind};
 use canopen::sim::SimDrive;
-use canopen::{CanFrame, Cia402State};
+use canopen::{CanFrame, Cia402State, NodeId};
 
 use super::can::{AnyBus, CanActuators, CanPlan, TickStamp};
 use super::*;
@@ -127,12 +127,16 @@ impl Drives {
     }
 
     fn four() -> (AnyBus, Drives) {
-        Drives::serve((1..=4).map(|id| SimDrive::new(id, SUPPORTED)).collect())
+        Drives::serve(
+            (1..=4)
+                .map(|id| SimDrive::new(NodeId::new(id).unwrap(), SUPPORTED))
+                .collect(),
+        )
     }
 
     fn with<R>(&self, node: u8, f: impl FnOnce(&mut SimDrive) -> R) -> R {
         let mut d = self.drives.lock().unwrap();
-        f(d.iter_mut().find(|d| d.id == node).expect("node"))
+        f(d.iter_mut().find(|d| d.id.get() == node).expect("node"))
     }
 
     fn od(&self, node: u8, index: u16) -> u32 {
@@ -384,7 +388,9 @@ fn a_faulted_drive_is_reported_and_not_reset() {
 #[test]
 fn a_drive_that_cannot_start_is_a_clear_error() {
     // Node 1 lacks 0x1017: the drive aborts the heartbeat write.
-    let mut four: Vec<SimDrive> = (1..=4).map(|id| SimDrive::new(id, SUPPORTED)).collect();
+    let mut four: Vec<SimDrive> = (1..=4)
+        .map(|id| SimDrive::new(NodeId::new(id).unwrap(), SUPPORTED))
+        .collect();
     four[0].od.remove(&(0x1017, 0));
     let (bus, drives) = Drives::serve(four);
     let (r, _) = start(bus, &plan(ControllerKind::Catenary));
@@ -401,7 +407,9 @@ fn a_drive_that_cannot_start_is_a_clear_error() {
     drop(drives);
 
     // Node 4 absent: the start-up times out naming it, its phase and state.
-    let three: Vec<SimDrive> = (1..=3).map(|id| SimDrive::new(id, SUPPORTED)).collect();
+    let three: Vec<SimDrive> = (1..=3)
+        .map(|id| SimDrive::new(NodeId::new(id).unwrap(), SUPPORTED))
+        .collect();
     let (bus, _drives) = Drives::serve(three);
     let mut p = plan(ControllerKind::Catenary);
     p.startup_timeout = Duration::from_millis(300);
@@ -415,8 +423,46 @@ fn a_drive_that_cannot_start_is_a_clear_error() {
 }
 
 #[test]
+fn a_start_up_failure_is_typed_and_names_the_node() {
+    use super::can::{DriveStartupFault, StartupFailure};
+    use canopen::master::StartupError;
+    let mut four: Vec<SimDrive> = (1..=4)
+        .map(|id| SimDrive::new(NodeId::new(id).unwrap(), SUPPORTED))
+        .collect();
+    four[2].od.remove(&(0x1017, 0));
+    let (bus, _drives) = Drives::serve(four);
+    let e = CanActuators::start(bus, &plan(ControllerKind::Catenary), &mut |_, _| {})
+        .map(|_| ())
+        .unwrap_err();
+    let text = e.to_string();
+    let StartupFailure::Drive {
+        node,
+        role,
+        fault:
+            DriveStartupFault::Startup {
+                error: StartupError::Sdo { index, .. },
+            },
+    } = e
+    else {
+        panic!("not a drive's SDO failure: {text}");
+    };
+    assert_eq!(
+        (node.get(), role.as_str(), index),
+        (3, "slider (rail 2)", 0x1017)
+    );
+    assert!(
+        text.starts_with(
+            "CAN start-up failed: node 3 (slider (rail 2)): start-up failed: SDO 0x1017:00"
+        ),
+        "{text}"
+    );
+}
+
+#[test]
 fn a_drive_without_the_mode_fails_start_up() {
-    let mut four: Vec<SimDrive> = (1..=4).map(|id| SimDrive::new(id, SUPPORTED)).collect();
+    let mut four: Vec<SimDrive> = (1..=4)
+        .map(|id| SimDrive::new(NodeId::new(id).unwrap(), SUPPORTED))
+        .collect();
     four[0].od.insert((0x6502, 0), 1 << 7);
     let (bus, _drives) = Drives::serve(four);
     let (r, _) = start(bus, &plan(ControllerKind::Taut));

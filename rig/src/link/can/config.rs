@@ -43,8 +43,7 @@
 
 use std::collections::HashSet;
 
-use canopen::codec::is_valid_node;
-use canopen::{DriveRole, DriveScaling, MasterConfig, NodeConfig};
+use canopen::{BadNodeId, DriveRole, DriveScaling, MasterConfig, NodeConfig, NodeId};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{InvalidValue, Validate, positive};
@@ -198,9 +197,8 @@ impl Validate for CanConfig {
         let mut spools = 0;
         for (i, n) in self.nodes.iter().enumerate() {
             let key = |k: &str| format!("can.node[{i}].{k}");
-            if !is_valid_node(n.node_id) {
-                return Err(InvalidValue::new(key("node_id"), "must be 1..=127"));
-            }
+            n.id()
+                .map_err(|_| InvalidValue::new(key("node_id"), "must be 1..=127"))?;
             if !seen.insert(n.node_id) {
                 return Err(InvalidValue::new(key("node_id"), "appears twice"));
             }
@@ -226,6 +224,11 @@ impl Validate for CanConfig {
 }
 
 impl CanNodeConfig {
+    /// The node id, checked (1..=127).
+    pub fn id(&self) -> Result<NodeId, BadNodeId> {
+        NodeId::new(self.node_id)
+    }
+
     /// Whether this node drives the spool.
     pub fn is_spool(&self) -> bool {
         self.role != RoleName::Slider
@@ -312,36 +315,42 @@ impl CanConfig {
             .find(|n| n.role == RoleName::Slider && n.rail == Some(rail))
     }
 
-    /// The master's configuration (call after [`Validate::validate`]); a `spool` role runs in
-    /// profile velocity.
-    pub fn master_config(&self) -> MasterConfig {
+    /// The master's configuration; a `spool` role runs in profile velocity. A node id outside
+    /// 1..=127 is an error naming `can.node[i].node_id` (as [`Validate::validate`] says).
+    pub fn master_config(&self) -> Result<MasterConfig, InvalidValue> {
         self.master_config_with_spool(DriveRole::SpoolVelocity)
     }
 
     /// The master's configuration with role `spool` run as `spool_mode` (a spool role; the pinned
-    /// roles keep theirs).
-    pub fn master_config_with_spool(&self, spool_mode: DriveRole) -> MasterConfig {
-        MasterConfig {
-            nodes: self
-                .nodes
-                .iter()
-                .map(|n| NodeConfig {
-                    node_id: n.node_id,
-                    role: match n.role {
-                        RoleName::Spool => spool_mode,
-                        RoleName::SpoolVelocity => DriveRole::SpoolVelocity,
-                        RoleName::SpoolTorque => DriveRole::SpoolTorque,
-                        RoleName::Slider => DriveRole::Slider,
-                    },
-                    scaling: n.scaling(),
-                    producer_heartbeat_ms: n.heartbeat_ms,
-                    heartbeat_timeout_s: n.heartbeat_timeout_ms / 1000.0,
-                })
-                .collect(),
+    /// roles keep theirs); errors as [`CanConfig::master_config`].
+    pub fn master_config_with_spool(
+        &self,
+        spool_mode: DriveRole,
+    ) -> Result<MasterConfig, InvalidValue> {
+        let mut nodes = Vec::with_capacity(self.nodes.len());
+        for (i, n) in self.nodes.iter().enumerate() {
+            let node_id = n.id().map_err(|_| {
+                InvalidValue::new(format!("can.node[{i}].node_id"), "must be 1..=127")
+            })?;
+            nodes.push(NodeConfig {
+                node_id,
+                role: match n.role {
+                    RoleName::Spool => spool_mode,
+                    RoleName::SpoolVelocity => DriveRole::SpoolVelocity,
+                    RoleName::SpoolTorque => DriveRole::SpoolTorque,
+                    RoleName::Slider => DriveRole::Slider,
+                },
+                scaling: n.scaling(),
+                producer_heartbeat_ms: n.heartbeat_ms,
+                heartbeat_timeout_s: n.heartbeat_timeout_ms / 1000.0,
+            });
+        }
+        Ok(MasterConfig {
+            nodes,
             sdo_timeout_s: self.sdo_timeout_ms / 1000.0,
             sync_period_s: self.sync_period_ms / 1000.0,
             malformed_limit: self.malformed_limit,
-        }
+        })
     }
 }
 
@@ -374,7 +383,7 @@ velocity_units_per_unit_s = 100000.0
     fn parses_defaults_and_builds_a_master() {
         let f: File = parse_toml(GOOD, Path::new("devices.toml")).unwrap();
         f.can.validate().unwrap();
-        let m = f.can.master_config();
+        let m = f.can.master_config().unwrap();
         assert_eq!(m.nodes.len(), 2);
         assert_eq!(m.nodes[0].scaling, DriveScaling::smartmotor_spool());
         assert_eq!(m.nodes[1].role, DriveRole::Slider);
@@ -390,7 +399,10 @@ velocity_units_per_unit_s = 100000.0
         let text = GOOD.replace("spool_velocity", "spool");
         let f: File = parse_toml(&text, Path::new("d.toml")).unwrap();
         f.can.validate().unwrap();
-        let m = f.can.master_config_with_spool(DriveRole::SpoolTorque);
+        let m = f
+            .can
+            .master_config_with_spool(DriveRole::SpoolTorque)
+            .unwrap();
         assert_eq!(m.nodes[0].role, DriveRole::SpoolTorque);
         assert_eq!(m.nodes[1].role, DriveRole::Slider);
         #[derive(Debug, Serialize, Deserialize)]
@@ -400,6 +412,23 @@ velocity_units_per_unit_s = 100000.0
         let again = toml::to_string(&Out { can: f.can.clone() }).unwrap();
         let back: Out = parse_toml(&again, Path::new("again.toml")).unwrap();
         assert_eq!(back.can, f.can);
+    }
+
+    #[test]
+    fn node_ids_outside_1_to_127_name_their_key() {
+        for id in ["0", "128", "255"] {
+            let bad = GOOD.replace("node_id = 2", &format!("node_id = {id}"));
+            let f: File = parse_toml(&bad, Path::new("d.toml")).unwrap();
+            let e = f.can.validate().unwrap_err();
+            assert_eq!(
+                (e.key.as_str(), e.reason.as_str()),
+                ("can.node[1].node_id", "must be 1..=127")
+            );
+            let e = f.can.master_config().unwrap_err();
+            assert_eq!(e.key, "can.node[1].node_id");
+        }
+        let f: File = parse_toml(GOOD, Path::new("d.toml")).unwrap();
+        assert_eq!(f.can.nodes[1].id().map(u8::from), Ok(2));
     }
 
     #[test]

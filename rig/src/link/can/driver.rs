@@ -5,7 +5,8 @@ use std::time::{Duration, Instant};
 
 use canopen::codec::{self, CobKind, NmtState, SdoMessage};
 use canopen::master::{SdoError, SdoProgress, SdoTransfer, SdoValue};
-use canopen::{Master, MasterEvent};
+use canopen::objects::DEVICE_TYPE;
+use canopen::{Master, MasterEvent, NodeId};
 
 use super::{CanBus, CanFrame};
 
@@ -134,7 +135,7 @@ impl<B: CanBus> CanopenDriver<B> {
 /// runs per answer. Frames of other nodes and services are skipped.
 pub fn sdo_read_blocking<B: CanBus>(
     bus: &mut B,
-    node: u8,
+    node: NodeId,
     index: u16,
     subindex: u8,
     timeout: Duration,
@@ -147,7 +148,7 @@ pub fn sdo_read_blocking<B: CanBus>(
 /// `SdoError::ClientAbort(0x05040005)` without touching the bus.
 pub fn sdo_write_blocking<B: CanBus>(
     bus: &mut B,
-    node: u8,
+    node: NodeId,
     index: u16,
     subindex: u8,
     value: &[u8],
@@ -177,7 +178,7 @@ fn sdo_transfer_blocking<B: CanBus>(
         let Some(f) = bus.receive(left)? else {
             continue;
         };
-        if codec::classify(&f) != CobKind::SdoResponse(node) {
+        if codec::classify(&f) != CobKind::SdoResponse(node.get()) {
             continue;
         }
         let progress = transfer.on_frame(&f, &mut out);
@@ -196,7 +197,7 @@ fn sdo_transfer_blocking<B: CanBus>(
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FoundNode {
     /// Node id.
-    pub node: u8,
+    pub node: NodeId,
     /// 0x1000 device type, when the node answered the SDO.
     pub device_type: Option<Result<u32, SdoError>>,
     /// The NMT state of its last heartbeat, when one was heard.
@@ -208,24 +209,25 @@ enum ScanAnswer {
     Heartbeat(NmtState),
 }
 
-fn scan_answer(f: &CanFrame) -> Option<(u8, ScanAnswer)> {
-    match codec::classify(f) {
+fn scan_answer(f: &CanFrame) -> Option<(NodeId, ScanAnswer)> {
+    let answer = match codec::classify(f) {
         CobKind::SdoResponse(n) => match SdoMessage::decode_response(f).ok()? {
             SdoMessage::UploadResponse {
-                index: 0x1000,
+                index: DEVICE_TYPE,
                 value,
                 ..
-            } => Some((n, ScanAnswer::DeviceType(Ok(u32::from_le_bytes(value))))),
+            } => (n, ScanAnswer::DeviceType(Ok(u32::from_le_bytes(value)))),
             SdoMessage::Abort {
-                index: 0x1000,
+                index: DEVICE_TYPE,
                 code,
                 ..
-            } => Some((n, ScanAnswer::DeviceType(Err(SdoError::Aborted(code))))),
-            _ => None,
+            } => (n, ScanAnswer::DeviceType(Err(SdoError::Aborted(code)))),
+            _ => return None,
         },
-        CobKind::Heartbeat(n) => Some((n, ScanAnswer::Heartbeat(codec::decode_heartbeat(f).ok()?))),
-        _ => None,
-    }
+        CobKind::Heartbeat(n) => (n, ScanAnswer::Heartbeat(codec::decode_heartbeat(f).ok()?)),
+        _ => return None,
+    };
+    Some((NodeId::new(answer.0).ok()?, answer.1))
 }
 
 /// The pause between two scan requests.
@@ -234,9 +236,9 @@ pub const SCAN_PACING: Duration = Duration::from_micros(300);
 /// NMT-less discovery: an SDO read of 0x1000 to every id 1..=127 (paced by [`SCAN_PACING`]),
 /// then listening for `listen` to answers and heartbeats. Ids appear in order.
 pub fn scan<B: CanBus>(bus: &mut B, listen: Duration) -> Result<Vec<FoundNode>, B::Error> {
-    for node in codec::MIN_NODE_ID..=codec::MAX_NODE_ID {
+    for node in NodeId::all() {
         let request = SdoMessage::UploadRequest {
-            index: 0x1000,
+            index: DEVICE_TYPE,
             subindex: 0,
         };
         bus.send(&request.request_frame(node))?;
@@ -283,12 +285,16 @@ mod tests {
     use crate::link::can::MemoryBus;
     use canopen::codec::heartbeat_frame;
 
+    const N3: NodeId = NodeId::new_const(3);
+    const N4: NodeId = NodeId::new_const(4);
+    const N9: NodeId = NodeId::new_const(9);
+
     #[test]
     fn scan_and_sdo_read_over_memory_bus() {
         let (mut master_end, mut drive_end) = MemoryBus::pair();
         let drive = std::thread::spawn(move || {
             drive_end
-                .send(&heartbeat_frame(9, NmtState::PreOperational))
+                .send(&heartbeat_frame(N9, NmtState::PreOperational))
                 .unwrap();
             while let Ok(Some(f)) = drive_end.receive(Duration::from_millis(300)) {
                 if codec::classify(&f) == CobKind::SdoRequest(3) {
@@ -311,7 +317,7 @@ mod tests {
                             code: codec::ABORT_NO_OBJECT,
                         }
                     };
-                    drive_end.send(&reply.response_frame(3)).unwrap();
+                    drive_end.send(&reply.response_frame(N3)).unwrap();
                 }
             }
         });
@@ -320,22 +326,22 @@ mod tests {
             found,
             vec![
                 FoundNode {
-                    node: 3,
+                    node: N3,
                     device_type: Some(Ok(0x0002_0192)),
                     heartbeat: None
                 },
                 FoundNode {
-                    node: 9,
+                    node: N9,
                     device_type: None,
                     heartbeat: Some(NmtState::PreOperational)
                 },
             ]
         );
         let r =
-            sdo_read_blocking(&mut master_end, 3, 0x2000, 0, Duration::from_millis(100)).unwrap();
+            sdo_read_blocking(&mut master_end, N3, 0x2000, 0, Duration::from_millis(100)).unwrap();
         assert_eq!(r, Err(SdoError::Aborted(codec::ABORT_NO_OBJECT)));
         let r =
-            sdo_read_blocking(&mut master_end, 4, 0x1000, 0, Duration::from_millis(30)).unwrap();
+            sdo_read_blocking(&mut master_end, N4, 0x1000, 0, Duration::from_millis(30)).unwrap();
         assert_eq!(r, Err(SdoError::Timeout));
         drop(master_end);
         drive.join().unwrap();

@@ -24,9 +24,9 @@ pub mod socketcan_bus;
 
 use std::time::Duration;
 
+pub use canopen::{CanFrame, CanId};
 pub use driver::CanopenDriver;
 pub use memory::MemoryBus;
-pub use canopen::{CanFrame, CanId};
 pub use slcan_bus::SlcanBus;
 pub use socketcan_bus::SocketCanBus;
 
