@@ -8,6 +8,7 @@
 //! |---|---|
 //! | [`config`] | `profiles/rig.toml`: geometry, limits, tether, spool, site, plant parameters |
 //! | [`csv_columns`] | CSV headers: columns by name, byte-order mark stripped, duplicates refused |
+//! | [`decimal`] | fast float text, byte-identical to `{x}` (Display) and to ryu |
 //! | [`psr`] | 3-PSR geometry, inverse and forward kinematics, workspace and rate checks |
 //! | [`profile`] | wave profile files, validation, generators and playback |
 //! | [`link`] | device links and wire codecs: UDP, serial, CAN |
@@ -27,6 +28,7 @@
 
 pub mod config;
 pub mod csv_columns;
+pub mod decimal;
 pub mod devices;
 pub mod experiment;
 pub mod link;

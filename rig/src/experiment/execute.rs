@@ -179,8 +179,8 @@ pub struct PreparedRun {
     pub gate: Box<dyn DgpsGateCheck>,
     /// The first-order hold.
     pub hold: Box<dyn HoldEstimate>,
-    /// The theory columns.
-    pub theory: Box<dyn TheoryModel>,
+    /// The theory columns (solved on the logger thread).
+    pub theory: Box<dyn TheoryModel + Send>,
     /// The ramp from neutral to the profile's first pose (s).
     pub ramp_in_s: f64,
     /// Gravity (m/s²).
@@ -241,7 +241,7 @@ pub fn execute(
     let mut provenance = provenance(run, options, start);
     provenance.write(&dir).map_err(io_error(&dir))?;
 
-    let mut logger = Logger::create(&dir, 1024).map_err(io_error(&dir))?;
+    let mut logger = Logger::with_theory(&dir, 1024, prepared.theory).map_err(io_error(&dir))?;
     logger.event(
         0.0,
         EventKind::Start,
@@ -288,7 +288,6 @@ pub fn execute(
         filter: prepared.filter.as_mut(),
         gate: prepared.gate.as_mut(),
         hold: prepared.hold.as_mut(),
-        theory: prepared.theory.as_mut(),
     };
     let result = run_loop(parts, &plan, &mut logger, options.stop_flag, progress);
     // Back to normal scheduling and timer slack before the teardown.

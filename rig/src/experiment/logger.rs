@@ -8,6 +8,10 @@
 //! could hold a real-time tick. [`Logger::try_sample`] is there for a caller that must never
 //! block (it counts what it drops).
 //!
+//! The writer thread also solves each row's theory columns before formatting it
+//! ([`super::row::fill_theory`] with the run's [`TheoryModel`], given to
+//! [`Logger::with_theory`]), so that no catenary is solved inside a tick.
+//!
 //! Events are written and flushed as they arrive (and the samples written so far with them), so
 //! a run that dies still leaves its events on disk. Dropping the [`Logger`] (also while
 //! unwinding from a panic) closes the channel and waits for the writer to flush everything.
@@ -18,7 +22,9 @@ use std::path::Path;
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 
+use super::row::fill_theory;
 use super::sample::{GateLabel, HEADER, Mode, RowFormatter, SampleRow};
+use super::seams::TheoryModel;
 use super::spec::FaultSpec;
 use super::supervisor::{LimitKind, StopReason};
 
@@ -190,8 +196,26 @@ impl std::fmt::Debug for Logger {
 
 impl Logger {
     /// Creates `samples.csv` and `events.csv` in `dir` (headers written) and starts the writer
-    /// thread with a channel of `capacity` messages.
+    /// thread with a channel of `capacity` messages. The theory columns stay empty (see
+    /// [`Logger::with_theory`]).
     pub fn create(dir: &Path, capacity: usize) -> io::Result<Logger> {
+        Logger::start(dir, capacity, None)
+    }
+
+    /// [`Logger::create`], the writer thread filling every row's theory columns with `theory`.
+    pub fn with_theory(
+        dir: &Path,
+        capacity: usize,
+        theory: Box<dyn TheoryModel + Send>,
+    ) -> io::Result<Logger> {
+        Logger::start(dir, capacity, Some(theory))
+    }
+
+    fn start(
+        dir: &Path,
+        capacity: usize,
+        theory: Option<Box<dyn TheoryModel + Send>>,
+    ) -> io::Result<Logger> {
         let samples = File::create(dir.join("samples.csv"))?;
         let events = File::create(dir.join("events.csv"))?;
         let mut samples = BufWriter::with_capacity(1 << 18, samples);
@@ -202,7 +226,7 @@ impl Logger {
         let (tx, rx) = sync_channel(capacity.max(1));
         let handle = std::thread::Builder::new()
             .name("rig-logger".into())
-            .spawn(move || write_loop(rx, samples, events))?;
+            .spawn(move || write_loop(rx, samples, events, theory))?;
         Ok(Logger {
             tx: Some(tx),
             handle: Some(handle),
@@ -268,14 +292,18 @@ fn write_loop(
     rx: Receiver<Slot>,
     mut samples: BufWriter<File>,
     mut events: BufWriter<File>,
+    mut theory: Option<Box<dyn TheoryModel + Send>>,
 ) -> io::Result<LogStats> {
     let mut formatter = RowFormatter::default();
     let mut stats = LogStats::default();
     let mut first_error: Option<io::Error> = None;
     for slot in rx {
         let result = match slot {
-            Slot::Sample(row) => {
+            Slot::Sample(mut row) => {
                 stats.rows += 1;
+                if let Some(theory) = theory.as_deref_mut() {
+                    fill_theory(&mut row, theory);
+                }
                 samples.write_all(formatter.format(&row))
             }
             Slot::Event(e) => {

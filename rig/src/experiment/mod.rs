@@ -10,7 +10,8 @@
 //! | [`supervisor`] | safety limits and stop reasons |
 //! | [`clock`] | simulated and monotonic clocks |
 //! | [`hw`] | the hardware backend over a devices file (real time) |
-//! | [`sample`] | the `samples.csv` row and its formatting |
+//! | [`sample`] | the `samples.csv` schema, row and formatting |
+//! | [`row`] | the tick's row and its theory columns (solved on the logger thread) |
 //! | [`logger`] | the logger thread (`samples.csv`, `events.csv`) |
 //! | [`results`] | results folders, provenance |
 //!
@@ -25,6 +26,7 @@ pub mod feedback;
 pub mod hw;
 pub mod logger;
 pub mod results;
+pub mod row;
 pub mod runner;
 pub mod sample;
 pub mod seams;

@@ -13,8 +13,8 @@
 //! 7. the safety supervisor; the reel in a controlled stop (below); the tension pay-out overrides
 //!    every spool command; the tick's final command to `backend.actuate` (a real-time backend
 //!    sends it now);
-//! 8. theory columns (against the truth, or the latest MoCap Δ where there is none), the row to
-//!    the logger, the stop flag (SIGINT/SIGTERM/SIGHUP), progress.
+//! 8. the row to the logger (its theory columns, against the truth or the latest MoCap Δ where
+//!    there is none, are solved on the logger thread: [`super::row`]), the stop flag (SIGINT/SIGTERM/SIGHUP), progress.
 //!
 //! A completed profile also ends through the stop sequence (ramp to neutral if the platform is
 //! not there already, then `stopped_hold_s` at rest), so every run ends at rest with the reel
@@ -37,10 +37,11 @@ use std::time::Instant;
 use super::clock::Clock;
 use super::feedback::{FeedbackProcessor, FeedbackSetup, TickFeedback};
 use super::logger::{EventDetail, EventKind, Logger};
-use super::sample::{Mode, SampleRow};
+use super::row::{RowInputs, build_row};
+use super::sample::Mode;
 use super::seams::{
     Actuation, AltitudeFilter, Backend, ControlInputs, DgpsGateCheck, HoldEstimate, IkGeometry,
-    Kinematics, NoteKind, PoseCommand, Readings, SpoolController, SpoolDemand, TheoryModel,
+    Kinematics, NoteKind, PoseCommand, Readings, SpoolController, SpoolDemand,
 };
 use super::spec::{FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
 use super::supervisor::{LimitKind, SafetyInputs, StopReason, StopReel, Supervisor};
@@ -74,8 +75,6 @@ pub struct LoopParts<'a> {
     pub gate: &'a mut dyn DgpsGateCheck,
     /// The first-order hold.
     pub hold: &'a mut dyn HoldEstimate,
-    /// Theory for the comparison columns.
-    pub theory: &'a mut dyn TheoryModel,
 }
 
 /// What to run.
@@ -428,7 +427,6 @@ pub fn run_loop(
             foh,
             control_in: control_in.as_ref(),
             report: report.as_ref(),
-            theory: &mut *parts.theory,
             mode,
             lateness,
         });
@@ -685,96 +683,4 @@ fn profile_pose(profile: &Profile, t_s: f64) -> PoseCommand {
             pitch_rad: s.pitch_rad,
             roll_rad: s.roll_rad,
         })
-}
-
-struct RowInputs<'a> {
-    t_s: f64,
-    pose: &'a PoseCommand,
-    geometry: &'a IkGeometry,
-    readings: &'a Readings,
-    truth: Option<&'a super::seams::Truth>,
-    /// The latest MoCap (Δr, Δz), for the theory columns when there is no truth (hw runs).
-    mocap_reference: Option<(f64, f64)>,
-    fb: &'a TickFeedback,
-    est: Option<&'a super::seams::AltitudeState>,
-    foh: Option<f64>,
-    control_in: Option<&'a ControlInputs>,
-    report: Option<&'a super::seams::ControlReport>,
-    theory: &'a mut dyn TheoryModel,
-    mode: Mode,
-    lateness: f64,
-}
-
-fn build_row(i: RowInputs<'_>) -> SampleRow {
-    let deg = f64::to_degrees;
-    let r = i.readings;
-    let nan = f64::NAN;
-    let (true_dz, true_dr) = i.truth.map_or((nan, nan), |t| (t.dz_m, t.dr_m));
-    // The theory's relative position: the plant's truth, or on hardware the latest MoCap
-    // measurement (the paper's reference, sec. 4.1).
-    let (ref_dr, ref_dz) = i
-        .truth
-        .map(|t| (t.dr_m, t.dz_m))
-        .or(i.mocap_reference)
-        .unwrap_or((nan, nan));
-    let known = ref_dr.is_finite() && ref_dz.is_finite();
-    let model_length_m = known
-        .then(|| i.theory.reference_length_m(ref_dr, ref_dz))
-        .flatten();
-    let theory = known
-        .then(|| i.theory.catenary_at_uav(ref_dr, ref_dz, r.reel.length_m))
-        .flatten();
-    let report = i.report;
-    SampleRow {
-        t_s: i.t_s,
-        cmd_heave_m: i.pose.heave_m,
-        cmd_pitch_deg: deg(i.pose.pitch_rad),
-        cmd_roll_deg: deg(i.pose.roll_rad),
-        slider_set_m: i.geometry.sliders_m,
-        slider_m: r.sliders_m,
-        true_dz_m: true_dz,
-        true_dr_m: true_dr,
-        true_dz_dot_mps: i.truth.map_or(nan, |t| t.dz_dot_mps),
-        length_m: r.reel.length_m,
-        spool_speed_mps: r.reel.spool_speed_mps,
-        motor_voltage_v: i.truth.map_or(nan, |t| t.motor_voltage_v),
-        motor_torque_nm: i.truth.map_or(nan, |t| t.motor_torque_nm),
-        motor_current_a: r.reel.motor_current_a,
-        load_n: r.surrogate.map(|s| s.load_n),
-        arrival_angle_deg: r.surrogate.map(|s| deg(s.arrival_angle_rad)),
-        tension_n: i.fb.tension_sample_n,
-        true_tension_top_n: i.truth.map_or(nan, |t| t.tension_top_n),
-        true_tension_bottom_n: i.truth.map_or(nan, |t| t.tension_bottom_n),
-        true_arrival_angle_deg: i.truth.map_or(nan, |t| deg(t.arrival_angle_rad)),
-        true_departure_angle_deg: i.truth.map_or(nan, |t| deg(t.departure_angle_rad)),
-        mocap_dz_m: i.fb.mocap_dz_m,
-        mocap_dr_m: i.fb.mocap_dr_m,
-        dgps_raw_dz_m: i.fb.dgps_raw_dz_m,
-        dgps_gate: i.fb.dgps_gate,
-        dgps_dz_m: i.fb.filter_sample_dz_m,
-        acc1_mps2: i.fb.acc1_mps2,
-        acc2_mps2: i.fb.acc2_mps2,
-        est_dz_m: i.est.map(|e| e.dz_m),
-        est_dz_dot_mps: i.est.map(|e| e.dz_dot_mps),
-        est_dz_ddot_mps2: i.est.map(|e| e.dz_ddot_mps2),
-        est_mu1_mps2: i.est.map(|e| e.mu1_mps2),
-        est_mu2_mps2: i.est.map(|e| e.mu2_mps2),
-        foh_dz_m: i.foh,
-        feedback_dz_m: i.control_in.map(|c| c.dz_m),
-        feedback_dz_dot_mps: i.control_in.map(|c| c.dz_dot_mps),
-        feedback_dr_m: i.control_in.map(|c| c.dr_m),
-        ref_length_m: report.and_then(|c| c.reference_length_m),
-        cmd_length_m: report.and_then(|c| c.commanded_length_m),
-        length_error_m: report.and_then(|c| c.length_error_m),
-        alpha: report.and_then(|c| c.alpha),
-        low_pass_active: report.and_then(|c| c.low_pass_active),
-        kp: report.and_then(|c| c.kp),
-        kd: report.and_then(|c| c.kd),
-        model_length_m,
-        theory_tension_n: theory.map(|t| t.0),
-        theory_arrival_angle_deg: theory.map(|t| deg(t.1)),
-        geometric_angle_deg: deg(ref_dz.atan2(ref_dr)),
-        mode: i.mode,
-        tick_lateness_s: i.lateness,
-    }
 }

@@ -258,12 +258,7 @@ fn run_case(
         ..FakeRig::new()
     };
     let (mut clock, mut ik, mut ctl) = (SimClock, FakeIk, FakeController);
-    let (mut filter, mut gate, mut hold, mut theory) = (
-        FakeFilter::default(),
-        AcceptAll,
-        LastSample::default(),
-        StraightTheory,
-    );
+    let (mut filter, mut gate, mut hold) = (FakeFilter::default(), AcceptAll, LastSample::default());
     let plan = LoopPlan {
         profile,
         ramp_in_s: 0.0,
@@ -284,7 +279,6 @@ fn run_case(
         filter: &mut filter,
         gate: &mut gate,
         hold: &mut hold,
-        theory: &mut theory,
     };
     let mut fractions = Vec::new();
     let result = run_loop(parts, &plan, &mut logger, &flag, &mut |f| fractions.push(f));

@@ -1,26 +1,16 @@
-//! The per-tick sample row of `samples.csv` and its CSV formatting.
+//! The per-tick sample row of `samples.csv`, the file's schema and its CSV formatting.
+//!
+//! [`COLUMNS`] is the one definition of the file: every column's name, unit, when it must hold a
+//! value, and how its cell is taken from a [`SampleRow`]. The header ([`HEADER`]), the writer
+//! ([`RowFormatter`]) and the reader's column sets (`report::samples`: numeric, required, truth,
+//! stream columns, via [`column_names`]) are all derived from it.
 //!
 //! [`SampleRow`] is a plain `Copy` struct built inside the tick without allocation and sent to
-//! the logger thread, which formats it ([`SampleRow::write_csv`]). Columns follow the results
-//! folder contract ([`HEADER`]): SI units except the `_deg` columns. `None` and any non-finite
-//! value are written as an EMPTY cell (never `NaN`); the writer counts non-finite values so that
-//! a run can report them.
+//! the logger thread, which fills the theory columns ([`crate::experiment::row::fill_theory`])
+//! and formats it. SI units except the `_deg` columns. `None` is an EMPTY cell (never `NaN`);
+//! a non-finite value is written as an empty cell too, and counted, so that a run can report it.
 
-use std::io::Write;
-
-/// The exact header of `samples.csv` (the contract's column order).
-pub const HEADER: &str = "t_s,cmd_heave_m,cmd_pitch_deg,cmd_roll_deg,\
-slider1_set_m,slider2_set_m,slider3_set_m,slider1_m,slider2_m,slider3_m,\
-true_dz_m,true_dr_m,true_dz_dot_mps,\
-length_m,spool_speed_mps,motor_voltage_v,motor_torque_nm,motor_current_a,\
-load_n,arrival_angle_deg,tension_n,\
-true_tension_top_n,true_tension_bottom_n,true_arrival_angle_deg,true_departure_angle_deg,\
-mocap_dz_m,mocap_dr_m,dgps_raw_dz_m,dgps_gate,dgps_dz_m,acc1_mps2,acc2_mps2,\
-est_dz_m,est_dz_dot_mps,est_dz_ddot_mps2,est_mu1_mps2,est_mu2_mps2,foh_dz_m,\
-feedback_dz_m,feedback_dz_dot_mps,feedback_dr_m,\
-ref_length_m,cmd_length_m,length_error_m,alpha,low_pass_active,kp,kd,\
-model_length_m,theory_tension_n,theory_arrival_angle_deg,geometric_angle_deg,\
-mode,tick_lateness_s";
+use crate::decimal::Decimal;
 
 /// The run's mode in a tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -73,9 +63,181 @@ impl GateLabel {
     }
 }
 
-/// One 100 Hz tick of every channel (see the module docs and docs/experiments.md).
+/// When a column must hold a value (the report's data-quality rules, `docs/results.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Need {
+    /// May be empty in a tick: a sensor without a sample, an estimator not started yet, a
+    /// controller without a report.
+    Optional,
+    /// Every row from row 0: the rig's own values (time, commands, set-points, lateness).
+    Always,
+    /// Every row of a run with ground truth (the simulated plant); a hw run has none.
+    Truth,
+    /// Every row from the column's first value on a hw run (a device stream, or the MoCap Δ the
+    /// theory uses); every row of a simulated run.
+    Stream,
+}
+
+/// How a column's cell comes from a row.
+#[derive(Debug, Clone, Copy)]
+pub enum Value {
+    /// A number (`None`: an empty cell).
+    Number(fn(&SampleRow) -> Option<f64>),
+    /// A label (`None`: an empty cell).
+    Label(fn(&SampleRow) -> Option<&'static str>),
+}
+
+/// One column of `samples.csv`.
+#[derive(Debug, Clone, Copy)]
+pub struct Column {
+    /// The header name.
+    pub name: &'static str,
+    /// The unit of its numbers (`1`: dimensionless; `0/1`: a flag; empty for labels).
+    pub unit: &'static str,
+    /// When it must hold a value.
+    pub need: Need,
+    /// Its cell in a row.
+    pub value: Value,
+}
+
+/// Which columns [`column_names`] selects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Select {
+    /// The numeric columns.
+    Numeric,
+    /// The numeric columns that must hold a value ([`Need::Always`], [`Need::Truth`],
+    /// [`Need::Stream`]; `mode`, a label, is checked by the reader on every row anyway).
+    Required,
+    /// [`Need::Truth`].
+    Truth,
+    /// [`Need::Stream`].
+    Stream,
+}
+
+impl Select {
+    const fn takes(self, c: &Column) -> bool {
+        match self {
+            Select::Numeric => matches!(c.value, Value::Number(_)),
+            Select::Required => {
+                matches!(c.value, Value::Number(_)) && !matches!(c.need, Need::Optional)
+            }
+            Select::Truth => matches!(c.need, Need::Truth),
+            Select::Stream => matches!(c.need, Need::Stream),
+        }
+    }
+}
+
+/// The names of the selected columns in file order; `N` must be their number (checked when
+/// the constant that calls it is evaluated, i.e. at compile time).
+pub const fn column_names<const N: usize>(select: Select) -> [&'static str; N] {
+    let mut out = [""; N];
+    let (mut i, mut n) = (0, 0);
+    while i < COLUMNS.len() {
+        if select.takes(&COLUMNS[i]) {
+            assert!(n < N, "more columns selected than the array holds");
+            out[n] = COLUMNS[i].name;
+            n += 1;
+        }
+        i += 1;
+    }
+    assert!(n == N, "fewer columns selected than the array holds");
+    out
+}
+
+/// Defines [`COLUMNS`] and [`HEADER`] from one list.
+macro_rules! schema {
+    ($($name:literal $unit:literal $need:ident $kind:ident $get:expr;)+) => {
+        /// Every column of `samples.csv` in the file's order: the one definition of the schema.
+        pub const COLUMNS: &[Column] = &[$(Column {
+            name: $name,
+            unit: $unit,
+            need: Need::$need,
+            value: Value::$kind($get),
+        }),+];
+        /// The exact header of `samples.csv` (the names of [`COLUMNS`], comma-separated).
+        pub const HEADER: &str = schema!(@join $($name)+);
+    };
+    (@join $first:literal $($rest:literal)*) => { concat!($first $(, ",", $rest)*) };
+}
+
+fn flag(b: bool) -> f64 {
+    if b { 1.0 } else { 0.0 }
+}
+
+schema! {
+    "t_s" "s" Always Number |r| Some(r.t_s);
+    "cmd_heave_m" "m" Always Number |r| Some(r.cmd_heave_m);
+    "cmd_pitch_deg" "deg" Always Number |r| Some(r.cmd_pitch_deg);
+    "cmd_roll_deg" "deg" Always Number |r| Some(r.cmd_roll_deg);
+    "slider1_set_m" "m" Always Number |r| Some(r.slider_set_m[0]);
+    "slider2_set_m" "m" Always Number |r| Some(r.slider_set_m[1]);
+    "slider3_set_m" "m" Always Number |r| Some(r.slider_set_m[2]);
+    "slider1_m" "m" Stream Number |r| Some(r.slider_m[0]);
+    "slider2_m" "m" Stream Number |r| Some(r.slider_m[1]);
+    "slider3_m" "m" Stream Number |r| Some(r.slider_m[2]);
+    "true_dz_m" "m" Truth Number |r| r.true_dz_m;
+    "true_dr_m" "m" Truth Number |r| r.true_dr_m;
+    "true_dz_dot_mps" "m/s" Truth Number |r| r.true_dz_dot_mps;
+    "length_m" "m" Stream Number |r| Some(r.length_m);
+    "spool_speed_mps" "m/s" Stream Number |r| Some(r.spool_speed_mps);
+    "motor_voltage_v" "V" Truth Number |r| r.motor_voltage_v;
+    "motor_torque_nm" "N·m" Truth Number |r| r.motor_torque_nm;
+    "motor_current_a" "A" Stream Number |r| Some(r.motor_current_a);
+    "load_n" "N" Optional Number |r| r.load_n;
+    "arrival_angle_deg" "deg" Optional Number |r| r.arrival_angle_deg;
+    "tension_n" "N" Optional Number |r| r.tension_n;
+    "true_tension_top_n" "N" Truth Number |r| r.true_tension_top_n;
+    "true_tension_bottom_n" "N" Truth Number |r| r.true_tension_bottom_n;
+    "true_arrival_angle_deg" "deg" Truth Number |r| r.true_arrival_angle_deg;
+    "true_departure_angle_deg" "deg" Truth Number |r| r.true_departure_angle_deg;
+    "mocap_dz_m" "m" Optional Number |r| r.mocap_dz_m;
+    "mocap_dr_m" "m" Optional Number |r| r.mocap_dr_m;
+    "dgps_raw_dz_m" "m" Optional Number |r| r.dgps_raw_dz_m;
+    "dgps_gate" "" Optional Label |r| r.dgps_gate.map(GateLabel::as_str);
+    "dgps_dz_m" "m" Optional Number |r| r.dgps_dz_m;
+    "acc1_mps2" "m/s²" Optional Number |r| r.acc1_mps2;
+    "acc2_mps2" "m/s²" Optional Number |r| r.acc2_mps2;
+    "est_dz_m" "m" Optional Number |r| r.est_dz_m;
+    "est_dz_dot_mps" "m/s" Optional Number |r| r.est_dz_dot_mps;
+    "est_dz_ddot_mps2" "m/s²" Optional Number |r| r.est_dz_ddot_mps2;
+    "est_mu1_mps2" "m/s²" Optional Number |r| r.est_mu1_mps2;
+    "est_mu2_mps2" "m/s²" Optional Number |r| r.est_mu2_mps2;
+    "foh_dz_m" "m" Optional Number |r| r.foh_dz_m;
+    "feedback_dz_m" "m" Optional Number |r| r.feedback_dz_m;
+    "feedback_dz_dot_mps" "m/s" Optional Number |r| r.feedback_dz_dot_mps;
+    "feedback_dr_m" "m" Optional Number |r| r.feedback_dr_m;
+    "ref_length_m" "m" Optional Number |r| r.ref_length_m;
+    "cmd_length_m" "m" Optional Number |r| r.cmd_length_m;
+    "length_error_m" "m" Optional Number |r| r.length_error_m;
+    "alpha" "1" Optional Number |r| r.alpha;
+    "low_pass_active" "0/1" Optional Number |r| r.low_pass_active.map(flag);
+    "kp" "V/m" Optional Number |r| r.kp;
+    "kd" "V·s/m" Optional Number |r| r.kd;
+    "model_length_m" "m" Stream Number |r| r.model_length_m;
+    "theory_tension_n" "N" Stream Number |r| r.theory_tension_n;
+    "theory_arrival_angle_deg" "deg" Stream Number |r| r.theory_arrival_angle_deg;
+    "geometric_angle_deg" "deg" Stream Number |r| r.geometric_angle_deg;
+    "mode" "" Always Label |r| Some(r.mode.as_str());
+    "tick_lateness_s" "s" Always Number |r| Some(r.tick_lateness_s);
+}
+
+/// The relative position (Δr, Δz) the theory columns are computed for: the plant's truth, or on
+/// hardware the latest MoCap measurement (the paper's reference, sec. 4.1).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[allow(missing_docs)] // every field is one column of the contract, named exactly as its column
+pub struct TheoryReference {
+    /// Δr (m).
+    pub dr_m: f64,
+    /// Δz (m).
+    pub dz_m: f64,
+}
+
+/// One 100 Hz tick of every channel (see the module docs and [`COLUMNS`]).
+///
+/// The theory columns (`model_length_m` … `geometric_angle_deg`) are `None` when the tick sends
+/// the row; the logger thread fills them from [`SampleRow::theory_reference`] and `length_m`
+/// ([`crate::experiment::row::fill_theory`]), so that no catenary is solved inside a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[allow(missing_docs)] // every other field is one column of the contract, named as its column
 pub struct SampleRow {
     pub t_s: f64,
     pub cmd_heave_m: f64,
@@ -83,21 +245,21 @@ pub struct SampleRow {
     pub cmd_roll_deg: f64,
     pub slider_set_m: [f64; 3],
     pub slider_m: [f64; 3],
-    pub true_dz_m: f64,
-    pub true_dr_m: f64,
-    pub true_dz_dot_mps: f64,
+    pub true_dz_m: Option<f64>,
+    pub true_dr_m: Option<f64>,
+    pub true_dz_dot_mps: Option<f64>,
     pub length_m: f64,
     pub spool_speed_mps: f64,
-    pub motor_voltage_v: f64,
-    pub motor_torque_nm: f64,
+    pub motor_voltage_v: Option<f64>,
+    pub motor_torque_nm: Option<f64>,
     pub motor_current_a: f64,
     pub load_n: Option<f64>,
     pub arrival_angle_deg: Option<f64>,
     pub tension_n: Option<f64>,
-    pub true_tension_top_n: f64,
-    pub true_tension_bottom_n: f64,
-    pub true_arrival_angle_deg: f64,
-    pub true_departure_angle_deg: f64,
+    pub true_tension_top_n: Option<f64>,
+    pub true_tension_bottom_n: Option<f64>,
+    pub true_arrival_angle_deg: Option<f64>,
+    pub true_departure_angle_deg: Option<f64>,
     pub mocap_dz_m: Option<f64>,
     pub mocap_dr_m: Option<f64>,
     pub dgps_raw_dz_m: Option<f64>,
@@ -121,10 +283,12 @@ pub struct SampleRow {
     pub low_pass_active: Option<bool>,
     pub kp: Option<f64>,
     pub kd: Option<f64>,
+    /// Where the theory columns are computed (not a column itself; `None`: no reference yet).
+    pub theory_reference: Option<TheoryReference>,
     pub model_length_m: Option<f64>,
     pub theory_tension_n: Option<f64>,
     pub theory_arrival_angle_deg: Option<f64>,
-    pub geometric_angle_deg: f64,
+    pub geometric_angle_deg: Option<f64>,
     pub mode: Mode,
     pub tick_lateness_s: f64,
 }
@@ -133,97 +297,30 @@ pub struct SampleRow {
 #[derive(Debug, Default)]
 pub struct RowFormatter {
     line: Vec<u8>,
+    decimal: Decimal,
     /// Values that were not finite and were written as empty cells.
     pub non_finite: u64,
 }
 
 impl RowFormatter {
-    fn num(&mut self, x: f64) {
-        if x.is_finite() {
-            let _ = write!(self.line, "{x}");
-        } else {
-            self.non_finite += 1;
-        }
-        self.line.push(b',');
-    }
-
-    fn opt(&mut self, x: Option<f64>) {
-        match x {
-            Some(v) => self.num(v),
-            None => self.line.push(b','),
-        }
-    }
-
-    fn text(&mut self, s: &str) {
-        self.line.extend_from_slice(s.as_bytes());
-        self.line.push(b',');
-    }
-
     /// Formats one row (with its newline) and returns the line's bytes.
     pub fn format(&mut self, r: &SampleRow) -> &[u8] {
         self.line.clear();
-        for x in [r.t_s, r.cmd_heave_m, r.cmd_pitch_deg, r.cmd_roll_deg] {
-            self.num(x);
+        for column in COLUMNS {
+            match column.value {
+                Value::Number(get) => match get(r) {
+                    Some(x) if x.is_finite() => self.decimal.push_display(&mut self.line, x),
+                    Some(_) => self.non_finite += 1,
+                    None => {}
+                },
+                Value::Label(get) => {
+                    if let Some(text) = get(r) {
+                        self.line.extend_from_slice(text.as_bytes());
+                    }
+                }
+            }
+            self.line.push(b',');
         }
-        for x in r.slider_set_m.into_iter().chain(r.slider_m) {
-            self.num(x);
-        }
-        for x in [
-            r.true_dz_m,
-            r.true_dr_m,
-            r.true_dz_dot_mps,
-            r.length_m,
-            r.spool_speed_mps,
-            r.motor_voltage_v,
-            r.motor_torque_nm,
-            r.motor_current_a,
-        ] {
-            self.num(x);
-        }
-        for x in [r.load_n, r.arrival_angle_deg, r.tension_n] {
-            self.opt(x);
-        }
-        for x in [
-            r.true_tension_top_n,
-            r.true_tension_bottom_n,
-            r.true_arrival_angle_deg,
-            r.true_departure_angle_deg,
-        ] {
-            self.num(x);
-        }
-        for x in [r.mocap_dz_m, r.mocap_dr_m, r.dgps_raw_dz_m] {
-            self.opt(x);
-        }
-        self.text(r.dgps_gate.map_or("", GateLabel::as_str));
-        for x in [
-            r.dgps_dz_m,
-            r.acc1_mps2,
-            r.acc2_mps2,
-            r.est_dz_m,
-            r.est_dz_dot_mps,
-            r.est_dz_ddot_mps2,
-            r.est_mu1_mps2,
-            r.est_mu2_mps2,
-            r.foh_dz_m,
-            r.feedback_dz_m,
-            r.feedback_dz_dot_mps,
-            r.feedback_dr_m,
-            r.ref_length_m,
-            r.cmd_length_m,
-            r.length_error_m,
-            r.alpha,
-            r.low_pass_active.map(|b| if b { 1.0 } else { 0.0 }),
-            r.kp,
-            r.kd,
-            r.model_length_m,
-            r.theory_tension_n,
-            r.theory_arrival_angle_deg,
-        ] {
-            self.opt(x);
-        }
-        self.num(r.geometric_angle_deg);
-        self.text(r.mode.as_str());
-        self.num(r.tick_lateness_s);
         // The last cell ends the line, not a comma.
         if let Some(last) = self.line.last_mut() {
             *last = b'\n';
@@ -268,7 +365,7 @@ mod tests {
     fn non_finite_values_become_empty_cells_and_are_counted() {
         let mut f = RowFormatter::default();
         let row = SampleRow {
-            true_dz_m: f64::NAN,
+            true_dz_m: Some(f64::NAN),
             tension_n: Some(f64::INFINITY),
             ..SampleRow::default()
         };

@@ -15,111 +15,24 @@
 use std::path::Path;
 
 use super::ReportError;
+use crate::experiment::sample::{Select, column_names};
 
-/// Every numeric column of the contract, in the contract's order (`mode` and `dgps_gate` are text).
-pub const NUMERIC_COLUMNS: [&str; 52] = [
-    "t_s",
-    "cmd_heave_m",
-    "cmd_pitch_deg",
-    "cmd_roll_deg",
-    "slider1_set_m",
-    "slider2_set_m",
-    "slider3_set_m",
-    "slider1_m",
-    "slider2_m",
-    "slider3_m",
-    "true_dz_m",
-    "true_dr_m",
-    "true_dz_dot_mps",
-    "length_m",
-    "spool_speed_mps",
-    "motor_voltage_v",
-    "motor_torque_nm",
-    "motor_current_a",
-    "load_n",
-    "arrival_angle_deg",
-    "tension_n",
-    "true_tension_top_n",
-    "true_tension_bottom_n",
-    "true_arrival_angle_deg",
-    "true_departure_angle_deg",
-    "mocap_dz_m",
-    "mocap_dr_m",
-    "dgps_raw_dz_m",
-    "dgps_dz_m",
-    "acc1_mps2",
-    "acc2_mps2",
-    "est_dz_m",
-    "est_dz_dot_mps",
-    "est_dz_ddot_mps2",
-    "est_mu1_mps2",
-    "est_mu2_mps2",
-    "foh_dz_m",
-    "feedback_dz_m",
-    "feedback_dz_dot_mps",
-    "feedback_dr_m",
-    "ref_length_m",
-    "cmd_length_m",
-    "length_error_m",
-    "alpha",
-    "low_pass_active",
-    "kp",
-    "kd",
-    "model_length_m",
-    "theory_tension_n",
-    "theory_arrival_angle_deg",
-    "geometric_angle_deg",
-    "tick_lateness_s",
-];
+/// Every numeric column of the contract, in the contract's order (`mode` and `dgps_gate` are text):
+/// derived from the schema, [`crate::experiment::sample::COLUMNS`].
+pub const NUMERIC_COLUMNS: [&str; 52] = column_names(Select::Numeric);
 
 /// The numeric columns that must hold a value in every row (plant truth, encoder, motor, model,
 /// theory, timing). Sensor, estimator and controller channels may be empty in a tick: an empty
 /// cell there is the contract's "no sample this tick" (e.g. the surrogate's 100 Hz load cell
 /// drifts against the 100 Hz tick, so a tick occasionally receives none). Such a cell is left out
 /// of the statistics without failing the data-quality target; a NaN in any column still fails it.
-pub const REQUIRED_COLUMNS: [&str; 27] = [
-    "t_s",
-    "cmd_heave_m",
-    "cmd_pitch_deg",
-    "cmd_roll_deg",
-    "slider1_set_m",
-    "slider2_set_m",
-    "slider3_set_m",
-    "slider1_m",
-    "slider2_m",
-    "slider3_m",
-    "true_dz_m",
-    "true_dr_m",
-    "true_dz_dot_mps",
-    "length_m",
-    "spool_speed_mps",
-    "motor_voltage_v",
-    "motor_torque_nm",
-    "motor_current_a",
-    "true_tension_top_n",
-    "true_tension_bottom_n",
-    "true_arrival_angle_deg",
-    "true_departure_angle_deg",
-    "model_length_m",
-    "theory_tension_n",
-    "theory_arrival_angle_deg",
-    "geometric_angle_deg",
-    "tick_lateness_s",
-];
+/// The schema's columns whose [`Need`](crate::experiment::sample::Need) is not `Optional`.
+pub const REQUIRED_COLUMNS: [&str; 27] = column_names(Select::Required);
 
 /// The required columns that only a backend with ground truth (the simulated plant) can fill:
 /// left out of the data-quality count when no row of the run has any ground truth (hw runs).
-pub const TRUTH_COLUMNS: [&str; 9] = [
-    "true_dz_m",
-    "true_dr_m",
-    "true_dz_dot_mps",
-    "motor_voltage_v",
-    "motor_torque_nm",
-    "true_tension_top_n",
-    "true_tension_bottom_n",
-    "true_arrival_angle_deg",
-    "true_departure_angle_deg",
-];
+/// The schema's `Need::Truth` columns.
+pub const TRUTH_COLUMNS: [&str; 9] = column_names(Select::Truth);
 
 /// The required columns that a hardware run fills from a device stream (the drives' feedback:
 /// encoder, sliders, motor current; MoCap: the model and theory columns, which use the
@@ -127,19 +40,8 @@ pub const TRUTH_COLUMNS: [&str; 9] = [
 /// ground truth the empty cells of such a column before its first value are not bad cells: they
 /// are reported as a [`FirstSample`], and one later than [`LATE_FIRST_SAMPLE_S`] fails the
 /// data-quality target. The other required columns (`t_s`, commands, setpoints, lateness) are
-/// the rig's own and must be filled from row 0.
-pub const STREAM_COLUMNS: [&str; 10] = [
-    "slider1_m",
-    "slider2_m",
-    "slider3_m",
-    "length_m",
-    "spool_speed_mps",
-    "motor_current_a",
-    "model_length_m",
-    "theory_tension_n",
-    "theory_arrival_angle_deg",
-    "geometric_angle_deg",
-];
+/// the rig's own and must be filled from row 0. The schema's `Need::Stream` columns.
+pub const STREAM_COLUMNS: [&str; 10] = column_names(Select::Stream);
 
 /// A stream column's first value later than this (s of run time) is a late first sample, a
 /// data-quality failure: 100 ticks, ten times the VM's longest measured freeze (~110 ms) and far
