@@ -45,7 +45,7 @@ use canopen::{
 
 use super::super::seams::{Actuation, NoteKind, Readings, SpoolDemand};
 use super::super::spec::ControllerKind;
-use crate::link::can::config::{CanConfig, RoleName};
+use crate::link::can::config::{CanConfig, CanNodeConfig, RoleName};
 use crate::link::can::memory::Disconnected;
 use crate::link::can::slcan_bus::SlcanBusError;
 use crate::link::can::socketcan_bus::SocketCanError;
@@ -151,35 +151,18 @@ impl CanPlan {
         let mut master = config
             .master_config_with_spool(mode)
             .map_err(|e| plan_error(e.key, e.reason))?;
-        let id = |i: usize, n: &crate::link::can::config::CanNodeConfig| {
-            n.id()
-                .map_err(|e| plan_error(format!("can.node[{i}].node_id"), e.to_string()))
-        };
-        let slider = |rail: u8| {
-            let (i, n) = config
-                .nodes
-                .iter()
-                .enumerate()
-                .find(|(_, n)| n.role == RoleName::Slider && n.rail == Some(rail))
-                .ok_or_else(|| {
-                    plan_error(
-                        "can.node",
-                        format!("no slider drive on rail {rail}: add a [[can.node]] with role = \"slider\", rail = {rail}"),
-                    )
-                })?;
-            Ok::<_, PlanError>(SliderMap {
-                node: id(i, n)?,
-                scaling: n.drive_scaling(),
-            })
-        };
-        let sliders = [slider(1)?, slider(2)?, slider(3)?];
+        let sliders = [
+            slider_map(config, 1)?,
+            slider_map(config, 2)?,
+            slider_map(config, 3)?,
+        ];
         master.sync_period_s = sync_period_s(tick_period_s);
         Master::new(master.clone()).map_err(|e| plan_error("can", e.to_string()))?;
         Ok(CanPlan {
             config: config.clone(),
             master,
             spool: SpoolMap {
-                node: id(index, spool)?,
+                node: node_id(index, spool)?,
                 role: mode,
                 volts_per_rad_s: spool.volts_per_rad_s(),
                 drum_radius_m: spool.drum_radius_m(),
@@ -205,6 +188,31 @@ impl CanPlan {
     fn nodes(&self) -> impl Iterator<Item = NodeId> + '_ {
         std::iter::once(self.spool.node).chain(self.sliders.iter().map(|s| s.node))
     }
+}
+
+/// The checked node id of `config.nodes[index]`.
+fn node_id(index: usize, node: &CanNodeConfig) -> Result<NodeId, PlanError> {
+    node.id()
+        .map_err(|e| plan_error(format!("can.node[{index}].node_id"), e.to_string()))
+}
+
+/// The slider drive on `rail`, or an error naming `can.node`.
+fn slider_map(config: &CanConfig, rail: u8) -> Result<SliderMap, PlanError> {
+    let (index, node) = config
+        .nodes
+        .iter()
+        .enumerate()
+        .find(|(_, n)| n.role == RoleName::Slider && n.rail == Some(rail))
+        .ok_or_else(|| {
+            plan_error(
+                "can.node",
+                format!("no slider drive on rail {rail}: add a [[can.node]] with role = \"slider\", rail = {rail}"),
+            )
+        })?;
+    Ok(SliderMap {
+        node: node_id(index, node)?,
+        scaling: node.drive_scaling(),
+    })
 }
 
 fn check_pinned_role(
