@@ -78,7 +78,13 @@ impl Decimal {
     /// Appends finite `x` to `out` exactly as `ryu::Buffer::format_finite` writes it.
     pub fn push_shortest(&mut self, out: &mut Vec<u8>, x: f64) {
         let text = self.buffer.format_finite(x).as_bytes();
-        match text.iter().position(|&b| b == b'+') {
+        // A positive exponent has two or three digits (`e+16` … `e+308`).
+        let n = text.len();
+        let plus = [3, 4]
+            .into_iter()
+            .map(|back| n.saturating_sub(back))
+            .find(|&i| n >= 4 && text[i] == b'+');
+        match plus {
             Some(plus) => {
                 out.extend_from_slice(&text[..plus]);
                 out.extend_from_slice(&text[plus + 1..]);

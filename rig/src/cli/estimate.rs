@@ -186,17 +186,96 @@ fn find_columns(path: &Path, headers: &csv::ByteRecord, truth: bool) -> anyhow::
 /// Reads a trace; every malformed cell is an exit-2 error naming `file:line` and the column, and
 /// so is a trace without a single dGPS sample (the filter would integrate the accelerometers
 /// from its initial state alone and drift without bound).
+///
+/// The file is read whole; a plain file (no quotes, no carriage returns, no blank lines, every
+/// row as wide as the header, every cell a finite number) is split by hand ([`plain_trace`]),
+/// anything else goes through the csv crate ([`csv_trace`]), which also words every error.
 fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<LoadedTrace> {
-    // An input that cannot be opened is bad input (exit 2), like every input file.
-    let file = std::fs::File::open(path)
+    // An input that cannot be read is bad input (exit 2), like every input file.
+    let bytes = std::fs::read(path)
         .map_err(|e| bad_input(format!("cannot read {}: {e}", path.display())))?;
-    let mut buffered = std::io::BufReader::with_capacity(1 << 16, file);
-    rig::csv_columns::skip_bom(&mut buffered)
-        .map_err(|e| bad_input(format!("cannot read {}: {e}", path.display())))?;
+    let text = rig::csv_columns::strip_bom_bytes(&bytes);
+    let mut out = match plain_trace(text, truth) {
+        Some(out) => out,
+        None => csv_trace(path, text, truth)?,
+    };
+    if !out.trace.dgps_dz_m.iter().any(Option::is_some) {
+        return Err(bad_input(format!(
+            "{}: column `dgps_dz_m` has no sample: the filter needs at least one dGPS fix",
+            path.display()
+        )));
+    }
+    out.trace.dt_s = filter_period(path, &out.t_s, rate_hz)?;
+    if !truth {
+        // The library's trace wants a truth channel; `rig estimate` never reads it.
+        out.trace.true_dz_m = vec![0.0; out.t_s.len()];
+    }
+    Ok(out)
+}
+
+/// A finite number in `cell` (ASCII blanks around it allowed).
+fn finite(cell: &[u8]) -> Option<f64> {
+    finite_str(std::str::from_utf8(cell).ok()?)
+}
+
+/// A finite number in `cell` (ASCII blanks around it allowed).
+fn finite_str(cell: &str) -> Option<f64> {
+    let v: f64 = cell.trim_ascii().parse().ok()?;
+    v.is_finite().then_some(v)
+}
+
+/// The fast reading of a plain trace (see [`read_trace`]); `None` when the text is not plain or
+/// holds a bad cell, so that [`csv_trace`] reads it and names the problem.
+fn plain_trace(text: &[u8], truth: bool) -> Option<LoadedTrace> {
+    if text.contains(&b'"') || text.contains(&b'\r') {
+        return None;
+    }
+    let text = std::str::from_utf8(text).ok()?;
+    let body = text.strip_suffix('\n').unwrap_or(text);
+    let mut lines = body.split('\n').filter(|l| !l.starts_with('#'));
+    let header = lines.next()?;
+    let names = header.split(',').map(|n| n.trim_ascii().as_bytes());
+    let columns = rig::csv_columns::Columns::new(names).ok()?;
+    let width = header.split(',').count();
+    let cols = Columns {
+        t: columns.find("t_s")?,
+        dgps: columns.find("dgps_dz_m")?,
+        acc1: columns.find("acc1_mps2")?,
+        acc2: columns.find("acc2_mps2")?,
+        truth: if truth { Some(columns.find("true_dz_m")?) } else { None },
+    };
+    let mut out = LoadedTrace {
+        t_s: Vec::with_capacity(text.len() / 32),
+        trace: TwiddleTrace::default(),
+    };
+    let mut cells: Vec<&str> = Vec::with_capacity(width);
+    for line in lines {
+        cells.clear();
+        cells.extend(line.split(','));
+        if cells.len() != width || line.is_empty() {
+            return None;
+        }
+        out.t_s.push(finite_str(cells[cols.t])?);
+        let dgps = cells[cols.dgps].trim_ascii();
+        out.trace
+            .dgps_dz_m
+            .push(if dgps.is_empty() { None } else { Some(finite_str(dgps)?) });
+        out.trace.acc1_mps2.push(finite_str(cells[cols.acc1])?);
+        out.trace.acc2_mps2.push(finite_str(cells[cols.acc2])?);
+        if let Some(i) = cols.truth {
+            out.trace.true_dz_m.push(finite_str(cells[i])?);
+        }
+    }
+    Some(out)
+}
+
+/// Reads a trace through the csv crate (comments, quoting, ragged rows), naming `file:line` and
+/// the column of every malformed cell.
+fn csv_trace(path: &Path, text: &[u8], truth: bool) -> anyhow::Result<LoadedTrace> {
     let mut reader = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .trim(csv::Trim::Headers)
-        .from_reader(buffered);
+        .from_reader(text);
     let headers = reader
         .byte_headers()
         .map_err(|e| bad_input(format!("{}: {e}", path.display())))?
@@ -217,14 +296,13 @@ fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<
         let line = record.position().map_or(0, |p| p.line());
         let cell = |i: usize, name: &str| -> anyhow::Result<f64> {
             let bytes = record.get(i).unwrap_or(b"").trim_ascii();
-            match std::str::from_utf8(bytes).map(str::parse::<f64>) {
-                Ok(Ok(v)) if v.is_finite() => Ok(v),
-                _ => Err(bad_input(format!(
+            finite(bytes).ok_or_else(|| {
+                bad_input(format!(
                     "{}:{line}: column `{name}`: `{}` is not a finite number",
                     path.display(),
                     String::from_utf8_lossy(bytes)
-                ))),
-            }
+                ))
+            })
         };
         out.t_s.push(cell(cols.t, "t_s")?);
         let dgps = record.get(cols.dgps).unwrap_or(b"").trim_ascii();
@@ -239,17 +317,6 @@ fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<
         if let Some(i) = cols.truth {
             out.trace.true_dz_m.push(cell(i, "true_dz_m")?);
         }
-    }
-    if !out.trace.dgps_dz_m.iter().any(Option::is_some) {
-        return Err(bad_input(format!(
-            "{}: column `dgps_dz_m` has no sample: the filter needs at least one dGPS fix",
-            path.display()
-        )));
-    }
-    out.trace.dt_s = filter_period(path, &out.t_s, rate_hz)?;
-    if !truth {
-        // The library's trace wants a truth channel; `rig estimate` never reads it.
-        out.trace.true_dz_m = vec![0.0; out.t_s.len()];
     }
     Ok(out)
 }
@@ -296,37 +363,46 @@ pub fn run_estimate(args: EstimateArgs) -> anyhow::Result<ExitCode> {
         w,
         "t_s,est_dz_m,est_dzdot_mps,est_dzddot_mps2,est_mu1_mps2,est_mu2_mps2"
     )?;
-    let mut buffer = ryu::Buffer::new();
-    let mut line = String::with_capacity(160);
+    let mut decimal = rig::decimal::Decimal::default();
+    let mut line = Vec::with_capacity(1 << 16);
     for (t, e) in loaded.t_s.iter().zip(&estimates) {
-        line.clear();
-        for (i, v) in [
+        for v in [
             *t,
             e.dz_m,
             e.dz_dot_mps,
             e.dz_ddot_mps2,
             e.mu1_mps2,
             e.mu2_mps2,
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            if i > 0 {
-                line.push(',');
-            }
-            push_number(&mut line, &mut buffer, v);
+        ] {
+            push_number(&mut line, &mut decimal, v);
+            line.push(b',');
         }
-        line.push('\n');
-        w.write_all(line.as_bytes())?;
+        if let Some(last) = line.last_mut() {
+            *last = b'\n';
+        }
+        if line.len() > (1 << 16) - 256 {
+            w.write_all(&line)?;
+            line.clear();
+        }
     }
+    w.write_all(&line)?;
     w.flush()
         .with_context(|| format!("{}", args.output.display()))?;
     Ok(ExitCode::from(exit::OK))
 }
 
-/// Appends `v` in its shortest round-trip form (ryu: exponent notation when very small or large).
-fn push_number(out: &mut String, buffer: &mut ryu::Buffer, v: f64) {
-    out.push_str(buffer.format(v));
+/// Appends `v` in its shortest round-trip form, as ryu writes it (exponent notation when very
+/// small or large; `NaN`, `inf` and `-inf` for non-finite values).
+fn push_number(out: &mut Vec<u8>, decimal: &mut rig::decimal::Decimal, v: f64) {
+    if v.is_finite() {
+        decimal.push_shortest(out, v);
+    } else if v.is_nan() {
+        out.extend_from_slice(b"NaN");
+    } else if v > 0.0 {
+        out.extend_from_slice(b"inf");
+    } else {
+        out.extend_from_slice(b"-inf");
+    }
 }
 
 /// Runs Twiddle over `DIR/samples.csv` and writes the tuned standard deviations.
