@@ -1,10 +1,15 @@
-//! Records which commit this binary is built from, for `rig --version` and `provenance.json`.
+//! Records which commit the `rig` binary is built from, for `rig --version` and `provenance.json`.
+//!
+//! The build script of both packages: the library (`rig/`, for provenance) and the binary
+//! (`rig-cli/`, for `--version`; its manifest points here). Both see the same sources, so both
+//! record the same values.
 //!
 //! Sets `RIG_GIT_COMMIT` (the full hash, or `unknown` outside a git checkout, e.g. a source
 //! tarball), `RIG_GIT_DIRTY` (`true`, `false` or `unknown`: whether the sources the binary is built
-//! from — the workspace manifest and lock file, `reel/` and `rig/` — had uncommitted or untracked
-//! changes) and `RIG_BUILD_COMMIT` (what `--version` shows in brackets). Git runs in this package's
-//! folder, never in the current directory, and never writes the index (`--no-optional-locks`).
+//! from — the workspace manifest and lock file, `reel/`, `rig/` and `rig-cli/` — had uncommitted or
+//! untracked changes) and `RIG_BUILD_COMMIT` (what `--version` shows in brackets). Git runs in the
+//! package's folder, never in the current directory, and never writes the index
+//! (`--no-optional-locks`).
 //!
 //! The script reruns on a commit or checkout (HEAD, its branch, the packed refs) and on any change
 //! to those sources, which is also when the dirty flag can change. It does not watch the index:
@@ -14,8 +19,15 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The sources the binary is built from, relative to this package's folder.
-const SOURCES: [&str; 4] = [".", "../reel", "../Cargo.toml", "../Cargo.lock"];
+/// The sources the binary is built from, relative to the package's folder (both packages are one
+/// level below the workspace root).
+const SOURCES: [&str; 5] = [
+    "../rig",
+    "../rig-cli",
+    "../reel",
+    "../Cargo.toml",
+    "../Cargo.lock",
+];
 
 fn main() {
     let package = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("set by cargo"));

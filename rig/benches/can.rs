@@ -1,7 +1,7 @@
 //! CAN benchmarks: SLCAN line decoding throughput and one SYNC cycle of the CANopen master with
 //! the rig's four drives (spool + three sliders).
 //!
-//! `cargo bench -p rig --bench can -- --warm-up-time 1 --measurement-time 3`
+//! `cargo bench -p rig-core --bench can -- --warm-up-time 1 --measurement-time 3`
 
 use std::hint::black_box;
 

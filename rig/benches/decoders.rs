@@ -1,5 +1,5 @@
 //! Decoder throughput (bytes per second) for UBX, MIP, NatNet and the surrogate datagram.
-//! Run briefly: `cargo bench -p rig --bench decoders -- --warm-up-time 1 --measurement-time 3`.
+//! Run briefly: `cargo bench -p rig-core --bench decoders -- --warm-up-time 1 --measurement-time 3`.
 
 use std::hint::black_box;
 

@@ -5,7 +5,7 @@
 //! 4 RPDOs + SYNC and fills the readings. Queueing the 12 frames and draining the 5 sent ones
 //! (the far end's work) is inside the measured iteration, so the figure is an upper bound.
 //!
-//! `cargo bench -p rig --bench hw_can -- --warm-up-time 1 --measurement-time 3`
+//! `cargo bench -p rig-core --bench hw_can -- --warm-up-time 1 --measurement-time 3`
 
 use std::hint::black_box;
 use std::sync::atomic::{AtomicBool, Ordering};

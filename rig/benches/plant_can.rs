@@ -5,7 +5,7 @@
 //!   ≈ 110 bytes) and answers with 8 TPDO lines (+ heartbeats when due);
 //! * `idle_tick`: a tick with no input (9 of 10 ticks at 1 kHz with a 10 ms SYNC).
 //!
-//! `cargo bench -p rig --bench plant_can -- --warm-up-time 1 --measurement-time 3`
+//! `cargo bench -p rig-core --bench plant_can -- --warm-up-time 1 --measurement-time 3`
 
 use std::hint::black_box;
 

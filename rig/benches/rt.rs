@@ -7,7 +7,7 @@
 //! 2. Criterion: the cost of recording one lateness, and of one loop tick on the simulated clock
 //!    (the loop's own overhead).
 //!
-//! `cargo bench -p rig --bench rt -- --warm-up-time 1 --measurement-time 3`
+//! `cargo bench -p rig-core --bench rt -- --warm-up-time 1 --measurement-time 3`
 
 use std::hint::black_box;
 

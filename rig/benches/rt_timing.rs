@@ -8,7 +8,7 @@
 //! cores busy), on top of whatever else runs (the load average is printed).
 //! `RT_TIMING_SECONDS=0` skips the loops; `RT_TIMING_ROWS=quiet` or `load` runs half of them.
 //!
-//! `cargo bench -p rig --bench rt_timing -- --warm-up-time 1 --measurement-time 3`
+//! `cargo bench -p rig-core --bench rt_timing -- --warm-up-time 1 --measurement-time 3`
 
 use std::hint::black_box;
 use std::sync::Arc;

@@ -1,7 +1,7 @@
 //! A 240 s closed-loop surrogate run on the simulated plant, logging included (the issue's
 //! target: ≥ 300× faster than real time, i.e. < 0.8 s in release).
 //!
-//! `cargo bench -p rig --bench run -- --warm-up-time 1 --measurement-time 3`
+//! `cargo bench -p rig-core --bench run -- --warm-up-time 1 --measurement-time 3`
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;

@@ -39,7 +39,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Which stream axis points up (also `rig plant --mocap-up-axis`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum UpAxis {
     /// y up: Motive's default (right-handed x, y-up, z); stream (x, y, z) = world (x, z, −y).

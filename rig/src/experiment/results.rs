@@ -167,8 +167,8 @@ impl Provenance {
 }
 
 /// The commit this binary was built from (`git rev-parse HEAD` of its source tree at build time,
-/// recorded by `rig/build.rs`), or `None` for a build outside a git checkout. Never the commit of
-/// whatever repository the current directory is in.
+/// recorded by `rig/build.rs`, which the binary's package shares), or `None` for a build outside a
+/// git checkout. Never the commit of whatever repository the current directory is in.
 pub fn git_commit() -> Option<String> {
     let hash = env!("RIG_GIT_COMMIT");
     (hash.len() >= 7 && hash.chars().all(|c| c.is_ascii_hexdigit())).then(|| hash.to_owned())

@@ -418,7 +418,7 @@ mod tests {
         }
     }
 
-    /// The million-case run (`cargo test -p rig --lib datagram -- --ignored`).
+    /// The million-case run (`cargo test -p rig-core --lib datagram -- --ignored`).
     #[test]
     #[ignore]
     fn million_random_datagrams() {

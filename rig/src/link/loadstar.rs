@@ -22,7 +22,7 @@ pub const N_PER_LBF: f64 = 4.448_221_615_260_5;
 pub const N_PER_KGF: f64 = 9.806_65;
 
 /// The unit the interface prints.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LoadUnit {
     /// Pound-force (the interface's factory default).
     #[default]
@@ -237,7 +237,7 @@ mod tests {
         }
     }
 
-    /// The million-case run (`cargo test -p rig --lib loadstar -- --ignored`): random bytes with
+    /// The million-case run (`cargo test -p rig-core --lib loadstar -- --ignored`): random bytes with
     /// a bias towards digits, signs, units and line ends.
     #[test]
     #[ignore]

@@ -349,7 +349,7 @@ mod tests {
         }
     }
 
-    /// The million-case run (`cargo test -p rig --lib mip -- --ignored`).
+    /// The million-case run (`cargo test -p rig-core --lib mip -- --ignored`).
     #[test]
     #[ignore]
     fn million_random_streams() {

@@ -134,7 +134,7 @@ proptest! {
     }
 }
 
-/// The million-case run (`cargo test -p rig --lib natnet -- --ignored`): random damage to a
+/// The million-case run (`cargo test -p rig-core --lib natnet -- --ignored`): random damage to a
 /// real frame with its header kept consistent.
 #[test]
 #[ignore]

@@ -282,7 +282,7 @@ proptest! {
     }
 }
 
-/// The million-case run (`cargo test -p rig --lib ubx -- --ignored`): seeded random streams,
+/// The million-case run (`cargo test -p rig-core --lib ubx -- --ignored`): seeded random streams,
 /// pure garbage and damaged real frames mixed, in random chunking; no panic, bytes accounted.
 #[test]
 #[ignore]

@@ -16,7 +16,7 @@
 //! a change of the model, not of a solver.
 //!
 //! `plant/golden/trajectory-20s.csv` was written by the pre-change code with
-//! `RIG_WRITE_PLANT_GOLDEN=1 cargo test -p rig --lib plant::golden -- --ignored`; it is the
+//! `RIG_WRITE_PLANT_GOLDEN=1 cargo test -p rig-core --lib plant::golden -- --ignored`; it is the
 //! reference for performance changes and must not be rewritten to make a mismatch pass.
 
 use super::tests::mechanism;

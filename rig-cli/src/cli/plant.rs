@@ -76,7 +76,12 @@ pub struct PlantArgs {
     pub mocap_multicast: Option<SocketAddrV4>,
     /// The NatNet stream's up axis (`y` streams like Motive on its default); the devices file
     /// written gets the matching `[mocap] up_axis`.
-    #[arg(long = "mocap-up-axis", value_enum, value_name = "AXIS", default_value_t = UpAxis::Z)]
+    #[arg(
+        long = "mocap-up-axis",
+        value_parser = super::choice::parser::<UpAxis>(),
+        value_name = "AXIS",
+        default_value = "z"
+    )]
     pub mocap_up_axis: UpAxis,
     /// The interface address for multicast.
     #[arg(long, value_name = "IP", default_value_t = Ipv4Addr::LOCALHOST)]

@@ -38,7 +38,7 @@ pub struct SurrogateArgs {
     #[arg(long, default_value_t = 9600)]
     pub baud: u32,
     /// Unit the load-cell interface prints (lines without a unit token).
-    #[arg(long, value_enum, default_value_t = LoadUnit::Lb)]
+    #[arg(long, value_parser = super::choice::parser::<LoadUnit>(), default_value = "lb")]
     pub unit: LoadUnit,
     /// IIO sysfs file of the angle potentiometer, e.g.
     /// /sys/bus/iio/devices/iio:device0/in_voltage0_raw.

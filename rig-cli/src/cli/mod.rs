@@ -1,5 +1,6 @@
 //! The command line: one module per subcommand, each with its clap `Args` and a `run` function.
 
+pub mod choice;
 pub mod estimate;
 pub mod kinematics;
 pub mod link;
