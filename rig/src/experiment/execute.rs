@@ -10,7 +10,6 @@ use std::sync::atomic::AtomicBool;
 use std::time::SystemTime;
 
 use super::campaign::PlannedRun;
-use super::clock::{Clock, MonotonicClock, RealTimeSetup, SimClock};
 use super::logger::{EventDetail, EventKind, Logger};
 use super::results::{
     Provenance, RealtimeRecord, RunTiming, create_run_folder, git_commit, git_dirty, utc_rfc3339,
@@ -22,7 +21,7 @@ use super::seams::{
 use super::spec::{BackendKind, ExperimentFile};
 use crate::config::ConfigError;
 use crate::profile::{Profile, ProfileError};
-use crate::rt::{PhaseLockState, ThreadRealtime};
+use crate::rt::{PhaseLockState, RealTimeSetup, RunClock, ThreadRealtime};
 
 /// Why a run could not be done (a run that starts and then faults is not an error: see
 /// [`RunRecord::result`]).
@@ -270,19 +269,17 @@ pub fn execute(
     // thread for the loop); the simulation in lock step.
     let real_time = e.backend == BackendKind::Hw;
     let realtime_guard = real_time.then(|| apply_realtime(&e.realtime, &mut logger));
-    let mut sim_clock = SimClock;
-    let mut real_clock = MonotonicClock::with_setup(RealTimeSetup::from_options(
-        &e.realtime,
-        prepared.backend.surrogate_arrivals(),
-    ));
-    let clock: &mut dyn Clock = if real_time {
-        &mut real_clock
+    let mut clock = if real_time {
+        RunClock::real_time(RealTimeSetup::from_options(
+            &e.realtime,
+            prepared.backend.surrogate_arrivals(),
+        ))
     } else {
-        &mut sim_clock
+        RunClock::lock_step()
     };
     let parts = LoopParts {
         backend: prepared.backend.as_mut(),
-        clock,
+        clock: &mut clock,
         kinematics: prepared.kinematics.as_mut(),
         controller: prepared.controller.as_mut(),
         filter: prepared.filter.as_mut(),
@@ -293,7 +290,7 @@ pub fn execute(
     let result = run_loop(parts, &plan, &mut logger, options.stop_flag, progress);
     // Back to normal scheduling and timer slack before the teardown.
     let obtained = realtime_guard.map(|g| g.outcome().clone());
-    let phase_lock = real_clock.phase_lock();
+    let phase_lock = clock.phase_lock();
     if let Some(p) = &phase_lock {
         if p.state != PhaseLockState::Locked {
             tracing::warn!("phase lock: {}", p.message);
@@ -315,7 +312,7 @@ pub fn execute(
         },
         deadline_misses: result.deadline_misses,
         max_tick_lateness_s: result.max_tick_lateness_s,
-        tick_lateness: real_time.then(|| real_clock.lateness().summary()),
+        tick_lateness: real_time.then(|| clock.lateness().summary()),
         datagram_to_command: prepared.backend.datagram_to_command(),
         realtime: obtained.map(|obtained| RealtimeRecord {
             requested: e.realtime,

@@ -8,7 +8,6 @@
 //! | [`runner`] | the tick loop |
 //! | [`feedback`] | readings → feedback and filter inputs |
 //! | [`supervisor`] | safety limits and stop reasons |
-//! | [`clock`] | simulated and monotonic clocks |
 //! | [`hw`] | the hardware backend over a devices file (real time) |
 //! | [`sample`] | the `samples.csv` row and its formatting |
 //! | [`logger`] | the logger thread (`samples.csv`, `events.csv`) |
@@ -19,7 +18,6 @@
 //! voltage/torque pays out. See docs/experiments.md for the file formats and the CLI.
 
 pub mod campaign;
-pub mod clock;
 pub mod execute;
 pub mod feedback;
 pub mod hw;

@@ -1,4 +1,5 @@
-//! The tick loop: lock step on a [`Clock`], one tick per `1/tick_rate_hz` (100 Hz by default).
+//! The tick loop: lock step or real time on a [`RunClock`], one tick per `1/tick_rate_hz` (100 Hz
+//! by default).
 //!
 //! Tick `k` starts at `t_s = k·dt` (the row's `t_s`). In order:
 //! 1. wait for the clock (lateness logged), start any injected fault due at `t_s`;
@@ -34,7 +35,6 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use super::clock::Clock;
 use super::feedback::{FeedbackProcessor, FeedbackSetup, TickFeedback};
 use super::logger::{EventDetail, EventKind, Logger};
 use super::sample::{Mode, SampleRow};
@@ -45,6 +45,7 @@ use super::seams::{
 use super::spec::{FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
 use super::supervisor::{LimitKind, SafetyInputs, StopReason, StopReel, Supervisor};
 use crate::profile::Profile;
+use crate::rt::RunClock;
 
 /// The longest deceleration at the start of a stop (s): the platform's commanded velocity goes
 /// linearly from the profile's to zero over this time before the cosine ramp to neutral, so that
@@ -63,7 +64,7 @@ pub struct LoopParts<'a> {
     /// The rig.
     pub backend: &'a mut dyn Backend,
     /// The clock.
-    pub clock: &'a mut dyn Clock,
+    pub clock: &'a mut RunClock,
     /// Inverse kinematics.
     pub kinematics: &'a mut dyn Kinematics,
     /// The reel controller.
@@ -112,7 +113,7 @@ pub struct LoopResult {
     pub run_time_s: f64,
     /// Wall time of the loop (s).
     pub wall_time_s: f64,
-    /// Ticks that started more than one period late.
+    /// Ticks that finished after the next tick's deadline ([`crate::rt::Lateness::is_miss`]).
     pub deadline_misses: u64,
     /// The largest lateness (s).
     pub max_tick_lateness_s: f64,
@@ -214,7 +215,6 @@ pub fn run_loop(
     let mut previous_pose: Option<PoseCommand> = None;
     let range = PoseRange::of(plan.profile);
     let mut max_late = 0.0_f64;
-    let mut misses = 0;
     let mut tick: u64 = 0;
     let mut diverged: Option<String> = None;
     let mut mocap_reference: Option<(f64, f64)> = None;
@@ -231,9 +231,6 @@ pub fn run_loop(
         let t_end = (tick + 1) as f64 / plan.rates.tick_rate_hz;
         let lateness = parts.clock.wait_for_tick(tick, dt);
         max_late = max_late.max(lateness);
-        if lateness > dt {
-            misses += 1;
-        }
         while next_fault < faults.len() && faults[next_fault].at_s <= t_s + 1e-9 {
             let f = faults[next_fault];
             next_fault += 1;
@@ -484,7 +481,7 @@ pub fn run_loop(
         ticks: tick,
         run_time_s: t_final,
         wall_time_s: wall.elapsed().as_secs_f64(),
-        deadline_misses: misses,
+        deadline_misses: parts.clock.misses(),
         max_tick_lateness_s: max_late,
         dgps_dropped: feedback.dgps_dropped,
     }

@@ -3,13 +3,13 @@
 
 use std::sync::atomic::AtomicBool;
 
-use super::clock::SimClock;
 use super::logger::Logger;
 use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
 use super::sample::GateLabel;
 use super::seams::*;
 use super::spec::{FaultKind, FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
 use crate::profile::{Profile, ProfileSample};
+use crate::rt::RunClock;
 
 const G: f64 = 9.81;
 
@@ -257,7 +257,7 @@ fn run_case(
         mocap_lost_at_s: case.mocap_lost_at_s,
         ..FakeRig::new()
     };
-    let (mut clock, mut ik, mut ctl) = (SimClock, FakeIk, FakeController);
+    let (mut clock, mut ik, mut ctl) = (RunClock::lock_step(), FakeIk, FakeController);
     let (mut filter, mut gate, mut hold, mut theory) = (
         FakeFilter::default(),
         AcceptAll,

@@ -4,7 +4,7 @@
 //! [`AltitudeFilter`] / [`DgpsGateCheck`] / [`HoldEstimate`] (tasks) → [`SpoolController`] →
 //! [`Actuation`] back to the [`Backend`] (actuators). The lock-step simulation plugs the simulated
 //! plant in as its backend ([`super::sim`]); the hardware backend ([`super::hw`]) plugs in the
-//! device links with the same tick code and a [`super::clock::MonotonicClock`].
+//! device links with the same tick code and a [`crate::rt::RunClock`].
 //!
 //! Frames and units: world frame z up, metres, radians, seconds; Δ = UAV attachment − reel
 //! tether exit. Positive spool voltage/torque pays out.

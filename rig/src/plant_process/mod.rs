@@ -9,7 +9,8 @@
 //!
 //! Overruns are skipped ([`crate::rt::Overrun::Skip`]): a late tick advances the source by the
 //! whole elapsed time, so source time stays locked to the wall clock (samples due in the gap go
-//! out together, late).
+//! out together, late). The loop runs on [`crate::rt::Clock`]'s [`MonotonicClock`] and counts
+//! misses by [`crate::rt::Lateness::is_miss`], as every other loop of the rig.
 //!
 //! ## CAN drives
 //!

@@ -7,8 +7,9 @@
 //!
 //! | module | what |
 //! |---|---|
-//! | [`clock`] | [`Clock`]: the machine's monotonic clock and a simulated clock for tests |
-//! | [`periodic`] | [`run_loop`]: deadlines, lateness, misses, overrun handling, the report |
+//! | [`clock`] | [`Clock`], the one clock abstraction: the machine's monotonic clock (plain or spinning) and a simulated clock (lock step, tests) |
+//! | [`periodic`] | [`run_loop`]: deadlines, lateness, misses ([`Lateness::is_miss`]), overrun handling, the report |
+//! | [`run_clock`] | [`RunClock`]: an experiment run's tick pacing on a [`Clock`], lock step or real time with spin and phase lock |
 //! | [`histogram`] | [`LatenessHistogram`]: 1 µs bins to 10 ms, no allocation when recording |
 //! | [`sched`] | [`RealtimeOptions`] (`[realtime]`): SCHED_FIFO, mlockall (EPERM tolerated), timer slack, spin |
 //! | [`phase`] | [`PhaseLock`]: tick phase locked to a stream's arrivals ([`ArrivalStamp`]) |
@@ -23,6 +24,7 @@ pub mod clock;
 pub mod histogram;
 pub mod periodic;
 pub mod phase;
+pub mod run_clock;
 pub mod sched;
 pub mod shutdown;
 pub mod watchdog;
@@ -30,11 +32,12 @@ pub mod watchdog;
 pub use clock::{Clock, MonotonicClock, NANOS_PER_S, Nanos, SimClock, SpinningClock};
 pub use histogram::{LatencySummary, LatenessHistogram};
 pub use periodic::{
-    LoopConfig, LoopEnd, LoopReport, LoopSummary, Overrun, Tick, TickControl, run_loop,
+    Lateness, LoopConfig, LoopEnd, LoopReport, LoopSummary, Overrun, Tick, TickControl, run_loop,
 };
 pub use phase::{
     ArrivalStamp, Arrivals, PhaseLock, PhaseLockConfig, PhaseLockState, PhaseLockSummary,
 };
+pub use run_clock::{PhaseLockSettings, RealTimeSetup, RunClock};
 pub use sched::{Privilege, RealtimeOptions, RealtimeOutcome, ThreadRealtime};
 pub use shutdown::ShutdownFlag;
 pub use watchdog::{LostReason, StreamHealth, StreamWatchdog, WatchdogLimits};

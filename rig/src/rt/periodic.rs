@@ -7,8 +7,9 @@
 //!   begins (tick 0 is due at once). Deadlines are absolute, so sleeping never drifts.
 //! - **Lateness** of a tick: wake-up time − its deadline (≥ 0; scheduling latency plus any backlog).
 //! - **Work** of a tick: time from wake-up to the return of the tick function.
-//! - **Miss**: a tick that returns after the *next* tick's deadline (its lateness plus its work
-//!   exceed one period). Every miss is counted.
+//! - **Miss** ([`Lateness::is_miss`], the one definition for every loop: these, the experiment
+//!   runner's [`super::RunClock`] and so `rig plant` and the pollers): a tick that returns after the
+//!   *next* tick's deadline (its lateness plus its work exceed one period). Every miss is counted.
 //! - **Overrun handling** ([`Overrun`]): with [`Overrun::Skip`] (the default) the deadlines that
 //!   passed while the late tick ran are skipped — not run as a burst — and counted as skipped
 //!   periods; the next tick is the first deadline still in the future, and its [`Tick::index`]
@@ -26,6 +27,25 @@ use serde::Serialize;
 use super::clock::{Clock, NANOS_PER_S, Nanos};
 use super::histogram::LatenessHistogram;
 use super::shutdown::ShutdownFlag;
+
+/// How long after a deadline something happened, ns (0 when on time or early).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
+pub struct Lateness(pub Nanos);
+
+impl Lateness {
+    /// The lateness of time `at` against `deadline`.
+    pub fn of(at: Nanos, deadline: Nanos) -> Self {
+        Lateness(at.saturating_sub(deadline))
+    }
+
+    /// **The definition of a deadline miss**, for every periodic loop of the rig: a tick misses
+    /// when it *finishes* more than one period after its deadline, i.e. after the next tick's
+    /// deadline (lateness + work > period). `self` is the lateness of the tick's finish; a tick
+    /// that finishes exactly at the next deadline is on time.
+    pub fn is_miss(self, period: Nanos) -> bool {
+        self.0 > period
+    }
+}
 
 /// What to do when a tick overruns its period.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
@@ -109,7 +129,7 @@ pub struct LoopReport {
     pub config: LoopConfig,
     /// Ticks run.
     pub ticks: u64,
-    /// Ticks that returned after the next deadline.
+    /// Ticks that returned after the next deadline ([`Lateness::is_miss`]).
     pub misses: u64,
     /// Deadlines skipped after overruns ([`Overrun::Skip`]).
     pub skipped_periods: u64,
@@ -244,7 +264,7 @@ pub fn run_loop<C: Clock>(
         previous = Some(index);
         index += 1;
         let next = start + index * period;
-        if end > next {
+        if Lateness::of(end, deadline).is_miss(period) {
             report.misses += 1;
             if config.overrun == Overrun::Skip {
                 let passed = (end - next) / period + 1;
@@ -274,6 +294,16 @@ mod tests {
             overrun,
             max_ticks: Some(max_ticks),
         }
+    }
+
+    #[test]
+    fn a_miss_is_a_finish_after_the_next_deadline() {
+        assert_eq!(Lateness::of(5, 9), Lateness(0));
+        assert!(
+            !Lateness::of(20 * MS, 10 * MS).is_miss(10 * MS),
+            "at the next deadline: on time"
+        );
+        assert!(Lateness::of(20 * MS + 1, 10 * MS).is_miss(10 * MS));
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The hardware backend: the runner's [`Backend`] over the links of a devices file
 //! (`rig run --backend hw --devices FILE`), run on the real-time clock
-//! ([`super::clock::MonotonicClock`], absolute deadlines).
+//! ([`crate::rt::RunClock`], absolute deadlines).
 //!
 //! Sensors come from the receiver threads of [`crate::devices::receive`]: every tick drains the
 //! channel and keeps the latest surrogate datagram, the latest MoCap frame with both rigid bodies,
