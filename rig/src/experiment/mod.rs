@@ -8,7 +8,6 @@
 //! | [`runner`] | the tick loop |
 //! | [`feedback`] | readings → feedback and filter inputs |
 //! | [`supervisor`] | safety limits and stop reasons |
-//! | [`clock`] | simulated and monotonic clocks |
 //! | [`hw`] | the hardware backend over a devices file (real time) |
 //! | [`sample`] | the `samples.csv` schema, row and formatting |
 //! | [`row`] | the tick's row and its theory columns (solved on the logger thread) |
@@ -20,7 +19,6 @@
 //! voltage/torque pays out. See docs/experiments.md for the file formats and the CLI.
 
 pub mod campaign;
-pub mod clock;
 pub mod execute;
 pub mod feedback;
 pub mod hw;
