@@ -21,10 +21,11 @@ use std::process::Command;
 
 /// The sources the binary is built from, relative to the package's folder (both packages are one
 /// level below the workspace root).
-const SOURCES: [&str; 5] = [
+const SOURCES: [&str; 6] = [
     "../rig",
     "../rig-cli",
     "../reel",
+    "../canopen",
     "../Cargo.toml",
     "../Cargo.lock",
 ];
