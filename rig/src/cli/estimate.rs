@@ -242,7 +242,11 @@ fn plain_trace(text: &[u8], truth: bool) -> Option<LoadedTrace> {
         dgps: columns.find("dgps_dz_m")?,
         acc1: columns.find("acc1_mps2")?,
         acc2: columns.find("acc2_mps2")?,
-        truth: if truth { Some(columns.find("true_dz_m")?) } else { None },
+        truth: if truth {
+            Some(columns.find("true_dz_m")?)
+        } else {
+            None
+        },
     };
     let mut out = LoadedTrace {
         t_s: Vec::with_capacity(text.len() / 32),
@@ -257,9 +261,11 @@ fn plain_trace(text: &[u8], truth: bool) -> Option<LoadedTrace> {
         }
         out.t_s.push(finite_str(cells[cols.t])?);
         let dgps = cells[cols.dgps].trim_ascii();
-        out.trace
-            .dgps_dz_m
-            .push(if dgps.is_empty() { None } else { Some(finite_str(dgps)?) });
+        out.trace.dgps_dz_m.push(if dgps.is_empty() {
+            None
+        } else {
+            Some(finite_str(dgps)?)
+        });
         out.trace.acc1_mps2.push(finite_str(cells[cols.acc1])?);
         out.trace.acc2_mps2.push(finite_str(cells[cols.acc2])?);
         if let Some(i) = cols.truth {

@@ -258,7 +258,8 @@ fn run_case(
         ..FakeRig::new()
     };
     let (mut clock, mut ik, mut ctl) = (SimClock, FakeIk, FakeController);
-    let (mut filter, mut gate, mut hold) = (FakeFilter::default(), AcceptAll, LastSample::default());
+    let (mut filter, mut gate, mut hold) =
+        (FakeFilter::default(), AcceptAll, LastSample::default());
     let plan = LoopPlan {
         profile,
         ramp_in_s: 0.0,

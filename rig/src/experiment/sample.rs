@@ -377,6 +377,65 @@ mod tests {
         assert_eq!(f.non_finite, 2);
     }
 
+    /// The header and the column table of docs/results.md ("Columns") are this schema.
+    #[test]
+    fn docs_results_md_documents_this_schema() {
+        let doc = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/results.md"));
+        assert!(doc.contains(&format!("```text\n{HEADER}\n```")), "header");
+        for c in COLUMNS {
+            let unit = if c.unit.is_empty() { "(label)" } else { c.unit };
+            let need = match c.need {
+                Need::Always => "every row",
+                Need::Truth => "every row with ground truth (sim)",
+                Need::Stream => "every row from its first value (hw) / every row (sim)",
+                Need::Optional => "may be empty",
+            };
+            let line = format!("| `{}` | {unit} | {need} |", c.name);
+            assert!(doc.contains(&line), "{line}");
+        }
+    }
+
+    /// The header as it was written out by hand before the schema table (issue #9): the file
+    /// contract does not change.
+    #[test]
+    fn the_header_is_the_contracts() {
+        assert_eq!(
+            HEADER,
+            "t_s,cmd_heave_m,cmd_pitch_deg,cmd_roll_deg,\
+slider1_set_m,slider2_set_m,slider3_set_m,slider1_m,slider2_m,slider3_m,\
+true_dz_m,true_dr_m,true_dz_dot_mps,\
+length_m,spool_speed_mps,motor_voltage_v,motor_torque_nm,motor_current_a,\
+load_n,arrival_angle_deg,tension_n,\
+true_tension_top_n,true_tension_bottom_n,true_arrival_angle_deg,true_departure_angle_deg,\
+mocap_dz_m,mocap_dr_m,dgps_raw_dz_m,dgps_gate,dgps_dz_m,acc1_mps2,acc2_mps2,\
+est_dz_m,est_dz_dot_mps,est_dz_ddot_mps2,est_mu1_mps2,est_mu2_mps2,foh_dz_m,\
+feedback_dz_m,feedback_dz_dot_mps,feedback_dr_m,\
+ref_length_m,cmd_length_m,length_error_m,alpha,low_pass_active,kp,kd,\
+model_length_m,theory_tension_n,theory_arrival_angle_deg,geometric_angle_deg,\
+mode,tick_lateness_s"
+        );
+    }
+
+    /// A hw row: no ground truth and no theory reference yet are absent (`None`): empty cells,
+    /// not counted as non-finite (they were NaN, 9 counted per hw row, before issue #9).
+    #[test]
+    fn absent_truth_is_empty_and_not_counted() {
+        let mut f = RowFormatter::default();
+        let row = SampleRow {
+            t_s: 0.01,
+            length_m: 4.45,
+            ..SampleRow::default()
+        };
+        let line = String::from_utf8(f.format(&row).to_vec()).unwrap();
+        let names: Vec<&str> = HEADER.split(',').collect();
+        let cells: Vec<&str> = line.trim_end().split(',').collect();
+        for c in COLUMNS.iter().filter(|c| c.need == Need::Truth) {
+            let k = names.iter().position(|n| *n == c.name).unwrap();
+            assert_eq!(cells[k], "", "{}", c.name);
+        }
+        assert_eq!(f.non_finite, 0);
+    }
+
     #[test]
     fn floats_round_trip() {
         let mut f = RowFormatter::default();

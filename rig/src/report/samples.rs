@@ -475,6 +475,89 @@ mod tests {
         assert_eq!((nan.non_finite_cells, nan.empty_required_cells), (1, 0));
     }
 
+    /// A row written by the logger's formatter reads back as the same values, column by column
+    /// (every numeric column of the schema filled, labels included).
+    #[test]
+    fn a_written_row_round_trips_through_the_reader() {
+        use crate::experiment::sample::{
+            COLUMNS, GateLabel, HEADER, Mode as RowMode, RowFormatter, SampleRow, Value,
+        };
+        let mut row = SampleRow {
+            dgps_gate: Some(GateLabel::Stale),
+            low_pass_active: Some(true),
+            mode: RowMode::Stopping,
+            ..SampleRow::default()
+        };
+        // Distinct values everywhere (0.1 + 0.2 style: the shortest form matters).
+        let mut k = 0.0;
+        let mut next = || {
+            k += 1.0;
+            Some(k * 0.1 + 0.2)
+        };
+        row.t_s = 1.25;
+        (row.cmd_heave_m, row.cmd_pitch_deg, row.cmd_roll_deg) = (-0.3, 1e-7, 12345.678);
+        row.slider_set_m = [2.1, 2.2, 2.3];
+        row.slider_m = [2.0999999999999996, 2.2, 2.3];
+        row.length_m = 4.450538459892611;
+        row.spool_speed_mps = -0.0011235210848771786;
+        row.motor_current_a = -0.042;
+        row.tick_lateness_s = 0.000044934;
+        for field in [
+            &mut row.true_dz_m,
+            &mut row.true_dr_m,
+            &mut row.true_dz_dot_mps,
+            &mut row.motor_voltage_v,
+            &mut row.motor_torque_nm,
+            &mut row.load_n,
+            &mut row.arrival_angle_deg,
+            &mut row.tension_n,
+            &mut row.true_tension_top_n,
+            &mut row.true_tension_bottom_n,
+            &mut row.true_arrival_angle_deg,
+            &mut row.true_departure_angle_deg,
+            &mut row.mocap_dz_m,
+            &mut row.mocap_dr_m,
+            &mut row.dgps_raw_dz_m,
+            &mut row.dgps_dz_m,
+            &mut row.acc1_mps2,
+            &mut row.acc2_mps2,
+            &mut row.est_dz_m,
+            &mut row.est_dz_dot_mps,
+            &mut row.est_dz_ddot_mps2,
+            &mut row.est_mu1_mps2,
+            &mut row.est_mu2_mps2,
+            &mut row.foh_dz_m,
+            &mut row.feedback_dz_m,
+            &mut row.feedback_dz_dot_mps,
+            &mut row.feedback_dr_m,
+            &mut row.ref_length_m,
+            &mut row.cmd_length_m,
+            &mut row.length_error_m,
+            &mut row.alpha,
+            &mut row.kp,
+            &mut row.kd,
+            &mut row.model_length_m,
+            &mut row.theory_tension_n,
+            &mut row.theory_arrival_angle_deg,
+            &mut row.geometric_angle_deg,
+        ] {
+            *field = next();
+        }
+        let mut f = RowFormatter::default();
+        let text = format!("{HEADER}\n{}", String::from_utf8_lossy(f.format(&row)));
+        let s = parse(&text).unwrap();
+        assert_eq!(s.len(), 1);
+        assert!(s.missing_columns.is_empty(), "{:?}", s.missing_columns);
+        assert_eq!((s.empty_required_cells, s.non_finite_cells), (0, 0));
+        for c in COLUMNS {
+            if let Value::Number(get) = c.value {
+                assert_eq!(s.col(c.name), &[get(&row)], "{}", c.name);
+            }
+        }
+        assert_eq!(s.mode, [Mode::Stopping]);
+        assert_eq!(s.dgps_gate, [Some(Gate::Stale)]);
+    }
+
     #[test]
     fn malformed_rows_name_the_line() {
         let cases = [
