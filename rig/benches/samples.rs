@@ -38,9 +38,9 @@ fn row(i: usize) -> SampleRow {
         true_departure_angle_deg: some(20.0 + w),
         mocap_dz_m: some(5.0 + 0.8 * w),
         mocap_dr_m: some(3.0),
-        dgps_raw_dz_m: (i % 25 == 0).then_some(5.0 + 0.8 * w),
-        dgps_gate: (i % 25 == 0).then_some(GateLabel::Accepted),
-        dgps_dz_m: (i % 25 == 0).then_some(5.0 + 0.8 * w),
+        dgps_raw_dz_m: i.is_multiple_of(25).then_some(5.0 + 0.8 * w),
+        dgps_gate: i.is_multiple_of(25).then_some(GateLabel::Accepted),
+        dgps_dz_m: i.is_multiple_of(25).then_some(5.0 + 0.8 * w),
         acc1_mps2: some(-0.3 * w),
         acc2_mps2: some(-0.02 * w),
         est_dz_m: some(5.0 + 0.8 * w),
@@ -115,11 +115,11 @@ fn bench_estimate(c: &mut Criterion) {
     std::fs::create_dir_all(&dir).unwrap();
     let input = dir.join("trace.csv");
     let mut text = String::from("t_s,dgps_dz_m,acc1_mps2,acc2_mps2\n");
-    for i in 0..60_000 {
+    for i in 0..60_000u32 {
         let t = i as f64 * 0.01;
         let z = 3.0 + 0.5 * (0.6 * t).sin();
         let ripple = (t * 37.0).sin() * 0.02;
-        let dgps = if i % 25 == 0 {
+        let dgps = if i.is_multiple_of(25) {
             format!("{}", z + ripple)
         } else {
             String::new()

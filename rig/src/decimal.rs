@@ -136,6 +136,8 @@ pub fn may_tie(x: f64) -> bool {
 }
 
 #[cfg(test)]
+// The tie values are written out exactly (dyadic): their full precision is the point.
+#[allow(clippy::excessive_precision)]
 mod tests {
     use super::*;
 
