@@ -37,7 +37,7 @@ impl Decimal {
             return;
         }
         let text = self.buffer.format_finite(x).as_bytes();
-        let Some(e) = text.iter().position(|&b| b == b'e') else {
+        let Some(e) = exponent_at(text) else {
             // Positional already: only a whole number's `.0` goes.
             out.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
             return;
@@ -78,20 +78,23 @@ impl Decimal {
     /// Appends finite `x` to `out` exactly as `ryu::Buffer::format_finite` writes it.
     pub fn push_shortest(&mut self, out: &mut Vec<u8>, x: f64) {
         let text = self.buffer.format_finite(x).as_bytes();
-        // A positive exponent has two or three digits (`e+16` … `e+308`).
-        let n = text.len();
-        let plus = [3, 4]
-            .into_iter()
-            .map(|back| n.saturating_sub(back))
-            .find(|&i| n >= 4 && text[i] == b'+');
-        match plus {
-            Some(plus) => {
-                out.extend_from_slice(&text[..plus]);
-                out.extend_from_slice(&text[plus + 1..]);
+        match exponent_at(text).filter(|&e| text.get(e + 1) == Some(&b'+')) {
+            Some(e) => {
+                out.extend_from_slice(&text[..=e]);
+                out.extend_from_slice(&text[e + 2..]);
             }
             None => out.extend_from_slice(text),
         }
     }
+}
+
+/// Where zmij's `e` is, if it wrote an exponent: always 3 to 5 bytes from the end (`e-7`,
+/// `e+16`, `e-308`), so only those three places are looked at.
+fn exponent_at(text: &[u8]) -> Option<usize> {
+    let n = text.len();
+    (3..=5)
+        .filter_map(|back| n.checked_sub(back))
+        .find(|&i| text[i] == b'e')
 }
 
 /// The decimal exponent written after `e` (`+17`, `-7`, `308`).
