@@ -12,6 +12,8 @@
 //! | [`profile`] | wave profile files, validation, generators and playback |
 //! | [`link`] | device links and wire codecs: UDP, serial, CAN |
 //! | [`plant`] | the simulated plant: mechanism, reel and motor, tether, sensors, faults |
+//! | [`msg`] | the message vocabulary: sensor samples, readings, actuation, ground truth |
+//! | [`frame`] | frame-tagged vectors (world, platform, NED, MoCap), the relative position Δ |
 //! | [`experiment`] | experiment and campaign specs, the runner, logging, results folders |
 //! | [`report`] | summaries, tables and plots |
 //! | [`rt`] | real-time loops: absolute deadlines, lateness, misses, watchdogs, shutdown |
@@ -29,7 +31,9 @@ pub mod config;
 pub mod csv_columns;
 pub mod devices;
 pub mod experiment;
+pub mod frame;
 pub mod link;
+pub mod msg;
 pub mod plant;
 pub mod plant_process;
 pub mod profile;

@@ -36,7 +36,10 @@
 //! The simulated plant (`rig plant --mocap-up-axis y`) uses the inverse,
 //! [`StreamToWorld::to_stream`], to stream like Motive.
 
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
+
+use crate::frame::{Mocap, Vector, World};
 
 /// Which stream axis points up (also `rig plant --mocap-up-axis`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
@@ -49,36 +52,10 @@ pub enum UpAxis {
 }
 
 /// A position in the MoCap stream's own frame (as Motive sends it), m.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StreamPosition([f64; 3]);
-
-impl StreamPosition {
-    /// A stream-frame position from its (x, y, z) coordinates, m.
-    pub fn new(xyz_m: [f64; 3]) -> Self {
-        StreamPosition(xyz_m)
-    }
-
-    /// The (x, y, z) coordinates in the stream frame, m.
-    pub fn xyz_m(self) -> [f64; 3] {
-        self.0
-    }
-}
+pub type StreamPosition = Vector<Mocap>;
 
 /// A position in the rig's world frame (z up), m.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WorldPosition([f64; 3]);
-
-impl WorldPosition {
-    /// A world-frame position from its (x, y, z) coordinates, m.
-    pub fn new(xyz_m: [f64; 3]) -> Self {
-        WorldPosition(xyz_m)
-    }
-
-    /// The (x, y, z) coordinates in the world frame, m.
-    pub fn xyz_m(self) -> [f64; 3] {
-        self.0
-    }
-}
+pub type WorldPosition = Vector<World>;
 
 /// Why a stream frame was refused (the caller adds the file and key).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -94,27 +71,22 @@ pub enum FrameError {
 /// The conversion from the stream frame to the world frame (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StreamToWorld {
-    /// R = R_z(ψ) · R_up, row-major: world = R · stream.
-    rotation: [[f64; 3]; 3],
-    offset_m: [f64; 3],
+    /// R = R_z(ψ) · R_up: world = R · stream + offset.
+    rotation: Rotation3<f64>,
+    offset_m: Vector3<f64>,
 }
 
-fn levelling(up: UpAxis) -> [[f64; 3]; 3] {
+/// R_up: the rotation that levels a stream whose up axis is `up`.
+fn levelling(up: UpAxis) -> Rotation3<f64> {
     match up {
-        UpAxis::Z => [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        UpAxis::Z => Rotation3::identity(),
         // world (x, y, z) = (x_m, −z_m, y_m): +90° about x.
-        UpAxis::Y => [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
+        UpAxis::Y => Rotation3::from_matrix_unchecked(Matrix3::new(
+            1.0, 0.0, 0.0, //
+            0.0, 0.0, -1.0, //
+            0.0, 1.0, 0.0,
+        )),
     }
-}
-
-fn multiply(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let mut m = [[0.0; 3]; 3];
-    for (i, row) in m.iter_mut().enumerate() {
-        for (j, cell) in row.iter_mut().enumerate() {
-            *cell = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    m
 }
 
 impl StreamToWorld {
@@ -128,10 +100,15 @@ impl StreamToWorld {
             return Err(FrameError::Offset(offset_m));
         }
         let (s, c) = rotation_deg.to_radians().sin_cos();
-        let yaw = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]];
+        // Built from its sine and cosine (not from_axis_angle) so that 90° is exact.
+        let yaw = Rotation3::from_matrix_unchecked(Matrix3::new(
+            c, -s, 0.0, //
+            s, c, 0.0, //
+            0.0, 0.0, 1.0,
+        ));
         Ok(StreamToWorld {
-            rotation: multiply(&yaw, &levelling(up)),
-            offset_m,
+            rotation: yaw * levelling(up),
+            offset_m: Vector3::from(offset_m),
         })
     }
 
@@ -139,26 +116,18 @@ impl StreamToWorld {
     pub fn identity() -> Self {
         StreamToWorld {
             rotation: levelling(UpAxis::Z),
-            offset_m: [0.0; 3],
+            offset_m: Vector3::zeros(),
         }
     }
 
     /// The world position of a stream position.
     pub fn to_world(&self, p: StreamPosition) -> WorldPosition {
-        let r = &self.rotation;
-        let mut w = self.offset_m;
-        for (i, wi) in w.iter_mut().enumerate() {
-            *wi += (0..3).map(|k| r[i][k] * p.0[k]).sum::<f64>();
-        }
-        WorldPosition(w)
+        Vector::from_nalgebra(self.rotation * p.as_nalgebra() + self.offset_m)
     }
 
     /// The stream position of a world position (the inverse of [`StreamToWorld::to_world`]).
     pub fn to_stream(&self, p: WorldPosition) -> StreamPosition {
-        let r = &self.rotation;
-        let d = [0, 1, 2].map(|i| p.0[i] - self.offset_m[i]);
-        // R is a rotation: its inverse is its transpose.
-        StreamPosition([0, 1, 2].map(|j| (0..3).map(|k| r[k][j] * d[k]).sum()))
+        Vector::from_nalgebra(self.rotation.inverse() * (p.as_nalgebra() - self.offset_m))
     }
 }
 
@@ -174,23 +143,19 @@ mod tests {
     fn a_y_up_sample_maps_to_world_x_minus_z_y() {
         let t = StreamToWorld::new(UpAxis::Y, 0.0, [0.0; 3]).unwrap();
         // Motive's up (+y) is world up; its long arm (+z) is world −y.
-        let w = t.to_world(StreamPosition::new([1.0, 2.0, 3.0])).xyz_m();
+        let w = t.to_world(StreamPosition::new([1.0, 2.0, 3.0])).to_array();
         assert!(close(w, [1.0, -3.0, 2.0]), "{w:?}");
-        let up = t.to_world(StreamPosition::new([0.0, 1.0, 0.0])).xyz_m();
+        let up = t.to_world(StreamPosition::new([0.0, 1.0, 0.0])).to_array();
         assert!(close(up, [0.0, 0.0, 1.0]), "{up:?}");
     }
 
     #[test]
     fn the_y_up_levelling_is_a_proper_rotation() {
-        let r = levelling(UpAxis::Y);
-        let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1])
-            - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
-            + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
-        assert_eq!(det, 1.0);
+        assert_eq!(levelling(UpAxis::Y).matrix().determinant(), 1.0);
         // x × y = z holds after the mapping (right-handed to right-handed).
         let t = StreamToWorld::new(UpAxis::Y, 0.0, [0.0; 3]).unwrap();
         let [x, y, z] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-            .map(|v| t.to_world(StreamPosition::new(v)).xyz_m());
+            .map(|v| t.to_world(StreamPosition::new(v)).to_array());
         let cross = [
             x[1] * y[2] - x[2] * y[1],
             x[2] * y[0] - x[0] * y[2],
@@ -204,18 +169,18 @@ mod tests {
         let t = StreamToWorld::new(UpAxis::Z, 0.0, [0.0; 3]).unwrap();
         assert_eq!(t, StreamToWorld::identity());
         let p = [0.5, -1.25, 4.0];
-        assert_eq!(t.to_world(StreamPosition::new(p)).xyz_m(), p);
+        assert_eq!(t.to_world(StreamPosition::new(p)).to_array(), p);
     }
 
     #[test]
     fn yaw_then_offset() {
         let t = StreamToWorld::new(UpAxis::Z, 90.0, [10.0, 20.0, 1.0]).unwrap();
         // Stream +x points along world +y after a 90° yaw; then the origin moves.
-        let w = t.to_world(StreamPosition::new([1.0, 0.0, 0.5])).xyz_m();
+        let w = t.to_world(StreamPosition::new([1.0, 0.0, 0.5])).to_array();
         assert!(close(w, [10.0, 21.0, 1.5]), "{w:?}");
         // y up and a yaw: the levelling comes first.
         let t = StreamToWorld::new(UpAxis::Y, -90.0, [0.0; 3]).unwrap();
-        let w = t.to_world(StreamPosition::new([0.0, 2.0, 1.0])).xyz_m();
+        let w = t.to_world(StreamPosition::new([0.0, 2.0, 1.0])).to_array();
         assert!(close(w, [-1.0, 0.0, 2.0]), "{w:?}");
     }
 
@@ -224,7 +189,7 @@ mod tests {
         for up in [UpAxis::Y, UpAxis::Z] {
             let t = StreamToWorld::new(up, 33.0, [0.3, -2.0, 0.7]).unwrap();
             let w = WorldPosition::new([1.5, -0.25, 6.0]);
-            assert!(close(t.to_world(t.to_stream(w)).xyz_m(), w.xyz_m()));
+            assert!(close(t.to_world(t.to_stream(w)).to_array(), w.to_array()));
         }
     }
 
@@ -237,7 +202,7 @@ mod tests {
             StreamPosition::new([-0.5, 0.2, 0.4]),
         );
         let delta = |t: &StreamToWorld| {
-            let (a, b) = (t.to_world(a).xyz_m(), t.to_world(b).xyz_m());
+            let (a, b) = (t.to_world(a).to_array(), t.to_world(b).to_array());
             let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
             (d[2], d[0].hypot(d[1]))
         };

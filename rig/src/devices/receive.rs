@@ -32,6 +32,7 @@ use std::time::Duration;
 use super::iio::IioAccel;
 use super::mocap_frame::{StreamPosition, StreamToWorld, WorldPosition};
 use super::{DevicesFile, MocapLink, SerialLink, Stream};
+use crate::frame::{Platform, Vector};
 use crate::link::datagram::{self, Arrival, SequenceTracker};
 use crate::link::mip::{MipDecoder, MipEvent};
 use crate::link::ubx::{RelPosNed, UbxDecoder, UbxEvent};
@@ -48,13 +49,14 @@ pub struct MocapInput {
     pub frame_number: i32,
     /// Motive's timestamp, s.
     pub timestamp_s: f64,
-    /// UAV attachment (None when the body is missing or not tracked).
+    /// UAV attachment (None when the body is missing, not tracked or not finite).
     pub uav: Option<WorldPosition>,
     /// Reel exit (None when missing or not tracked).
     pub reel_exit: Option<WorldPosition>,
 }
 
-/// A decoded sample of one stream.
+/// A decoded sample of one stream: the wire's own message (sequence numbers, status and fix
+/// flags included), which the hardware backend maps into the tick's [`crate::msg::Readings`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Input {
     /// A surrogate datagram (duplicates already dropped).
@@ -63,10 +65,11 @@ pub enum Input {
     Mocap(MocapInput),
     /// A dGPS relative position.
     Dgps(RelPosNed),
-    /// An IMU 1 specific force (IIO: raw counts × scale), sensor frame, m/s².
-    Imu1([f64; 3]),
-    /// An IMU 2 specific force, sensor frame, m/s².
-    Imu2([f64; 3]),
+    /// An IMU 1 specific force (IIO: raw counts × scale), m/s²: the sensor frame, taken as the
+    /// platform frame.
+    Imu1(Vector<Platform>),
+    /// An IMU 2 specific force, m/s²: the sensor frame, taken as the platform frame.
+    Imu2(Vector<Platform>),
 }
 
 impl Input {
@@ -180,7 +183,8 @@ fn body_position(
         .rigid_bodies
         .iter()
         .find(|b| b.id == id && b.tracking_valid)
-        .map(|b| to_world.to_world(StreamPosition::new(b.position_m)))
+        .and_then(|b| StreamPosition::try_new(b.position_m).ok())
+        .map(|p| to_world.to_world(p))
 }
 
 fn receive_mocap(socket: UdpSocket, link: MocapLink, to_world: StreamToWorld, sink: Sink) {
@@ -255,8 +259,11 @@ fn receive_imu2(port: Box<dyn serialport::SerialPort>, sink: Sink) {
     let mut decoder = MipDecoder::new();
     read_serial(port, &sink, |bytes, sink| {
         decoder.push(bytes, &mut |e| {
-            if let MipEvent::ScaledAccel { accel_mps2 } = e {
-                sink.send(Input::Imu2(accel_mps2));
+            // A non-finite acceleration is not a sample (the frame decoded, the value is bad).
+            if let MipEvent::ScaledAccel { accel_mps2 } = e
+                && let Ok(f) = Vector::try_new(accel_mps2)
+            {
+                sink.send(Input::Imu2(f));
             }
         });
         let c = decoder.counters();
@@ -281,12 +288,13 @@ fn receive_imu1(accel: IioAccel, sink: Sink) {
         if sink.stopped() {
             return TickControl::Stop;
         }
-        match accel.read_mps2() {
-            Ok(f) => {
+        // A non-finite reading counts as a failed read.
+        match accel.read_mps2().ok().and_then(|f| Vector::try_new(f).ok()) {
+            Some(f) => {
                 bad_since_good = 0;
                 sink.send(Input::Imu1(f));
             }
-            Err(_) => {
+            None => {
                 bad_since_good += 1;
                 sink.shared.errors.fetch_add(1, Ordering::Relaxed);
             }
@@ -550,7 +558,10 @@ mod tests {
         let rx = Receivers::open(&imu1_devices(&dir), &[Stream::Imu1], 256).unwrap();
         let deadline = std::time::Instant::now() + Duration::from_secs(3);
         let first = next_imu1(&rx, deadline);
-        assert_eq!(first.input, Input::Imu1([0.02, -0.04, 4903.0 * 0.002]));
+        assert_eq!(
+            first.input,
+            Input::Imu1(Vector::new([0.02, -0.04, 4903.0 * 0.002]))
+        );
         assert_eq!(first.input.stream(), Stream::Imu1);
         // 0.5 s of polling: about 50 samples, monotonic stamps about 10 ms apart.
         std::thread::sleep(Duration::from_millis(500));
@@ -583,7 +594,7 @@ mod tests {
         // Good again: the since-good count resets and samples flow.
         write_accel(&dir, ["0\n", "0\n", "-1\n"]);
         let r = next_imu1(&rx, deadline);
-        assert_eq!(r.input, Input::Imu1([0.0, 0.0, -0.002]));
+        assert_eq!(r.input, Input::Imu1(Vector::new([0.0, 0.0, -0.002])));
         while rx.garbage_since_good(Stream::Imu1) != 0 {
             assert!(std::time::Instant::now() < deadline);
             std::thread::sleep(Duration::from_millis(5));

@@ -71,7 +71,7 @@ fn a_full_file_parses() {
         .stream_to_world()
         .unwrap()
         .to_world(mocap_frame::StreamPosition::new([1.0, 3.0, 0.0]))
-        .xyz_m();
+        .to_array();
     assert!(
         (w[0] - 1.0).abs() < 1e-12 && (w[1] - 3.0).abs() < 1e-12,
         "{w:?}"

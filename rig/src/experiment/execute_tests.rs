@@ -7,9 +7,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::*;
 use crate::experiment::campaign::PlannedRun;
-use crate::experiment::sample::GateLabel;
 use crate::experiment::seams::*;
 use crate::experiment::spec::FaultSpec;
+use crate::frame::{RelativePosition, Vector};
 use crate::profile::ProfileSample;
 use crate::rt::{ArrivalStamp, LatencySummary};
 
@@ -29,20 +29,22 @@ const D2C: LatencySummary = LatencySummary {
 
 impl Backend for FakeRealTime {
     fn advance(&mut self, _dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
-        out.surrogate = Some(SurrogateReading {
+        out.surrogate = Some(SurrogateSample {
+            sender_time_s: 0.0,
             load_n: 2.0,
             arrival_angle_rad: 1.1,
         });
-        out.mocap = Some(MocapReading {
+        out.mocap = Some(MocapSample {
             capture_time_s: 0.0,
-            uav_m: [2.3, 0.0, 6.0],
-            reel_exit_m: [0.0, 0.0, 1.0],
+            arrival_time_s: 0.0,
+            uav_m: Vector::new([2.3, 0.0, 6.0]),
+            reel_exit_m: Vector::new([0.0, 0.0, 1.0]),
         });
         out.reel.length_m = 5.6;
         out.sliders_m = c.slider_setpoints_m;
         Ok(())
     }
-    fn truth(&self) -> Option<Truth> {
+    fn truth(&self) -> Option<GroundTruth> {
         None
     }
     fn inject(&mut self, _fault: &FaultSpec) -> Result<(), String> {
@@ -58,18 +60,18 @@ impl Backend for FakeRealTime {
 
 struct Ik;
 impl Kinematics for Ik {
-    fn inverse(&mut self, p: &PoseCommand) -> Result<IkGeometry, String> {
+    fn inverse(&mut self, p: &PlatformTarget) -> Result<IkGeometry, String> {
         Ok(IkGeometry {
             sliders_m: [1.0 + p.heave_m; 3],
-            mast_minus_reel_exit_m: [0.5, 0.0, 1.0],
-            world_z_in_platform: [0.0, 0.0, 1.0],
+            mast_minus_reel_exit_m: Vector::new([0.5, 0.0, 1.0]),
+            world_z_in_platform: Vector::new([0.0, 0.0, 1.0]),
         })
     }
 }
 struct Hold0;
 impl SpoolController for Hold0 {
-    fn step(&mut self, _i: &ControlInputs) -> ControlReport {
-        ControlReport::default()
+    fn step(&mut self, _i: &ControlInput) -> ControlReport {
+        ControlReport::command_only(SpoolCommand::Voltage { volts: 0.0 })
     }
 }
 struct NoFilter;
@@ -86,8 +88,8 @@ impl AltitudeFilter for NoFilter {
 }
 struct Accept;
 impl DgpsGateCheck for Accept {
-    fn check(&mut self, _t: f64, _itow: u32, _dz: f64) -> GateLabel {
-        GateLabel::Accepted
+    fn check(&mut self, _t: f64, _itow: u32, _dz: f64) -> GateDecision {
+        GateDecision::Accepted
     }
 }
 struct NoHold;
@@ -99,10 +101,10 @@ impl HoldEstimate for NoHold {
 }
 struct NoTheory;
 impl TheoryModel for NoTheory {
-    fn reference_length_m(&self, _dr: f64, _dz: f64) -> Option<f64> {
+    fn reference_length_m(&self, _d: RelativePosition) -> Option<f64> {
         None
     }
-    fn catenary_at_uav(&mut self, _dr: f64, _dz: f64, _l: f64) -> Option<(f64, f64)> {
+    fn catenary_at_uav(&mut self, _d: RelativePosition, _l: f64) -> Option<(f64, f64)> {
         None
     }
 }

@@ -26,9 +26,10 @@
 //!   de-rated sample (`mocap-derated-kf`) or the last accepted dGPS sample (`dgps-kf`).
 
 use super::logger::{EventDetail, EventKind, Logger};
-use super::sample::GateLabel;
-use super::seams::{AltitudeState, ControlInputs, DgpsGateCheck, IkGeometry, Readings};
+use super::seams::{AltitudeState, DgpsGateCheck, IkGeometry};
 use super::spec::FeedbackKind;
+use crate::frame::{Platform, RelativePosition, Vector};
+use crate::msg::{ControlInput, GateDecision, Readings};
 
 /// Time constant of the MoCap Δż low pass (s).
 pub const MOCAP_RATE_TAU_S: f64 = 0.05;
@@ -53,14 +54,12 @@ pub struct TickFeedback {
     pub tension_sample_n: Option<f64>,
     /// Same as `tension_sample_n` (what the supervisor checks).
     pub tension_n: Option<f64>,
-    /// MoCap Δz this tick (m).
-    pub mocap_dz_m: Option<f64>,
-    /// MoCap Δr this tick (m).
-    pub mocap_dr_m: Option<f64>,
+    /// MoCap Δ this tick.
+    pub mocap: Option<RelativePosition>,
     /// dGPS Δz this tick, after the mast correction (m).
     pub dgps_raw_dz_m: Option<f64>,
     /// The gate's decision on it.
-    pub dgps_gate: Option<GateLabel>,
+    pub dgps_gate: Option<GateDecision>,
     /// The Δz sample fed to the filter this tick (m).
     pub filter_sample_dz_m: Option<f64>,
     /// Accelerometer 1's Δz̈ measurement (held) (m/s²).
@@ -130,12 +129,12 @@ impl FeedbackProcessor {
         self.dgps(r, geometry, gate, logger, &mut fb);
         let z = geometry.world_z_in_platform;
         let g = self.setup.gravity_mps2;
-        let vertical = |f: [f64; 3]| -(z[0] * f[0] + z[1] * f[1] + z[2] * f[2] - g);
-        if let Some(f) = r.imu1 {
-            self.acc1 = Some(vertical(f));
+        let vertical = |f: Vector<Platform>| -(z.dot(f) - g);
+        if let Some(s) = r.imu1 {
+            self.acc1 = Some(vertical(s.specific_force_mps2));
         }
-        if let Some(f) = r.imu2 {
-            self.acc2 = Some(vertical(f));
+        if let Some(s) = r.imu2 {
+            self.acc2 = Some(vertical(s.specific_force_mps2));
         }
         fb.acc1_mps2 = self.acc1;
         fb.acc2_mps2 = self.acc2;
@@ -145,15 +144,9 @@ impl FeedbackProcessor {
 
     fn mocap(&mut self, t_s: f64, r: &Readings, fb: &mut TickFeedback) {
         let Some(m) = r.mocap else { return };
-        let d = [
-            m.uav_m[0] - m.reel_exit_m[0],
-            m.uav_m[1] - m.reel_exit_m[1],
-            m.uav_m[2] - m.reel_exit_m[2],
-        ];
-        let dz = d[2];
-        let dr = d[0].hypot(d[1]);
-        fb.mocap_dz_m = Some(dz);
-        fb.mocap_dr_m = Some(dr);
+        let d = m.relative_position();
+        let (dz, dr) = (d.dz_m, d.dr_m);
+        fb.mocap = Some(d);
         if let Some((t0, dz0, _)) = self.last_mocap {
             let h = m.capture_time_s - t0;
             if h > 0.0 {
@@ -198,18 +191,16 @@ impl FeedbackProcessor {
     ) {
         let c = geometry.mast_minus_reel_exit_m;
         for s in &r.dgps {
-            let world = [s.rel_ned_m[0], -s.rel_ned_m[1], -s.rel_ned_m[2]];
-            let d = [world[0] + c[0], world[1] + c[1], world[2] + c[2]];
-            let dz = d[2];
-            let dr = d[0].hypot(d[1]);
+            let d = RelativePosition::from_world(s.rel_ned_m.to_world() + c);
+            let (dz, dr) = (d.dz_m, d.dr_m);
             let label = if s.valid && dz.is_finite() && dr.is_finite() {
                 gate.check(s.arrival_time_s, s.itow_ms, dz)
             } else {
-                GateLabel::Invalid
+                GateDecision::Invalid
             };
             fb.dgps_raw_dz_m = Some(dz).filter(|v| v.is_finite());
             fb.dgps_gate = Some(label);
-            if label == GateLabel::Accepted {
+            if label == GateDecision::Accepted {
                 if self.setup.kind == FeedbackKind::DgpsKf {
                     fb.filter_sample_dz_m = Some(dz);
                     self.latest_dr_m = Some(dr);
@@ -237,7 +228,7 @@ impl FeedbackProcessor {
         _fb: &TickFeedback,
         est: Option<&AltitudeState>,
         r: &Readings,
-    ) -> Option<ControlInputs> {
+    ) -> Option<ControlInput> {
         let dr_m = self.latest_dr_m?;
         let (dz_m, dz_dot_mps) = match self.setup.kind {
             FeedbackKind::Mocap => {
@@ -249,7 +240,7 @@ impl FeedbackProcessor {
                 (e.dz_m, e.dz_dot_mps)
             }
         };
-        Some(ControlInputs {
+        Some(ControlInput {
             dz_m,
             dz_dot_mps,
             dr_m,

@@ -39,11 +39,12 @@ use super::feedback::{FeedbackProcessor, FeedbackSetup, TickFeedback};
 use super::logger::{EventDetail, EventKind, Logger};
 use super::sample::{Mode, SampleRow};
 use super::seams::{
-    Actuation, AltitudeFilter, Backend, ControlInputs, DgpsGateCheck, HoldEstimate, IkGeometry,
-    Kinematics, NoteKind, PoseCommand, Readings, SpoolController, SpoolDemand, TheoryModel,
+    Actuation, AltitudeFilter, Backend, ControlInput, DgpsGateCheck, HoldEstimate, IkGeometry,
+    Kinematics, NoteKind, PlatformTarget, Readings, SpoolCommand, SpoolController, TheoryModel,
 };
 use super::spec::{FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
 use super::supervisor::{LimitKind, SafetyInputs, StopReason, StopReel, Supervisor};
+use crate::frame::RelativePosition;
 use crate::profile::Profile;
 
 /// The longest deceleration at the start of a stop (s): the platform's commanded velocity goes
@@ -123,9 +124,9 @@ pub struct LoopResult {
 struct StopState {
     reason: StopReason,
     start_t_s: f64,
-    from: PoseCommand,
+    from: PlatformTarget,
     /// The commanded velocity at the stop (per axis, per s).
-    velocity: PoseCommand,
+    velocity: PlatformTarget,
     /// The deceleration before the ramp (s).
     decel_s: f64,
     /// The cosine ramp to neutral after the deceleration (s).
@@ -136,10 +137,10 @@ struct StopState {
 impl StopState {
     /// The commanded pose `tau_s` after the stop began: the deceleration from the stop's pose
     /// and velocity, then the cosine ramp to neutral.
-    fn pose_at(&self, tau_s: f64) -> PoseCommand {
+    fn pose_at(&self, tau_s: f64) -> PlatformTarget {
         let td = self.decel_s;
         let axis = |x: f64, v: f64, tau: f64| x + v * tau - v * tau * tau / (2.0 * td);
-        let at = |tau: f64| PoseCommand {
+        let at = |tau: f64| PlatformTarget {
             heave_m: axis(self.from.heave_m, self.velocity.heave_m, tau),
             pitch_rad: axis(self.from.pitch_rad, self.velocity.pitch_rad, tau),
             roll_rad: axis(self.from.roll_rad, self.velocity.roll_rad, tau),
@@ -153,7 +154,7 @@ impl StopState {
         } else {
             1.0
         };
-        blend(&start, &PoseCommand::default(), u)
+        blend(&start, &PlatformTarget::default(), u)
     }
 
     /// The whole motion to neutral (s).
@@ -183,7 +184,7 @@ pub fn run_loop(
     let run_s = plan.ramp_in_s + plan.profile_s;
     let first = plan.profile.samples.first().copied();
     let profile_t0 = first.map_or(0.0, |s| s.t_s);
-    let first_pose = first.map_or(PoseCommand::default(), |s| PoseCommand {
+    let first_pose = first.map_or(PlatformTarget::default(), |s| PlatformTarget {
         heave_m: s.heave_m,
         pitch_rad: s.pitch_rad,
         roll_rad: s.roll_rad,
@@ -204,20 +205,20 @@ pub fn run_loop(
         gravity_mps2: plan.gravity_mps2,
     });
     let mut supervisor = Supervisor::new(&plan.safety);
-    let mut demand = SpoolDemand::default();
+    let mut demand = SpoolCommand::Voltage { volts: 0.0 };
     let mut report = None;
     let mut geometry = IkGeometry::default();
     let mut have_geometry = false;
     let mut stop: Option<StopState> = None;
     let mut mode = Mode::Run;
     let mut pose;
-    let mut previous_pose: Option<PoseCommand> = None;
+    let mut previous_pose: Option<PlatformTarget> = None;
     let range = PoseRange::of(plan.profile);
     let mut max_late = 0.0_f64;
     let mut misses = 0;
     let mut tick: u64 = 0;
     let mut diverged: Option<String> = None;
-    let mut mocap_reference: Option<(f64, f64)> = None;
+    let mut mocap_reference: Option<RelativePosition> = None;
 
     // Real time: links open and devices come up before tick 0 (the clock starts at tick 0).
     if let Err(reason) = parts.backend.start() {
@@ -250,14 +251,14 @@ pub fn run_loop(
         // The commanded pose.
         pose = match &stop {
             None if t_s < plan.ramp_in_s => blend(
-                &PoseCommand::default(),
+                &PlatformTarget::default(),
                 &first_pose,
                 cosine(t_s / plan.ramp_in_s),
             ),
             None => profile_pose(plan.profile, profile_t0 + t_s - plan.ramp_in_s),
             Some(s) => s.pose_at(t_s - s.start_t_s),
         };
-        let velocity = previous_pose.map_or(PoseCommand::default(), |p| PoseCommand {
+        let velocity = previous_pose.map_or(PlatformTarget::default(), |p| PlatformTarget {
             heave_m: (pose.heave_m - p.heave_m) / dt,
             pitch_rad: (pose.pitch_rad - p.pitch_rad) / dt,
             roll_rad: (pose.roll_rad - p.roll_rad) / dt,
@@ -280,7 +281,7 @@ pub fn run_loop(
                     let length_m = readings.reel.length_m;
                     // No deceleration: the motion went out of reach already.
                     let motion = StopMotion {
-                        velocity: PoseCommand::default(),
+                        velocity: PlatformTarget::default(),
                         ..motion
                     };
                     stop = Some(begin_stop(logger, t_s, reason, &motion, length_m, plan));
@@ -306,8 +307,8 @@ pub fn run_loop(
         let truth = parts.backend.truth();
         let fb: TickFeedback =
             feedback.process(t_end, &readings, &geometry, &mut *parts.gate, logger);
-        if let (Some(dr), Some(dz)) = (fb.mocap_dr_m, fb.mocap_dz_m) {
-            mocap_reference = Some((dr, dz));
+        if let Some(d) = fb.mocap {
+            mocap_reference = Some(d);
         }
         let est = match fb.filter_sample_dz_m {
             Some(dz) if !feedback.filter_started => match parts.filter.start(dz) {
@@ -337,10 +338,10 @@ pub fn run_loop(
         // The controller at its rate, in run mode and while it keeps the reel in a stop.
         let in_charge = stop.as_ref().is_none_or(|s| s.reel == StopReel::Controller);
         if in_charge && tick.is_multiple_of(divider) {
-            let input = control_in.unwrap_or(ControlInputs {
+            let input = control_in.unwrap_or(ControlInput {
                 length_m: readings.reel.length_m,
                 spool_speed_mps: readings.reel.spool_speed_mps,
-                ..ControlInputs::default()
+                ..ControlInput::default()
             });
             if control_in.is_some() || !plan.uses_relative_position {
                 let r = parts.controller.step(&input);
@@ -404,7 +405,9 @@ pub fn run_loop(
             }
         }
         if verdict.pay_out {
-            demand = SpoolDemand::Voltage(plan.safety.payout_voltage_v);
+            demand = SpoolCommand::Voltage {
+                volts: plan.safety.payout_voltage_v,
+            };
         }
         // Real time: the final command goes out now, not at the next tick.
         let actuated = parts.backend.actuate(&Actuation {
@@ -505,22 +508,22 @@ fn log_notes(backend: &mut dyn Backend, logger: &mut Logger, t_s: f64) {
 /// The platform's commanded motion when a stop begins.
 #[derive(Clone, Copy)]
 struct StopMotion<'a> {
-    pose: PoseCommand,
-    velocity: PoseCommand,
+    pose: PlatformTarget,
+    velocity: PlatformTarget,
     range: &'a PoseRange,
 }
 
 /// The range each axis of the profile spans, neutral included.
 struct PoseRange {
-    min: PoseCommand,
-    max: PoseCommand,
+    min: PlatformTarget,
+    max: PlatformTarget,
 }
 
 impl PoseRange {
     fn of(profile: &Profile) -> Self {
         let mut r = PoseRange {
-            min: PoseCommand::default(),
-            max: PoseCommand::default(),
+            min: PlatformTarget::default(),
+            max: PlatformTarget::default(),
         };
         for s in &profile.samples {
             r.min.heave_m = r.min.heave_m.min(s.heave_m);
@@ -535,7 +538,7 @@ impl PoseRange {
 
     /// The deceleration time (≤ [`STOP_DECEL_S`]) that keeps every axis inside the range: an
     /// axis at x moving at v travels v·t/2 while decelerating over t.
-    fn decel_s(&self, pose: &PoseCommand, v: &PoseCommand) -> f64 {
+    fn decel_s(&self, pose: &PlatformTarget, v: &PlatformTarget) -> f64 {
         let limit = |x: f64, v: f64, lo: f64, hi: f64| {
             let room = if v > 0.0 { hi - x } else { x - lo };
             if v.abs() < 1e-12 {
@@ -657,10 +660,12 @@ fn reel_in_stop(
 }
 
 /// The reel holds its length: PD on the encoder length → voltage.
-fn hold_length(hold_m: f64, r: &Readings) -> SpoolDemand {
+fn hold_length(hold_m: f64, r: &Readings) -> SpoolCommand {
     let v =
         HOLD_KP_V_PER_M * (hold_m - r.reel.length_m) - HOLD_KD_V_PER_MPS * r.reel.spool_speed_mps;
-    SpoolDemand::Voltage(v.clamp(-HOLD_MAX_V, HOLD_MAX_V))
+    SpoolCommand::Voltage {
+        volts: v.clamp(-HOLD_MAX_V, HOLD_MAX_V),
+    }
 }
 
 /// 0 → 1 with zero slope at both ends, for u in [0, 1].
@@ -669,18 +674,18 @@ fn cosine(u: f64) -> f64 {
     0.5 * (1.0 - (std::f64::consts::PI * u).cos())
 }
 
-fn blend(a: &PoseCommand, b: &PoseCommand, w: f64) -> PoseCommand {
-    PoseCommand {
+fn blend(a: &PlatformTarget, b: &PlatformTarget, w: f64) -> PlatformTarget {
+    PlatformTarget {
         heave_m: a.heave_m + w * (b.heave_m - a.heave_m),
         pitch_rad: a.pitch_rad + w * (b.pitch_rad - a.pitch_rad),
         roll_rad: a.roll_rad + w * (b.roll_rad - a.roll_rad),
     }
 }
 
-fn profile_pose(profile: &Profile, t_s: f64) -> PoseCommand {
+fn profile_pose(profile: &Profile, t_s: f64) -> PlatformTarget {
     profile
         .at(t_s)
-        .map_or(PoseCommand::default(), |s| PoseCommand {
+        .map_or(PlatformTarget::default(), |s| PlatformTarget {
             heave_m: s.heave_m,
             pitch_rad: s.pitch_rad,
             roll_rad: s.roll_rad,
@@ -689,16 +694,16 @@ fn profile_pose(profile: &Profile, t_s: f64) -> PoseCommand {
 
 struct RowInputs<'a> {
     t_s: f64,
-    pose: &'a PoseCommand,
+    pose: &'a PlatformTarget,
     geometry: &'a IkGeometry,
     readings: &'a Readings,
-    truth: Option<&'a super::seams::Truth>,
-    /// The latest MoCap (Δr, Δz), for the theory columns when there is no truth (hw runs).
-    mocap_reference: Option<(f64, f64)>,
+    truth: Option<&'a super::seams::GroundTruth>,
+    /// The latest MoCap Δ, for the theory columns when there is no truth (hw runs).
+    mocap_reference: Option<RelativePosition>,
     fb: &'a TickFeedback,
     est: Option<&'a super::seams::AltitudeState>,
     foh: Option<f64>,
-    control_in: Option<&'a ControlInputs>,
+    control_in: Option<&'a ControlInput>,
     report: Option<&'a super::seams::ControlReport>,
     theory: &'a mut dyn TheoryModel,
     mode: Mode,
@@ -712,18 +717,14 @@ fn build_row(i: RowInputs<'_>) -> SampleRow {
     let (true_dz, true_dr) = i.truth.map_or((nan, nan), |t| (t.dz_m, t.dr_m));
     // The theory's relative position: the plant's truth, or on hardware the latest MoCap
     // measurement (the paper's reference, sec. 4.1).
-    let (ref_dr, ref_dz) = i
+    let reference = i
         .truth
-        .map(|t| (t.dr_m, t.dz_m))
+        .map(|t| t.relative_position())
         .or(i.mocap_reference)
-        .unwrap_or((nan, nan));
-    let known = ref_dr.is_finite() && ref_dz.is_finite();
-    let model_length_m = known
-        .then(|| i.theory.reference_length_m(ref_dr, ref_dz))
-        .flatten();
-    let theory = known
-        .then(|| i.theory.catenary_at_uav(ref_dr, ref_dz, r.reel.length_m))
-        .flatten();
+        .filter(|d| d.is_finite());
+    let model_length_m = reference.and_then(|d| i.theory.reference_length_m(d));
+    let theory = reference.and_then(|d| i.theory.catenary_at_uav(d, r.reel.length_m));
+    let (ref_dr, ref_dz) = reference.map_or((nan, nan), |d| (d.dr_m, d.dz_m));
     let report = i.report;
     SampleRow {
         t_s: i.t_s,
@@ -747,8 +748,8 @@ fn build_row(i: RowInputs<'_>) -> SampleRow {
         true_tension_bottom_n: i.truth.map_or(nan, |t| t.tension_bottom_n),
         true_arrival_angle_deg: i.truth.map_or(nan, |t| deg(t.arrival_angle_rad)),
         true_departure_angle_deg: i.truth.map_or(nan, |t| deg(t.departure_angle_rad)),
-        mocap_dz_m: i.fb.mocap_dz_m,
-        mocap_dr_m: i.fb.mocap_dr_m,
+        mocap_dz_m: i.fb.mocap.map(|d| d.dz_m),
+        mocap_dr_m: i.fb.mocap.map(|d| d.dr_m),
         dgps_raw_dz_m: i.fb.dgps_raw_dz_m,
         dgps_gate: i.fb.dgps_gate,
         dgps_dz_m: i.fb.filter_sample_dz_m,

@@ -6,9 +6,9 @@ use std::sync::atomic::AtomicBool;
 use super::clock::SimClock;
 use super::logger::Logger;
 use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
-use super::sample::GateLabel;
 use super::seams::*;
 use super::spec::{FaultKind, FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
+use crate::frame::{RelativePosition, Vector};
 use crate::profile::{Profile, ProfileSample};
 
 const G: f64 = 9.81;
@@ -54,8 +54,8 @@ impl Backend for FakeRig {
             0.0
         } else {
             match c.spool {
-                SpoolDemand::Voltage(v) => 0.2 * v,
-                SpoolDemand::Torque(t) => 0.5 * t,
+                SpoolCommand::Voltage { volts } => 0.2 * volts,
+                SpoolCommand::Torque { newton_metres } => 0.5 * newton_metres,
             }
         };
         self.length_m += self.speed_mps * dt_s;
@@ -63,32 +63,38 @@ impl Backend for FakeRig {
         self.tick += 1;
         let (dz, dr) = self.delta();
         let beta = dz.atan2(dr);
-        out.surrogate = Some(SurrogateReading {
+        out.surrogate = Some(SurrogateSample {
+            sender_time_s: self.t_s,
             load_n: self.tension() * beta.sin(),
             arrival_angle_rad: beta,
         });
         let lost = self.mocap_lost_at_s.is_some_and(|t| self.t_s >= t);
-        out.mocap = (!lost).then_some(MocapReading {
+        out.mocap = (!lost).then_some(MocapSample {
             capture_time_s: self.t_s - 0.005,
-            uav_m: [2.3, 0.0, 6.0],
-            reel_exit_m: [0.0, 0.0, 1.0 + self.heave_m],
+            arrival_time_s: self.t_s,
+            uav_m: Vector::new([2.3, 0.0, 6.0]),
+            reel_exit_m: Vector::new([0.0, 0.0, 1.0 + self.heave_m]),
         });
         if self.tick.is_multiple_of(25) && !lost {
             // UAV − mast, with the mast 0.5 m along x and 1 m above the reel exit.
-            out.dgps.push(DgpsReading {
+            out.dgps.push(DgpsSample {
                 arrival_time_s: self.t_s,
                 itow_ms: (self.tick * 10) as u32,
-                rel_ned_m: [2.3 - 0.5, 0.0, -(dz - 1.0)],
+                rel_ned_m: Vector::new([2.3 - 0.5, 0.0, -(dz - 1.0)]),
                 valid: true,
             });
         }
-        out.imu1 = Some([0.0, 0.0, G]);
-        out.imu2 = Some([0.0, 0.0, G]);
-        out.reel = ReelState {
+        let imu = ImuSample {
+            t_s: self.t_s,
+            specific_force_mps2: Vector::new([0.0, 0.0, G]),
+        };
+        out.imu1 = Some(imu);
+        out.imu2 = Some(imu);
+        out.reel = ReelReading {
             length_m: self.length_m,
             spool_speed_mps: self.speed_mps,
             motor_current_a: 0.0,
-            departure_angle_rad: 0.0,
+            departure_angle_rad: Some(0.0),
             drive_fault: self.fault,
         };
         out.sliders_m = c.slider_setpoints_m;
@@ -97,15 +103,15 @@ impl Backend for FakeRig {
         }
         Ok(())
     }
-    fn truth(&self) -> Option<Truth> {
+    fn truth(&self) -> Option<GroundTruth> {
         let (dz, dr) = self.delta();
-        Some(Truth {
+        Some(GroundTruth {
             dz_m: dz,
             dr_m: dr,
             tension_top_n: self.tension(),
             tension_bottom_n: self.tension(),
             arrival_angle_rad: dz.atan2(dr),
-            ..Truth::default()
+            ..zero_truth()
         })
     }
     fn inject(&mut self, fault: &FaultSpec) -> Result<(), String> {
@@ -119,16 +125,44 @@ impl Backend for FakeRig {
     }
 }
 
+/// A ground truth with every value zero.
+pub(crate) fn zero_truth() -> GroundTruth {
+    GroundTruth {
+        t_s: 0.0,
+        pose: crate::psr::Pose::default(),
+        sliders_m: [0.0; 3],
+        reel_exit_m: Vector::default(),
+        uav_m: Vector::default(),
+        mast_top_m: Vector::default(),
+        dz_m: 0.0,
+        dr_m: 0.0,
+        dz_dot_mps: 0.0,
+        length_m: 0.0,
+        stretched_length_m: 0.0,
+        tension_top_n: 0.0,
+        tension_bottom_n: 0.0,
+        v_top_n: 0.0,
+        arrival_angle_rad: 0.0,
+        departure_angle_rad: 0.0,
+        spool_speed_mps: 0.0,
+        motor_torque_nm: 0.0,
+        motor_voltage_v: 0.0,
+        motor_current_a: 0.0,
+        spool_drive_fault: false,
+        slider_drive_fault: [false; 3],
+    }
+}
+
 struct FakeIk;
 impl Kinematics for FakeIk {
-    fn inverse(&mut self, p: &PoseCommand) -> Result<IkGeometry, String> {
+    fn inverse(&mut self, p: &PlatformTarget) -> Result<IkGeometry, String> {
         if p.heave_m > 1.5 {
             return Err(format!("heave {} m above 1.5 m", p.heave_m));
         }
         Ok(IkGeometry {
             sliders_m: [1.0 + p.heave_m; 3],
-            mast_minus_reel_exit_m: [0.5, 0.0, 1.0],
-            world_z_in_platform: [0.0, 0.0, 1.0],
+            mast_minus_reel_exit_m: Vector::new([0.5, 0.0, 1.0]),
+            world_z_in_platform: Vector::new([0.0, 0.0, 1.0]),
         })
     }
 }
@@ -136,11 +170,13 @@ impl Kinematics for FakeIk {
 /// L_ref = 1.05 × straight distance; P on the length error.
 struct FakeController;
 impl SpoolController for FakeController {
-    fn step(&mut self, i: &ControlInputs) -> ControlReport {
+    fn step(&mut self, i: &ControlInput) -> ControlReport {
         let reference = 1.05 * i.dz_m.hypot(i.dr_m);
         let e = reference - i.length_m;
         ControlReport {
-            demand: SpoolDemand::Voltage((100.0 * e).clamp(-6.0, 6.0)),
+            demand: SpoolCommand::Voltage {
+                volts: (100.0 * e).clamp(-6.0, 6.0),
+            },
             reference_length_m: Some(reference),
             commanded_length_m: Some(reference),
             length_error_m: Some(e),
@@ -172,8 +208,8 @@ impl AltitudeFilter for FakeFilter {
 
 struct AcceptAll;
 impl DgpsGateCheck for AcceptAll {
-    fn check(&mut self, _t: f64, _itow: u32, _dz: f64) -> GateLabel {
-        GateLabel::Accepted
+    fn check(&mut self, _t: f64, _itow: u32, _dz: f64) -> GateDecision {
+        GateDecision::Accepted
     }
 }
 
@@ -190,11 +226,11 @@ impl HoldEstimate for LastSample {
 
 struct StraightTheory;
 impl TheoryModel for StraightTheory {
-    fn reference_length_m(&self, dr: f64, dz: f64) -> Option<f64> {
-        Some(1.05 * dz.hypot(dr))
+    fn reference_length_m(&self, d: RelativePosition) -> Option<f64> {
+        Some(1.05 * d.dz_m.hypot(d.dr_m))
     }
-    fn catenary_at_uav(&mut self, dr: f64, dz: f64, _l: f64) -> Option<(f64, f64)> {
-        Some((2.4, dz.atan2(dr)))
+    fn catenary_at_uav(&mut self, d: RelativePosition, _l: f64) -> Option<(f64, f64)> {
+        Some((2.4, d.dz_m.atan2(d.dr_m)))
     }
 }
 

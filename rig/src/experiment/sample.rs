@@ -45,33 +45,9 @@ impl Mode {
     }
 }
 
-/// The dGPS gate's decision on a sample, as logged.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum GateLabel {
-    /// Fed to the filter.
-    Accepted,
-    /// Its GNSS time does not advance consistently with the local clock.
-    Stale,
-    /// Its GNSS time did not advance at all.
-    Duplicate,
-    /// More than the jump limit away from the last accepted value.
-    Jump,
-    /// The receiver flagged the solution invalid.
-    Invalid,
-}
-
-impl GateLabel {
-    /// The CSV label.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            GateLabel::Accepted => "accepted",
-            GateLabel::Stale => "stale",
-            GateLabel::Duplicate => "duplicate",
-            GateLabel::Jump => "jump",
-            GateLabel::Invalid => "invalid",
-        }
-    }
-}
+/// The dGPS gate's decision on a sample, as logged: `reel`'s own [`GateDecision`], whose
+/// `as_str` is the CSV label (`accepted`, `stale`, `duplicate`, `jump`, `invalid`).
+pub use reel::estimate::GateDecision as GateLabel;
 
 /// One 100 Hz tick of every channel (see the module docs and docs/experiments.md).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -17,27 +17,23 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
-use super::sample::GateLabel;
 use super::seams::{
-    Actuation, AltitudeFilter, AltitudeState, Backend, ControlInputs, ControlReport, DgpsGateCheck,
-    DgpsReading, HoldEstimate, IkGeometry, Kinematics, MocapReading, PoseCommand, Readings,
-    ReelState, SpoolController, SpoolDemand, SurrogateReading, TheoryModel, Truth,
+    AltitudeFilter, AltitudeState, Backend, ControlReport, DgpsGateCheck, HoldEstimate, IkGeometry,
+    Kinematics, SpoolController, TheoryModel,
 };
 use super::spec::{ControllerKind, FaultKind, FaultSpec, FilterSection, SensorName, deep_merge};
 use crate::config::{ConfigError, Validate, load_toml};
-use crate::plant::{
-    ActuatorCommand, InjectedFault, Plant, PlantConfig, PlantError, PlantSetup, SensorBatch,
-    SensorId,
+use crate::frame::{RelativePosition, Vector};
+use crate::msg::{
+    Actuation, ControlInput, GateDecision, GroundTruth, PlatformTarget, Readings, SensorBatch,
 };
-use crate::psr::{Mechanism, PlatformTarget, Pose, ProfileCheck, check_profile};
+use crate::plant::{InjectedFault, Plant, PlantConfig, PlantError, PlantSetup, SensorId};
+use crate::psr::{Mechanism, Pose, ProfileCheck, check_profile};
 use crate::rigfile::RigConfig;
 use reel::control::{
-    CatenaryController, CatenaryParams, ControlInput, SpoolCommand, TautController, TautParams,
-    TautStart, taut_equilibrium,
+    CatenaryController, CatenaryParams, TautController, TautParams, TautStart, taut_equilibrium,
 };
-use reel::estimate::{
-    DgpsGate, FirstOrderHold, GateDecision, GateParams, KalmanSigmas, RelativeAltitudeFilter,
-};
+use reel::estimate::{DgpsGate, FirstOrderHold, GateParams, KalmanSigmas, RelativeAltitudeFilter};
 use reel::tether::{CatenarySolution, Span, TetherProperties};
 
 /// Builds simulated runs.
@@ -363,65 +359,16 @@ struct SimBackend {
 
 impl Backend for SimBackend {
     fn advance(&mut self, dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
-        let spool = match c.spool {
-            SpoolDemand::Voltage(volts) => SpoolCommand::Voltage { volts },
-            SpoolDemand::Torque(newton_metres) => SpoolCommand::Torque { newton_metres },
-        };
-        let command = ActuatorCommand {
-            slider_setpoints_m: c.slider_setpoints_m,
-            spool,
-        };
-        self.batch.clear();
         self.plant
-            .advance(dt_s, &command, &mut self.batch)
+            .advance(dt_s, c, &mut self.batch)
             .map_err(|e| e.to_string())?;
-        let b = &self.batch;
-        out.surrogate = b.surrogate.last().map(|s| SurrogateReading {
-            load_n: s.load_n,
-            arrival_angle_rad: s.arrival_angle_rad,
-        });
-        out.mocap = b
-            .mocap
-            .iter()
-            .max_by(|x, y| x.capture_time_s.total_cmp(&y.capture_time_s))
-            .map(|m| MocapReading {
-                capture_time_s: m.capture_time_s,
-                uav_m: m.uav_m,
-                reel_exit_m: m.reel_exit_m,
-            });
-        out.dgps.extend(b.dgps.iter().map(|d| DgpsReading {
-            arrival_time_s: d.arrival_time_s,
-            itow_ms: d.itow_ms,
-            rel_ned_m: d.rel_ned_m,
-            valid: d.valid,
-        }));
-        out.imu1 = b.imu1.last().map(|s| s.specific_force_mps2);
-        out.imu2 = b.imu2.last().map(|s| s.specific_force_mps2);
-        let r = &b.reel;
-        out.reel = ReelState {
-            length_m: r.length_m,
-            spool_speed_mps: r.spool_speed_mps,
-            motor_current_a: r.motor_current_a,
-            departure_angle_rad: r.departure_angle_rad,
-            drive_fault: r.drive_fault,
-        };
+        out.take_latest(&self.batch);
         out.sliders_m = self.plant.truth().sliders_m;
         Ok(())
     }
 
-    fn truth(&self) -> Option<Truth> {
-        let t = self.plant.truth();
-        Some(Truth {
-            dz_m: t.dz_m,
-            dr_m: t.dr_m,
-            dz_dot_mps: t.dz_dot_mps,
-            tension_top_n: t.tension_top_n,
-            tension_bottom_n: t.tension_bottom_n,
-            arrival_angle_rad: t.arrival_angle_rad,
-            departure_angle_rad: t.departure_angle_rad,
-            motor_torque_nm: t.motor_torque_nm,
-            motor_voltage_v: t.motor_voltage_v,
-        })
+    fn truth(&self) -> Option<GroundTruth> {
+        Some(*self.plant.truth())
     }
 
     fn inject(&mut self, fault: &FaultSpec) -> Result<(), String> {
@@ -478,15 +425,10 @@ struct IkAdapter {
 }
 
 impl Kinematics for IkAdapter {
-    fn inverse(&mut self, p: &PoseCommand) -> Result<IkGeometry, String> {
-        let target = PlatformTarget {
-            heave_m: p.heave_m,
-            pitch_rad: p.pitch_rad,
-            roll_rad: p.roll_rad,
-        };
+    fn inverse(&mut self, target: &PlatformTarget) -> Result<IkGeometry, String> {
         let ik = match &self.previous {
-            Some(p) => self.mechanism.inverse_from(&target, p),
-            None => self.mechanism.inverse(&target),
+            Some(p) => self.mechanism.inverse_from(target, p),
+            None => self.mechanism.inverse(target),
         }
         .map_err(|e| e.to_string())?;
         self.previous = Some(ik.pose);
@@ -496,36 +438,19 @@ impl Kinematics for IkAdapter {
         let r = m.matrix();
         Ok(IkGeometry {
             sliders_m: ik.sliders_m,
-            mast_minus_reel_exit_m: [mast.x - reel.x, mast.y - reel.y, mast.z - reel.z],
-            world_z_in_platform: [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+            mast_minus_reel_exit_m: Vector::from_nalgebra(mast - reel),
+            world_z_in_platform: Vector::new([r[(2, 0)], r[(2, 1)], r[(2, 2)]]),
         })
-    }
-}
-
-fn control_input(i: &ControlInputs) -> ControlInput {
-    ControlInput {
-        dz_m: i.dz_m,
-        dz_dot_mps: i.dz_dot_mps,
-        dr_m: i.dr_m,
-        length_m: i.length_m,
-        spool_speed_mps: i.spool_speed_mps,
-    }
-}
-
-fn demand(c: SpoolCommand) -> SpoolDemand {
-    match c {
-        SpoolCommand::Voltage { volts } => SpoolDemand::Voltage(volts),
-        SpoolCommand::Torque { newton_metres } => SpoolDemand::Torque(newton_metres),
     }
 }
 
 struct CatenaryAdapter(CatenaryController);
 
 impl SpoolController for CatenaryAdapter {
-    fn step(&mut self, i: &ControlInputs) -> ControlReport {
-        let o = self.0.step(&control_input(i));
+    fn step(&mut self, i: &ControlInput) -> ControlReport {
+        let o = self.0.step(i);
         ControlReport {
-            demand: demand(o.command),
+            demand: o.command,
             reference_length_m: Some(o.reference_length_m),
             commanded_length_m: Some(o.commanded_length_m),
             length_error_m: Some(o.length_error_m),
@@ -540,11 +465,8 @@ impl SpoolController for CatenaryAdapter {
 struct TautAdapter(TautController);
 
 impl SpoolController for TautAdapter {
-    fn step(&mut self, i: &ControlInputs) -> ControlReport {
-        ControlReport {
-            demand: demand(self.0.step(&control_input(i))),
-            ..ControlReport::default()
-        }
+    fn step(&mut self, i: &ControlInput) -> ControlReport {
+        ControlReport::command_only(self.0.step(i))
     }
 }
 
@@ -582,14 +504,8 @@ impl AltitudeFilter for FilterAdapter {
 struct GateAdapter(DgpsGate);
 
 impl DgpsGateCheck for GateAdapter {
-    fn check(&mut self, t: f64, itow: u32, dz: f64) -> GateLabel {
-        match self.0.check(t, itow, dz) {
-            GateDecision::Accepted => GateLabel::Accepted,
-            GateDecision::Stale => GateLabel::Stale,
-            GateDecision::Duplicate => GateLabel::Duplicate,
-            GateDecision::Jump => GateLabel::Jump,
-            GateDecision::Invalid => GateLabel::Invalid,
-        }
+    fn check(&mut self, t: f64, itow: u32, dz: f64) -> GateDecision {
+        self.0.check(t, itow, dz)
     }
 }
 
@@ -610,13 +526,13 @@ struct Theory {
 }
 
 impl TheoryModel for Theory {
-    fn reference_length_m(&self, dr: f64, dz: f64) -> Option<f64> {
-        reel::reference::reference_length_m(dr, dz).ok()
+    fn reference_length_m(&self, d: RelativePosition) -> Option<f64> {
+        reel::reference::reference_length_m(d.dr_m, d.dz_m).ok()
     }
-    fn catenary_at_uav(&mut self, dr: f64, dz: f64, length: f64) -> Option<(f64, f64)> {
+    fn catenary_at_uav(&mut self, d: RelativePosition, length: f64) -> Option<(f64, f64)> {
         let span = Span {
-            dr_m: dr,
-            dz_m: dz,
+            dr_m: d.dr_m,
+            dz_m: d.dz_m,
             length_m: length,
         };
         let s = match &self.last {

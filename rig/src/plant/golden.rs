@@ -21,6 +21,7 @@
 
 use super::tests::mechanism;
 use super::*;
+use crate::msg::{Actuation, GroundTruth, SensorBatch};
 use crate::psr::{Mechanism, PlatformTarget, Pose};
 use ::reel::control::SpoolCommand;
 
@@ -127,9 +128,9 @@ fn row(truth: &GroundTruth, last: &Last) -> Vec<f64> {
         p.yaw_rad,
     ];
     r.extend_from_slice(&t.sliders_m);
-    r.extend_from_slice(&t.reel_exit_m);
+    r.extend_from_slice(&t.reel_exit_m.to_array());
     r.extend_from_slice(&[
-        t.mast_top_m[2],
+        t.mast_top_m.z(),
         t.dz_m,
         t.dr_m,
         t.dz_dot_mps,
@@ -162,22 +163,22 @@ impl Last {
             v[1] = s.arrival_angle_rad;
         }
         if let Some(m) = b.mocap.last() {
-            v[2] = m.uav_m[2];
-            v[3..6].copy_from_slice(&m.reel_exit_m);
+            v[2] = m.uav_m.z();
+            v[3..6].copy_from_slice(&m.reel_exit_m.to_array());
         }
         if let Some(g) = b.dgps.last() {
-            v[6..9].copy_from_slice(&g.rel_ned_m);
+            v[6..9].copy_from_slice(&g.rel_ned_m.to_array());
         }
         if let Some(s) = b.imu1.last() {
-            v[9..12].copy_from_slice(&s.specific_force_mps2);
+            v[9..12].copy_from_slice(&s.specific_force_mps2.to_array());
         }
         if let Some(s) = b.imu2.last() {
-            v[12..15].copy_from_slice(&s.specific_force_mps2);
+            v[12..15].copy_from_slice(&s.specific_force_mps2.to_array());
         }
         v[15] = b.reel.length_m;
         v[16] = b.reel.spool_speed_mps;
         v[17] = b.reel.motor_current_a;
-        v[18] = b.reel.departure_angle_rad;
+        v[18] = b.reel.departure_angle_rad.unwrap_or(f64::NAN);
     }
 }
 
@@ -204,7 +205,7 @@ fn trajectory() -> Vec<Vec<f64>> {
         previous = ik.pose;
         let t = plant.truth();
         let wanted_m = 1.03 * t.dr_m.hypot(t.dz_m);
-        let command = ActuatorCommand {
+        let command = Actuation {
             slider_setpoints_m: ik.sliders_m,
             spool: SpoolCommand::Voltage {
                 volts: 40.0 * (wanted_m - t.length_m),

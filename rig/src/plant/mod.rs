@@ -4,7 +4,7 @@
 //! with the runner on a simulated clock, deterministic for a seed and much faster than real time.
 //!
 //! ```text
-//! ActuatorCommand ──► sliders (rate limits + lag) ──► forward kinematics ──► reel exit, mast
+//! Actuation ───────► sliders (rate limits + lag) ──► forward kinematics ──► reel exit, mast
 //!                 └─► spool drive + DC motor ──► J·ω̇ = τ_motor + r·T_bottom − friction ──► length
 //!            reel exit, UAV attachment, length ──► elastic catenary ──► tensions, angles
 //!                                  everything ──► sensors (own rates, phases, noise, latency, faults)
@@ -43,10 +43,7 @@ pub use config::{
 };
 pub use model::{Plant, PlantSetup};
 pub use site::Site;
-pub use types::{
-    ActuatorCommand, DgpsSample, GroundTruth, ImuSample, InjectedFault, MocapSample, PlantError,
-    ReelReading, SensorBatch, SensorId, SurrogateSample,
-};
+pub use types::{InjectedFault, PlantError, SensorId};
 
 #[cfg(test)]
 mod golden;

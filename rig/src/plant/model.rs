@@ -18,11 +18,12 @@ use super::sensors::{
 use super::site::Site;
 use super::slider::{RateLimits, SliderDrive};
 use super::tether_step::newton_step;
-use super::types::{
-    ActuatorCommand, DgpsSample, GroundTruth, InjectedFault, MocapSample, PlantError, ReelReading,
-    SensorBatch, SensorId, SurrogateSample,
-};
+use super::types::{InjectedFault, PlantError, SensorId};
 use crate::config::Validate;
+use crate::frame::Vector;
+use crate::msg::{
+    Actuation, DgpsSample, GroundTruth, MocapSample, ReelReading, SensorBatch, SurrogateSample,
+};
 use crate::psr::{Mechanism, PlatformTarget, Pose};
 use nalgebra::{Rotation3, Vector3};
 use reel::control::SpoolCommand;
@@ -149,7 +150,7 @@ fn slider_limits(mechanism: &Mechanism) -> RateLimits {
     }
 }
 
-fn check_command(command: &ActuatorCommand) -> Result<(), PlantError> {
+fn check_command(command: &Actuation) -> Result<(), PlantError> {
     let spool = match command.spool {
         SpoolCommand::Voltage { volts } => volts,
         SpoolCommand::Torque { newton_metres } => newton_metres,
@@ -228,8 +229,8 @@ impl Plant {
         };
         plant.catenary = plant.solve_cold()?;
         plant.update_geometry(None, true)?;
-        plant.previous_reel_exit_m = plant.truth.reel_exit_m;
-        plant.previous_mast_top_m = plant.truth.mast_top_m;
+        plant.previous_reel_exit_m = plant.truth.reel_exit_m.to_array();
+        plant.previous_mast_top_m = plant.truth.mast_top_m.to_array();
         plant.truth.dz_dot_mps = 0.0;
         plant.sensors.start(&plant.pose);
         Ok(plant)
@@ -286,7 +287,7 @@ impl Plant {
     pub fn advance(
         &mut self,
         dt_s: f64,
-        command: &ActuatorCommand,
+        command: &Actuation,
         out: &mut SensorBatch,
     ) -> Result<(), PlantError> {
         out.clear();
@@ -328,8 +329,8 @@ impl Plant {
         self.reel
             .step(h, demand, self.truth.tension_bottom_n.max(0.0));
         self.time_s += h;
-        self.previous_reel_exit_m = self.truth.reel_exit_m;
-        self.previous_mast_top_m = self.truth.mast_top_m;
+        self.previous_reel_exit_m = self.truth.reel_exit_m.to_array();
+        self.previous_mast_top_m = self.truth.mast_top_m.to_array();
         self.update_geometry(Some(h), last)?;
         self.sample(h, out);
         Ok(())
@@ -395,9 +396,9 @@ impl Plant {
             t_s: self.time_s,
             pose,
             sliders_m,
-            reel_exit_m: exit,
-            uav_m: self.site.attachment_m,
-            mast_top_m: mast,
+            reel_exit_m: Vector::new(exit),
+            uav_m: Vector::new(self.site.attachment_m),
+            mast_top_m: Vector::new(mast),
             dz_m: span.dz_m,
             dr_m: span.dr_m,
             dz_dot_mps: h.map_or(0.0, |h| (span.dz_m - previous_dz) / h),
@@ -502,19 +503,23 @@ impl Plant {
         }
 
         while let Some(t) = s.mocap_clock.take_due(now) {
-            let exit = lerp(self.previous_reel_exit_m, truth.reel_exit_m, fraction(t));
+            let exit = lerp(
+                self.previous_reel_exit_m,
+                truth.reel_exit_m.to_array(),
+                fraction(t),
+            );
             let (nu, ne) = (
                 s.mocap_noise.draw3(c.mocap.noise_m),
                 s.mocap_noise.draw3(c.mocap.noise_m),
             );
             if !faults.dropped(SensorId::Mocap, t) {
                 let arrival = t + c.mocap.latency_s;
-                let uav = truth.uav_m;
+                let uav = truth.uav_m.to_array();
                 let sample = MocapSample {
                     capture_time_s: t,
                     arrival_time_s: arrival,
-                    uav_m: [uav[0] + nu[0], uav[1] + nu[1], uav[2] + nu[2]],
-                    reel_exit_m: [exit[0] + ne[0], exit[1] + ne[1], exit[2] + ne[2]],
+                    uav_m: Vector::new(uav) + Vector::new(nu),
+                    reel_exit_m: Vector::new(exit) + Vector::new(ne),
                 };
                 s.mocap_in_flight.push(arrival, sample);
             }
@@ -524,14 +529,14 @@ impl Plant {
         }
 
         while let Some(t) = s.dgps_clock.take_due(now) {
-            let mast = lerp(self.previous_mast_top_m, truth.mast_top_m, fraction(t));
-            let rel = [
-                truth.uav_m[0] - mast[0],
-                truth.uav_m[1] - mast[1],
-                truth.uav_m[2] - mast[2],
-            ];
+            let mast = lerp(
+                self.previous_mast_top_m,
+                truth.mast_top_m.to_array(),
+                fraction(t),
+            );
+            let rel = truth.uav_m - Vector::new(mast);
             let noise = s.dgps_noise.draw3(c.dgps.noise_m);
-            let ned = [rel[0] + noise[0], -rel[1] + noise[1], -rel[2] + noise[2]];
+            let ned = (rel.to_ned() + Vector::new(noise)).to_array();
             let itow = itow_ms(c.dgps.start_itow_ms, t);
             let outcome = s.dgps_faults.next(t);
             let message = match outcome {
@@ -554,7 +559,7 @@ impl Plant {
                     DgpsSample {
                         arrival_time_s: arrival,
                         itow_ms,
-                        rel_ned_m,
+                        rel_ned_m: Vector::new(rel_ned_m),
                         valid: true,
                     },
                 );
@@ -685,9 +690,9 @@ fn placeholder_truth(pose: Pose) -> GroundTruth {
         t_s: 0.0,
         pose,
         sliders_m: [0.0; 3],
-        reel_exit_m: [0.0; 3],
-        uav_m: [0.0; 3],
-        mast_top_m: [0.0; 3],
+        reel_exit_m: Vector::new([0.0; 3]),
+        uav_m: Vector::new([0.0; 3]),
+        mast_top_m: Vector::new([0.0; 3]),
         dz_m: 0.0,
         dr_m: 0.0,
         dz_dot_mps: 0.0,

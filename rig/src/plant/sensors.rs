@@ -11,7 +11,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::config::{ImuConfig, ReelSensorConfig, SurrogateConfig};
-use super::types::{ImuSample, ReelReading};
+use crate::frame::Vector;
+use crate::msg::{ImuSample, ReelReading};
 
 /// Standard gravity [m/s²].
 pub const GRAVITY_MPS2: f64 = 9.80665;
@@ -215,7 +216,7 @@ impl Accelerometer {
         }
         ImuSample {
             t_s,
-            specific_force_mps2: f,
+            specific_force_mps2: Vector::new(f),
         }
     }
 }
@@ -276,10 +277,12 @@ impl ReelSensors {
             length_m: s.initial_length_m + s.drum_radius_m * counts * count_rad,
             spool_speed_mps: s.speed_mps + self.noise.draw(c.speed_noise_mps),
             motor_current_a: s.current_a + self.noise.draw(c.current_noise_a),
-            departure_angle_rad: s.departure_angle_rad
-                + c.departure_offset_rad
-                + dead_band
-                + self.noise.draw(c.departure_noise_rad),
+            departure_angle_rad: Some(
+                s.departure_angle_rad
+                    + c.departure_offset_rad
+                    + dead_band
+                    + self.noise.draw(c.departure_noise_rad),
+            ),
             drive_fault: s.drive_fault,
         }
     }
@@ -336,13 +339,13 @@ mod tests {
         c.noise_mps2 = 0.0;
         let mut a = Accelerometer::new(&c, 1, StreamId::Imu2);
         let s = a.sample(0.01, [0.0; 3], &nalgebra::Rotation3::identity());
-        let f = s.specific_force_mps2;
+        let f = s.specific_force_mps2.to_array();
         assert!((f[2] - GRAVITY_MPS2 - c.bias_mps2[2]).abs() < 1e-12);
         assert!((f[0] - c.bias_mps2[0]).abs() < 1e-12 && (f[1] - c.bias_mps2[1]).abs() < 1e-12);
         // Pitched by 10°: gravity appears on the platform x axis.
         let pitch = 10_f64.to_radians();
         let r = nalgebra::Rotation3::from_euler_angles(0.0, pitch, 0.0);
-        let f = a.sample(0.02, [0.0; 3], &r).specific_force_mps2;
+        let f = a.sample(0.02, [0.0; 3], &r).specific_force_mps2.to_array();
         assert!(
             (f[0] - c.bias_mps2[0] + GRAVITY_MPS2 * pitch.sin()).abs() < 1e-12,
             "{f:?}"
@@ -386,11 +389,17 @@ mod tests {
             departure_angle_rad: -0.2,
             drive_fault: false,
         };
-        let out = r.read(&s).departure_angle_rad;
+        let out = r
+            .read(&s)
+            .departure_angle_rad
+            .expect("the plant measures γ");
         s.speed_mps = -0.3;
-        let back = r.read(&s).departure_angle_rad;
+        let back = r
+            .read(&s)
+            .departure_angle_rad
+            .expect("the plant measures γ");
         assert!((out - back - 20_f64.to_radians()).abs() < 1e-12);
         s.speed_mps = 0.0; // at rest the contact stays where it was
-        assert_eq!(r.read(&s).departure_angle_rad, back);
+        assert_eq!(r.read(&s).departure_angle_rad, Some(back));
     }
 }

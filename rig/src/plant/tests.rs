@@ -2,6 +2,7 @@
 
 use super::sensors::GRAVITY_MPS2;
 use super::*;
+use crate::msg::{Actuation, DgpsSample, ImuSample, MocapSample, SensorBatch};
 use crate::psr::{Mechanism, PlatformTarget};
 use crate::rigfile::RigConfig;
 use ::reel::control::SpoolCommand;
@@ -38,17 +39,17 @@ fn plant(seed: u64) -> Plant {
 }
 
 /// Holds the platform where it started and the spool with a constant torque.
-fn hold(p: &Plant, newton_metres: f64) -> ActuatorCommand {
-    ActuatorCommand {
+fn hold(p: &Plant, newton_metres: f64) -> Actuation {
+    Actuation {
         slider_setpoints_m: p.truth().sliders_m,
         spool: SpoolCommand::Torque { newton_metres },
     }
 }
 
 /// A heaving command at time t (sliders move together).
-fn heave(p0: [f64; 3], t: f64) -> ActuatorCommand {
+fn heave(p0: [f64; 3], t: f64) -> Actuation {
     let dz = 0.3 * (std::f64::consts::TAU * t / 6.0).sin();
-    ActuatorCommand {
+    Actuation {
         slider_setpoints_m: p0.map(|s| s + dz),
         spool: SpoolCommand::Voltage { volts: 0.0 },
     }
@@ -64,7 +65,7 @@ struct Log {
     imu2: usize,
 }
 
-fn run(p: &mut Plant, seconds: f64, mut command: impl FnMut(f64) -> ActuatorCommand) -> Log {
+fn run(p: &mut Plant, seconds: f64, mut command: impl FnMut(f64) -> Actuation) -> Log {
     let mut log = Log::default();
     let mut batch = SensorBatch::default();
     for _ in 0..(seconds / TICK_S).round() as usize {

@@ -379,7 +379,7 @@ impl CanNodes {
 mod tests {
     use super::*;
     use crate::link::can::slcan::{SlcanDecoder, SlcanLine, encode_frame};
-    use crate::plant_process::{PlantSource, SampleSource, WireBatch};
+    use crate::plant_process::{PlantSource, SampleSource, SensorBatch};
     use crate::rigfile::RigConfig;
     use reel::drive::{Cia402State, DriveRole, Master, PowerTarget};
 
@@ -492,7 +492,7 @@ mod tests {
         }
 
         fn run(&mut self, seconds: f64) {
-            let mut batch = WireBatch::default();
+            let mut batch = SensorBatch::default();
             for _ in 0..(seconds * 1000.0).round() as u64 {
                 let mut frames = Vec::new();
                 self.master.poll(self.t_s, &mut frames);

@@ -33,11 +33,11 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::Serialize;
 
+pub use crate::msg::SensorBatch;
 pub use can_nodes::{CanNodes, DriveBus, DriveUnits};
 pub use plant_source::PlantSource;
 pub use source::{
     DriveCommands, DriveState, FakeSource, SampleSource, SliderTarget, SourceError, SpoolTarget,
-    WireBatch,
 };
 pub use wires::{WireCounters, WireSetup, Wires};
 
@@ -111,7 +111,7 @@ pub fn spawn<S: SampleSource + Send + 'static>(
         .name("rig-plant".into())
         .spawn(move || {
             let realtime = rt::sched::apply(&config.realtime);
-            let mut batch = WireBatch::default();
+            let mut batch = SensorBatch::default();
             let mut error = None;
             let report = rt::run_loop(&MonotonicClock::new(), loop_config, &shutdown, |tick| {
                 ticks.0.store(tick.index, Ordering::Relaxed);

@@ -26,24 +26,21 @@
 use reel::control::SpoolCommand;
 
 use super::source::{
-    DgpsOut, DriveCommands, DriveState, ImuOut, MocapOut, SampleSource, SliderTarget, SourceError,
-    SpoolTarget, SurrogateOut, WireBatch,
+    DriveCommands, DriveState, SampleSource, SliderTarget, SourceError, SpoolTarget,
 };
-use crate::plant::{
-    ActuatorCommand, Plant, PlantConfig, PlantError, PlantSetup, ReelReading, SensorBatch, Site,
-};
+use crate::msg::{Actuation, ReelReading, SensorBatch};
+use crate::plant::{Plant, PlantConfig, PlantError, PlantSetup, Site};
 use crate::psr::{Mechanism, PlatformTarget};
 
 /// The plant and its open-loop hold command.
 #[derive(Debug)]
 pub struct PlantSource {
     plant: Plant,
-    command: Option<ActuatorCommand>,
+    command: Option<Actuation>,
     drives: Option<DriveCommands>,
     hold_sliders_m: [f64; 3],
     slider_speeds_mps: [f64; 3],
     reel: Option<ReelReading>,
-    batch: SensorBatch,
 }
 
 fn reference_length_m(mechanism: &Mechanism, config: &PlantConfig) -> Result<f64, PlantError> {
@@ -80,18 +77,17 @@ impl PlantSource {
             drives: None,
             slider_speeds_mps: [0.0; 3],
             reel: None,
-            batch: SensorBatch::default(),
         }
     }
 
     /// Commands the plant from now on (None: back to the open-loop hold). Drive commands
     /// ([`SampleSource::command_drives`]) take precedence.
-    pub fn set_command(&mut self, command: Option<ActuatorCommand>) {
+    pub fn set_command(&mut self, command: Option<Actuation>) {
         self.command = command;
     }
 
     /// The command for an advance to source time `t_end_s` under the drives' commands.
-    fn drive_command(&self, d: &DriveCommands, t_end_s: f64) -> ActuatorCommand {
+    fn drive_command(&self, d: &DriveCommands, t_end_s: f64) -> Actuation {
         let hold = self.hold();
         let sliders = [0, 1, 2].map(|i| d.sliders[i].at(t_end_s).unwrap_or(self.hold_sliders_m[i]));
         let k = self.plant.config().motor.spool_torque_constant_nm_per_a();
@@ -100,7 +96,7 @@ impl PlantSource {
             SpoolTarget::Velocity(rad_s) => SpoolCommand::Voltage { volts: k * rad_s },
             SpoolTarget::Torque(newton_metres) => SpoolCommand::Torque { newton_metres },
         };
-        ActuatorCommand {
+        Actuation {
             slider_setpoints_m: sliders,
             spool,
         }
@@ -125,9 +121,9 @@ impl PlantSource {
         &self.plant
     }
 
-    fn hold(&self) -> ActuatorCommand {
+    fn hold(&self) -> Actuation {
         let truth = self.plant.truth();
-        ActuatorCommand {
+        Actuation {
             slider_setpoints_m: self.hold_sliders_m,
             spool: SpoolCommand::Torque {
                 newton_metres: -self.plant.config().reel.drum_radius_m * truth.tension_bottom_n,
@@ -137,7 +133,7 @@ impl PlantSource {
 }
 
 impl SampleSource for PlantSource {
-    fn advance(&mut self, dt_s: f64, out: &mut WireBatch) -> Result<(), SourceError> {
+    fn advance(&mut self, dt_s: f64, out: &mut SensorBatch) -> Result<(), SourceError> {
         if dt_s == 0.0 {
             return Ok(());
         }
@@ -146,42 +142,17 @@ impl SampleSource for PlantSource {
             Some(d) => self.drive_command(d, self.plant.time_s() + dt_s),
             None => self.command.unwrap_or_else(|| self.hold()),
         };
+        // The plant fills the caller's batch directly: the wires send the plant's own samples.
         self.plant
-            .advance(dt_s, &command, &mut self.batch)
+            .advance(dt_s, &command, out)
             .map_err(|e| SourceError {
                 t_s: self.plant.time_s(),
                 reason: e.to_string(),
             })?;
         let after = self.plant.truth().sliders_m;
         self.slider_speeds_mps = [0, 1, 2].map(|i| (after[i] - before[i]) / dt_s);
-        self.reel = Some(self.batch.reel);
+        self.reel = Some(out.reel);
         self.update_holds();
-        let b = &self.batch;
-        out.surrogate
-            .extend(b.surrogate.iter().map(|s| SurrogateOut {
-                t_s: s.sender_time_s,
-                load_n: s.load_n,
-                arrival_angle_rad: s.arrival_angle_rad,
-            }));
-        out.mocap.extend(b.mocap.iter().map(|m| MocapOut {
-            t_s: m.capture_time_s,
-            uav_m: m.uav_m,
-            reel_exit_m: m.reel_exit_m,
-        }));
-        out.dgps.extend(b.dgps.iter().map(|d| DgpsOut {
-            t_s: d.arrival_time_s,
-            itow_ms: d.itow_ms,
-            rel_ned_m: d.rel_ned_m,
-            valid: d.valid,
-        }));
-        out.imu1.extend(b.imu1.iter().map(|i| ImuOut {
-            t_s: i.t_s,
-            specific_force_mps2: i.specific_force_mps2,
-        }));
-        out.imu2.extend(b.imu2.iter().map(|i| ImuOut {
-            t_s: i.t_s,
-            specific_force_mps2: i.specific_force_mps2,
-        }));
         Ok(())
     }
 
@@ -232,7 +203,7 @@ mod tests {
     #[test]
     fn the_plant_source_emits_plausible_samples_at_the_sensor_rates() {
         let mut src = source(3);
-        let mut batch = WireBatch::default();
+        let mut batch = SensorBatch::default();
         let mut n = [0usize; 5];
         let length0 = src.plant().truth().length_m;
         // 5 s in 1 ms steps, as `rig plant` at 1 kHz.
@@ -273,7 +244,7 @@ mod tests {
     #[test]
     fn a_zero_step_is_a_no_op() {
         let mut src = source(1);
-        let mut batch = WireBatch::default();
+        let mut batch = SensorBatch::default();
         src.advance(0.0, &mut batch).unwrap();
         assert!(batch.is_empty());
         assert_eq!(src.time_s(), 0.0);

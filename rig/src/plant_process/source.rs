@@ -1,95 +1,17 @@
 //! What the plant process puts on the wires: a [`SampleSource`] advanced by the real-time loop
-//! emits sensor samples into a reused [`WireBatch`].
+//! emits sensor samples into a reused [`SensorBatch`] (the rig's message vocabulary,
+//! [`crate::msg`]: the same batch the lock-step plant fills).
 //!
 //! The seam between the simulation and the wires: [`FakeSource`] is a small deterministic source
 //! (smooth motion, exact rates) that tests the process end to end; `PlantSource` (when the
 //! simulated plant `rig::plant` is available) wraps the real plant. Times are source time, s
 //! since the source started; positions world frame (z up, m); dGPS in NED (north = world +x,
-//! east = world −y, down = world −z), UAV − mast antenna.
+//! east = world −y, down = world −z), UAV − mast antenna. On the wires: the surrogate's
+//! `sender_time_s`, the MoCap `capture_time_s`, the dGPS `arrival_time_s` (the time the message
+//! leaves the receiver), the IMUs' `t_s`.
 
-/// One surrogate datagram's content.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SurrogateOut {
-    /// Sampling time, s (source time).
-    pub t_s: f64,
-    /// Load-cell reading: vertical tension component at the UAV, N (positive pulling down).
-    pub load_n: f64,
-    /// Arrival angle β above the horizontal, rad.
-    pub arrival_angle_rad: f64,
-}
-
-/// One motion-capture frame: the UAV attachment and the reel exit.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MocapOut {
-    /// Exposure time, s (source time).
-    pub t_s: f64,
-    /// UAV attachment, world, m.
-    pub uav_m: [f64; 3],
-    /// Reel tether exit, world, m.
-    pub reel_exit_m: [f64; 3],
-}
-
-/// One dGPS relative-position message.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DgpsOut {
-    /// Time the message leaves the receiver, s (source time).
-    pub t_s: f64,
-    /// GPS time of week, ms.
-    pub itow_ms: u32,
-    /// UAV − mast antenna, north/east/down, m.
-    pub rel_ned_m: [f64; 3],
-    /// The receiver's validity flags (fix OK, differential, relative position valid).
-    pub valid: bool,
-}
-
-/// One accelerometer sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ImuOut {
-    /// Sampling time, s (source time).
-    pub t_s: f64,
-    /// Specific force in the sensor frame, m/s² (≈ +9.81 on z at rest).
-    pub specific_force_mps2: [f64; 3],
-}
-
-/// The samples of one advance, per sensor in time order. Reused: cleared, never shrunk.
-#[derive(Debug, Clone, Default)]
-pub struct WireBatch {
-    /// Surrogate datagrams (100 Hz).
-    pub surrogate: Vec<SurrogateOut>,
-    /// Motion-capture frames (120 Hz).
-    pub mocap: Vec<MocapOut>,
-    /// dGPS messages (4 Hz).
-    pub dgps: Vec<DgpsOut>,
-    /// IMU 1 samples (100 Hz).
-    pub imu1: Vec<ImuOut>,
-    /// IMU 2 samples (100 Hz).
-    pub imu2: Vec<ImuOut>,
-}
-
-impl WireBatch {
-    /// Empties every list, keeping the allocations.
-    pub fn clear(&mut self) {
-        self.surrogate.clear();
-        self.mocap.clear();
-        self.dgps.clear();
-        self.imu1.clear();
-        self.imu2.clear();
-    }
-
-    /// The number of samples in the batch.
-    pub fn len(&self) -> usize {
-        self.surrogate.len()
-            + self.mocap.len()
-            + self.dgps.len()
-            + self.imu1.len()
-            + self.imu2.len()
-    }
-
-    /// Whether the batch is empty.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-}
+use crate::frame::{Vector, World};
+use crate::msg::{DgpsSample, ImuSample, MocapSample, SensorBatch, SurrogateSample};
 
 /// Why a source cannot go on.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -190,7 +112,7 @@ pub struct DriveCommands {
 pub trait SampleSource {
     /// Advances by `dt_s` and appends the samples taken in that interval to `out` (which the
     /// caller has cleared). Must not allocate once `out` has grown to its working size.
-    fn advance(&mut self, dt_s: f64, out: &mut WireBatch) -> Result<(), SourceError>;
+    fn advance(&mut self, dt_s: f64, out: &mut SensorBatch) -> Result<(), SourceError>;
     /// Source time, s.
     fn time_s(&self) -> f64;
     /// The actuators' state for the CAN drives (default: none, the drives report zeros).
@@ -255,49 +177,49 @@ impl FakeSource {
         HEAVE_M * (std::f64::consts::TAU * t_s / HEAVE_PERIOD_S + self.phase_rad).sin()
     }
 
-    fn reel_exit_m(&self, t_s: f64) -> [f64; 3] {
-        [0.0, 0.0, REEL_Z_M + self.heave_m(t_s)]
+    fn reel_exit_m(&self, t_s: f64) -> Vector<World> {
+        Vector::new([0.0, 0.0, REEL_Z_M + self.heave_m(t_s)])
     }
 
-    fn uav_m() -> [f64; 3] {
-        [DZ_M * DR_OVER_DZ, 0.0, REEL_Z_M + DZ_M]
+    fn uav_m() -> Vector<World> {
+        Vector::new([DZ_M * DR_OVER_DZ, 0.0, REEL_Z_M + DZ_M])
     }
 
-    fn emit(&self, sensor: usize, t_s: f64, out: &mut WireBatch) {
+    fn emit(&self, sensor: usize, t_s: f64, out: &mut SensorBatch) {
         let reel = self.reel_exit_m(t_s);
         let uav = Self::uav_m();
         let swing = self.heave_m(t_s) / HEAVE_M;
         match sensor {
-            0 => out.surrogate.push(SurrogateOut {
-                t_s,
+            0 => out.surrogate.push(SurrogateSample {
+                sender_time_s: t_s,
                 load_n: 2.4 + 0.3 * swing,
                 arrival_angle_rad: 0.9 - 0.05 * swing,
             }),
-            1 => out.mocap.push(MocapOut {
-                t_s,
+            1 => out.mocap.push(MocapSample {
+                capture_time_s: t_s,
+                arrival_time_s: t_s,
                 uav_m: uav,
                 reel_exit_m: reel,
             }),
             2 => {
-                let mast = [reel[0], reel[1], reel[2] + MAST_ABOVE_REEL_M];
-                let d = [uav[0] - mast[0], uav[1] - mast[1], uav[2] - mast[2]];
-                out.dgps.push(DgpsOut {
-                    t_s,
+                let mast = reel + Vector::new([0.0, 0.0, MAST_ABOVE_REEL_M]);
+                out.dgps.push(DgpsSample {
+                    arrival_time_s: t_s,
                     itow_ms: 345_600_000 + (t_s * 1000.0).round() as u32,
-                    rel_ned_m: [d[0], -d[1], -d[2]],
+                    rel_ned_m: (uav - mast).to_ned(),
                     valid: true,
                 });
             }
             _ => {
                 let w = std::f64::consts::TAU / HEAVE_PERIOD_S;
                 let accel_z = -HEAVE_M * w * w * (w * t_s + self.phase_rad).sin();
-                let sample = ImuOut {
+                let sample = ImuSample {
                     t_s,
-                    specific_force_mps2: [
+                    specific_force_mps2: Vector::new([
                         0.0,
                         0.0,
                         crate::link::mip::STANDARD_GRAVITY_MPS2 + accel_z,
-                    ],
+                    ]),
                 };
                 if sensor == 3 {
                     out.imu2.push(sample);
@@ -310,7 +232,7 @@ impl FakeSource {
 }
 
 impl SampleSource for FakeSource {
-    fn advance(&mut self, dt_s: f64, out: &mut WireBatch) -> Result<(), SourceError> {
+    fn advance(&mut self, dt_s: f64, out: &mut SensorBatch) -> Result<(), SourceError> {
         if !(dt_s.is_finite() && dt_s >= 0.0) {
             return Err(SourceError {
                 t_s: self.t_s,
@@ -353,7 +275,7 @@ mod tests {
     #[test]
     fn fake_source_emits_each_sensor_at_its_rate() {
         let mut src = FakeSource::new(7);
-        let mut batch = WireBatch::default();
+        let mut batch = SensorBatch::default();
         let mut counts = [0usize; 5];
         // 10 s in 1 ms steps; samples at t = 0 included.
         for _ in 0..10_000 {
@@ -378,7 +300,7 @@ mod tests {
     fn same_seed_same_samples_other_seed_other_phase() {
         let run = |seed| {
             let mut src = FakeSource::new(seed);
-            let mut batch = WireBatch::default();
+            let mut batch = SensorBatch::default();
             src.advance(1.0, &mut batch).unwrap();
             batch.mocap
         };
@@ -389,10 +311,10 @@ mod tests {
     #[test]
     fn fake_geometry_is_the_papers() {
         let mut src = FakeSource::new(0);
-        let mut batch = WireBatch::default();
+        let mut batch = SensorBatch::default();
         src.advance(0.5, &mut batch).unwrap();
         for m in &batch.mocap {
-            let dz = m.uav_m[2] - m.reel_exit_m[2];
+            let dz = m.uav_m.z() - m.reel_exit_m.z();
             assert!((dz - 5.0).abs() <= 0.8 + 1e-12);
         }
         for d in &batch.dgps {
@@ -406,7 +328,7 @@ mod tests {
     #[test]
     fn a_bad_step_is_an_error() {
         let mut src = FakeSource::new(0);
-        let mut batch = WireBatch::default();
+        let mut batch = SensorBatch::default();
         assert!(src.advance(f64::NAN, &mut batch).is_err());
         assert!(src.advance(-1.0, &mut batch).is_err());
     }

@@ -31,11 +31,11 @@ use serde::Serialize;
 use serialport::{SerialPort, TTYPort};
 
 use super::can_nodes::{CanCounters, CanNodes};
-use super::source::{DgpsOut, ImuOut, MocapOut, SurrogateOut, WireBatch};
 use crate::devices::iio::{IioAccelFolder, MPU9250_2G_SCALE_MPS2_PER_COUNT};
-use crate::devices::mocap_frame::{StreamToWorld, UpAxis, WorldPosition};
+use crate::devices::mocap_frame::{StreamToWorld, UpAxis};
 use crate::devices::{DevicesFile, IioLink, MocapLink, SerialLink, SurrogateLink};
 use crate::link::{datagram, mip, natnet, ubx, udp};
+use crate::msg::{DgpsSample, ImuSample, MocapSample, SensorBatch, SurrogateSample};
 use crate::rt::{Clock, MonotonicClock};
 
 /// Baud rates written into the devices file (a pseudo-terminal ignores them): the receivers'
@@ -336,7 +336,7 @@ impl Wires {
     }
 
     /// Encodes and sends every sample of `batch`.
-    pub fn send(&mut self, batch: &WireBatch) {
+    pub fn send(&mut self, batch: &SensorBatch) {
         for s in &batch.surrogate {
             self.send_surrogate(s);
         }
@@ -354,17 +354,17 @@ impl Wires {
         }
     }
 
-    fn send_imu1(&mut self, i: &ImuOut) {
-        match self.imu1.write_mps2(i.specific_force_mps2) {
+    fn send_imu1(&mut self, i: &ImuSample) {
+        match self.imu1.write_mps2(i.specific_force_mps2.to_array()) {
             Ok(()) => self.counters.imu1_sent += 1,
             Err(_) => self.counters.imu1_errors += 1,
         }
     }
 
-    fn send_surrogate(&mut self, s: &SurrogateOut) {
+    fn send_surrogate(&mut self, s: &SurrogateSample) {
         let sample = datagram::SurrogateSample {
             sequence: self.sequence,
-            sender_time_ns: self.realtime_epoch_ns + (s.t_s * 1e9).round() as u64,
+            sender_time_ns: self.realtime_epoch_ns + (s.sender_time_s * 1e9).round() as u64,
             load_n: s.load_n,
             arrival_angle_rad: s.arrival_angle_rad,
             status: datagram::status::LOAD_OK | datagram::status::ANGLE_OK,
@@ -379,13 +379,13 @@ impl Wires {
         }
     }
 
-    fn send_mocap(&mut self, m: &MocapOut) {
+    fn send_mocap(&mut self, m: &MocapSample) {
         self.frame_number = self.frame_number.wrapping_add(1);
         let frame = &mut self.mocap_frame;
         frame.frame_number = self.frame_number;
-        frame.timestamp_s = m.t_s;
+        frame.timestamp_s = m.capture_time_s;
         frame.transmit_ticks = MonotonicClock::new().now();
-        let stream = |p| self.mocap_to_world.to_stream(WorldPosition::new(p)).xyz_m();
+        let stream = |p| self.mocap_to_world.to_stream(p).to_array();
         frame.rigid_bodies[0].position_m = stream(m.uav_m);
         frame.rigid_bodies[1].position_m = stream(m.reel_exit_m);
         // natnet::encode returns a fresh Vec (one small allocation per frame, 120 Hz).
@@ -395,14 +395,14 @@ impl Wires {
         }
     }
 
-    fn send_dgps(&mut self, d: &DgpsOut) {
+    fn send_dgps(&mut self, d: &DgpsSample) {
         let msg = ubx::RelPosNed {
             version: 0,
             ref_station_id: 0,
             itow_ms: d.itow_ms,
-            rel_n_m: d.rel_ned_m[0],
-            rel_e_m: d.rel_ned_m[1],
-            rel_d_m: d.rel_ned_m[2],
+            rel_n_m: d.rel_ned_m.x(),
+            rel_e_m: d.rel_ned_m.y(),
+            rel_d_m: d.rel_ned_m.z(),
             acc_n_m: 0.014,
             acc_e_m: 0.014,
             acc_d_m: 0.02,
@@ -422,11 +422,11 @@ impl Wires {
         self.counters.dgps_sent += 1;
     }
 
-    fn send_imu2(&mut self, i: &ImuOut) {
+    fn send_imu2(&mut self, i: &ImuSample) {
         self.buf.clear();
         mip::encode_packet_into(
             mip::SET_IMU,
-            &[mip::accel_field(i.specific_force_mps2)],
+            &[mip::accel_field(i.specific_force_mps2.to_array())],
             &mut self.buf,
         );
         let dropped = self.imu2.write_or_drop(&self.buf);
@@ -455,7 +455,7 @@ mod tests {
     fn a_full_pseudo_terminal_drops_bytes_instead_of_blocking() {
         let mut wires = Wires::open(&setup()).unwrap();
         let mut src = FakeSource::new(0);
-        let mut batch = WireBatch::default();
+        let mut batch = SensorBatch::default();
         // 2000 s of dGPS and IMU 2 (≈ 8 000 UBX frames, 200 000 MIP packets, MBs) with no reader.
         for _ in 0..2000 {
             batch.clear();
@@ -482,13 +482,14 @@ mod tests {
         let rx = UdpSocket::bind(link.listen).unwrap();
         rx.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
         let (uav, reel) = ([1.0, 2.0, 5.5], [0.25, -0.5, 0.75]);
-        wires.send(&WireBatch {
-            mocap: vec![MocapOut {
-                t_s: 0.0,
-                uav_m: uav,
-                reel_exit_m: reel,
+        wires.send(&SensorBatch {
+            mocap: vec![MocapSample {
+                capture_time_s: 0.0,
+                arrival_time_s: 0.0,
+                uav_m: crate::frame::Vector::new(uav),
+                reel_exit_m: crate::frame::Vector::new(reel),
             }],
-            ..WireBatch::default()
+            ..SensorBatch::default()
         });
         let mut buf = [0u8; 512];
         let n = rx.recv(&mut buf).unwrap();
@@ -505,7 +506,7 @@ mod tests {
         for (body, world) in frame.rigid_bodies.iter().zip([uav, reel]) {
             let w = to_world
                 .to_world(StreamPosition::new(body.position_m))
-                .xyz_m();
+                .to_array();
             assert!(
                 w.iter().zip(world).all(|(g, w)| (g - w).abs() < 1e-6),
                 "{w:?}"
@@ -522,7 +523,7 @@ mod tests {
             .timeout(Duration::from_millis(500))
             .open()
             .unwrap();
-        let mut batch = WireBatch::default();
+        let mut batch = SensorBatch::default();
         FakeSource::new(0).advance(0.0, &mut batch).unwrap();
         assert_eq!(batch.dgps.len(), 1);
         wires.send(&batch);
@@ -545,18 +546,18 @@ mod tests {
             accel.scale_mps2_per_count(),
             MPU9250_2G_SCALE_MPS2_PER_COUNT
         );
-        let mut batch = WireBatch::default();
+        let mut batch = SensorBatch::default();
         let mut src = FakeSource::new(5);
         src.advance(2.0, &mut batch).unwrap();
         assert_eq!(batch.imu1.len(), 201);
         for i in &batch.imu1 {
-            let one = WireBatch {
+            let one = SensorBatch {
                 imu1: vec![*i],
-                ..WireBatch::default()
+                ..SensorBatch::default()
             };
             wires.send(&one);
             let got = accel.read_mps2().unwrap();
-            for (g, w) in got.iter().zip(i.specific_force_mps2) {
+            for (g, w) in got.iter().zip(i.specific_force_mps2.to_array()) {
                 // Within half a count (the fake's values are well inside ±2 g).
                 let half = MPU9250_2G_SCALE_MPS2_PER_COUNT / 2.0 + 1e-12;
                 assert!(

@@ -42,7 +42,7 @@ use reel::drive::{
     Cia402State, DriveRole, DriveScaling, Master, MasterConfig, MasterEvent, NodePhase, PowerTarget,
 };
 
-use super::super::seams::{Actuation, NoteKind, Readings, SpoolDemand};
+use super::super::seams::{Actuation, NoteKind, Readings, SpoolCommand};
 use super::super::spec::ControllerKind;
 use crate::link::can::config::{CanConfig, RoleName};
 use crate::link::can::{CanBus, CanFrame, CanopenDriver, MemoryBus, SlcanBus, SocketCanBus};
@@ -574,15 +574,17 @@ impl<B: CanBus> CanActuators<B> {
     fn set_setpoints(&mut self, command: &Actuation, note: &mut dyn FnMut(NoteKind, &str)) {
         let spool = self.plan.spool;
         let value = match (spool.role, command.spool) {
-            (DriveRole::SpoolTorque, SpoolDemand::Torque(t)) => {
+            (DriveRole::SpoolTorque, SpoolCommand::Torque { newton_metres: t }) => {
                 self.last_torque_nm = Some(t);
                 t
             }
             // The runner's demand before the controller's first step is Voltage(0): 0 N·m.
-            (DriveRole::SpoolTorque, SpoolDemand::Voltage(_)) if self.last_torque_nm.is_none() => {
+            (DriveRole::SpoolTorque, SpoolCommand::Voltage { .. })
+                if self.last_torque_nm.is_none() =>
+            {
                 0.0
             }
-            (DriveRole::SpoolTorque, SpoolDemand::Voltage(_)) => {
+            (DriveRole::SpoolTorque, SpoolCommand::Voltage { .. }) => {
                 self.note_mismatch(
                     "a voltage demand (controlled-stop hold or tension pay-out) on the torque-mode \
                      spool: the last torque is kept",
@@ -590,8 +592,8 @@ impl<B: CanBus> CanActuators<B> {
                 );
                 self.last_torque_nm.unwrap_or(0.0)
             }
-            (_, SpoolDemand::Voltage(v)) => v / spool.volts_per_rad_s,
-            (_, SpoolDemand::Torque(_)) => {
+            (_, SpoolCommand::Voltage { volts: v }) => v / spool.volts_per_rad_s,
+            (_, SpoolCommand::Torque { .. }) => {
                 self.note_mismatch(
                     "a torque demand on the velocity-mode spool: 0 rad/s is commanded",
                     note,
@@ -626,7 +628,8 @@ impl<B: CanBus> CanActuators<B> {
             out.reel.motor_current_a = s.per_mille_to_current(fb.current_per_mille);
         }
         // No wire carries the guide-arm angle (DESIGN.md's device table): not measured.
-        out.reel.departure_angle_rad = f64::NAN;
+        // The guide-arm angle γ has no wire: absent.
+        out.reel.departure_angle_rad = None;
         out.reel.drive_fault = any_fault || m.state(spool.node) == Some(Cia402State::Fault);
         for (x, s) in out.sliders_m.iter_mut().zip(sliders) {
             if let Some(fb) = m.feedback(s.node) {

@@ -13,7 +13,7 @@ use reel::drive::{CanFrame, Cia402State};
 
 use super::can::{AnyBus, CanActuators, CanPlan, TickStamp};
 use super::*;
-use crate::experiment::seams::SpoolDemand;
+use crate::experiment::seams::SpoolCommand;
 use crate::experiment::spec::{ControllerKind, SafetyConfig};
 use crate::experiment::supervisor::{SafetyInputs, StopReason, Supervisor};
 use crate::link::can::config::CanConfig;
@@ -225,7 +225,7 @@ fn setpoints_reach_the_drives_in_counts_and_velocity_units() {
     let mut can = can.expect("start-up");
     let command = Actuation {
         slider_setpoints_m: [0.5, 0.25, -0.125],
-        spool: SpoolDemand::Voltage(4.0),
+        spool: SpoolCommand::Voltage { volts: 4.0 },
     };
     tick_until(&mut can, &command, &mut notes, |_, _| {
         drives.od(4, 0x607A) as i32 == -12_500
@@ -263,7 +263,9 @@ fn the_taut_controller_commands_torque_in_per_mille() {
     assert_eq!(drives.od(1, 0x6060), 4, "profile torque");
     let command = Actuation {
         slider_setpoints_m: [0.0; 3],
-        spool: SpoolDemand::Torque(0.635),
+        spool: SpoolCommand::Torque {
+            newton_metres: 0.635,
+        },
     };
     // Rated torque 1.27 N·m: 0.635 N·m = 500 ‰.
     tick_until(&mut can, &command, &mut notes, |_, _| {
@@ -271,7 +273,7 @@ fn the_taut_controller_commands_torque_in_per_mille() {
     });
     // A voltage demand (the stop's hold) keeps the last torque, with one note.
     let hold = Actuation {
-        spool: SpoolDemand::Voltage(3.0),
+        spool: SpoolCommand::Voltage { volts: 3.0 },
         ..command
     };
     tick_until(&mut can, &hold, &mut notes, |_, n| {
@@ -304,7 +306,7 @@ fn feedback_maps_to_length_speed_current_and_sliders() {
     );
     assert!((out.reel.spool_speed_mps - 0.1 * tau).abs() < 1e-12);
     assert!(
-        out.reel.departure_angle_rad.is_nan(),
+        out.reel.departure_angle_rad.is_none(),
         "no wire: not measured"
     );
     assert!(!out.reel.drive_fault);
@@ -322,7 +324,7 @@ fn heartbeat_silence_faults_the_run_and_the_others_keep_obeying() {
     drives.with(3, |d| d.heartbeats = false);
     let command = Actuation {
         slider_setpoints_m: [0.1, 0.2, 0.3],
-        spool: SpoolDemand::Voltage(0.0),
+        spool: SpoolCommand::Voltage { volts: 0.0 },
     };
     let out = tick_until(&mut can, &command, &mut notes, |r, _| r.reel.drive_fault);
     let fault: Vec<_> = notes
@@ -457,7 +459,7 @@ fn links(can: Option<CanPlan>, devices: DevicesFile, streams: Vec<Stream>) -> Hw
 fn without_can_the_run_starts_with_the_log_only_warning() {
     let mut hw = HwBackend::new(
         links(None, DevicesFile::default(), vec![]),
-        ReelState::default(),
+        ReelReading::default(),
     );
     hw.start().expect("nothing to open");
     let mut notes = Vec::new();
@@ -472,13 +474,13 @@ fn the_backend_commands_the_drives_and_reports_latency() {
     let p = plan(ControllerKind::Catenary);
     let mut hw = HwBackend::new(
         links(Some(p), DevicesFile::default(), vec![]),
-        ReelState::default(),
+        ReelReading::default(),
     )
     .with_bus(bus);
     hw.start().expect("start-up");
     let command = Actuation {
         slider_setpoints_m: [0.3, 0.3, 0.3],
-        spool: SpoolDemand::Voltage(0.0),
+        spool: SpoolCommand::Voltage { volts: 0.0 },
     };
     let mut out = Readings::default();
     for _ in 0..10 {
@@ -507,9 +509,9 @@ fn campaign_runs_bind_the_receiver_ports_in_turn() {
     // Both prepared before either starts, as `rig run` does for a campaign.
     let mut first = HwBackend::new(
         links(None, devices.clone(), streams.clone()),
-        ReelState::default(),
+        ReelReading::default(),
     );
-    let mut second = HwBackend::new(links(None, devices, streams), ReelState::default());
+    let mut second = HwBackend::new(links(None, devices, streams), ReelReading::default());
     first.start().expect("first run binds");
     let mut out = Readings::default();
     first

@@ -25,7 +25,7 @@
 //! starts with the warning note "actuators log-only: the devices file has no [can]"; the reel then
 //! reports its initial length (the rig file's, as the simulated backend starts) and zero speed,
 //! and the sliders report their setpoints. There is no ground truth. The guide-arm departure
-//! angle γ has no wire: the backend reports NaN (not measured; no report column reads it).
+//! angle γ has no wire: the backend reports `None` (not measured; no report column reads it).
 //! IMU 1 (Linux IIO, `[imu1]`) and IMU 2 (MIP, `[imu2]`): each sensor frame is taken as the
 //! platform frame. A run whose feedback uses the Kalman filter (`mocap-derated-kf`, `dgps-kf`)
 //! needs both accelerometers: [`HwBuilder::prepare`] refuses it (a setup error, exit 2) when the
@@ -49,14 +49,16 @@ use std::path::PathBuf;
 
 use self::can::{AnyBus, CanActuators, CanPlan, TickStamp};
 use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
-use super::seams::{
-    Actuation, Backend, DgpsReading, MocapReading, NoteKind, Readings, ReelState, SurrogateReading,
-    Truth,
-};
+use super::seams::{Backend, NoteKind};
 use super::sim::SimBuilder;
 use super::spec::{FaultSpec, FeedbackKind};
 use crate::devices::receive::{Input, Received, Receivers};
 use crate::devices::{DevicesFile, Stream};
+use crate::frame::Vector;
+use crate::msg::{
+    Actuation, DgpsSample, GroundTruth, ImuSample, MocapSample, Readings, ReelReading,
+    SurrogateSample,
+};
 use crate::rt::{Clock as _, MonotonicClock, NANOS_PER_S, Nanos, StreamHealth, StreamWatchdog};
 
 /// The receive channel's capacity (samples): about one second of every stream.
@@ -179,14 +181,15 @@ fn require_mocap(devices: &DevicesFile, feedback: FeedbackKind) -> Result<(), St
 }
 
 /// The reel's state at the start, from one tick of the simulated backend the builder made.
-fn initial_reel(sim: &mut dyn Backend, run: &ResolvedRun) -> Result<ReelState, ExperimentError> {
+fn initial_reel(sim: &mut dyn Backend, run: &ResolvedRun) -> Result<ReelReading, ExperimentError> {
     let mut readings = Readings::default();
     let dt = run.experiment.rates.tick_period_s();
     sim.advance(dt, &Actuation::default(), &mut readings)
         .map_err(|e| setup(run, format!("the initial reel state: {e}")))?;
-    Ok(ReelState {
+    Ok(ReelReading {
         spool_speed_mps: 0.0,
         motor_current_a: 0.0,
+        departure_angle_rad: None,
         drive_fault: false,
         ..readings.reel
     })
@@ -223,7 +226,7 @@ pub struct HwBackend {
     clock: MonotonicClock,
     start_ns: Option<Nanos>,
     watched: Vec<Watched>,
-    reel: ReelState,
+    reel: ReelReading,
     commands_logged: u64,
     last_command: Actuation,
     newest_datagram_ns: Option<Nanos>,
@@ -236,7 +239,7 @@ pub struct HwBackend {
 impl HwBackend {
     /// A backend that opens `links` when the run starts; the reel (without CAN) is held at
     /// `initial_reel`.
-    pub fn new(links: HwLinks, initial_reel: ReelState) -> Self {
+    pub fn new(links: HwLinks, initial_reel: ReelReading) -> Self {
         HwBackend {
             links,
             bus: None,
@@ -377,28 +380,41 @@ impl HwBackend {
 fn map_input(t_s: f64, input: Input, out: &mut Readings) {
     match input {
         Input::Surrogate(s) => {
-            out.surrogate = Some(SurrogateReading {
+            out.surrogate = Some(SurrogateSample {
+                sender_time_s: s.sender_time_ns as f64 / NANOS_PER_S as f64,
                 load_n: s.load_n,
                 arrival_angle_rad: s.arrival_angle_rad,
             });
         }
         Input::Mocap(m) => {
-            if let (Some(uav), Some(reel_exit)) = (m.uav, m.reel_exit) {
-                out.mocap = Some(MocapReading {
+            if let (Some(uav_m), Some(reel_exit_m)) = (m.uav, m.reel_exit) {
+                out.mocap = Some(MocapSample {
                     capture_time_s: t_s,
-                    uav_m: uav.xyz_m(),
-                    reel_exit_m: reel_exit.xyz_m(),
+                    arrival_time_s: t_s,
+                    uav_m,
+                    reel_exit_m,
                 });
             }
         }
-        Input::Dgps(d) => out.dgps.push(DgpsReading {
+        // UBX carries the relative position as integers (cm + 0.1 mm): always finite.
+        Input::Dgps(d) => out.dgps.push(DgpsSample {
             arrival_time_s: t_s,
             itow_ms: d.itow_ms,
-            rel_ned_m: [d.rel_n_m, d.rel_e_m, d.rel_d_m],
+            rel_ned_m: Vector::new([d.rel_n_m, d.rel_e_m, d.rel_d_m]),
             valid: d.rel_pos_valid && d.gnss_fix_ok,
         }),
-        Input::Imu1(f) => out.imu1 = Some(f),
-        Input::Imu2(f) => out.imu2 = Some(f),
+        Input::Imu1(f) => {
+            out.imu1 = Some(ImuSample {
+                t_s,
+                specific_force_mps2: f,
+            })
+        }
+        Input::Imu2(f) => {
+            out.imu2 = Some(ImuSample {
+                t_s,
+                specific_force_mps2: f,
+            })
+        }
     }
 }
 
@@ -458,7 +474,7 @@ impl Backend for HwBackend {
         Ok(())
     }
 
-    fn truth(&self) -> Option<Truth> {
+    fn truth(&self) -> Option<GroundTruth> {
         None
     }
 
@@ -516,13 +532,17 @@ mod tests {
         map_input(0.5, Input::Surrogate(s), &mut out);
         assert_eq!(
             out.surrogate,
-            Some(SurrogateReading {
+            Some(crate::msg::SurrogateSample {
+                sender_time_s: 0.0,
                 load_n: 3.5,
                 arrival_angle_rad: 0.25
             })
         );
-        map_input(0.6, Input::Imu2([0.0, 0.0, 9.8]), &mut out);
-        assert_eq!(out.imu2, Some([0.0, 0.0, 9.8]));
+        map_input(0.6, Input::Imu2(Vector::new([0.0, 0.0, 9.8])), &mut out);
+        assert_eq!(
+            out.imu2.map(|s| (s.t_s, s.specific_force_mps2.to_array())),
+            Some((0.6, [0.0, 0.0, 9.8]))
+        );
     }
 
     #[test]
@@ -543,8 +563,8 @@ mod tests {
         map_input(0.2, Input::Mocap(m), &mut out);
         let got = out.mocap.expect("both bodies");
         assert_eq!(got.capture_time_s, 0.2);
-        assert_eq!(got.uav_m, [1.0, 0.0, 2.0]);
-        assert_eq!(got.reel_exit_m, [0.0, 0.0, 0.5]);
+        assert_eq!(got.uav_m.to_array(), [1.0, 0.0, 2.0]);
+        assert_eq!(got.reel_exit_m.to_array(), [0.0, 0.0, 0.5]);
     }
 
     fn loopback_devices() -> DevicesFile {
@@ -572,9 +592,9 @@ mod tests {
             streams: streams.to_vec(),
             can: None,
         };
-        let reel = ReelState {
+        let reel = ReelReading {
             length_m: 4.5,
-            ..ReelState::default()
+            ..ReelReading::default()
         };
         let mut hw = HwBackend::new(links, reel);
         hw.start().expect("loopback sockets");
@@ -662,8 +682,11 @@ mod tests {
     #[test]
     fn maps_imu1() {
         let mut out = Readings::default();
-        map_input(0.1, Input::Imu1([0.3, -0.2, 9.9]), &mut out);
-        assert_eq!(out.imu1, Some([0.3, -0.2, 9.9]));
+        map_input(0.1, Input::Imu1(Vector::new([0.3, -0.2, 9.9])), &mut out);
+        assert_eq!(
+            out.imu1.map(|s| s.specific_force_mps2.to_array()),
+            Some([0.3, -0.2, 9.9])
+        );
         assert_eq!(out.imu2, None);
     }
 }
