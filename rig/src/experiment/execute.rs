@@ -10,7 +10,6 @@ use std::sync::atomic::AtomicBool;
 use std::time::SystemTime;
 
 use super::campaign::PlannedRun;
-use super::clock::{Clock, MonotonicClock, RealTimeSetup, SimClock};
 use super::logger::{EventDetail, EventKind, Logger};
 use super::results::{
     Provenance, RealtimeRecord, RunTiming, create_run_folder, git_commit, git_dirty, utc_rfc3339,
@@ -19,7 +18,7 @@ use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
 use super::seams::{
     AltitudeFilter, Backend, DgpsGateCheck, HoldEstimate, Kinematics, SpoolController, TheoryModel,
 };
-use super::spec::{BackendKind, ExperimentFile};
+use super::spec::ExperimentFile;
 use crate::config::ConfigError;
 use crate::profile::{Profile, ProfileError};
 use crate::rt::{PhaseLockState, ThreadRealtime};
@@ -266,23 +265,12 @@ pub fn execute(
         uses_relative_position: e.controller.uses_relative_position(),
         gravity_mps2: prepared.gravity_mps2,
     };
-    // The hardware backend runs in real time (absolute deadlines, `[realtime]` applied to this
-    // thread for the loop); the simulation in lock step.
-    let real_time = e.backend == BackendKind::Hw;
+    // A real-time backend (its own clock: absolute deadlines) gets `[realtime]` applied to this
+    // thread for the loop; the simulation runs in lock step.
+    let real_time = prepared.backend.is_real_time();
     let realtime_guard = real_time.then(|| apply_realtime(&e.realtime, &mut logger));
-    let mut sim_clock = SimClock;
-    let mut real_clock = MonotonicClock::with_setup(RealTimeSetup::from_options(
-        &e.realtime,
-        prepared.backend.surrogate_arrivals(),
-    ));
-    let clock: &mut dyn Clock = if real_time {
-        &mut real_clock
-    } else {
-        &mut sim_clock
-    };
     let parts = LoopParts {
         backend: prepared.backend.as_mut(),
-        clock,
         kinematics: prepared.kinematics.as_mut(),
         controller: prepared.controller.as_mut(),
         filter: prepared.filter.as_mut(),
@@ -293,7 +281,8 @@ pub fn execute(
     let result = run_loop(parts, &plan, &mut logger, options.stop_flag, progress);
     // Back to normal scheduling and timer slack before the teardown.
     let obtained = realtime_guard.map(|g| g.outcome().clone());
-    let phase_lock = real_clock.phase_lock();
+    let report = prepared.backend.real_time_report();
+    let phase_lock = report.as_ref().and_then(|r| r.phase_lock.clone());
     if let Some(p) = &phase_lock {
         if p.state != PhaseLockState::Locked {
             tracing::warn!("phase lock: {}", p.message);
@@ -315,8 +304,8 @@ pub fn execute(
         },
         deadline_misses: result.deadline_misses,
         max_tick_lateness_s: result.max_tick_lateness_s,
-        tick_lateness: real_time.then(|| real_clock.lateness().summary()),
-        datagram_to_command: prepared.backend.datagram_to_command(),
+        tick_lateness: report.as_ref().map(|r| r.tick_lateness),
+        datagram_to_command: report.as_ref().and_then(|r| r.datagram_to_command),
         realtime: obtained.map(|obtained| RealtimeRecord {
             requested: e.realtime,
             obtained,

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::*;
 use crate::experiment::campaign::PlannedRun;
 use crate::experiment::seams::*;
-use crate::experiment::spec::FaultSpec;
+use crate::experiment::seams::{DeviceError, RealTimeReport};
 use crate::frame::{RelativePosition, Vector};
 use crate::profile::ProfileSample;
 use crate::rt::{ArrivalStamp, LatencySummary};
@@ -16,7 +16,8 @@ use crate::rt::{ArrivalStamp, LatencySummary};
 /// Readings that never change, a datagram → command summary, and the stamp of a 100 Hz
 /// "surrogate" published by a thread.
 struct FakeRealTime {
-    stamp: ArrivalStamp,
+    sliders_m: [f64; 3],
+    clock: crate::experiment::clock::MonotonicClock,
 }
 
 const D2C: LatencySummary = LatencySummary {
@@ -27,8 +28,8 @@ const D2C: LatencySummary = LatencySummary {
     max_s: 2.5e-3,
 };
 
-impl Backend for FakeRealTime {
-    fn advance(&mut self, _dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
+impl Sensors for FakeRealTime {
+    fn read(&mut self, out: &mut Readings) -> Result<(), DeviceError> {
         out.surrogate = Some(SurrogateSample {
             sender_time_s: 0.0,
             load_n: 2.0,
@@ -41,20 +42,45 @@ impl Backend for FakeRealTime {
             reel_exit_m: Vector::new([0.0, 0.0, 1.0]),
         });
         out.reel.length_m = 5.6;
-        out.sliders_m = c.slider_setpoints_m;
+        out.sliders_m = self.sliders_m;
         Ok(())
+    }
+}
+impl Actuators for FakeRealTime {
+    fn actuate(&mut self, c: &Actuation) -> Result<(), DeviceError> {
+        self.sliders_m = c.slider_setpoints_m;
+        Ok(())
+    }
+}
+impl Lifecycle for FakeRealTime {
+    fn start(&mut self) -> Result<(), DeviceError> {
+        Ok(())
+    }
+    fn stop(&mut self) {}
+}
+impl Backend for FakeRealTime {
+    fn clock(&mut self) -> &mut dyn crate::experiment::clock::Clock {
+        &mut self.clock
+    }
+    fn is_real_time(&self) -> bool {
+        true
+    }
+    fn stepped(&mut self) -> Option<&mut dyn SteppedPlant> {
+        None
+    }
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        None
     }
     fn truth(&self) -> Option<GroundTruth> {
         None
     }
-    fn inject(&mut self, _fault: &FaultSpec) -> Result<(), String> {
-        Err("no".into())
-    }
-    fn datagram_to_command(&self) -> Option<LatencySummary> {
-        Some(D2C)
-    }
-    fn surrogate_arrivals(&self) -> Option<ArrivalStamp> {
-        Some(self.stamp.clone())
+    fn drain_notes(&mut self, _sink: &mut dyn FnMut(NoteKind, &str)) {}
+    fn real_time_report(&self) -> Option<RealTimeReport> {
+        Some(RealTimeReport {
+            tick_lateness: self.clock.lateness().summary(),
+            phase_lock: self.clock.phase_lock(),
+            datagram_to_command: Some(D2C),
+        })
     }
 }
 
@@ -156,7 +182,15 @@ fn a_hw_run_records_its_timing_and_the_summary_shows_it() {
         })
     };
     let prepared = PreparedRun {
-        backend: Box::new(FakeRealTime { stamp }),
+        backend: Box::new(FakeRealTime {
+            sliders_m: [0.0; 3],
+            clock: crate::experiment::clock::MonotonicClock::with_setup(
+                crate::experiment::clock::RealTimeSetup::from_options(
+                    &run.experiment.realtime,
+                    Some(stamp),
+                ),
+            ),
+        }),
         kinematics: Box::new(Ik),
         controller: Box::new(Hold0),
         filter: Box::new(NoFilter),

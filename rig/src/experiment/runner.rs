@@ -6,8 +6,9 @@
 //!    `t_s − ramp_in_s`; while stopping, from the last commanded pose and velocity, a linear
 //!    deceleration to rest ([`STOP_DECEL_S`] at most) then a cosine ramp to neutral;
 //! 3. inverse kinematics → slider setpoints; the spool command decided in the previous tick;
-//! 4. `backend.advance(dt)`: readings and truth are those at the END of the tick (`t_s + dt`)
-//!    (lock step applies the command over the tick; a real-time backend only receives here);
+//! 4. lock step: `plant.step(dt)` with this tick's setpoints and the last spool command; then
+//!    `backend.read`: readings and truth are those at the END of the tick (`t_s + dt`) (a
+//!    real-time backend only receives here);
 //! 5. feedback (see [`super::feedback`]) → Kalman filter (every tick), first-order hold;
 //! 6. the reel controller every `tick_rate_hz / controller_rate_hz` ticks (50 Hz), in run mode;
 //! 7. the safety supervisor; the reel in a controlled stop (below); the tension pay-out overrides
@@ -18,7 +19,8 @@
 //!
 //! A completed profile also ends through the stop sequence (ramp to neutral if the platform is
 //! not there already, then `stopped_hold_s` at rest), so every run ends at rest with the reel
-//! holding. A backend error (plant divergence) ends the run at once: the plant cannot be stepped.
+//! holding. A plant divergence or a lost device ends the run at once: the plant cannot be
+//! stepped, the device cannot be read.
 //!
 //! The reel in a controlled stop ([`StopReel`], DESIGN.md "Safety"): when the relative position
 //! is still valid ([`StopReason::relative_position_valid`]: completed, a signal, a limit, an
@@ -34,7 +36,6 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use super::clock::Clock;
 use super::feedback::{FeedbackProcessor, FeedbackSetup, TickFeedback};
 use super::logger::{EventDetail, EventKind, Logger};
 use super::sample::{Mode, SampleRow};
@@ -61,10 +62,8 @@ pub const HOLD_MAX_V: f64 = 12.0;
 
 /// The parts the tick drives.
 pub struct LoopParts<'a> {
-    /// The rig.
+    /// The rig (and its clock).
     pub backend: &'a mut dyn Backend,
-    /// The clock.
-    pub clock: &'a mut dyn Clock,
     /// Inverse kinematics.
     pub kinematics: &'a mut dyn Kinematics,
     /// The reel controller.
@@ -217,20 +216,20 @@ pub fn run_loop(
     let mut max_late = 0.0_f64;
     let mut misses = 0;
     let mut tick: u64 = 0;
-    let mut diverged: Option<String> = None;
+    let mut halt: Option<StopReason> = None;
     let mut mocap_reference: Option<RelativePosition> = None;
 
     // Real time: links open and devices come up before tick 0 (the clock starts at tick 0).
-    if let Err(reason) = parts.backend.start() {
-        diverged = Some(reason);
+    if let Err(e) = parts.backend.start() {
+        halt = Some(device_lost(&e));
     }
     log_notes(parts.backend, logger, 0.0);
     logger.event(0.0, EventKind::Mode, EventDetail::Mode(Mode::Run));
-    while diverged.is_none() {
+    while halt.is_none() {
         // k / rate rather than k·dt: 2999 / 100 prints as 29.99, not 29.990000000000002.
         let t_s = tick as f64 / plan.rates.tick_rate_hz;
         let t_end = (tick + 1) as f64 / plan.rates.tick_rate_hz;
-        let lateness = parts.clock.wait_for_tick(tick, dt);
+        let lateness = parts.backend.clock().wait_for_tick(tick, dt);
         max_late = max_late.max(lateness);
         if lateness > dt {
             misses += 1;
@@ -238,12 +237,18 @@ pub fn run_loop(
         while next_fault < faults.len() && faults[next_fault].at_s <= t_s + 1e-9 {
             let f = faults[next_fault];
             next_fault += 1;
-            match parts.backend.inject(&f) {
-                Ok(()) => logger.event(t_s, EventKind::Inject, EventDetail::Fault(f)),
-                Err(why) => logger.event(
+            match parts.backend.fault_injection() {
+                Some(plant) => {
+                    plant.inject(&f);
+                    logger.event(t_s, EventKind::Inject, EventDetail::Fault(f));
+                }
+                None => logger.event(
                     t_s,
                     EventKind::Info,
-                    EventDetail::Text(format!("fault not injected: {why}")),
+                    EventDetail::Text(
+                        "fault not injected: faults are injected only into the simulated backend"
+                            .into(),
+                    ),
                 ),
             }
         }
@@ -293,15 +298,21 @@ pub fn run_loop(
             break;
         }
 
-        let command = Actuation {
-            slider_setpoints_m: geometry.sliders_m,
-            spool: demand,
-        };
+        // Lock step: the plant moves over the tick under this tick's setpoints and the spool
+        // command sent at the end of the last tick.
+        if let Some(plant) = parts.backend.stepped()
+            && let Err(e) = plant.step(dt, &geometry.sliders_m)
+        {
+            halt = Some(StopReason::PlantDiverged {
+                reason: e.to_string(),
+            });
+            break;
+        }
         readings.clear();
-        let advanced = parts.backend.advance(dt, &command, &mut readings);
+        let read = parts.backend.read(&mut readings);
         log_notes(parts.backend, logger, t_s);
-        if let Err(reason) = advanced {
-            diverged = Some(reason);
+        if let Err(e) = read {
+            halt = Some(device_lost(&e));
             break;
         }
         let truth = parts.backend.truth();
@@ -415,8 +426,8 @@ pub fn run_loop(
             spool: demand,
         });
         log_notes(parts.backend, logger, t_s);
-        if let Err(reason) = actuated {
-            diverged = Some(reason);
+        if let Err(e) = actuated {
+            halt = Some(device_lost(&e));
         }
 
         let row = build_row(RowInputs {
@@ -462,15 +473,15 @@ pub fn run_loop(
         }
     }
     progress(1.0);
-    let stop_reason = match (diverged, stop) {
-        (Some(reason), _) => StopReason::PlantDiverged { reason },
+    let stop_reason = match (halt, stop) {
+        (Some(reason), _) => reason,
         (None, Some(s)) => s.reason,
         (None, None) => StopReason::Unreachable {
             reason: "the first pose is unreachable".into(),
         },
     };
     let t_final = tick as f64 / plan.rates.tick_rate_hz;
-    if let StopReason::PlantDiverged { .. } = &stop_reason {
+    if let StopReason::PlantDiverged { .. } | StopReason::DeviceLost { .. } = &stop_reason {
         logger.event(
             t_final,
             EventKind::Fault,
@@ -490,6 +501,14 @@ pub fn run_loop(
         deadline_misses: misses,
         max_tick_lateness_s: max_late,
         dgps_dropped: feedback.dgps_dropped,
+    }
+}
+
+/// The stop reason of a device error (typed until here; text only in the reason's Display).
+fn device_lost(e: &super::seams::DeviceError) -> StopReason {
+    StopReason::DeviceLost {
+        stream: e.stream().to_owned(),
+        reason: e.to_string(),
     }
 }
 

@@ -23,6 +23,13 @@ struct FakeRig {
     tick: u64,
     /// From this time on no MoCap frame and no dGPS message arrives (s).
     mocap_lost_at_s: Option<f64>,
+    /// From this time on reading the sensors fails: the surrogate is lost (s).
+    device_lost_at_s: Option<f64>,
+    /// The spool command of the last actuation.
+    spool: SpoolCommand,
+    /// What the sensors saw at the end of the last step.
+    seen: Readings,
+    clock: SimClock,
 }
 
 impl FakeRig {
@@ -35,6 +42,10 @@ impl FakeRig {
             fault: false,
             tick: 0,
             mocap_lost_at_s: None,
+            device_lost_at_s: None,
+            spool: SpoolCommand::Voltage { volts: 0.0 },
+            seen: Readings::default(),
+            clock: SimClock,
         }
     }
     fn delta(&self) -> (f64, f64) {
@@ -47,13 +58,74 @@ impl FakeRig {
     }
 }
 
+impl Sensors for FakeRig {
+    fn read(&mut self, out: &mut Readings) -> Result<(), DeviceError> {
+        if self.device_lost_at_s.is_some_and(|t| self.t_s >= t) {
+            return Err(DeviceError::Lost {
+                stream: "surrogate",
+                reason: "no datagram for 0.1 s".into(),
+            });
+        }
+        out.clone_from(&self.seen);
+        Ok(())
+    }
+}
+
+impl Actuators for FakeRig {
+    fn actuate(&mut self, c: &Actuation) -> Result<(), DeviceError> {
+        self.spool = c.spool;
+        Ok(())
+    }
+}
+
+impl Lifecycle for FakeRig {
+    fn start(&mut self) -> Result<(), DeviceError> {
+        Ok(())
+    }
+    fn stop(&mut self) {}
+}
+
+impl FaultInjection for FakeRig {
+    fn inject(&mut self, fault: &FaultSpec) {
+        // The fake simulates the spool drive fault only.
+        if fault.kind == FaultKind::SpoolDrive {
+            self.fault = true;
+        }
+    }
+}
+
 impl Backend for FakeRig {
-    fn advance(&mut self, dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
-        self.heave_m = c.slider_setpoints_m[0] - 1.0;
+    fn clock(&mut self) -> &mut dyn crate::experiment::clock::Clock {
+        &mut self.clock
+    }
+    fn is_real_time(&self) -> bool {
+        false
+    }
+    fn stepped(&mut self) -> Option<&mut dyn SteppedPlant> {
+        Some(self)
+    }
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        Some(self)
+    }
+    fn truth(&self) -> Option<GroundTruth> {
+        Some(SteppedPlant::truth(self))
+    }
+    fn drain_notes(&mut self, _sink: &mut dyn FnMut(NoteKind, &str)) {}
+    fn real_time_report(&self) -> Option<RealTimeReport> {
+        None
+    }
+}
+
+impl SteppedPlant for FakeRig {
+    fn step(&mut self, dt_s: f64, sliders_m: &[f64; 3]) -> Result<(), crate::plant::PlantError> {
+        let mut seen = std::mem::take(&mut self.seen);
+        let out = &mut seen;
+        out.clear();
+        self.heave_m = sliders_m[0] - 1.0;
         self.speed_mps = if self.fault {
             0.0
         } else {
-            match c.spool {
+            match self.spool {
                 SpoolCommand::Voltage { volts } => 0.2 * volts,
                 SpoolCommand::Torque { newton_metres } => 0.5 * newton_metres,
             }
@@ -97,30 +169,25 @@ impl Backend for FakeRig {
             departure_angle_rad: Some(0.0),
             drive_fault: self.fault,
         };
-        out.sliders_m = c.slider_setpoints_m;
+        out.sliders_m = *sliders_m;
+        self.seen = seen;
         if !self.length_m.is_finite() {
-            return Err("length is not finite".into());
+            return Err(crate::plant::PlantError::Diverged {
+                t_s: self.t_s,
+                reason: "length is not finite".into(),
+            });
         }
         Ok(())
     }
-    fn truth(&self) -> Option<GroundTruth> {
+    fn truth(&self) -> GroundTruth {
         let (dz, dr) = self.delta();
-        Some(GroundTruth {
+        GroundTruth {
             dz_m: dz,
             dr_m: dr,
             tension_top_n: self.tension(),
             tension_bottom_n: self.tension(),
             arrival_angle_rad: dz.atan2(dr),
             ..zero_truth()
-        })
-    }
-    fn inject(&mut self, fault: &FaultSpec) -> Result<(), String> {
-        match fault.kind {
-            FaultKind::SpoolDrive => {
-                self.fault = true;
-                Ok(())
-            }
-            _ => Err("not simulated".into()),
         }
     }
 }
@@ -265,6 +332,8 @@ struct Case {
     profile_s: Option<f64>,
     /// MoCap and dGPS lost from this time on (s).
     mocap_lost_at_s: Option<f64>,
+    /// The surrogate device is lost (its watchdog expires) from this time on (s).
+    device_lost_at_s: Option<f64>,
 }
 
 fn run(
@@ -291,9 +360,10 @@ fn run_case(
     let mut logger = Logger::create(&dir, 64).unwrap();
     let mut rig = FakeRig {
         mocap_lost_at_s: case.mocap_lost_at_s,
+        device_lost_at_s: case.device_lost_at_s,
         ..FakeRig::new()
     };
-    let (mut clock, mut ik, mut ctl) = (SimClock, FakeIk, FakeController);
+    let (mut ik, mut ctl) = (FakeIk, FakeController);
     let (mut filter, mut gate, mut hold, mut theory) = (
         FakeFilter::default(),
         AcceptAll,
@@ -314,7 +384,6 @@ fn run_case(
     let flag = AtomicBool::new(stop);
     let parts = LoopParts {
         backend: &mut rig,
-        clock: &mut clock,
         kinematics: &mut ik,
         controller: &mut ctl,
         filter: &mut filter,
@@ -769,6 +838,7 @@ fn losing_the_relative_position_while_stopping_switches_to_the_hold() {
     let case = Case {
         profile_s: Some(1.25),
         mocap_lost_at_s: Some(1.5),
+        ..Case::default()
     };
     let setup = (SafetyConfig::default(), &[][..], FeedbackKind::Mocap, false);
     let o = run_case("stop-lost", &profile, setup, &case);
@@ -793,4 +863,53 @@ fn losing_the_relative_position_while_stopping_switches_to_the_hold() {
         late.iter()
             .all(|&i| (length[i].unwrap() - held).abs() < 0.002)
     );
+}
+
+#[test]
+fn a_lost_device_is_its_own_stop_reason_not_a_divergence() {
+    let profile = heave_profile(0.5);
+    let case = Case {
+        device_lost_at_s: Some(2.0),
+        ..Case::default()
+    };
+    let setup = (SafetyConfig::default(), &[][..], FeedbackKind::Mocap, false);
+    let o = run_case("device-lost", &profile, setup, &case);
+    let super::supervisor::StopReason::DeviceLost { stream, reason } = &o.result.stop else {
+        panic!("{:?}", o.result.stop);
+    };
+    assert_eq!(stream, "surrogate");
+    assert_eq!(reason, "device `surrogate` lost: no datagram for 0.1 s");
+    assert_eq!(o.result.stop.code(), "device-lost");
+    assert_eq!(o.result.stop.outcome(), "fault", "exit 3");
+    assert!(!o.result.stop.relative_position_valid());
+    // The run ends at once: no row for the tick the device was lost in, no ramp.
+    assert!((198..=201).contains(&o.result.ticks), "{}", o.result.ticks);
+    assert_eq!(o.samples.lines().count() as u64, o.result.ticks + 1);
+    assert!(rows_in(&o.samples, "stopping").is_empty());
+    assert!(
+        o.events
+            .contains(",fault,device-lost: device `surrogate` lost"),
+        "{}",
+        o.events
+    );
+}
+
+#[test]
+fn a_diverged_plant_stays_plant_diverged() {
+    let profile = heave_profile(0.5);
+    // A spool command that is not finite makes the fake's length NaN: its step fails.
+    let safety = SafetyConfig {
+        payout_voltage_v: f64::NAN,
+        tension_limit_n: 0.0,
+        ..SafetyConfig::default()
+    };
+    let setup = (safety, &[][..], FeedbackKind::Mocap, false);
+    let o = run_case("diverged", &profile, setup, &Case::default());
+    assert_eq!(
+        o.result.stop.code(),
+        "plant-diverged",
+        "{:?}",
+        o.result.stop
+    );
+    assert!(o.result.stop.to_string().contains("length is not finite"));
 }

@@ -1,57 +1,130 @@
 //! The runner's seams: small traits between the tick and everything it drives.
 //!
-//! Data flows one way through a tick (copper-rs style): [`Backend`] readings (sensors) →
-//! [`AltitudeFilter`] / [`DgpsGateCheck`] / [`HoldEstimate`] (tasks) → [`SpoolController`] →
-//! [`Actuation`] back to the [`Backend`] (actuators). The lock-step simulation plugs the simulated
-//! plant in as its backend ([`super::sim`]); the hardware backend ([`super::hw`]) plugs in the
-//! device links with the same tick code and a [`super::clock::MonotonicClock`].
+//! Data flows one way through a tick (copper-rs style): [`Sensors`] → [`Readings`] →
+//! [`AltitudeFilter`] / [`DgpsGateCheck`] / [`HoldEstimate`] (estimation) → [`SpoolController`]
+//! → the supervisor → one [`Actuation`] to the [`Actuators`]. The seam is cut along what
+//! really differs between the backends: both have sensors, actuators, a lifecycle and a clock;
+//! only the lock-step simulation ([`super::sim`]) has a [`SteppedPlant`], [`FaultInjection`]
+//! and ground truth; only the hardware backend ([`super::hw`]) has the real-time clock
+//! ([`super::clock::MonotonicClock`]) and a [`RealTimeReport`]. The message types are
+//! [`crate::msg`]'s; the models both backends share are built once, by
+//! [`super::sim::assemble`].
 //!
 //! Frames and units: world frame z up, metres, radians, seconds; Δ = UAV attachment − reel
 //! tether exit. Positive spool voltage/torque pays out.
 
+use super::clock::Clock;
 use super::spec::FaultSpec;
 use crate::frame::{Platform, RelativePosition, Vector, World};
 pub use crate::msg::{
     Actuation, ControlInput, DgpsSample, GateDecision, GroundTruth, ImuSample, MocapSample,
     PlatformTarget, Readings, ReelReading, SpoolCommand, SurrogateSample,
 };
+use crate::plant::PlantError;
+use crate::rt::{LatencySummary, PhaseLockSummary};
 
-/// The rig, simulated or real: takes the tick's actuation, returns what the sensors saw.
-pub trait Backend {
-    /// Advances by one tick of `dt_s` with `command`; fills `out` (cleared first).
-    fn advance(&mut self, dt_s: f64, command: &Actuation, out: &mut Readings)
-    -> Result<(), String>;
-    /// Ground truth after the last advance, if the backend knows it.
+/// Why a device (a link, a stream, a drive) failed: it names its stream.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DeviceError {
+    /// The stream's watchdog expired during the run.
+    #[error("device `{stream}` lost: {reason}")]
+    Lost {
+        /// The stream (`surrogate`, `imu1`, `imu2`, …).
+        stream: &'static str,
+        /// The watchdog's reason.
+        reason: String,
+    },
+    /// A link could not be opened or a device did not come up (before tick 0: nothing moved).
+    #[error("{reason}")]
+    Start {
+        /// The stream or link (`can`, `receivers`).
+        stream: &'static str,
+        /// What failed, with the devices file.
+        reason: String,
+    },
+}
+
+impl DeviceError {
+    /// The stream the error is about.
+    pub fn stream(&self) -> &'static str {
+        match self {
+            DeviceError::Lost { stream, .. } | DeviceError::Start { stream, .. } => stream,
+        }
+    }
+}
+
+/// Sensors in: the readings that arrived since the last call.
+pub trait Sensors {
+    /// Fills `out` (the caller cleared its per-tick streams) with what arrived; `Err` for a lost
+    /// device (the run ends).
+    fn read(&mut self, out: &mut Readings) -> Result<(), DeviceError>;
+}
+
+/// Actuators out: the tick's final command, once per tick.
+pub trait Actuators {
+    /// Sends (real time) or keeps for the next plant step (lock step) the tick's final command;
+    /// `Err` ends the run as a device failure.
+    fn actuate(&mut self, command: &Actuation) -> Result<(), DeviceError>;
+}
+
+/// Bringing the devices up and down.
+pub trait Lifecycle {
+    /// Opens the links and brings the devices up, once, before tick 0 (the run clock starts
+    /// after it); `Err` says which device failed and why; nothing has moved.
+    fn start(&mut self) -> Result<(), DeviceError>;
+    /// Leaves the devices safe (drives disabled) and closes the links; also on drop.
+    fn stop(&mut self);
+}
+
+/// A simulated plant stepped in lock step with the tick (lock step only).
+pub trait SteppedPlant {
+    /// Advances the plant by `dt_s` with this tick's slider setpoints (inverse kinematics of the
+    /// tick's pose) and the spool command of the last [`Actuators::actuate`].
+    fn step(&mut self, dt_s: f64, slider_setpoints_m: &[f64; 3]) -> Result<(), PlantError>;
+    /// The plant's ground truth after the last step.
+    fn truth(&self) -> GroundTruth;
+}
+
+/// Fault injection (simulation only).
+pub trait FaultInjection {
+    /// Starts `fault` now.
+    fn inject(&mut self, fault: &FaultSpec);
+}
+
+/// What a real-time backend measured over the run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RealTimeReport {
+    /// The run clock's tick lateness.
+    pub tick_lateness: LatencySummary,
+    /// The run clock's phase lock to the surrogate datagrams, where there is one.
+    pub phase_lock: Option<PhaseLockSummary>,
+    /// From a surrogate datagram's arrival to the spool command sent after it (with CAN).
+    pub datagram_to_command: Option<LatencySummary>,
+}
+
+/// The rig, simulated or real: sensors in, actuators out, a lifecycle and its clock; a
+/// lock-step plant ([`Backend::stepped`]), fault injection ([`Backend::fault_injection`]) and
+/// ground truth only where the backend has them.
+///
+/// One tick: [`Clock::wait_for_tick`] → faults due → inverse kinematics → [`SteppedPlant::step`]
+/// (lock step) → [`Sensors::read`] → estimation → control → supervisor → stop sequencer →
+/// [`Actuators::actuate`] (the final command, once) → the row.
+pub trait Backend: Sensors + Actuators + Lifecycle {
+    /// The run clock: lock step ([`super::clock::SimClock`]) or real time.
+    fn clock(&mut self) -> &mut dyn Clock;
+    /// Whether the backend runs in real time (the `[realtime]` thread settings apply).
+    fn is_real_time(&self) -> bool;
+    /// The plant to step, in lock step.
+    fn stepped(&mut self) -> Option<&mut dyn SteppedPlant>;
+    /// The plant's fault injection, in simulation.
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection>;
+    /// Ground truth after the last step, where the backend knows it (simulation).
     fn truth(&self) -> Option<GroundTruth>;
-    /// Injects a fault (simulation); `Err` says why it cannot.
-    fn inject(&mut self, fault: &FaultSpec) -> Result<(), String>;
-    /// Real time only: the latency from a surrogate datagram's arrival to the spool command sent
-    /// after it, over the run so far (None where it is not measured, e.g. lock step).
-    fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
-        None
-    }
-    /// Called by the runner at the end of every tick with the tick's final command (after the
-    /// controller and the safety supervisor), so that a real-time backend sends it at once
-    /// rather than at the next tick's [`Backend::advance`] (which gets the same command again).
-    /// Lock-step backends apply the command in `advance` and ignore this. `Err` ends the run as
-    /// a device failure.
-    fn actuate(&mut self, _command: &Actuation) -> Result<(), String> {
-        Ok(())
-    }
-    /// Real time only: opens the links and brings the devices up, once, before tick 0 (the run
-    /// clock starts after it). `Err` says which device failed and why; nothing has moved.
-    fn start(&mut self) -> Result<(), String> {
-        Ok(())
-    }
     /// Hands the notes raised since the last call (device faults, warnings) to `sink`, oldest
-    /// first; the runner logs them as events. Notes are rare: formatting them is not on the
-    /// per-tick path.
-    fn drain_notes(&mut self, _sink: &mut dyn FnMut(NoteKind, &str)) {}
-    /// Real time only: the surrogate datagrams' arrival stamp (published by the receiver
-    /// thread), which the run clock's phase lock follows; None where there is no such stream.
-    fn surrogate_arrivals(&self) -> Option<crate::rt::ArrivalStamp> {
-        None
-    }
+    /// first; the runner logs them as events.
+    fn drain_notes(&mut self, sink: &mut dyn FnMut(NoteKind, &str));
+    /// Real time only: what the clock and the links measured over the run.
+    fn real_time_report(&self) -> Option<RealTimeReport>;
 }
 
 /// What kind of note a backend raises (see [`Backend::drain_notes`]).

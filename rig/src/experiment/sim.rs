@@ -5,8 +5,8 @@
 //! Setup: rig.toml is read as TOML, the experiment's `[plant]` table deep-merged over its
 //! `[plant]`, then deserialised into `RigConfig` and validated. The whole profile is checked
 //! against the mechanism (`psr::check_profile`): infeasible → nothing moves. The initial tether
-//! length (a first plant is built to find where the surrogate sits, then the real one with that
-//! length): for catenary control the paper's reference length at the initial relative position;
+//! length (at the relative position where the plant starts, `Plant::initial_relative_position`,
+//! computed once by [`assemble`], which both backends share): for catenary control the paper's reference length at the initial relative position;
 //! for taut control the run's own equilibrium, the taut tether whose reel-exit tension is the
 //! reel-in torque's static tension `−torque_nm / drum_radius_m` (docs/controller.md). If the profile
 //! does not start at neutral the platform ramps there first (cosine, slow enough for half the
@@ -16,10 +16,12 @@ use std::path::Path;
 
 use serde::Deserialize;
 
+use super::clock::{Clock, SimClock};
 use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
 use super::seams::{
-    AltitudeFilter, AltitudeState, Backend, ControlReport, DgpsGateCheck, HoldEstimate, IkGeometry,
-    Kinematics, SpoolController, TheoryModel,
+    Actuators, AltitudeFilter, AltitudeState, Backend, ControlReport, DeviceError, DgpsGateCheck,
+    FaultInjection, HoldEstimate, IkGeometry, Kinematics, Lifecycle, NoteKind, RealTimeReport,
+    Sensors, SpoolCommand, SpoolController, SteppedPlant, TheoryModel,
 };
 use super::spec::{ControllerKind, FaultKind, FaultSpec, FilterSection, SensorName, deep_merge};
 use crate::config::{ConfigError, Validate, load_toml};
@@ -122,85 +124,153 @@ pub const GRAVITY_MPS2: f64 = crate::plant::sensors::GRAVITY_MPS2;
 
 impl RigBuilder for SimBuilder {
     fn prepare(&self, run: &ResolvedRun) -> Result<PreparedRun, ExperimentError> {
-        let e = &run.experiment;
-        let mut catenary: CatenaryParams = typed(&run.experiment_path, "catenary", &e.catenary)?;
-        if e.catenary.contains_key("rate_hz") && catenary.rate_hz != e.rates.controller_rate_hz {
-            return Err(ConfigError::Invalid {
-                path: run.experiment_path.clone(),
-                key: "catenary.rate_hz".into(),
-                reason: format!(
-                    "must equal rates.controller_rate_hz ({} Hz), got {}",
-                    e.rates.controller_rate_hz, catenary.rate_hz
-                ),
-            }
-            .into());
-        }
-        catenary.rate_hz = e.rates.controller_rate_hz;
-        let taut: TautParams = typed(&run.experiment_path, "taut", &e.taut)?;
-        let gate_params: GateParams = typed(&run.experiment_path, "gate", &e.gate)?;
-        let sigmas = sigmas(&e.filter);
-        let dt = e.rates.tick_period_s();
-        let controller: Box<dyn SpoolController> = match e.controller {
-            ControllerKind::Catenary => Box::new(CatenaryAdapter(
-                CatenaryController::new(&catenary)
-                    .map_err(|err| invalid(&run.experiment_path, "catenary", err))?,
-            )),
-            ControllerKind::Taut => Box::new(TautAdapter(
-                TautController::new(&taut)
-                    .map_err(|err| invalid(&run.experiment_path, "taut", err))?,
-            )),
-        };
-        // Checks the filter's parameters now (it starts at its first Δz sample).
-        RelativeAltitudeFilter::new(&sigmas, dt, 1.0)
-            .map_err(|err| invalid(&run.experiment_path, "filter", err))?;
-        let (rig_table, rig) = load_rig(run)?;
-        let mechanism = rig.mechanism(&run.rig_path)?;
-        let check = check_profile(&mechanism, &run.profile);
-        if !check.is_feasible() {
-            return Err(ExperimentError::Infeasible {
-                path: run.profile_path.clone(),
-                report: describe_check(&check),
-            });
-        }
-        let (initial_target, ramp_in_s) = initial_target(run, &mechanism)?;
-        let (backend, tether) = build_backend(run, &rig, &mechanism, initial_target)?;
-        let mut resolved = toml::Table::new();
-        resolved.insert("rig".into(), toml::Value::Table(rig_table));
-        insert_serialised(&mut resolved, "catenary", &catenary);
-        insert_serialised(&mut resolved, "taut", &taut);
-        insert_serialised(&mut resolved, "gate", &gate_params);
-        // The `rig estimate --filter` keys, so the table can be reused as a filter file.
-        let filter = FilterSection {
-            sigma_z: Some(sigmas.z),
-            sigma_zdot: Some(sigmas.zdot),
-            sigma_zddot: Some(sigmas.zddot),
-            sigma_mu1: Some(sigmas.mu1),
-            sigma_mu2: Some(sigmas.mu2),
-            sigma_acc1: Some(sigmas.acc1),
-            sigma_acc2: Some(sigmas.acc2),
-            sigma_dgps: Some(sigmas.dgps),
-        };
-        insert_serialised(&mut resolved, "filter", &filter);
-        Ok(PreparedRun {
-            backend,
-            kinematics: Box::new(IkAdapter {
-                mechanism,
-                previous: None,
-            }),
-            controller,
-            filter: Box::new(FilterAdapter {
-                sigmas,
-                dt_s: dt,
-                filter: None,
-            }),
-            gate: Box::new(GateAdapter(DgpsGate::new(gate_params))),
-            hold: Box::new(HoldAdapter(FirstOrderHold::new())),
-            theory: Box::new(Theory { tether, last: None }),
-            ramp_in_s,
-            gravity_mps2: GRAVITY_MPS2,
-            resolved,
-        })
+        let models = assemble(run)?;
+        let plant = build_plant(run, &models)?;
+        Ok(models.into_prepared(Box::new(SimBackend {
+            plant,
+            batch: SensorBatch::default(),
+            spool: Actuation::default().spool,
+            clock: SimClock,
+        })))
     }
+}
+
+/// The models of a run, built once for either backend (the hardware backend never builds the
+/// simulator): inverse kinematics, the controller, the filter, the gate, the hold, the theory,
+/// and what the plant (or the reel without CAN) starts from.
+pub struct Assembly {
+    /// The rig file with the experiment's `[plant]` overrides, validated.
+    pub rig: RigConfig,
+    /// The mechanism (a copy for the simulated plant).
+    pub plant_mechanism: Mechanism,
+    /// Where the platform starts.
+    pub initial_target: PlatformTarget,
+    /// The tether length the run starts with (m): the simulated plant's and, without `[can]`,
+    /// the hardware backend's reel reading.
+    pub initial_length_m: f64,
+    /// Inverse kinematics.
+    pub kinematics: Box<dyn Kinematics>,
+    /// The reel controller.
+    pub controller: Box<dyn SpoolController>,
+    /// The Kalman filter.
+    pub filter: Box<dyn AltitudeFilter>,
+    /// The dGPS gate.
+    pub gate: Box<dyn DgpsGateCheck>,
+    /// The first-order hold.
+    pub hold: Box<dyn HoldEstimate>,
+    /// The theory columns.
+    pub theory: Box<dyn TheoryModel>,
+    /// The ramp from neutral to the profile's first pose (s).
+    pub ramp_in_s: f64,
+    /// Gravity (m/s²).
+    pub gravity_mps2: f64,
+    /// The resolved configuration (`config.toml`).
+    pub resolved: toml::Table,
+}
+
+impl Assembly {
+    /// The prepared run with `backend`.
+    pub fn into_prepared(self, backend: Box<dyn Backend>) -> PreparedRun {
+        PreparedRun {
+            backend,
+            kinematics: self.kinematics,
+            controller: self.controller,
+            filter: self.filter,
+            gate: self.gate,
+            hold: self.hold,
+            theory: self.theory,
+            ramp_in_s: self.ramp_in_s,
+            gravity_mps2: self.gravity_mps2,
+            resolved: self.resolved,
+        }
+    }
+}
+
+/// Reads the run's configuration, checks the profile against the mechanism and builds every
+/// model (see [`Assembly`]).
+pub fn assemble(run: &ResolvedRun) -> Result<Assembly, ExperimentError> {
+    let e = &run.experiment;
+    let mut catenary: CatenaryParams = typed(&run.experiment_path, "catenary", &e.catenary)?;
+    if e.catenary.contains_key("rate_hz") && catenary.rate_hz != e.rates.controller_rate_hz {
+        return Err(ConfigError::Invalid {
+            path: run.experiment_path.clone(),
+            key: "catenary.rate_hz".into(),
+            reason: format!(
+                "must equal rates.controller_rate_hz ({} Hz), got {}",
+                e.rates.controller_rate_hz, catenary.rate_hz
+            ),
+        }
+        .into());
+    }
+    catenary.rate_hz = e.rates.controller_rate_hz;
+    let taut: TautParams = typed(&run.experiment_path, "taut", &e.taut)?;
+    let gate_params: GateParams = typed(&run.experiment_path, "gate", &e.gate)?;
+    let sigmas = sigmas(&e.filter);
+    let dt = e.rates.tick_period_s();
+    let controller: Box<dyn SpoolController> = match e.controller {
+        ControllerKind::Catenary => Box::new(CatenaryAdapter(
+            CatenaryController::new(&catenary)
+                .map_err(|err| invalid(&run.experiment_path, "catenary", err))?,
+        )),
+        ControllerKind::Taut => Box::new(TautAdapter(
+            TautController::new(&taut).map_err(|err| invalid(&run.experiment_path, "taut", err))?,
+        )),
+    };
+    // Checks the filter's parameters now (it starts at its first Δz sample).
+    RelativeAltitudeFilter::new(&sigmas, dt, 1.0)
+        .map_err(|err| invalid(&run.experiment_path, "filter", err))?;
+    let (rig_table, rig) = load_rig(run)?;
+    let mechanism = rig.mechanism(&run.rig_path)?;
+    let check = check_profile(&mechanism, &run.profile);
+    if !check.is_feasible() {
+        return Err(ExperimentError::Infeasible {
+            path: run.profile_path.clone(),
+            report: describe_check(&check),
+        });
+    }
+    let (initial_target, ramp_in_s) = initial_target(run, &mechanism)?;
+    let tether = TetherProperties::new(rig.plant.tether.weight_n_per_m, rig.plant.tether.ea_n)
+        .map_err(|err| setup_error(run, err))?;
+    let initial_length_m = initial_length_for(run, &rig, &mechanism, initial_target)?;
+    let mut resolved = toml::Table::new();
+    resolved.insert("rig".into(), toml::Value::Table(rig_table));
+    insert_serialised(&mut resolved, "catenary", &catenary);
+    insert_serialised(&mut resolved, "taut", &taut);
+    insert_serialised(&mut resolved, "gate", &gate_params);
+    // The `rig estimate --filter` keys, so the table can be reused as a filter file.
+    let filter = FilterSection {
+        sigma_z: Some(sigmas.z),
+        sigma_zdot: Some(sigmas.zdot),
+        sigma_zddot: Some(sigmas.zddot),
+        sigma_mu1: Some(sigmas.mu1),
+        sigma_mu2: Some(sigmas.mu2),
+        sigma_acc1: Some(sigmas.acc1),
+        sigma_acc2: Some(sigmas.acc2),
+        sigma_dgps: Some(sigmas.dgps),
+    };
+    insert_serialised(&mut resolved, "filter", &filter);
+    Ok(Assembly {
+        plant_mechanism: mechanism.clone(),
+        rig,
+        initial_target,
+        initial_length_m,
+        kinematics: Box::new(IkAdapter {
+            mechanism,
+            previous: None,
+        }),
+        controller,
+        filter: Box::new(FilterAdapter {
+            sigmas,
+            dt_s: dt,
+            filter: None,
+        }),
+        gate: Box::new(GateAdapter(DgpsGate::new(gate_params))),
+        hold: Box::new(HoldAdapter(FirstOrderHold::new())),
+        theory: Box::new(Theory { tether, last: None }),
+        ramp_in_s,
+        gravity_mps2: GRAVITY_MPS2,
+        resolved,
+    })
 }
 
 fn invalid(path: &Path, table: &str, err: impl std::fmt::Display) -> ExperimentError {
@@ -252,8 +322,15 @@ fn initial_target(
 pub fn initial_plant(run: &ResolvedRun) -> Result<Plant, ExperimentError> {
     let (_, rig) = load_rig(run)?;
     let mechanism = rig.mechanism(&run.rig_path)?;
-    let (target, _) = initial_target(run, &mechanism)?;
-    build_plant(run, &rig, &mechanism, target)
+    let (initial_target, _) = initial_target(run, &mechanism)?;
+    let initial_length_m = initial_length_for(run, &rig, &mechanism, initial_target)?;
+    let setup = PlantSetup {
+        mechanism: &mechanism,
+        config: &rig.plant,
+        initial_target,
+        initial_length_m,
+    };
+    Plant::new(&setup, run.experiment.seed).map_err(plant_error(run))
 }
 
 /// The feasibility report: one line per run of violations, first one first.
@@ -274,51 +351,38 @@ pub fn describe_check(check: &ProfileCheck) -> String {
     out
 }
 
-/// The plant behind the [`Backend`] seam ([`build_plant`]) and the tether for the theory columns.
-fn build_backend(
-    run: &ResolvedRun,
-    rig: &RigConfig,
-    mechanism: &Mechanism,
-    initial_target: PlatformTarget,
-) -> Result<(Box<dyn Backend>, TetherProperties), ExperimentError> {
-    let plant = build_plant(run, rig, mechanism, initial_target)?;
-    let tether = TetherProperties::new(rig.plant.tether.weight_n_per_m, rig.plant.tether.ea_n)
-        .map_err(|err| setup_error(run, err))?;
-    Ok((
-        Box::new(SimBackend {
-            plant,
-            batch: SensorBatch::default(),
-        }),
-        tether,
-    ))
-}
-
-/// The run's plant: a first plant tells where the surrogate sits; the run's plant then starts
-/// at [`initial_length_m`] for that relative position.
-fn build_plant(
-    run: &ResolvedRun,
-    rig: &RigConfig,
-    mechanism: &Mechanism,
-    initial_target: PlatformTarget,
-) -> Result<Plant, ExperimentError> {
-    let seed = run.experiment.seed;
-    let setup = |initial_length_m| PlantSetup {
-        mechanism,
-        config: &rig.plant,
-        initial_target,
-        initial_length_m,
-    };
-    let plant_error = |err: PlantError| ExperimentError::Setup {
+fn plant_error(run: &ResolvedRun) -> impl Fn(PlantError) -> ExperimentError + '_ {
+    move |err| ExperimentError::Setup {
         path: run.rig_path.clone(),
         reason: format!(
             "{err} (with the [plant] overrides of {})",
             run.experiment_path.display()
         ),
+    }
+}
+
+/// The run's initial tether length ([`initial_length_m`]) at the relative position where the
+/// plant starts ([`Plant::initial_relative_position`], the plant's own calculation).
+fn initial_length_for(
+    run: &ResolvedRun,
+    rig: &RigConfig,
+    mechanism: &Mechanism,
+    initial_target: PlatformTarget,
+) -> Result<f64, ExperimentError> {
+    let d = Plant::initial_relative_position(mechanism, &rig.plant, &initial_target)
+        .map_err(plant_error(run))?;
+    initial_length_m(run, rig, d)
+}
+
+/// The run's simulated plant, at the assembly's initial target and length, seeded.
+fn build_plant(run: &ResolvedRun, models: &Assembly) -> Result<Plant, ExperimentError> {
+    let setup = PlantSetup {
+        mechanism: &models.plant_mechanism,
+        config: &models.rig.plant,
+        initial_target: models.initial_target,
+        initial_length_m: models.initial_length_m,
     };
-    let probe = Plant::new(&setup(8.0), seed).map_err(plant_error)?;
-    let t = probe.truth();
-    let initial_length_m = initial_length_m(run, rig, t.dr_m, t.dz_m)?;
-    Plant::new(&setup(initial_length_m), seed).map_err(plant_error)
+    Plant::new(&setup, run.experiment.seed).map_err(plant_error(run))
 }
 
 /// The tether length a run starts with, for the initial relative position (Δr, Δz): catenary
@@ -328,9 +392,9 @@ fn build_plant(
 fn initial_length_m(
     run: &ResolvedRun,
     rig: &RigConfig,
-    dr_m: f64,
-    dz_m: f64,
+    d: RelativePosition,
 ) -> Result<f64, ExperimentError> {
+    let RelativePosition { dr_m, dz_m } = d;
     match run.experiment.controller {
         ControllerKind::Catenary => reel::reference::reference_length_m(dr_m, dz_m)
             .map_err(|err| setup_error(run, format!("initial reference length: {err}"))),
@@ -352,50 +416,101 @@ fn initial_length_m(
     }
 }
 
+/// The simulated plant behind the seam: lock step on [`SimClock`].
 struct SimBackend {
     plant: Plant,
     batch: SensorBatch,
+    /// The spool command of the last actuation (applied over the next step).
+    spool: SpoolCommand,
+    clock: SimClock,
 }
 
-impl Backend for SimBackend {
-    fn advance(&mut self, dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
-        self.plant
-            .advance(dt_s, c, &mut self.batch)
-            .map_err(|e| e.to_string())?;
+impl Sensors for SimBackend {
+    fn read(&mut self, out: &mut Readings) -> Result<(), DeviceError> {
         out.take_latest(&self.batch);
         out.sliders_m = self.plant.truth().sliders_m;
         Ok(())
     }
+}
 
+impl Actuators for SimBackend {
+    fn actuate(&mut self, command: &Actuation) -> Result<(), DeviceError> {
+        self.spool = command.spool;
+        Ok(())
+    }
+}
+
+impl Lifecycle for SimBackend {
+    fn start(&mut self) -> Result<(), DeviceError> {
+        Ok(())
+    }
+    fn stop(&mut self) {}
+}
+
+impl SteppedPlant for SimBackend {
+    fn step(&mut self, dt_s: f64, slider_setpoints_m: &[f64; 3]) -> Result<(), PlantError> {
+        let command = Actuation {
+            slider_setpoints_m: *slider_setpoints_m,
+            spool: self.spool,
+        };
+        self.plant.advance(dt_s, &command, &mut self.batch)
+    }
+    fn truth(&self) -> GroundTruth {
+        *self.plant.truth()
+    }
+}
+
+impl FaultInjection for SimBackend {
+    fn inject(&mut self, fault: &FaultSpec) {
+        self.plant.inject(injected(fault));
+    }
+}
+
+impl Backend for SimBackend {
+    fn clock(&mut self) -> &mut dyn Clock {
+        &mut self.clock
+    }
+    fn is_real_time(&self) -> bool {
+        false
+    }
+    fn stepped(&mut self) -> Option<&mut dyn SteppedPlant> {
+        Some(self)
+    }
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        Some(self)
+    }
     fn truth(&self) -> Option<GroundTruth> {
         Some(*self.plant.truth())
     }
+    fn drain_notes(&mut self, _sink: &mut dyn FnMut(NoteKind, &str)) {}
+    fn real_time_report(&self) -> Option<RealTimeReport> {
+        None
+    }
+}
 
-    fn inject(&mut self, fault: &FaultSpec) -> Result<(), String> {
-        let duration_s = fault.duration_s.unwrap_or(0.0);
-        let f = match fault.kind {
-            FaultKind::SpoolDrive => InjectedFault::SpoolDriveFault,
-            FaultKind::SliderDrive => InjectedFault::SliderDriveFault {
-                slider: usize::from(fault.slider.unwrap_or(1).clamp(1, 3) - 1),
+/// The plant's fault for an experiment's `[[faults]]` entry.
+fn injected(fault: &FaultSpec) -> InjectedFault {
+    let duration_s = fault.duration_s.unwrap_or(0.0);
+    match fault.kind {
+        FaultKind::SpoolDrive => InjectedFault::SpoolDriveFault,
+        FaultKind::SliderDrive => InjectedFault::SliderDriveFault {
+            slider: usize::from(fault.slider.unwrap_or(1).clamp(1, 3) - 1),
+        },
+        FaultKind::SensorDropout => InjectedFault::SensorDropout {
+            sensor: match fault.sensor {
+                Some(SensorName::Surrogate) | None => SensorId::Surrogate,
+                Some(SensorName::Mocap) => SensorId::Mocap,
+                Some(SensorName::Dgps) => SensorId::Dgps,
+                Some(SensorName::Imu1) => SensorId::Imu1,
+                Some(SensorName::Imu2) => SensorId::Imu2,
             },
-            FaultKind::SensorDropout => InjectedFault::SensorDropout {
-                sensor: match fault.sensor {
-                    Some(SensorName::Surrogate) | None => SensorId::Surrogate,
-                    Some(SensorName::Mocap) => SensorId::Mocap,
-                    Some(SensorName::Dgps) => SensorId::Dgps,
-                    Some(SensorName::Imu1) => SensorId::Imu1,
-                    Some(SensorName::Imu2) => SensorId::Imu2,
-                },
-                duration_s,
-            },
-            FaultKind::DgpsBurst => InjectedFault::DgpsBurst { duration_s },
-            // The surrogate sends at 100 Hz: a duration is that many datagrams.
-            FaultKind::SurrogateCorruption => InjectedFault::SurrogateCorruption {
-                count: (duration_s * 100.0).round().clamp(1.0, u32::MAX as f64) as u32,
-            },
-        };
-        self.plant.inject(f);
-        Ok(())
+            duration_s,
+        },
+        FaultKind::DgpsBurst => InjectedFault::DgpsBurst { duration_s },
+        // The surrogate sends at 100 Hz: a duration is that many datagrams.
+        FaultKind::SurrogateCorruption => InjectedFault::SurrogateCorruption {
+            count: (duration_s * 100.0).round().clamp(1.0, u32::MAX as f64) as u32,
+        },
     }
 }
 

@@ -7,7 +7,7 @@
 //!   [`min_length_m`, `max_length_m`], spool line speed above `max_spool_speed_mps`, relative
 //!   position older than `relative_position_max_age_s` (only when the controller uses it), a spool
 //!   drive fault → a controlled stop with that [`StopReason`]. The runner adds plant divergence,
-//!   an unreachable pose and signals.
+//!   a lost device, an unreachable pose and signals.
 //!
 //! Units: N, m, m/s, s. The supervisor only decides; the runner ramps to neutral and, by
 //! [`StopReason::relative_position_valid`], keeps the controller in charge of the reel
@@ -55,9 +55,17 @@ pub enum StopReason {
     },
     /// A drive reported a fault (CiA 402 Fault) or was lost (heartbeat, garbage, reboot).
     DriveFault,
-    /// The plant (simulation) diverged or a device failed.
+    /// The simulated plant diverged (it cannot be stepped on).
     PlantDiverged {
         /// What the plant said.
+        reason: String,
+    },
+    /// A device was lost during the run (its watchdog expired) or did not come up before tick 0
+    /// (hardware backend): the run ends at once.
+    DeviceLost {
+        /// The stream (`surrogate`, `imu1`, `imu2`, `can`, `receivers`).
+        stream: String,
+        /// Why.
         reason: String,
     },
     /// The platform could not be driven (a pose became unreachable mid-run).
@@ -104,6 +112,7 @@ impl StopReason {
             StopReason::StaleRelativePosition { .. }
                 | StopReason::DriveFault
                 | StopReason::PlantDiverged { .. }
+                | StopReason::DeviceLost { .. }
         )
     }
 
@@ -117,6 +126,7 @@ impl StopReason {
             StopReason::StaleRelativePosition { .. } => "stale-relative-position",
             StopReason::DriveFault => "drive-fault",
             StopReason::PlantDiverged { .. } => "plant-diverged",
+            StopReason::DeviceLost { .. } => "device-lost",
             StopReason::Unreachable { .. } => "unreachable",
             StopReason::Interrupted => "interrupted",
         }
@@ -155,6 +165,7 @@ impl std::fmt::Display for StopReason {
                 "drive-fault: a drive reported a fault or was lost (see the fault event before)"
             ),
             StopReason::PlantDiverged { reason } => write!(f, "plant-diverged: {reason}"),
+            StopReason::DeviceLost { reason, .. } => write!(f, "device-lost: {reason}"),
             StopReason::Unreachable { reason } => write!(f, "unreachable: {reason}"),
             StopReason::Interrupted => write!(f, "interrupted: SIGINT, SIGTERM or SIGHUP"),
         }

@@ -20,7 +20,7 @@ use super::slider::{RateLimits, SliderDrive};
 use super::tether_step::newton_step;
 use super::types::{InjectedFault, PlantError, SensorId};
 use crate::config::Validate;
-use crate::frame::Vector;
+use crate::frame::{RelativePosition, Vector};
 use crate::msg::{
     Actuation, DgpsSample, GroundTruth, MocapSample, ReelReading, SensorBatch, SurrogateSample,
 };
@@ -234,6 +234,36 @@ impl Plant {
         plant.truth.dz_dot_mps = 0.0;
         plant.sensors.start(&plant.pose);
         Ok(plant)
+    }
+
+    /// The relative position Δ a plant for `config` starts with at `target` (its ground truth
+    /// before the first step, by the same calculation as [`Plant::new`]), without building it.
+    pub fn initial_relative_position(
+        mechanism: &Mechanism,
+        config: &PlantConfig,
+        target: &PlatformTarget,
+    ) -> Result<RelativePosition, PlantError> {
+        config
+            .validate()
+            .map_err(|e| PlantError::Setup(e.to_string()))?;
+        let site = Site::place(mechanism, &config.site)?;
+        let ik = mechanism.inverse(target).map_err(|e| {
+            PlantError::Setup(format!("initial target {target:?} is unreachable: {e}"))
+        })?;
+        let fk = |guess: &Pose| {
+            mechanism.forward(ik.sliders_m, Some(guess)).map_err(|e| {
+                PlantError::Setup(format!("forward kinematics at the initial target: {e}"))
+            })
+        };
+        // Plant::new: the pose from the IK's guess, then update_geometry from its extrapolation.
+        let first = fk(&ik.pose)?;
+        let pose = fk(&extrapolate(&[first; 2], &first))?;
+        let exit = array(&pose.to_world_with(&pose.rotation(), &mechanism.reel_exit_platform_m()));
+        let uav = site.attachment_m;
+        Ok(RelativePosition {
+            dr_m: ((uav[0] - exit[0]).powi(2) + (uav[1] - exit[1]).powi(2)).sqrt(),
+            dz_m: uav[2] - exit[2],
+        })
     }
 
     /// Plant time [s].

@@ -484,7 +484,7 @@ fn the_backend_commands_the_drives_and_reports_latency() {
     };
     let mut out = Readings::default();
     for _ in 0..10 {
-        hw.advance(0.01, &command, &mut out).expect("tick");
+        hw.read(&mut out).expect("tick");
         hw.actuate(&command).expect("sent");
         std::thread::sleep(Duration::from_millis(10));
     }
@@ -514,9 +514,7 @@ fn campaign_runs_bind_the_receiver_ports_in_turn() {
     let mut second = HwBackend::new(links(None, devices, streams), ReelReading::default());
     first.start().expect("first run binds");
     let mut out = Readings::default();
-    first
-        .advance(0.01, &Actuation::default(), &mut out)
-        .expect("tick");
+    first.read(&mut out).expect("tick");
     drop(first);
     second
         .start()

@@ -5,26 +5,28 @@
 //! Sensors come from the receiver threads of [`crate::devices::receive`]: every tick drains the
 //! channel and keeps the latest surrogate datagram, the latest MoCap frame with both rigid bodies,
 //! every dGPS message and the latest IMU 1 and IMU 2 samples, mapped into the sample types the simulated
-//! backend yields. Times are on the run clock: seconds since the first [`Backend::advance`]
+//! backend yields. Times are on the run clock: seconds since the first [`Sensors::read`]
 //! (≈ tick 0), taken from each sample's monotonic receive time. Samples received before the run
 //! started are stamped 0.
 //!
 //! Each opened stream has a [`StreamWatchdog`] (limits from the devices file's `[watchdog]`).
 //! A lost relative-position stream (MoCap, dGPS) simply stops yielding readings, so the
 //! supervisor's stale-relative-position stop takes over (a controlled stop to neutral). A lost
-//! surrogate, IMU 1 or IMU 2 stream ends the tick with an error: the runner stops with "plant diverged /
-//! device failed" and names the stream and reason.
+//! surrogate, IMU 1 or IMU 2 stream ends the tick with a [`DeviceError::Lost`] naming the stream: the
+//! runner stops with `StopReason::DeviceLost` (`device-lost`, exit 3).
 //!
 //! Actuators ([`can`]): with a `[can]` table the spool and the three slider drives are commanded
 //! over CANopen (CiA 402) every tick and read back (reel length, line speed, motor current,
-//! slider positions, drive faults); see the [`can`] module docs. [`Backend::advance`] only
-//! receives (frames, feedback); the tick's final command goes out in [`Backend::actuate`], which
+//! slider positions, drive faults); see the [`can`] module docs. [`Sensors::read`] only
+//! receives (frames, feedback); the tick's final command goes out in [`Actuators::actuate`], which
 //! the runner calls as soon as the controller and the supervisor have decided it, so the spool
 //! command follows the datagrams of the same tick (the datagram-to-command latency). Without `[can]` the slider
 //! setpoints and spool demand are recorded only (see [`HwBackend::commands_logged`]) and the run
 //! starts with the warning note "actuators log-only: the devices file has no [can]"; the reel then
-//! reports its initial length (the rig file's, as the simulated backend starts) and zero speed,
-//! and the sliders report their setpoints. There is no ground truth. The guide-arm departure
+//! reports its initial length (the one the simulated plant would start with, from the shared
+//! model assembly [`super::sim::assemble`]: the hardware backend never builds the simulator) and
+//! zero speed, and the sliders report the last setpoints sent (the initial pose's before the
+//! first). There is no ground truth. The guide-arm departure
 //! angle γ has no wire: the backend reports `None` (not measured; no report column reads it).
 //! IMU 1 (Linux IIO, `[imu1]`) and IMU 2 (MIP, `[imu2]`): each sensor frame is taken as the
 //! platform frame. A run whose feedback uses the Kalman filter (`mocap-derated-kf`, `dgps-kf`)
@@ -35,7 +37,7 @@
 //! without it), and the receivers hand over world-frame positions
 //! ([`crate::devices::mocap_frame`]).
 //!
-//! Links open when the run starts ([`Backend::start`], before tick 0: the CAN start-up first,
+//! Links open when the run starts ([`Lifecycle::start`], before tick 0: the CAN start-up first,
 //! then the receivers) and close when the backend is dropped at the run's end (the drives are
 //! left disabled first), so the runs of a campaign, all prepared before the first starts, each
 //! bind the ports in turn.
@@ -48,10 +50,14 @@ pub mod can;
 use std::path::PathBuf;
 
 use self::can::{AnyBus, CanActuators, CanPlan, TickStamp};
+use super::clock::{Clock, MonotonicClock as RunClock, RealTimeSetup};
 use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
-use super::seams::{Backend, NoteKind};
-use super::sim::SimBuilder;
-use super::spec::{FaultSpec, FeedbackKind};
+use super::seams::{
+    Actuators, Backend, DeviceError, FaultInjection, Lifecycle, NoteKind, RealTimeReport, Sensors,
+    SteppedPlant,
+};
+use super::sim::assemble;
+use super::spec::FeedbackKind;
 use crate::devices::receive::{Input, Received, Receivers};
 use crate::devices::{DevicesFile, Stream};
 use crate::frame::Vector;
@@ -76,8 +82,9 @@ const RECEIVED: [Stream; 5] = [
 /// The warning note of a run without `[can]`.
 pub const LOG_ONLY_WARNING: &str = "actuators log-only: the devices file has no [can]";
 
-/// Builds a run's parts for the hardware backend: the models and controllers as
-/// [`SimBuilder`] builds them, the backend over the devices file's links.
+/// Builds a run's parts for the hardware backend: the models from the shared assembly
+/// ([`super::sim::assemble`]), the backend over the devices file's links, on the real-time
+/// run clock ([`RunClock`], `[realtime]` applied).
 #[derive(Debug, Clone)]
 pub struct HwBuilder {
     /// The devices file (validated).
@@ -117,8 +124,17 @@ impl RigBuilder for HwBuilder {
             ),
             None => None,
         };
-        let mut prepared = SimBuilder.prepare(run)?;
-        let initial_reel = initial_reel(prepared.backend.as_mut(), run)?;
+        // The models as the simulation builds them; the simulator itself is never built.
+        let models = assemble(run)?;
+        let initial_reel = ReelReading {
+            length_m: models.initial_length_m,
+            ..ReelReading::default()
+        };
+        let initial_sliders = models
+            .plant_mechanism
+            .inverse(&models.initial_target)
+            .map(|ik| ik.sliders_m)
+            .map_err(|e| setup(run, format!("the initial pose: {e}")))?;
         let streams: Vec<Stream> = RECEIVED
             .into_iter()
             .filter(|s| self.devices.require(*s).is_ok())
@@ -129,7 +145,10 @@ impl RigBuilder for HwBuilder {
             streams,
             can,
         };
-        prepared.backend = Box::new(HwBackend::new(links, initial_reel));
+        let backend = HwBackend::new(links, initial_reel)
+            .with_realtime(&run.experiment.realtime)
+            .holding_sliders(initial_sliders);
+        let mut prepared = models.into_prepared(Box::new(backend));
         if let Ok(table) = toml::Table::try_from(&self.devices) {
             prepared
                 .resolved
@@ -180,21 +199,6 @@ fn require_mocap(devices: &DevicesFile, feedback: FeedbackKind) -> Result<(), St
         .map_err(|e| e.to_string())
 }
 
-/// The reel's state at the start, from one tick of the simulated backend the builder made.
-fn initial_reel(sim: &mut dyn Backend, run: &ResolvedRun) -> Result<ReelReading, ExperimentError> {
-    let mut readings = Readings::default();
-    let dt = run.experiment.rates.tick_period_s();
-    sim.advance(dt, &Actuation::default(), &mut readings)
-        .map_err(|e| setup(run, format!("the initial reel state: {e}")))?;
-    Ok(ReelReading {
-        spool_speed_mps: 0.0,
-        motor_current_a: 0.0,
-        departure_angle_rad: None,
-        drive_fault: false,
-        ..readings.reel
-    })
-}
-
 /// What a hardware run opens when it starts.
 #[derive(Debug, Clone)]
 pub struct HwLinks {
@@ -232,8 +236,10 @@ pub struct HwBackend {
     newest_datagram_ns: Option<Nanos>,
     notes: Vec<(NoteKind, String)>,
     /// The surrogate's arrival stamp: made here, before the links open at the run's start, so
-    /// that the run clock (built before the run) can follow it.
+    /// that the run clock can follow it.
     surrogate_arrivals: crate::rt::ArrivalStamp,
+    /// The run clock (absolute deadlines, phase-locked to the surrogate where it is received).
+    run_clock: RunClock,
 }
 
 impl HwBackend {
@@ -255,7 +261,33 @@ impl HwBackend {
             newest_datagram_ns: None,
             notes: Vec::with_capacity(8),
             surrogate_arrivals: crate::rt::ArrivalStamp::default(),
+            run_clock: RunClock::new(),
         }
+        .with_realtime(&crate::rt::RealtimeOptions::default())
+    }
+
+    /// The run clock follows `options` (`[realtime]`: spin, phase lock).
+    pub fn with_realtime(mut self, options: &crate::rt::RealtimeOptions) -> Self {
+        let stamp = self
+            .links
+            .streams
+            .contains(&Stream::Surrogate)
+            .then(|| self.surrogate_arrivals.clone());
+        self.run_clock = RunClock::with_setup(RealTimeSetup::from_options(options, stamp));
+        self
+    }
+
+    /// Without `[can]`, the sliders report `sliders_m` until the first command (the initial
+    /// pose's setpoints), then the last command's setpoints.
+    pub fn holding_sliders(mut self, sliders_m: [f64; 3]) -> Self {
+        self.last_command.slider_setpoints_m = sliders_m;
+        self
+    }
+
+    /// The latency from a surrogate datagram's arrival to the spool command sent after it, over
+    /// the run so far (with CAN).
+    pub fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
+        self.can.as_ref().map(|c| c.latency().summary())
     }
 
     /// Uses `bus` for the drives instead of opening the `[can]` table's (tests).
@@ -279,7 +311,7 @@ impl HwBackend {
         self.can.as_mut()
     }
 
-    fn open_can(&mut self) -> Result<(), String> {
+    fn open_can(&mut self) -> Result<(), DeviceError> {
         let devices = self.links.devices_path.display().to_string();
         let Some(plan) = &self.links.can else {
             self.notes
@@ -288,17 +320,22 @@ impl HwBackend {
         };
         let bus = match self.bus.take() {
             Some(b) => b,
-            None => AnyBus::open(&plan.config)
-                .map_err(|e| format!("{devices}: can: opening the bus: {e}"))?,
+            None => AnyBus::open(&plan.config).map_err(|e| DeviceError::Start {
+                stream: "can",
+                reason: format!("{devices}: can: opening the bus: {e}"),
+            })?,
         };
         let notes = &mut self.notes;
         let can = CanActuators::start(bus, plan, &mut |k, t| notes.push((k, t.to_owned())))
-            .map_err(|e| format!("{devices}: {e}; nothing moved"))?;
+            .map_err(|e| DeviceError::Start {
+                stream: "can",
+                reason: format!("{devices}: {e}; nothing moved"),
+            })?;
         self.can = Some(can);
         Ok(())
     }
 
-    fn open_receivers(&mut self) -> Result<(), String> {
+    fn open_receivers(&mut self) -> Result<(), DeviceError> {
         if self.links.streams.is_empty() {
             return Ok(());
         }
@@ -308,11 +345,12 @@ impl HwBackend {
             CHANNEL_CAPACITY,
             self.surrogate_arrivals.clone(),
         )
-        .map_err(|e| {
-            format!(
+        .map_err(|e| DeviceError::Start {
+            stream: "receivers",
+            reason: format!(
                 "{}: opening the device links: {e}",
                 self.links.devices_path.display()
-            )
+            ),
         })?;
         self.receivers = Some(receivers);
         let now = self.clock.now();
@@ -354,7 +392,7 @@ impl HwBackend {
 
     /// Checks every watchdog: `Err` for a lost surrogate, IMU 1 or IMU 2 stream; a lost MoCap or dGPS
     /// stream drops its readings this tick (the supervisor's stale-position stop).
-    fn check(&mut self, now_ns: Nanos, out: &mut Readings) -> Result<(), String> {
+    fn check(&mut self, now_ns: Nanos, out: &mut Readings) -> Result<(), DeviceError> {
         let Some(receivers) = self.receivers.as_ref() else {
             return Ok(());
         };
@@ -368,7 +406,10 @@ impl HwBackend {
                 Stream::Mocap => out.mocap = None,
                 Stream::Dgps => out.dgps.clear(),
                 stream => {
-                    return Err(format!("device `{}` lost: {reason}", stream.key()));
+                    return Err(DeviceError::Lost {
+                        stream: stream.key(),
+                        reason: reason.to_string(),
+                    });
                 }
             }
         }
@@ -418,8 +459,8 @@ fn map_input(t_s: f64, input: Input, out: &mut Readings) {
     }
 }
 
-impl Backend for HwBackend {
-    fn start(&mut self) -> Result<(), String> {
+impl Lifecycle for HwBackend {
+    fn start(&mut self) -> Result<(), DeviceError> {
         if self.started {
             return Ok(());
         }
@@ -428,12 +469,17 @@ impl Backend for HwBackend {
         self.open_receivers()
     }
 
-    fn advance(
-        &mut self,
-        _dt_s: f64,
-        command: &Actuation,
-        out: &mut Readings,
-    ) -> Result<(), String> {
+    fn stop(&mut self) {
+        // The drives first (spool to zero, then disabled), then the sensor links.
+        drop(self.can.take());
+        if let Some(r) = self.receivers.take() {
+            r.stop();
+        }
+    }
+}
+
+impl Sensors for HwBackend {
+    fn read(&mut self, out: &mut Readings) -> Result<(), DeviceError> {
         if !self.started {
             self.start()?;
         }
@@ -451,13 +497,15 @@ impl Backend for HwBackend {
             }
             None => {
                 out.reel = self.reel;
-                out.sliders_m = command.slider_setpoints_m;
+                out.sliders_m = self.last_command.slider_setpoints_m;
             }
         }
         self.check(now, out)
     }
+}
 
-    fn actuate(&mut self, command: &Actuation) -> Result<(), String> {
+impl Actuators for HwBackend {
+    fn actuate(&mut self, command: &Actuation) -> Result<(), DeviceError> {
         self.last_command = *command;
         match self.can.as_mut() {
             Some(can) => {
@@ -473,17 +521,27 @@ impl Backend for HwBackend {
         }
         Ok(())
     }
+}
 
-    fn truth(&self) -> Option<GroundTruth> {
+impl Backend for HwBackend {
+    fn clock(&mut self) -> &mut dyn Clock {
+        &mut self.run_clock
+    }
+
+    fn is_real_time(&self) -> bool {
+        true
+    }
+
+    fn stepped(&mut self) -> Option<&mut dyn SteppedPlant> {
         None
     }
 
-    fn inject(&mut self, _fault: &FaultSpec) -> Result<(), String> {
-        Err("faults are injected only into the simulated backend".into())
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        None
     }
 
-    fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
-        self.can.as_ref().map(|c| c.latency().summary())
+    fn truth(&self) -> Option<GroundTruth> {
+        None
     }
 
     fn drain_notes(&mut self, sink: &mut dyn FnMut(NoteKind, &str)) {
@@ -492,21 +550,18 @@ impl Backend for HwBackend {
         }
     }
 
-    fn surrogate_arrivals(&self) -> Option<crate::rt::ArrivalStamp> {
-        self.links
-            .streams
-            .contains(&Stream::Surrogate)
-            .then(|| self.surrogate_arrivals.clone())
+    fn real_time_report(&self) -> Option<RealTimeReport> {
+        Some(RealTimeReport {
+            tick_lateness: self.run_clock.lateness().summary(),
+            phase_lock: self.run_clock.phase_lock(),
+            datagram_to_command: self.datagram_to_command(),
+        })
     }
 }
 
 impl Drop for HwBackend {
     fn drop(&mut self) {
-        // The drives first (spool to zero, then disabled), then the sensor links.
-        drop(self.can.take());
-        if let Some(r) = self.receivers.take() {
-            r.stop();
-        }
+        self.stop();
     }
 }
 
@@ -609,18 +664,29 @@ mod tests {
             ..Actuation::default()
         };
         let mut out = Readings::default();
-        hw.advance(0.01, &command, &mut out)
-            .expect("waiting, not lost");
+        hw.read(&mut out).expect("waiting, not lost");
         assert_eq!(out.reel.length_m, 4.5);
-        assert_eq!(out.sliders_m, [2.0, 2.1, 2.2]);
-        assert_eq!(hw.commands_logged(), 0, "advance receives; actuate sends");
+        assert_eq!(out.sliders_m, [0.0; 3], "nothing commanded yet");
+        assert_eq!(hw.commands_logged(), 0, "read receives; actuate sends");
         hw.actuate(&command).expect("logged");
         assert_eq!(hw.commands_logged(), 1);
+        hw.read(&mut out).expect("waiting, not lost");
+        assert_eq!(
+            out.sliders_m,
+            [2.0, 2.1, 2.2],
+            "log-only: the last setpoints"
+        );
         // The default surrogate limit is 0.1 s.
         std::thread::sleep(std::time::Duration::from_millis(150));
-        let err = hw.advance(0.01, &command, &mut out).unwrap_err();
-        assert!(err.contains("surrogate"), "{err}");
+        let err = hw.read(&mut out).unwrap_err();
+        assert_eq!(err.stream(), "surrogate");
+        assert!(matches!(err, DeviceError::Lost { .. }), "{err}");
+        assert!(
+            err.to_string().starts_with("device `surrogate` lost: "),
+            "{err}"
+        );
         assert!(hw.truth().is_none());
+        assert!(hw.stepped().is_none() && hw.fault_injection().is_none());
     }
 
     #[test]
@@ -628,7 +694,7 @@ mod tests {
         let mut hw = backend(&[Stream::Mocap]);
         let mut out = Readings::default();
         std::thread::sleep(std::time::Duration::from_millis(150));
-        hw.advance(0.01, &Actuation::default(), &mut out)
+        hw.read(&mut out)
             .expect("the supervisor stops on stale MoCap, not the backend");
         assert_eq!(out.mocap, None);
     }
