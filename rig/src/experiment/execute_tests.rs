@@ -86,7 +86,7 @@ impl Backend for FakeRealTime {
 
 struct Ik;
 impl Kinematics for Ik {
-    fn inverse(&mut self, p: &PlatformTarget) -> Result<IkGeometry, String> {
+    fn inverse(&mut self, p: &PlatformTarget) -> Result<IkGeometry, crate::psr::PsrError> {
         Ok(IkGeometry {
             sliders_m: [1.0 + p.heave_m; 3],
             mast_minus_reel_exit_m: Vector::new([0.5, 0.0, 1.0]),
@@ -102,7 +102,7 @@ impl SpoolController for Hold0 {
 }
 struct NoFilter;
 impl AltitudeFilter for NoFilter {
-    fn start(&mut self, _dz: f64) -> Result<(), String> {
+    fn start(&mut self, _dz: f64) -> Result<(), reel::estimate::EstimateError> {
         Ok(())
     }
     fn step(&mut self, dz: Option<f64>, _a1: f64, _a2: f64) -> AltitudeState {

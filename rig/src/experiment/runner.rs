@@ -279,9 +279,9 @@ pub fn run_loop(
                 geometry = g;
                 have_geometry = true;
             }
-            Err(reason) => {
+            Err(error) => {
                 if stop.is_none() {
-                    let reason = StopReason::Unreachable { reason };
+                    let reason = StopReason::Unreachable { error };
                     // The reel's length as last read (the previous tick's).
                     let length_m = readings.reel.length_m;
                     // No deceleration: the motion went out of reach already.
@@ -331,7 +331,15 @@ pub fn run_loop(
                         fb.acc2_mps2.unwrap_or(0.0),
                     ))
                 }
-                Err(_) => None,
+                // Not swallowed: the event says why (the next sample tries again).
+                Err(e) => {
+                    logger.event(
+                        t_s,
+                        EventKind::Info,
+                        EventDetail::Text(format!("filter not started at Δz = {dz} m: {e}")),
+                    );
+                    None
+                }
             },
             _ if feedback.filter_started => Some(parts.filter.step(
                 fb.filter_sample_dz_m,
@@ -473,13 +481,11 @@ pub fn run_loop(
         }
     }
     progress(1.0);
-    let stop_reason = match (halt, stop) {
-        (Some(reason), _) => reason,
-        (None, Some(s)) => s.reason,
-        (None, None) => StopReason::Unreachable {
-            reason: "the first pose is unreachable".into(),
-        },
-    };
+    // Every way out of the loop halts or has begun a stop (an unreachable first pose begins one
+    // before the loop breaks), so the fallback is not taken.
+    let stop_reason = halt
+        .or_else(|| stop.map(|s| s.reason))
+        .unwrap_or(StopReason::Completed);
     let t_final = tick as f64 / plan.rates.tick_rate_hz;
     if let StopReason::PlantDiverged { .. } | StopReason::DeviceLost { .. } = &stop_reason {
         logger.event(

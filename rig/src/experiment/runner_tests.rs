@@ -220,11 +220,21 @@ pub(crate) fn zero_truth() -> GroundTruth {
     }
 }
 
+/// The fake mechanism's one limit: slider 1 above 2.5 m (heave above 1.5 m).
+fn heave_limit(heave_m: f64) -> crate::psr::PsrError {
+    crate::psr::PsrError::Limit(crate::psr::Violation {
+        leg: 1,
+        kind: crate::psr::LimitKind::TravelMax,
+        value: 1.0 + heave_m,
+        bound: 2.5,
+    })
+}
+
 struct FakeIk;
 impl Kinematics for FakeIk {
-    fn inverse(&mut self, p: &PlatformTarget) -> Result<IkGeometry, String> {
+    fn inverse(&mut self, p: &PlatformTarget) -> Result<IkGeometry, crate::psr::PsrError> {
         if p.heave_m > 1.5 {
-            return Err(format!("heave {} m above 1.5 m", p.heave_m));
+            return Err(heave_limit(p.heave_m));
         }
         Ok(IkGeometry {
             sliders_m: [1.0 + p.heave_m; 3],
@@ -258,7 +268,7 @@ impl SpoolController for FakeController {
 #[derive(Default)]
 struct FakeFilter(f64);
 impl AltitudeFilter for FakeFilter {
-    fn start(&mut self, dz: f64) -> Result<(), String> {
+    fn start(&mut self, dz: f64) -> Result<(), reel::estimate::EstimateError> {
         self.0 = dz;
         Ok(())
     }
@@ -581,6 +591,14 @@ fn an_unreachable_pose_mid_run_stops() {
         false,
     );
     assert_eq!(o.result.stop.code(), "unreachable");
+    // The kinematics' error stays typed up to the stop reason.
+    let super::supervisor::StopReason::Unreachable { error } = &o.result.stop else {
+        panic!("{:?}", o.result.stop);
+    };
+    assert!(
+        matches!(error, crate::psr::PsrError::Limit(v) if v.leg == 1),
+        "{error}"
+    );
     assert!(!o.samples.to_lowercase().contains("nan"));
     // Regression: the unreachable stop held a length of 0 m, reeling in at full voltage.
     let (before, during) = stop_tension(&o.samples);
@@ -716,7 +734,7 @@ fn stop_reasons_map_to_the_reel() {
             limit_mps: 1.25,
         },
         R::Unreachable {
-            reason: "heave".into(),
+            error: heave_limit(2.0),
         },
     ];
     let hold = [

@@ -21,7 +21,9 @@ pub use crate::msg::{
     PlatformTarget, Readings, ReelReading, SpoolCommand, SurrogateSample,
 };
 use crate::plant::PlantError;
+use crate::psr::PsrError;
 use crate::rt::{LatencySummary, PhaseLockSummary};
+use reel::estimate::EstimateError;
 
 /// Why a device (a link, a stream, a drive) failed: it names its stream.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -153,7 +155,7 @@ pub struct IkGeometry {
 /// The mechanism's inverse kinematics.
 pub trait Kinematics {
     /// The geometry for a commanded pose; `Err` names the violated limit.
-    fn inverse(&mut self, pose: &PlatformTarget) -> Result<IkGeometry, String>;
+    fn inverse(&mut self, pose: &PlatformTarget) -> Result<IkGeometry, PsrError>;
 }
 
 /// The relative-altitude estimator's output.
@@ -174,7 +176,7 @@ pub struct AltitudeState {
 /// The relative-altitude Kalman filter (one step per tick).
 pub trait AltitudeFilter {
     /// (Re)starts the filter at Δz = `initial_dz_m`.
-    fn start(&mut self, initial_dz_m: f64) -> Result<(), String>;
+    fn start(&mut self, initial_dz_m: f64) -> Result<(), EstimateError>;
     /// One predict-update step with an optional Δz sample and the two Δz̈ measurements.
     fn step(&mut self, dz_m: Option<f64>, acc1_mps2: f64, acc2_mps2: f64) -> AltitudeState;
 }

@@ -30,12 +30,14 @@ use crate::msg::{
     Actuation, ControlInput, GateDecision, GroundTruth, PlatformTarget, Readings, SensorBatch,
 };
 use crate::plant::{InjectedFault, Plant, PlantConfig, PlantError, PlantSetup, SensorId};
-use crate::psr::{Mechanism, Pose, ProfileCheck, check_profile};
+use crate::psr::{Mechanism, Pose, ProfileCheck, PsrError, check_profile};
 use crate::rigfile::RigConfig;
 use reel::control::{
     CatenaryController, CatenaryParams, TautController, TautParams, TautStart, taut_equilibrium,
 };
-use reel::estimate::{DgpsGate, FirstOrderHold, GateParams, KalmanSigmas, RelativeAltitudeFilter};
+use reel::estimate::{
+    DgpsGate, EstimateError, FirstOrderHold, GateParams, KalmanSigmas, RelativeAltitudeFilter,
+};
 use reel::tether::{CatenarySolution, Span, TetherProperties};
 
 /// Builds simulated runs.
@@ -540,12 +542,11 @@ struct IkAdapter {
 }
 
 impl Kinematics for IkAdapter {
-    fn inverse(&mut self, target: &PlatformTarget) -> Result<IkGeometry, String> {
+    fn inverse(&mut self, target: &PlatformTarget) -> Result<IkGeometry, PsrError> {
         let ik = match &self.previous {
             Some(p) => self.mechanism.inverse_from(target, p),
             None => self.mechanism.inverse(target),
-        }
-        .map_err(|e| e.to_string())?;
+        }?;
         self.previous = Some(ik.pose);
         let reel = self.mechanism.reel_exit_world_m(&ik.pose);
         let mast = self.mechanism.mast_top_world_m(ik.sliders_m[0]);
@@ -592,11 +593,12 @@ struct FilterAdapter {
 }
 
 impl AltitudeFilter for FilterAdapter {
-    fn start(&mut self, initial_dz_m: f64) -> Result<(), String> {
-        self.filter = Some(
-            RelativeAltitudeFilter::new(&self.sigmas, self.dt_s, initial_dz_m)
-                .map_err(|e| e.to_string())?,
-        );
+    fn start(&mut self, initial_dz_m: f64) -> Result<(), EstimateError> {
+        self.filter = Some(RelativeAltitudeFilter::new(
+            &self.sigmas,
+            self.dt_s,
+            initial_dz_m,
+        )?);
         Ok(())
     }
     fn step(&mut self, dz: Option<f64>, acc1: f64, acc2: f64) -> AltitudeState {

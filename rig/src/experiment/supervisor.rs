@@ -16,6 +16,12 @@
 use serde::Serialize;
 
 use super::spec::SafetyConfig;
+use crate::psr::PsrError;
+
+/// A value serialised as its Display text.
+fn as_text<S: serde::Serializer>(v: &impl std::fmt::Display, s: S) -> Result<S::Ok, S::Error> {
+    s.collect_str(v)
+}
 
 /// Why a run ended.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -68,10 +74,12 @@ pub enum StopReason {
         /// Why.
         reason: String,
     },
-    /// The platform could not be driven (a pose became unreachable mid-run).
+    /// The platform could not be driven (a pose became unreachable mid-run, or not even the
+    /// first pose was reachable: nothing moved).
     Unreachable {
-        /// What the kinematics said.
-        reason: String,
+        /// What the kinematics said (typed; text only in the Display).
+        #[serde(serialize_with = "as_text")]
+        error: PsrError,
     },
     /// SIGINT, SIGTERM or SIGHUP.
     Interrupted,
@@ -166,7 +174,7 @@ impl std::fmt::Display for StopReason {
             ),
             StopReason::PlantDiverged { reason } => write!(f, "plant-diverged: {reason}"),
             StopReason::DeviceLost { reason, .. } => write!(f, "device-lost: {reason}"),
-            StopReason::Unreachable { reason } => write!(f, "unreachable: {reason}"),
+            StopReason::Unreachable { error } => write!(f, "unreachable: {error}"),
             StopReason::Interrupted => write!(f, "interrupted: SIGINT, SIGTERM or SIGHUP"),
         }
     }
