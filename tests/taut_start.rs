@@ -34,10 +34,7 @@ fn prepare(source: std::path::PathBuf, experiment: ExperimentFile) -> PreparedRu
     SimBuilder.prepare(&run).unwrap()
 }
 
-fn start_truth(
-    file: &str,
-    edit: impl FnOnce(&mut ExperimentFile),
-) -> rig::experiment::seams::Truth {
+fn start_truth(file: &str, edit: impl FnOnce(&mut ExperimentFile)) -> rig::msg::GroundTruth {
     let (source, mut e) = experiment(file);
     edit(&mut e);
     prepare(source, e).backend.truth().unwrap()

@@ -18,7 +18,7 @@ use reel::drive::codec::{NmtState, heartbeat_frame, tpdo_cob_id};
 use reel::drive::sim::SimDrive;
 use rig::config::{Validate, parse_toml};
 use rig::experiment::hw::can::{AnyBus, CanActuators, CanPlan, TickStamp};
-use rig::experiment::seams::{Actuation, Readings, SpoolDemand};
+use rig::experiment::seams::{Actuation, Readings, SpoolCommand};
 use rig::experiment::spec::ControllerKind;
 use rig::link::can::config::CanConfig;
 use rig::link::can::{CanBus, MemoryBus};
@@ -101,7 +101,7 @@ fn bench_tick(c: &mut Criterion) {
     let mut out = Readings::default();
     let command = Actuation {
         slider_setpoints_m: [0.1, 0.2, 0.3],
-        spool: SpoolDemand::Voltage(2.0),
+        spool: SpoolCommand::Voltage { volts: 2.0 },
     };
     c.bench_function("hw_can_tick_4_drives", |b| {
         b.iter(|| {

@@ -10,7 +10,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 mod cpu_time;
 use cpu_time::cpu_time_of;
 use reel::control::SpoolCommand;
-use rig::plant::{ActuatorCommand, Plant, PlantConfig, PlantSetup, SensorBatch};
+use rig::msg::{Actuation, SensorBatch};
+use rig::plant::{Plant, PlantConfig, PlantSetup};
 use rig::psr::{Mechanism, PlatformTarget};
 use rig::rigfile::RigConfig;
 
@@ -105,7 +106,7 @@ fn advance_at(c: &mut Criterion, substep_rate_hz: f64, motion: Motion) {
         |b| {
             b.iter_custom(|n| {
                 cpu_time_of(n, || {
-                    let command = ActuatorCommand {
+                    let command = Actuation {
                         slider_setpoints_m: setpoints[tick % setpoints.len()],
                         spool: spool_command(&p),
                     };
