@@ -8,6 +8,7 @@
 //! | [`runner`] | the tick loop |
 //! | [`feedback`] | readings → feedback and filter inputs |
 //! | [`supervisor`] | safety limits and stop reasons |
+//! | [`stop`] | the stop sequencer: deceleration, ramp to neutral, the reel in a stop |
 //! | [`clock`] | simulated and monotonic clocks |
 //! | [`hw`] | the hardware backend over a devices file (real time) |
 //! | [`sample`] | the `samples.csv` row and its formatting |
@@ -30,6 +31,7 @@ pub mod sample;
 pub mod seams;
 pub mod sim;
 pub mod spec;
+pub mod stop;
 pub mod supervisor;
 
 pub use campaign::{CampaignFile, PlannedRun};
