@@ -8,6 +8,7 @@
 //! | [`runner`] | the tick loop |
 //! | [`feedback`] | readings → feedback and filter inputs |
 //! | [`supervisor`] | safety limits and stop reasons |
+//! | [`ticks`] | scheduling on integer ticks |
 //! | [`stop`] | the stop sequencer: deceleration, ramp to neutral, the reel in a stop |
 //! | [`clock`] | simulated and monotonic clocks |
 //! | [`hw`] | the hardware backend over a devices file (real time) |
@@ -33,6 +34,7 @@ pub mod sim;
 pub mod spec;
 pub mod stop;
 pub mod supervisor;
+pub mod ticks;
 
 pub use campaign::{CampaignFile, PlannedRun};
 pub use spec::{ControllerKind, ExperimentFile, FeedbackKind};

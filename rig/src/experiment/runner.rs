@@ -45,6 +45,7 @@ use super::seams::{
 };
 use super::spec::{FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
 use super::supervisor::{LimitKind, SafetyInputs, StopReason, StopReel, Supervisor};
+use super::ticks::{due_tick, ending_tick};
 use crate::frame::RelativePosition;
 use crate::profile::Profile;
 
@@ -138,6 +139,12 @@ pub fn run_loop(
     let mut faults: Vec<FaultSpec> = plan.faults.to_vec();
     faults.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
     let mut next_fault = 0;
+    // Every time the loop waits for, as a tick index (see super::ticks).
+    let rate = plan.rates.tick_rate_hz;
+    let fault_ticks: Vec<u64> = faults.iter().map(|f| due_tick(f.at_s, rate)).collect();
+    let run_end_tick = ending_tick(0, 0.0, run_s, rate);
+    // The stop's: the platform at rest (end of the motion) and the end of the hold at rest.
+    let mut stop_ticks: Option<(u64, u64)> = None;
 
     let mut readings = Readings {
         dgps: Vec::with_capacity(16),
@@ -179,7 +186,7 @@ pub fn run_loop(
         if lateness > dt {
             misses += 1;
         }
-        while next_fault < faults.len() && faults[next_fault].at_s <= t_s + 1e-9 {
+        while next_fault < faults.len() && fault_ticks[next_fault] <= tick {
             let f = faults[next_fault];
             next_fault += 1;
             match parts.backend.fault_injection() {
@@ -337,7 +344,7 @@ pub fn run_loop(
                 Some(StopReason::Interrupted)
             } else if let Some(r) = &verdict.stop {
                 Some(r.clone())
-            } else if t_end >= run_s - 1e-9 {
+            } else if tick >= run_end_tick {
                 Some(StopReason::Completed)
             } else {
                 None
@@ -403,19 +410,22 @@ pub fn run_loop(
 
         // Mode changes take effect from the next row.
         if let Some(s) = stop.as_mut() {
-            let elapsed = t_end - s.start_t_s;
+            let (at_rest_tick, end_tick) = *stop_ticks.get_or_insert_with(|| {
+                let at_rest = ending_tick(tick, s.start_t_s, s.motion_s(), rate);
+                let hold_s = s.motion_s() + plan.safety.stopped_hold_s;
+                (at_rest, ending_tick(tick, s.start_t_s, hold_s, rate))
+            });
             if mode == Mode::Run {
                 mode = Mode::Stopping;
                 logger.event(t_s, EventKind::Mode, EventDetail::Mode(mode));
             }
-            if mode == Mode::Stopping && elapsed >= s.motion_s() - 1e-9 {
+            if mode == Mode::Stopping && tick >= at_rest_tick {
                 mode = Mode::Stopped;
                 logger.event(t_end, EventKind::Mode, EventDetail::Mode(mode));
                 // The platform is at rest: the reel holds from the next tick.
                 s.hold(readings.reel.length_m);
             }
-            if mode == Mode::Stopped && elapsed >= s.motion_s() + plan.safety.stopped_hold_s - 1e-9
-            {
+            if mode == Mode::Stopped && tick >= end_tick {
                 tick += 1;
                 break;
             }

@@ -259,7 +259,6 @@ pub(crate) fn profile_pose(profile: &Profile, t_s: f64) -> PlatformTarget {
         })
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
