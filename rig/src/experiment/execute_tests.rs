@@ -105,7 +105,7 @@ impl AltitudeFilter for NoFilter {
     fn start(&mut self, _dz: f64) -> Result<(), reel::estimate::EstimateError> {
         Ok(())
     }
-    fn step(&mut self, dz: Option<f64>, _a1: f64, _a2: f64) -> AltitudeState {
+    fn step(&mut self, dz: Option<f64>, _a1: Option<f64>, _a2: Option<f64>) -> AltitudeState {
         AltitudeState {
             dz_m: dz.unwrap_or(5.0),
             ..AltitudeState::default()

@@ -277,11 +277,7 @@ pub fn run_loop(
             Some(dz) if !feedback.filter_started => match parts.filter.start(dz) {
                 Ok(()) => {
                     feedback.filter_started = true;
-                    Some(parts.filter.step(
-                        Some(dz),
-                        fb.acc1_mps2.unwrap_or(0.0),
-                        fb.acc2_mps2.unwrap_or(0.0),
-                    ))
+                    Some(parts.filter.step(Some(dz), fb.acc1_mps2, fb.acc2_mps2))
                 }
                 // Not swallowed: the event says why (the next sample tries again).
                 Err(e) => {
@@ -295,8 +291,8 @@ pub fn run_loop(
             },
             _ if feedback.filter_started => Some(parts.filter.step(
                 fb.filter_sample_dz_m,
-                fb.acc1_mps2.unwrap_or(0.0),
-                fb.acc2_mps2.unwrap_or(0.0),
+                fb.acc1_mps2,
+                fb.acc2_mps2,
             )),
             _ => None,
         };

@@ -272,7 +272,7 @@ impl AltitudeFilter for FakeFilter {
         self.0 = dz;
         Ok(())
     }
-    fn step(&mut self, dz: Option<f64>, _a1: f64, _a2: f64) -> AltitudeState {
+    fn step(&mut self, dz: Option<f64>, _a1: Option<f64>, _a2: Option<f64>) -> AltitudeState {
         if let Some(dz) = dz {
             self.0 = dz;
         }

@@ -177,8 +177,14 @@ pub struct AltitudeState {
 pub trait AltitudeFilter {
     /// (Re)starts the filter at Δz = `initial_dz_m`.
     fn start(&mut self, initial_dz_m: f64) -> Result<(), EstimateError>;
-    /// One predict-update step with an optional Δz sample and the two Δz̈ measurements.
-    fn step(&mut self, dz_m: Option<f64>, acc1_mps2: f64, acc2_mps2: f64) -> AltitudeState;
+    /// One predict-update step with an optional Δz sample and the two Δz̈ measurements (an
+    /// absent one is not an update: the filter only predicts for it).
+    fn step(
+        &mut self,
+        dz_m: Option<f64>,
+        acc1_mps2: Option<f64>,
+        acc2_mps2: Option<f64>,
+    ) -> AltitudeState;
 }
 
 /// The dGPS message gate.

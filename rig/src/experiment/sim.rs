@@ -601,10 +601,13 @@ impl AltitudeFilter for FilterAdapter {
         )?);
         Ok(())
     }
-    fn step(&mut self, dz: Option<f64>, acc1: f64, acc2: f64) -> AltitudeState {
+    fn step(&mut self, dz: Option<f64>, acc1: Option<f64>, acc2: Option<f64>) -> AltitudeState {
         match &mut self.filter {
             Some(f) => {
-                let e = f.step(dz, acc1, acc2);
+                // reel's filter skips the update of a non-finite measurement: that is how an
+                // absent accelerometer sample is passed (never as 0 m/s²).
+                let absent = f64::NAN;
+                let e = f.step(dz, acc1.unwrap_or(absent), acc2.unwrap_or(absent));
                 AltitudeState {
                     dz_m: e.dz_m,
                     dz_dot_mps: e.dz_dot_mps,
@@ -667,5 +670,34 @@ impl TheoryModel for Theory {
                 None
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn started() -> FilterAdapter {
+        let mut f = FilterAdapter {
+            sigmas: KalmanSigmas::default(),
+            dt_s: 0.01,
+            filter: None,
+        };
+        f.start(5.0).expect("default sigmas");
+        // Both accelerometers read 3 m/s²: Δz̈ moves away from 0.
+        f.step(Some(5.0), Some(3.0), Some(3.0));
+        f
+    }
+
+    #[test]
+    fn an_absent_accelerometer_sample_is_no_update_not_zero() {
+        let (mut absent, mut zero) = (started(), started());
+        let a = absent.step(None, None, None);
+        let z = zero.step(None, Some(0.0), Some(0.0));
+        // A 0 m/s² reading pulls Δz̈ towards 0; no reading leaves the prediction.
+        assert!(a.dz_ddot_mps2 > z.dz_ddot_mps2, "{a:?} vs {z:?}");
+        let mut again = started();
+        let predicted = again.step(None, None, None);
+        assert_eq!(a, predicted, "deterministic");
     }
 }
