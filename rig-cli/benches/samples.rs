@@ -7,7 +7,8 @@ use std::io::Write as _;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rig::decimal::Decimal;
-use rig::experiment::sample::{GateLabel, RowFormatter, SampleRow, TheoryReference};
+use rig::experiment::sample::{GateLabel, RowFormatter, SampleRow};
+use rig::frame::RelativePosition;
 
 /// A plausible simulated catenary row at tick `i` (every column filled as in a sim run).
 fn row(i: usize) -> SampleRow {
@@ -59,7 +60,7 @@ fn row(i: usize) -> SampleRow {
         low_pass_active: Some(true),
         kp: some(240.0),
         kd: some(2.0),
-        theory_reference: Some(TheoryReference {
+        theory_reference: Some(RelativePosition {
             dr_m: 3.0,
             dz_m: 5.0 + 0.8 * w,
         }),

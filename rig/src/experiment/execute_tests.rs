@@ -7,16 +7,17 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::*;
 use crate::experiment::campaign::PlannedRun;
-use crate::experiment::sample::GateLabel;
 use crate::experiment::seams::*;
-use crate::experiment::spec::FaultSpec;
+use crate::experiment::seams::{DeviceError, RealTimeReport};
+use crate::frame::{RelativePosition, Vector};
 use crate::profile::ProfileSample;
 use crate::rt::{ArrivalStamp, LatencySummary};
 
 /// Readings that never change, a datagram → command summary, and the stamp of a 100 Hz
 /// "surrogate" published by a thread.
 struct FakeRealTime {
-    stamp: ArrivalStamp,
+    sliders_m: [f64; 3],
+    clock: crate::rt::RunClock,
 }
 
 const D2C: LatencySummary = LatencySummary {
@@ -27,57 +28,84 @@ const D2C: LatencySummary = LatencySummary {
     max_s: 2.5e-3,
 };
 
-impl Backend for FakeRealTime {
-    fn advance(&mut self, _dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
-        out.surrogate = Some(SurrogateReading {
+impl Sensors for FakeRealTime {
+    fn read(&mut self, out: &mut Readings) -> Result<(), DeviceError> {
+        out.surrogate = Some(SurrogateSample {
+            sender_time_s: 0.0,
             load_n: 2.0,
             arrival_angle_rad: 1.1,
         });
-        out.mocap = Some(MocapReading {
+        out.mocap = Some(MocapSample {
             capture_time_s: 0.0,
-            uav_m: [2.3, 0.0, 6.0],
-            reel_exit_m: [0.0, 0.0, 1.0],
+            arrival_time_s: 0.0,
+            uav_m: Vector::new([2.3, 0.0, 6.0]),
+            reel_exit_m: Vector::new([0.0, 0.0, 1.0]),
         });
         out.reel.length_m = 5.6;
-        out.sliders_m = c.slider_setpoints_m;
+        out.sliders_m = self.sliders_m;
         Ok(())
     }
-    fn truth(&self) -> Option<Truth> {
+}
+impl Actuators for FakeRealTime {
+    fn actuate(&mut self, c: &Actuation) -> Result<(), DeviceError> {
+        self.sliders_m = c.slider_setpoints_m;
+        Ok(())
+    }
+}
+impl Lifecycle for FakeRealTime {
+    fn start(&mut self) -> Result<(), DeviceError> {
+        Ok(())
+    }
+    fn stop(&mut self) {}
+}
+impl Backend for FakeRealTime {
+    fn clock(&mut self) -> &mut crate::rt::RunClock {
+        &mut self.clock
+    }
+    fn is_real_time(&self) -> bool {
+        true
+    }
+    fn stepped(&mut self) -> Option<&mut dyn SteppedPlant> {
         None
     }
-    fn inject(&mut self, _fault: &FaultSpec) -> Result<(), String> {
-        Err("no".into())
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        None
     }
-    fn datagram_to_command(&self) -> Option<LatencySummary> {
-        Some(D2C)
+    fn truth(&self) -> Option<GroundTruth> {
+        None
     }
-    fn surrogate_arrivals(&self) -> Option<ArrivalStamp> {
-        Some(self.stamp.clone())
+    fn drain_notes(&mut self, _sink: &mut dyn FnMut(NoteKind, &str)) {}
+    fn real_time_report(&self) -> Option<RealTimeReport> {
+        Some(RealTimeReport {
+            tick_lateness: self.clock.lateness().summary(),
+            phase_lock: self.clock.phase_lock(),
+            datagram_to_command: Some(D2C),
+        })
     }
 }
 
 struct Ik;
 impl Kinematics for Ik {
-    fn inverse(&mut self, p: &PoseCommand) -> Result<IkGeometry, String> {
+    fn inverse(&mut self, p: &PlatformTarget) -> Result<IkGeometry, crate::psr::PsrError> {
         Ok(IkGeometry {
             sliders_m: [1.0 + p.heave_m; 3],
-            mast_minus_reel_exit_m: [0.5, 0.0, 1.0],
-            world_z_in_platform: [0.0, 0.0, 1.0],
+            mast_minus_reel_exit_m: Vector::new([0.5, 0.0, 1.0]),
+            world_z_in_platform: Vector::new([0.0, 0.0, 1.0]),
         })
     }
 }
 struct Hold0;
 impl SpoolController for Hold0 {
-    fn step(&mut self, _i: &ControlInputs) -> ControlReport {
-        ControlReport::default()
+    fn step(&mut self, _i: &ControlInput) -> ControlReport {
+        ControlReport::command_only(SpoolCommand::Voltage { volts: 0.0 })
     }
 }
 struct NoFilter;
 impl AltitudeFilter for NoFilter {
-    fn start(&mut self, _dz: f64) -> Result<(), String> {
+    fn start(&mut self, _dz: f64) -> Result<(), reel::estimate::EstimateError> {
         Ok(())
     }
-    fn step(&mut self, dz: Option<f64>, _a1: f64, _a2: f64) -> AltitudeState {
+    fn step(&mut self, dz: Option<f64>, _a1: Option<f64>, _a2: Option<f64>) -> AltitudeState {
         AltitudeState {
             dz_m: dz.unwrap_or(5.0),
             ..AltitudeState::default()
@@ -86,8 +114,8 @@ impl AltitudeFilter for NoFilter {
 }
 struct Accept;
 impl DgpsGateCheck for Accept {
-    fn check(&mut self, _t: f64, _itow: u32, _dz: f64) -> GateLabel {
-        GateLabel::Accepted
+    fn check(&mut self, _t: f64, _itow: u32, _dz: f64) -> GateDecision {
+        GateDecision::Accepted
     }
 }
 struct NoHold;
@@ -99,10 +127,10 @@ impl HoldEstimate for NoHold {
 }
 struct NoTheory;
 impl TheoryModel for NoTheory {
-    fn reference_length_m(&self, _dr: f64, _dz: f64) -> Option<f64> {
+    fn reference_length_m(&self, _d: RelativePosition) -> Option<f64> {
         None
     }
-    fn catenary_at_uav(&mut self, _dr: f64, _dz: f64, _l: f64) -> Option<(f64, f64)> {
+    fn catenary_at_uav(&mut self, _d: RelativePosition, _l: f64) -> Option<(f64, f64)> {
         None
     }
 }
@@ -154,7 +182,15 @@ fn a_hw_run_records_its_timing_and_the_summary_shows_it() {
         })
     };
     let prepared = PreparedRun {
-        backend: Box::new(FakeRealTime { stamp }),
+        backend: Box::new(FakeRealTime {
+            sliders_m: [0.0; 3],
+            clock: crate::rt::RunClock::real_time(
+                crate::rt::RealTimeSetup::from_options(
+                    &run.experiment.realtime,
+                    Some(stamp),
+                ),
+            ),
+        }),
         kinematics: Box::new(Ik),
         controller: Box::new(Hold0),
         filter: Box::new(NoFilter),

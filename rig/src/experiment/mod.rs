@@ -8,6 +8,8 @@
 //! | [`runner`] | the tick loop |
 //! | [`feedback`] | readings → feedback and filter inputs |
 //! | [`supervisor`] | safety limits and stop reasons |
+//! | [`ticks`] | scheduling on integer ticks |
+//! | [`stop`] | the stop sequencer: deceleration, ramp to neutral, the reel in a stop |
 //! | [`hw`] | the hardware backend over a devices file (real time) |
 //! | [`sample`] | the `samples.csv` schema, row and formatting |
 //! | [`row`] | the tick's row and its theory columns (solved on the logger thread) |
@@ -30,7 +32,9 @@ pub mod sample;
 pub mod seams;
 pub mod sim;
 pub mod spec;
+pub mod stop;
 pub mod supervisor;
+pub mod ticks;
 
 pub use campaign::{CampaignFile, PlannedRun};
 pub use spec::{ControllerKind, ExperimentFile, FeedbackKind};

@@ -1,7 +1,7 @@
 //! The tick's `samples.csv` row ([`build_row`]) and its theory columns ([`fill_theory`]).
 //!
 //! The tick copies what it measured, estimated and commanded into a [`SampleRow`], with the
-//! relative position the theory is compared at ([`TheoryReference`]: the plant's truth, or on
+//! relative position the theory is compared at ([`SampleRow::theory_reference`]: the plant's truth, or on
 //! hardware the latest MoCap Δ) but without solving anything. The logger thread then calls
 //! [`fill_theory`] on every row, in tick order, before formatting it: the paper's reference
 //! length and the elastic catenary at the UAV (a Newton solve, warm-started from the previous
@@ -9,9 +9,10 @@
 //! values written are the same; only the tick no longer waits for the solve.
 
 use super::feedback::TickFeedback;
-use super::sample::{Mode, SampleRow, TheoryReference};
-use super::seams::{AltitudeState, ControlInputs, ControlReport, IkGeometry, PoseCommand};
-use super::seams::{Readings, TheoryModel, Truth};
+use super::sample::{Mode, SampleRow};
+use super::seams::{AltitudeState, ControlInput, ControlReport, IkGeometry, PlatformTarget};
+use super::seams::{GroundTruth, Readings, TheoryModel};
+use crate::frame::RelativePosition;
 
 /// What one tick hands to [`build_row`].
 #[derive(Debug, Clone, Copy)]
@@ -19,15 +20,15 @@ pub struct RowInputs<'a> {
     /// The tick's start (s).
     pub t_s: f64,
     /// The commanded pose.
-    pub pose: &'a PoseCommand,
+    pub pose: &'a PlatformTarget,
     /// The inverse kinematics of the pose (slider set-points).
     pub geometry: &'a IkGeometry,
     /// What the sensors saw at the end of the tick.
     pub readings: &'a Readings,
     /// The plant's truth (simulation only).
-    pub truth: Option<&'a Truth>,
-    /// The latest MoCap (Δr, Δz) (m), for the theory columns when there is no truth (hw runs).
-    pub mocap_reference: Option<(f64, f64)>,
+    pub truth: Option<&'a GroundTruth>,
+    /// The latest MoCap Δ, for the theory columns when there is no truth (hw runs).
+    pub mocap_reference: Option<RelativePosition>,
     /// The feedback derived this tick.
     pub fb: &'a TickFeedback,
     /// The filter's estimate (once it runs).
@@ -35,7 +36,7 @@ pub struct RowInputs<'a> {
     /// The first-order hold's Δz (m).
     pub foh: Option<f64>,
     /// The controller's inputs this tick (when it has feedback).
-    pub control_in: Option<&'a ControlInputs>,
+    pub control_in: Option<&'a ControlInput>,
     /// The controller's report (on its ticks).
     pub report: Option<&'a ControlReport>,
     /// The run's mode.
@@ -51,9 +52,8 @@ pub fn build_row(i: RowInputs<'_>) -> SampleRow {
     let truth = i.truth;
     let report = i.report;
     let theory_reference = truth
-        .map(|t| (t.dr_m, t.dz_m))
-        .or(i.mocap_reference)
-        .map(|(dr_m, dz_m)| TheoryReference { dr_m, dz_m });
+        .map(GroundTruth::relative_position)
+        .or(i.mocap_reference);
     SampleRow {
         t_s: i.t_s,
         cmd_heave_m: i.pose.heave_m,
@@ -76,8 +76,8 @@ pub fn build_row(i: RowInputs<'_>) -> SampleRow {
         true_tension_bottom_n: truth.map(|t| t.tension_bottom_n),
         true_arrival_angle_deg: truth.map(|t| deg(t.arrival_angle_rad)),
         true_departure_angle_deg: truth.map(|t| deg(t.departure_angle_rad)),
-        mocap_dz_m: i.fb.mocap_dz_m,
-        mocap_dr_m: i.fb.mocap_dr_m,
+        mocap_dz_m: i.fb.mocap.map(|d| d.dz_m),
+        mocap_dr_m: i.fb.mocap.map(|d| d.dr_m),
         dgps_raw_dz_m: i.fb.dgps_raw_dz_m,
         dgps_gate: i.fb.dgps_gate,
         dgps_dz_m: i.fb.filter_sample_dz_m,
@@ -114,16 +114,16 @@ pub fn build_row(i: RowInputs<'_>) -> SampleRow {
 /// Without a reference all four stay empty; with a non-finite one only the geometric angle is
 /// written (as a non-finite value, i.e. an empty cell that is counted).
 pub fn fill_theory(row: &mut SampleRow, theory: &mut dyn TheoryModel) {
-    let Some(TheoryReference { dr_m, dz_m }) = row.theory_reference else {
+    let Some(reference) = row.theory_reference else {
         return;
     };
-    if dr_m.is_finite() && dz_m.is_finite() {
-        row.model_length_m = theory.reference_length_m(dr_m, dz_m);
-        let solved = theory.catenary_at_uav(dr_m, dz_m, row.length_m);
+    if reference.is_finite() {
+        row.model_length_m = theory.reference_length_m(reference);
+        let solved = theory.catenary_at_uav(reference, row.length_m);
         row.theory_tension_n = solved.map(|t| t.0);
         row.theory_arrival_angle_deg = solved.map(|t| t.1.to_degrees());
     }
-    row.geometric_angle_deg = Some(dz_m.atan2(dr_m).to_degrees());
+    row.geometric_angle_deg = Some(reference.dz_m.atan2(reference.dr_m).to_degrees());
 }
 
 #[cfg(test)]
@@ -134,12 +134,12 @@ mod tests {
     #[derive(Default)]
     struct Counting(u32);
     impl TheoryModel for Counting {
-        fn reference_length_m(&self, dr: f64, dz: f64) -> Option<f64> {
-            Some(dz.hypot(dr))
+        fn reference_length_m(&self, d: RelativePosition) -> Option<f64> {
+            Some(d.dz_m.hypot(d.dr_m))
         }
-        fn catenary_at_uav(&mut self, dr: f64, dz: f64, l: f64) -> Option<(f64, f64)> {
+        fn catenary_at_uav(&mut self, d: RelativePosition, l: f64) -> Option<(f64, f64)> {
             self.0 += 1;
-            Some((l, dz.atan2(dr)))
+            Some((l, d.dz_m.atan2(d.dr_m)))
         }
     }
 
@@ -148,7 +148,7 @@ mod tests {
         let mut theory = Counting::default();
         let mut row = SampleRow {
             length_m: 5.5,
-            theory_reference: Some(TheoryReference {
+            theory_reference: Some(RelativePosition {
                 dr_m: 3.0,
                 dz_m: 4.0,
             }),
@@ -170,7 +170,7 @@ mod tests {
         fill_theory(&mut row, &mut theory);
         assert_eq!(row, SampleRow::default());
         // A non-finite reference: no solve, the geometric angle is NaN (written empty, counted).
-        row.theory_reference = Some(TheoryReference {
+        row.theory_reference = Some(RelativePosition {
             dr_m: f64::NAN,
             dz_m: 1.0,
         });

@@ -7,8 +7,9 @@
 //!    `t_s − ramp_in_s`; while stopping, from the last commanded pose and velocity, a linear
 //!    deceleration to rest ([`STOP_DECEL_S`] at most) then a cosine ramp to neutral;
 //! 3. inverse kinematics → slider setpoints; the spool command decided in the previous tick;
-//! 4. `backend.advance(dt)`: readings and truth are those at the END of the tick (`t_s + dt`)
-//!    (lock step applies the command over the tick; a real-time backend only receives here);
+//! 4. lock step: `plant.step(dt)` with this tick's setpoints and the last spool command; then
+//!    `backend.read`: readings and truth are those at the END of the tick (`t_s + dt`) (a
+//!    real-time backend only receives here);
 //! 5. feedback (see [`super::feedback`]) → Kalman filter (every tick), first-order hold;
 //! 6. the reel controller every `tick_rate_hz / controller_rate_hz` ticks (50 Hz), in run mode;
 //! 7. the safety supervisor; the reel in a controlled stop (below); the tension pay-out overrides
@@ -19,7 +20,8 @@
 //!
 //! A completed profile also ends through the stop sequence (ramp to neutral if the platform is
 //! not there already, then `stopped_hold_s` at rest), so every run ends at rest with the reel
-//! holding. A backend error (plant divergence) ends the run at once: the plant cannot be stepped.
+//! holding. A plant divergence or a lost device ends the run at once: the plant cannot be
+//! stepped, the device cannot be read.
 //!
 //! The reel in a controlled stop ([`StopReel`], DESIGN.md "Safety"): when the relative position
 //! is still valid ([`StopReason::relative_position_valid`]: completed, a signal, a limit, an
@@ -40,32 +42,26 @@ use super::logger::{EventDetail, EventKind, Logger};
 use super::row::{RowInputs, build_row};
 use super::sample::Mode;
 use super::seams::{
-    Actuation, AltitudeFilter, Backend, ControlInputs, DgpsGateCheck, HoldEstimate, IkGeometry,
-    Kinematics, NoteKind, PoseCommand, Readings, SpoolController, SpoolDemand,
+    Actuation, AltitudeFilter, Backend, ControlInput, DgpsGateCheck, HoldEstimate, IkGeometry,
+    Kinematics, NoteKind, PlatformTarget, Readings, SpoolCommand, SpoolController,
 };
 use super::spec::{FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
 use super::supervisor::{LimitKind, SafetyInputs, StopReason, StopReel, Supervisor};
+use super::ticks::{due_tick, ending_tick};
+use crate::frame::RelativePosition;
 use crate::profile::Profile;
 use crate::rt::RunClock;
 
-/// The longest deceleration at the start of a stop (s): the platform's commanded velocity goes
-/// linearly from the profile's to zero over this time before the cosine ramp to neutral, so that
-/// the stop does not step the platform's velocity (at most 2 m/s / 0.5 s = 4 m/s², inside the
-/// sliders' 5 m/s²). Shorter where the deceleration would leave the range the profile spans.
-pub const STOP_DECEL_S: f64 = 0.5;
-/// Reel hold in a controlled stop: proportional gain (V per m of length error).
-pub const HOLD_KP_V_PER_M: f64 = 60.0;
-/// Reel hold: damping (V per m/s of line speed).
-pub const HOLD_KD_V_PER_MPS: f64 = 4.0;
-/// Reel hold: voltage saturation (V).
-pub const HOLD_MAX_V: f64 = 12.0;
+pub use super::stop::{HOLD_KD_V_PER_MPS, HOLD_KP_V_PER_M, HOLD_MAX_V, STOP_DECEL_S, stop_reel};
+use super::stop::{
+    PoseRange, StopMotion, StopState, begin_stop, blend, cosine, hold_length, profile_pose,
+    reel_in_stop,
+};
 
 /// The parts the tick drives.
 pub struct LoopParts<'a> {
-    /// The rig.
+    /// The rig (and its clock).
     pub backend: &'a mut dyn Backend,
-    /// The clock.
-    pub clock: &'a mut RunClock,
     /// Inverse kinematics.
     pub kinematics: &'a mut dyn Kinematics,
     /// The reel controller.
@@ -120,55 +116,6 @@ pub struct LoopResult {
     pub dgps_dropped: u64,
 }
 
-struct StopState {
-    reason: StopReason,
-    start_t_s: f64,
-    from: PoseCommand,
-    /// The commanded velocity at the stop (per axis, per s).
-    velocity: PoseCommand,
-    /// The deceleration before the ramp (s).
-    decel_s: f64,
-    /// The cosine ramp to neutral after the deceleration (s).
-    ramp_s: f64,
-    reel: StopReel,
-}
-
-impl StopState {
-    /// The commanded pose `tau_s` after the stop began: the deceleration from the stop's pose
-    /// and velocity, then the cosine ramp to neutral.
-    fn pose_at(&self, tau_s: f64) -> PoseCommand {
-        let td = self.decel_s;
-        let axis = |x: f64, v: f64, tau: f64| x + v * tau - v * tau * tau / (2.0 * td);
-        let at = |tau: f64| PoseCommand {
-            heave_m: axis(self.from.heave_m, self.velocity.heave_m, tau),
-            pitch_rad: axis(self.from.pitch_rad, self.velocity.pitch_rad, tau),
-            roll_rad: axis(self.from.roll_rad, self.velocity.roll_rad, tau),
-        };
-        if td > 0.0 && tau_s < td {
-            return at(tau_s);
-        }
-        let start = if td > 0.0 { at(td) } else { self.from };
-        let u = if self.ramp_s > 0.0 {
-            cosine((tau_s - td) / self.ramp_s)
-        } else {
-            1.0
-        };
-        blend(&start, &PoseCommand::default(), u)
-    }
-
-    /// The whole motion to neutral (s).
-    fn motion_s(&self) -> f64 {
-        self.decel_s + self.ramp_s
-    }
-
-    /// The reel holds `length_m` from now on (no-op when it holds already).
-    fn hold(&mut self, length_m: f64) {
-        if self.reel == StopReel::Controller {
-            self.reel = StopReel::Hold { length_m };
-        }
-    }
-}
-
 /// Runs the loop to its end. `progress` gets the fraction done now and then.
 pub fn run_loop(
     parts: LoopParts<'_>,
@@ -183,7 +130,7 @@ pub fn run_loop(
     let run_s = plan.ramp_in_s + plan.profile_s;
     let first = plan.profile.samples.first().copied();
     let profile_t0 = first.map_or(0.0, |s| s.t_s);
-    let first_pose = first.map_or(PoseCommand::default(), |s| PoseCommand {
+    let first_pose = first.map_or(PlatformTarget::default(), |s| PlatformTarget {
         heave_m: s.heave_m,
         pitch_rad: s.pitch_rad,
         roll_rad: s.roll_rad,
@@ -193,6 +140,12 @@ pub fn run_loop(
     let mut faults: Vec<FaultSpec> = plan.faults.to_vec();
     faults.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
     let mut next_fault = 0;
+    // Every time the loop waits for, as a tick index (see super::ticks).
+    let rate = plan.rates.tick_rate_hz;
+    let fault_ticks: Vec<u64> = faults.iter().map(|f| due_tick(f.at_s, rate)).collect();
+    let run_end_tick = ending_tick(0, 0.0, run_s, rate);
+    // The stop's: the platform at rest (end of the motion) and the end of the hold at rest.
+    let mut stop_ticks: Option<(u64, u64)> = None;
 
     let mut readings = Readings {
         dgps: Vec::with_capacity(16),
@@ -204,41 +157,47 @@ pub fn run_loop(
         gravity_mps2: plan.gravity_mps2,
     });
     let mut supervisor = Supervisor::new(&plan.safety);
-    let mut demand = SpoolDemand::default();
+    let mut demand = SpoolCommand::Voltage { volts: 0.0 };
     let mut report = None;
     let mut geometry = IkGeometry::default();
     let mut have_geometry = false;
     let mut stop: Option<StopState> = None;
     let mut mode = Mode::Run;
     let mut pose;
-    let mut previous_pose: Option<PoseCommand> = None;
+    let mut previous_pose: Option<PlatformTarget> = None;
     let range = PoseRange::of(plan.profile);
     let mut max_late = 0.0_f64;
     let mut tick: u64 = 0;
-    let mut diverged: Option<String> = None;
-    let mut mocap_reference: Option<(f64, f64)> = None;
+    let mut halt: Option<StopReason> = None;
+    let mut mocap_reference: Option<RelativePosition> = None;
 
     // Real time: links open and devices come up before tick 0 (the clock starts at tick 0).
-    if let Err(reason) = parts.backend.start() {
-        diverged = Some(reason);
+    if let Err(e) = parts.backend.start() {
+        halt = Some(device_lost(&e));
     }
     log_notes(parts.backend, logger, 0.0);
     logger.event(0.0, EventKind::Mode, EventDetail::Mode(Mode::Run));
-    while diverged.is_none() {
+    while halt.is_none() {
         // k / rate rather than k·dt: 2999 / 100 prints as 29.99, not 29.990000000000002.
         let t_s = tick as f64 / plan.rates.tick_rate_hz;
         let t_end = (tick + 1) as f64 / plan.rates.tick_rate_hz;
-        let lateness = parts.clock.wait_for_tick(tick, dt);
+        let lateness = parts.backend.clock().wait_for_tick(tick, dt);
         max_late = max_late.max(lateness);
-        while next_fault < faults.len() && faults[next_fault].at_s <= t_s + 1e-9 {
+        while next_fault < faults.len() && fault_ticks[next_fault] <= tick {
             let f = faults[next_fault];
             next_fault += 1;
-            match parts.backend.inject(&f) {
-                Ok(()) => logger.event(t_s, EventKind::Inject, EventDetail::Fault(f)),
-                Err(why) => logger.event(
+            match parts.backend.fault_injection() {
+                Some(plant) => {
+                    plant.inject(&f);
+                    logger.event(t_s, EventKind::Inject, EventDetail::Fault(f));
+                }
+                None => logger.event(
                     t_s,
                     EventKind::Info,
-                    EventDetail::Text(format!("fault not injected: {why}")),
+                    EventDetail::Text(
+                        "fault not injected: faults are injected only into the simulated backend"
+                            .into(),
+                    ),
                 ),
             }
         }
@@ -246,14 +205,14 @@ pub fn run_loop(
         // The commanded pose.
         pose = match &stop {
             None if t_s < plan.ramp_in_s => blend(
-                &PoseCommand::default(),
+                &PlatformTarget::default(),
                 &first_pose,
                 cosine(t_s / plan.ramp_in_s),
             ),
             None => profile_pose(plan.profile, profile_t0 + t_s - plan.ramp_in_s),
             Some(s) => s.pose_at(t_s - s.start_t_s),
         };
-        let velocity = previous_pose.map_or(PoseCommand::default(), |p| PoseCommand {
+        let velocity = previous_pose.map_or(PlatformTarget::default(), |p| PlatformTarget {
             heave_m: (pose.heave_m - p.heave_m) / dt,
             pitch_rad: (pose.pitch_rad - p.pitch_rad) / dt,
             roll_rad: (pose.roll_rad - p.roll_rad) / dt,
@@ -269,14 +228,14 @@ pub fn run_loop(
                 geometry = g;
                 have_geometry = true;
             }
-            Err(reason) => {
+            Err(error) => {
                 if stop.is_none() {
-                    let reason = StopReason::Unreachable { reason };
+                    let reason = StopReason::Unreachable { error };
                     // The reel's length as last read (the previous tick's).
                     let length_m = readings.reel.length_m;
                     // No deceleration: the motion went out of reach already.
                     let motion = StopMotion {
-                        velocity: PoseCommand::default(),
+                        velocity: PlatformTarget::default(),
                         ..motion
                     };
                     stop = Some(begin_stop(logger, t_s, reason, &motion, length_m, plan));
@@ -288,39 +247,49 @@ pub fn run_loop(
             break;
         }
 
-        let command = Actuation {
-            slider_setpoints_m: geometry.sliders_m,
-            spool: demand,
-        };
+        // Lock step: the plant moves over the tick under this tick's setpoints and the spool
+        // command sent at the end of the last tick.
+        if let Some(plant) = parts.backend.stepped()
+            && let Err(e) = plant.step(dt, &geometry.sliders_m)
+        {
+            halt = Some(StopReason::PlantDiverged {
+                reason: e.to_string(),
+            });
+            break;
+        }
         readings.clear();
-        let advanced = parts.backend.advance(dt, &command, &mut readings);
+        let read = parts.backend.read(&mut readings);
         log_notes(parts.backend, logger, t_s);
-        if let Err(reason) = advanced {
-            diverged = Some(reason);
+        if let Err(e) = read {
+            halt = Some(device_lost(&e));
             break;
         }
         let truth = parts.backend.truth();
         let fb: TickFeedback =
             feedback.process(t_end, &readings, &geometry, &mut *parts.gate, logger);
-        if let (Some(dr), Some(dz)) = (fb.mocap_dr_m, fb.mocap_dz_m) {
-            mocap_reference = Some((dr, dz));
+        if let Some(d) = fb.mocap {
+            mocap_reference = Some(d);
         }
         let est = match fb.filter_sample_dz_m {
             Some(dz) if !feedback.filter_started => match parts.filter.start(dz) {
                 Ok(()) => {
                     feedback.filter_started = true;
-                    Some(parts.filter.step(
-                        Some(dz),
-                        fb.acc1_mps2.unwrap_or(0.0),
-                        fb.acc2_mps2.unwrap_or(0.0),
-                    ))
+                    Some(parts.filter.step(Some(dz), fb.acc1_mps2, fb.acc2_mps2))
                 }
-                Err(_) => None,
+                // Not swallowed: the event says why (the next sample tries again).
+                Err(e) => {
+                    logger.event(
+                        t_s,
+                        EventKind::Info,
+                        EventDetail::Text(format!("filter not started at Δz = {dz} m: {e}")),
+                    );
+                    None
+                }
             },
             _ if feedback.filter_started => Some(parts.filter.step(
                 fb.filter_sample_dz_m,
-                fb.acc1_mps2.unwrap_or(0.0),
-                fb.acc2_mps2.unwrap_or(0.0),
+                fb.acc1_mps2,
+                fb.acc2_mps2,
             )),
             _ => None,
         };
@@ -333,10 +302,10 @@ pub fn run_loop(
         // The controller at its rate, in run mode and while it keeps the reel in a stop.
         let in_charge = stop.as_ref().is_none_or(|s| s.reel == StopReel::Controller);
         if in_charge && tick.is_multiple_of(divider) {
-            let input = control_in.unwrap_or(ControlInputs {
+            let input = control_in.unwrap_or(ControlInput {
                 length_m: readings.reel.length_m,
                 spool_speed_mps: readings.reel.spool_speed_mps,
-                ..ControlInputs::default()
+                ..ControlInput::default()
             });
             if control_in.is_some() || !plan.uses_relative_position {
                 let r = parts.controller.step(&input);
@@ -368,7 +337,7 @@ pub fn run_loop(
                 Some(StopReason::Interrupted)
             } else if let Some(r) = &verdict.stop {
                 Some(r.clone())
-            } else if t_end >= run_s - 1e-9 {
+            } else if tick >= run_end_tick {
                 Some(StopReason::Completed)
             } else {
                 None
@@ -400,7 +369,9 @@ pub fn run_loop(
             }
         }
         if verdict.pay_out {
-            demand = SpoolDemand::Voltage(plan.safety.payout_voltage_v);
+            demand = SpoolCommand::Voltage {
+                volts: plan.safety.payout_voltage_v,
+            };
         }
         // Real time: the final command goes out now, not at the next tick.
         let actuated = parts.backend.actuate(&Actuation {
@@ -408,8 +379,8 @@ pub fn run_loop(
             spool: demand,
         });
         log_notes(parts.backend, logger, t_s);
-        if let Err(reason) = actuated {
-            diverged = Some(reason);
+        if let Err(e) = actuated {
+            halt = Some(device_lost(&e));
         }
 
         let row = build_row(RowInputs {
@@ -431,19 +402,22 @@ pub fn run_loop(
 
         // Mode changes take effect from the next row.
         if let Some(s) = stop.as_mut() {
-            let elapsed = t_end - s.start_t_s;
+            let (at_rest_tick, end_tick) = *stop_ticks.get_or_insert_with(|| {
+                let at_rest = ending_tick(tick, s.start_t_s, s.motion_s(), rate);
+                let hold_s = s.motion_s() + plan.safety.stopped_hold_s;
+                (at_rest, ending_tick(tick, s.start_t_s, hold_s, rate))
+            });
             if mode == Mode::Run {
                 mode = Mode::Stopping;
                 logger.event(t_s, EventKind::Mode, EventDetail::Mode(mode));
             }
-            if mode == Mode::Stopping && elapsed >= s.motion_s() - 1e-9 {
+            if mode == Mode::Stopping && tick >= at_rest_tick {
                 mode = Mode::Stopped;
                 logger.event(t_end, EventKind::Mode, EventDetail::Mode(mode));
                 // The platform is at rest: the reel holds from the next tick.
                 s.hold(readings.reel.length_m);
             }
-            if mode == Mode::Stopped && elapsed >= s.motion_s() + plan.safety.stopped_hold_s - 1e-9
-            {
+            if mode == Mode::Stopped && tick >= end_tick {
                 tick += 1;
                 break;
             }
@@ -454,15 +428,13 @@ pub fn run_loop(
         }
     }
     progress(1.0);
-    let stop_reason = match (diverged, stop) {
-        (Some(reason), _) => StopReason::PlantDiverged { reason },
-        (None, Some(s)) => s.reason,
-        (None, None) => StopReason::Unreachable {
-            reason: "the first pose is unreachable".into(),
-        },
-    };
+    // Every way out of the loop halts or has begun a stop (an unreachable first pose begins one
+    // before the loop breaks), so the fallback is not taken.
+    let stop_reason = halt
+        .or_else(|| stop.map(|s| s.reason))
+        .unwrap_or(StopReason::Completed);
     let t_final = tick as f64 / plan.rates.tick_rate_hz;
-    if let StopReason::PlantDiverged { .. } = &stop_reason {
+    if let StopReason::PlantDiverged { .. } | StopReason::DeviceLost { .. } = &stop_reason {
         logger.event(
             t_final,
             EventKind::Fault,
@@ -479,9 +451,17 @@ pub fn run_loop(
         ticks: tick,
         run_time_s: t_final,
         wall_time_s: wall.elapsed().as_secs_f64(),
-        deadline_misses: parts.clock.misses(),
+        deadline_misses: parts.backend.clock().misses(),
         max_tick_lateness_s: max_late,
         dgps_dropped: feedback.dgps_dropped,
+    }
+}
+
+/// The stop reason of a device error (typed until here; text only in the reason's Display).
+fn device_lost(e: &super::seams::DeviceError) -> StopReason {
+    StopReason::DeviceLost {
+        stream: e.stream().to_owned(),
+        reason: e.to_string(),
     }
 }
 
@@ -497,187 +477,3 @@ fn log_notes(backend: &mut dyn Backend, logger: &mut Logger, t_s: f64) {
     });
 }
 
-/// The platform's commanded motion when a stop begins.
-#[derive(Clone, Copy)]
-struct StopMotion<'a> {
-    pose: PoseCommand,
-    velocity: PoseCommand,
-    range: &'a PoseRange,
-}
-
-/// The range each axis of the profile spans, neutral included.
-struct PoseRange {
-    min: PoseCommand,
-    max: PoseCommand,
-}
-
-impl PoseRange {
-    fn of(profile: &Profile) -> Self {
-        let mut r = PoseRange {
-            min: PoseCommand::default(),
-            max: PoseCommand::default(),
-        };
-        for s in &profile.samples {
-            r.min.heave_m = r.min.heave_m.min(s.heave_m);
-            r.max.heave_m = r.max.heave_m.max(s.heave_m);
-            r.min.pitch_rad = r.min.pitch_rad.min(s.pitch_rad);
-            r.max.pitch_rad = r.max.pitch_rad.max(s.pitch_rad);
-            r.min.roll_rad = r.min.roll_rad.min(s.roll_rad);
-            r.max.roll_rad = r.max.roll_rad.max(s.roll_rad);
-        }
-        r
-    }
-
-    /// The deceleration time (≤ [`STOP_DECEL_S`]) that keeps every axis inside the range: an
-    /// axis at x moving at v travels v·t/2 while decelerating over t.
-    fn decel_s(&self, pose: &PoseCommand, v: &PoseCommand) -> f64 {
-        let limit = |x: f64, v: f64, lo: f64, hi: f64| {
-            let room = if v > 0.0 { hi - x } else { x - lo };
-            if v.abs() < 1e-12 {
-                STOP_DECEL_S
-            } else {
-                (2.0 * room.max(0.0) / v.abs()).min(STOP_DECEL_S)
-            }
-        };
-        let (lo, hi) = (&self.min, &self.max);
-        limit(pose.heave_m, v.heave_m, lo.heave_m, hi.heave_m)
-            .min(limit(
-                pose.pitch_rad,
-                v.pitch_rad,
-                lo.pitch_rad,
-                hi.pitch_rad,
-            ))
-            .min(limit(pose.roll_rad, v.roll_rad, lo.roll_rad, hi.roll_rad))
-    }
-}
-
-fn begin_stop(
-    logger: &mut Logger,
-    t_s: f64,
-    reason: StopReason,
-    motion: &StopMotion<'_>,
-    length_m: f64,
-    plan: &LoopPlan<'_>,
-) -> StopState {
-    let pose = &motion.pose;
-    let kind = match &reason {
-        StopReason::Completed => None,
-        StopReason::Interrupted => Some(EventKind::Signal),
-        StopReason::StaleRelativePosition { .. } => Some(EventKind::Watchdog),
-        // Limits that stop the run are faults (a `limit` event is a limit that acts without
-        // stopping, e.g. the tension pay-out).
-        _ => Some(EventKind::Fault),
-    };
-    if let Some(kind) = kind {
-        let detail = match kind {
-            EventKind::Signal => EventDetail::Signal,
-            _ => EventDetail::Stop(reason.clone()),
-        };
-        logger.event(t_s, kind, detail);
-    }
-    let at_neutral =
-        pose.heave_m.abs() < 0.005 && pose.pitch_rad.abs() < 0.002 && pose.roll_rad.abs() < 0.002;
-    let v = &motion.velocity;
-    let moving = v.heave_m.abs() > 0.01 || v.pitch_rad.abs() > 0.01 || v.roll_rad.abs() > 0.01;
-    let decel_s = if moving {
-        motion.range.decel_s(pose, v)
-    } else {
-        0.0
-    };
-    let (decel_s, ramp_s) = if at_neutral && !moving {
-        (0.0, 0.0)
-    } else {
-        (decel_s, plan.safety.stop_ramp_s)
-    };
-    let reel = stop_reel(&reason, decel_s + ramp_s, length_m);
-    let text = match reel {
-        StopReel::Controller => {
-            "stop: the controller keeps the reel while the platform ramps to neutral".to_owned()
-        }
-        StopReel::Hold { length_m } => format!("stop: the reel holds its length {length_m:.3} m"),
-    };
-    logger.event(t_s, EventKind::Info, EventDetail::Text(text));
-    StopState {
-        reason,
-        start_t_s: t_s,
-        from: *pose,
-        velocity: *v,
-        decel_s,
-        ramp_s,
-        reel,
-    }
-}
-
-/// What the reel does from the first tick of a stop for `reason` with a ramp to neutral of
-/// `ramp_s` (0 when the platform is at neutral and at rest already), the reel at `length_m`: the run's
-/// controller while the platform ramps and the relative position is valid, else the hold.
-pub fn stop_reel(reason: &StopReason, ramp_s: f64, length_m: f64) -> StopReel {
-    if reason.relative_position_valid() && ramp_s > 0.0 {
-        StopReel::Controller
-    } else {
-        StopReel::Hold { length_m }
-    }
-}
-
-/// Switches a stop whose controller keeps the reel to the hold when the relative position is
-/// lost during it: the supervisor's [`SafetyVerdict::position_lost`](super::supervisor::SafetyVerdict)
-/// this tick (watchdog, drive fault; reported even beside a more severe limit) or no feedback for
-/// the controller. Logs the switch.
-fn reel_in_stop(
-    s: &mut StopState,
-    verdict: &super::supervisor::SafetyVerdict,
-    have_feedback: bool,
-    plan: &LoopPlan<'_>,
-    readings: &Readings,
-    logger: &mut Logger,
-    t_s: f64,
-) {
-    if s.reel != StopReel::Controller {
-        return;
-    }
-    let lost = verdict.position_lost.as_ref();
-    if lost.is_none() && (have_feedback || !plan.uses_relative_position) {
-        return;
-    }
-    let length_m = readings.reel.length_m;
-    s.hold(length_m);
-    let why = lost.map_or_else(|| "no relative position".to_owned(), ToString::to_string);
-    logger.event(
-        t_s,
-        EventKind::Info,
-        EventDetail::Text(format!(
-            "stop: {why}; the reel holds its length {length_m:.3} m"
-        )),
-    );
-}
-
-/// The reel holds its length: PD on the encoder length → voltage.
-fn hold_length(hold_m: f64, r: &Readings) -> SpoolDemand {
-    let v =
-        HOLD_KP_V_PER_M * (hold_m - r.reel.length_m) - HOLD_KD_V_PER_MPS * r.reel.spool_speed_mps;
-    SpoolDemand::Voltage(v.clamp(-HOLD_MAX_V, HOLD_MAX_V))
-}
-
-/// 0 → 1 with zero slope at both ends, for u in [0, 1].
-fn cosine(u: f64) -> f64 {
-    let u = u.clamp(0.0, 1.0);
-    0.5 * (1.0 - (std::f64::consts::PI * u).cos())
-}
-
-fn blend(a: &PoseCommand, b: &PoseCommand, w: f64) -> PoseCommand {
-    PoseCommand {
-        heave_m: a.heave_m + w * (b.heave_m - a.heave_m),
-        pitch_rad: a.pitch_rad + w * (b.pitch_rad - a.pitch_rad),
-        roll_rad: a.roll_rad + w * (b.roll_rad - a.roll_rad),
-    }
-}
-
-fn profile_pose(profile: &Profile, t_s: f64) -> PoseCommand {
-    profile
-        .at(t_s)
-        .map_or(PoseCommand::default(), |s| PoseCommand {
-            heave_m: s.heave_m,
-            pitch_rad: s.pitch_rad,
-            roll_rad: s.roll_rad,
-        })
-}

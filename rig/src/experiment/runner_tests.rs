@@ -5,9 +5,9 @@ use std::sync::atomic::AtomicBool;
 
 use super::logger::Logger;
 use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
-use super::sample::GateLabel;
 use super::seams::*;
 use super::spec::{FaultKind, FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
+use crate::frame::{RelativePosition, Vector};
 use crate::profile::{Profile, ProfileSample};
 use crate::rt::RunClock;
 
@@ -23,6 +23,13 @@ struct FakeRig {
     tick: u64,
     /// From this time on no MoCap frame and no dGPS message arrives (s).
     mocap_lost_at_s: Option<f64>,
+    /// From this time on reading the sensors fails: the surrogate is lost (s).
+    device_lost_at_s: Option<f64>,
+    /// The spool command of the last actuation.
+    spool: SpoolCommand,
+    /// What the sensors saw at the end of the last step.
+    seen: Readings,
+    clock: RunClock,
 }
 
 impl FakeRig {
@@ -35,6 +42,10 @@ impl FakeRig {
             fault: false,
             tick: 0,
             mocap_lost_at_s: None,
+            device_lost_at_s: None,
+            spool: SpoolCommand::Voltage { volts: 0.0 },
+            seen: Readings::default(),
+            clock: RunClock::lock_step(),
         }
     }
     fn delta(&self) -> (f64, f64) {
@@ -47,15 +58,76 @@ impl FakeRig {
     }
 }
 
+impl Sensors for FakeRig {
+    fn read(&mut self, out: &mut Readings) -> Result<(), DeviceError> {
+        if self.device_lost_at_s.is_some_and(|t| self.t_s >= t) {
+            return Err(DeviceError::Lost {
+                stream: "surrogate",
+                reason: "no datagram for 0.1 s".into(),
+            });
+        }
+        out.clone_from(&self.seen);
+        Ok(())
+    }
+}
+
+impl Actuators for FakeRig {
+    fn actuate(&mut self, c: &Actuation) -> Result<(), DeviceError> {
+        self.spool = c.spool;
+        Ok(())
+    }
+}
+
+impl Lifecycle for FakeRig {
+    fn start(&mut self) -> Result<(), DeviceError> {
+        Ok(())
+    }
+    fn stop(&mut self) {}
+}
+
+impl FaultInjection for FakeRig {
+    fn inject(&mut self, fault: &FaultSpec) {
+        // The fake simulates the spool drive fault only.
+        if fault.kind == FaultKind::SpoolDrive {
+            self.fault = true;
+        }
+    }
+}
+
 impl Backend for FakeRig {
-    fn advance(&mut self, dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
-        self.heave_m = c.slider_setpoints_m[0] - 1.0;
+    fn clock(&mut self) -> &mut RunClock {
+        &mut self.clock
+    }
+    fn is_real_time(&self) -> bool {
+        false
+    }
+    fn stepped(&mut self) -> Option<&mut dyn SteppedPlant> {
+        Some(self)
+    }
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        Some(self)
+    }
+    fn truth(&self) -> Option<GroundTruth> {
+        Some(SteppedPlant::truth(self))
+    }
+    fn drain_notes(&mut self, _sink: &mut dyn FnMut(NoteKind, &str)) {}
+    fn real_time_report(&self) -> Option<RealTimeReport> {
+        None
+    }
+}
+
+impl SteppedPlant for FakeRig {
+    fn step(&mut self, dt_s: f64, sliders_m: &[f64; 3]) -> Result<(), crate::plant::PlantError> {
+        let mut seen = std::mem::take(&mut self.seen);
+        let out = &mut seen;
+        out.clear();
+        self.heave_m = sliders_m[0] - 1.0;
         self.speed_mps = if self.fault {
             0.0
         } else {
-            match c.spool {
-                SpoolDemand::Voltage(v) => 0.2 * v,
-                SpoolDemand::Torque(t) => 0.5 * t,
+            match self.spool {
+                SpoolCommand::Voltage { volts } => 0.2 * volts,
+                SpoolCommand::Torque { newton_metres } => 0.5 * newton_metres,
             }
         };
         self.length_m += self.speed_mps * dt_s;
@@ -63,72 +135,111 @@ impl Backend for FakeRig {
         self.tick += 1;
         let (dz, dr) = self.delta();
         let beta = dz.atan2(dr);
-        out.surrogate = Some(SurrogateReading {
+        out.surrogate = Some(SurrogateSample {
+            sender_time_s: self.t_s,
             load_n: self.tension() * beta.sin(),
             arrival_angle_rad: beta,
         });
         let lost = self.mocap_lost_at_s.is_some_and(|t| self.t_s >= t);
-        out.mocap = (!lost).then_some(MocapReading {
+        out.mocap = (!lost).then_some(MocapSample {
             capture_time_s: self.t_s - 0.005,
-            uav_m: [2.3, 0.0, 6.0],
-            reel_exit_m: [0.0, 0.0, 1.0 + self.heave_m],
+            arrival_time_s: self.t_s,
+            uav_m: Vector::new([2.3, 0.0, 6.0]),
+            reel_exit_m: Vector::new([0.0, 0.0, 1.0 + self.heave_m]),
         });
         if self.tick.is_multiple_of(25) && !lost {
             // UAV − mast, with the mast 0.5 m along x and 1 m above the reel exit.
-            out.dgps.push(DgpsReading {
+            out.dgps.push(DgpsSample {
                 arrival_time_s: self.t_s,
                 itow_ms: (self.tick * 10) as u32,
-                rel_ned_m: [2.3 - 0.5, 0.0, -(dz - 1.0)],
+                rel_ned_m: Vector::new([2.3 - 0.5, 0.0, -(dz - 1.0)]),
                 valid: true,
             });
         }
-        out.imu1 = Some([0.0, 0.0, G]);
-        out.imu2 = Some([0.0, 0.0, G]);
-        out.reel = ReelState {
+        let imu = ImuSample {
+            t_s: self.t_s,
+            specific_force_mps2: Vector::new([0.0, 0.0, G]),
+        };
+        out.imu1 = Some(imu);
+        out.imu2 = Some(imu);
+        out.reel = ReelReading {
             length_m: self.length_m,
             spool_speed_mps: self.speed_mps,
             motor_current_a: 0.0,
-            departure_angle_rad: 0.0,
+            departure_angle_rad: Some(0.0),
             drive_fault: self.fault,
         };
-        out.sliders_m = c.slider_setpoints_m;
+        out.sliders_m = *sliders_m;
+        self.seen = seen;
         if !self.length_m.is_finite() {
-            return Err("length is not finite".into());
+            return Err(crate::plant::PlantError::Diverged {
+                t_s: self.t_s,
+                reason: "length is not finite".into(),
+            });
         }
         Ok(())
     }
-    fn truth(&self) -> Option<Truth> {
+    fn truth(&self) -> GroundTruth {
         let (dz, dr) = self.delta();
-        Some(Truth {
+        GroundTruth {
             dz_m: dz,
             dr_m: dr,
             tension_top_n: self.tension(),
             tension_bottom_n: self.tension(),
             arrival_angle_rad: dz.atan2(dr),
-            ..Truth::default()
-        })
-    }
-    fn inject(&mut self, fault: &FaultSpec) -> Result<(), String> {
-        match fault.kind {
-            FaultKind::SpoolDrive => {
-                self.fault = true;
-                Ok(())
-            }
-            _ => Err("not simulated".into()),
+            ..zero_truth()
         }
     }
 }
 
+/// A ground truth with every value zero.
+pub(crate) fn zero_truth() -> GroundTruth {
+    GroundTruth {
+        t_s: 0.0,
+        pose: crate::psr::Pose::default(),
+        sliders_m: [0.0; 3],
+        reel_exit_m: Vector::default(),
+        uav_m: Vector::default(),
+        mast_top_m: Vector::default(),
+        dz_m: 0.0,
+        dr_m: 0.0,
+        dz_dot_mps: 0.0,
+        length_m: 0.0,
+        stretched_length_m: 0.0,
+        tension_top_n: 0.0,
+        tension_bottom_n: 0.0,
+        v_top_n: 0.0,
+        arrival_angle_rad: 0.0,
+        departure_angle_rad: 0.0,
+        spool_speed_mps: 0.0,
+        motor_torque_nm: 0.0,
+        motor_voltage_v: 0.0,
+        motor_current_a: 0.0,
+        spool_drive_fault: false,
+        slider_drive_fault: [false; 3],
+    }
+}
+
+/// The fake mechanism's one limit: slider 1 above 2.5 m (heave above 1.5 m).
+fn heave_limit(heave_m: f64) -> crate::psr::PsrError {
+    crate::psr::PsrError::Limit(crate::psr::Violation {
+        leg: 1,
+        kind: crate::psr::LimitKind::TravelMax,
+        value: 1.0 + heave_m,
+        bound: 2.5,
+    })
+}
+
 struct FakeIk;
 impl Kinematics for FakeIk {
-    fn inverse(&mut self, p: &PoseCommand) -> Result<IkGeometry, String> {
+    fn inverse(&mut self, p: &PlatformTarget) -> Result<IkGeometry, crate::psr::PsrError> {
         if p.heave_m > 1.5 {
-            return Err(format!("heave {} m above 1.5 m", p.heave_m));
+            return Err(heave_limit(p.heave_m));
         }
         Ok(IkGeometry {
             sliders_m: [1.0 + p.heave_m; 3],
-            mast_minus_reel_exit_m: [0.5, 0.0, 1.0],
-            world_z_in_platform: [0.0, 0.0, 1.0],
+            mast_minus_reel_exit_m: Vector::new([0.5, 0.0, 1.0]),
+            world_z_in_platform: Vector::new([0.0, 0.0, 1.0]),
         })
     }
 }
@@ -136,11 +247,13 @@ impl Kinematics for FakeIk {
 /// L_ref = 1.05 × straight distance; P on the length error.
 struct FakeController;
 impl SpoolController for FakeController {
-    fn step(&mut self, i: &ControlInputs) -> ControlReport {
+    fn step(&mut self, i: &ControlInput) -> ControlReport {
         let reference = 1.05 * i.dz_m.hypot(i.dr_m);
         let e = reference - i.length_m;
         ControlReport {
-            demand: SpoolDemand::Voltage((100.0 * e).clamp(-6.0, 6.0)),
+            demand: SpoolCommand::Voltage {
+                volts: (100.0 * e).clamp(-6.0, 6.0),
+            },
             reference_length_m: Some(reference),
             commanded_length_m: Some(reference),
             length_error_m: Some(e),
@@ -155,11 +268,11 @@ impl SpoolController for FakeController {
 #[derive(Default)]
 struct FakeFilter(f64);
 impl AltitudeFilter for FakeFilter {
-    fn start(&mut self, dz: f64) -> Result<(), String> {
+    fn start(&mut self, dz: f64) -> Result<(), reel::estimate::EstimateError> {
         self.0 = dz;
         Ok(())
     }
-    fn step(&mut self, dz: Option<f64>, _a1: f64, _a2: f64) -> AltitudeState {
+    fn step(&mut self, dz: Option<f64>, _a1: Option<f64>, _a2: Option<f64>) -> AltitudeState {
         if let Some(dz) = dz {
             self.0 = dz;
         }
@@ -172,8 +285,8 @@ impl AltitudeFilter for FakeFilter {
 
 struct AcceptAll;
 impl DgpsGateCheck for AcceptAll {
-    fn check(&mut self, _t: f64, _itow: u32, _dz: f64) -> GateLabel {
-        GateLabel::Accepted
+    fn check(&mut self, _t: f64, _itow: u32, _dz: f64) -> GateDecision {
+        GateDecision::Accepted
     }
 }
 
@@ -190,11 +303,11 @@ impl HoldEstimate for LastSample {
 
 struct StraightTheory;
 impl TheoryModel for StraightTheory {
-    fn reference_length_m(&self, dr: f64, dz: f64) -> Option<f64> {
-        Some(1.05 * dz.hypot(dr))
+    fn reference_length_m(&self, d: RelativePosition) -> Option<f64> {
+        Some(1.05 * d.dz_m.hypot(d.dr_m))
     }
-    fn catenary_at_uav(&mut self, dr: f64, dz: f64, _l: f64) -> Option<(f64, f64)> {
-        Some((2.4, dz.atan2(dr)))
+    fn catenary_at_uav(&mut self, d: RelativePosition, _l: f64) -> Option<(f64, f64)> {
+        Some((2.4, d.dz_m.atan2(d.dr_m)))
     }
 }
 
@@ -229,6 +342,8 @@ struct Case {
     profile_s: Option<f64>,
     /// MoCap and dGPS lost from this time on (s).
     mocap_lost_at_s: Option<f64>,
+    /// The surrogate device is lost (its watchdog expires) from this time on (s).
+    device_lost_at_s: Option<f64>,
 }
 
 fn run(
@@ -255,9 +370,10 @@ fn run_case(
     let mut logger = Logger::create(&dir, 64).unwrap();
     let mut rig = FakeRig {
         mocap_lost_at_s: case.mocap_lost_at_s,
+        device_lost_at_s: case.device_lost_at_s,
         ..FakeRig::new()
     };
-    let (mut clock, mut ik, mut ctl) = (RunClock::lock_step(), FakeIk, FakeController);
+    let (mut ik, mut ctl) = (FakeIk, FakeController);
     let (mut filter, mut gate, mut hold) =
         (FakeFilter::default(), AcceptAll, LastSample::default());
     let plan = LoopPlan {
@@ -274,7 +390,6 @@ fn run_case(
     let flag = AtomicBool::new(stop);
     let parts = LoopParts {
         backend: &mut rig,
-        clock: &mut clock,
         kinematics: &mut ik,
         controller: &mut ctl,
         filter: &mut filter,
@@ -471,6 +586,14 @@ fn an_unreachable_pose_mid_run_stops() {
         false,
     );
     assert_eq!(o.result.stop.code(), "unreachable");
+    // The kinematics' error stays typed up to the stop reason.
+    let super::supervisor::StopReason::Unreachable { error } = &o.result.stop else {
+        panic!("{:?}", o.result.stop);
+    };
+    assert!(
+        matches!(error, crate::psr::PsrError::Limit(v) if v.leg == 1),
+        "{error}"
+    );
     assert!(!o.samples.to_lowercase().contains("nan"));
     // Regression: the unreachable stop held a length of 0 m, reeling in at full voltage.
     let (before, during) = stop_tension(&o.samples);
@@ -606,7 +729,7 @@ fn stop_reasons_map_to_the_reel() {
             limit_mps: 1.25,
         },
         R::Unreachable {
-            reason: "heave".into(),
+            error: heave_limit(2.0),
         },
     ];
     let hold = [
@@ -728,6 +851,7 @@ fn losing_the_relative_position_while_stopping_switches_to_the_hold() {
     let case = Case {
         profile_s: Some(1.25),
         mocap_lost_at_s: Some(1.5),
+        ..Case::default()
     };
     let setup = (SafetyConfig::default(), &[][..], FeedbackKind::Mocap, false);
     let o = run_case("stop-lost", &profile, setup, &case);
@@ -752,4 +876,53 @@ fn losing_the_relative_position_while_stopping_switches_to_the_hold() {
         late.iter()
             .all(|&i| (length[i].unwrap() - held).abs() < 0.002)
     );
+}
+
+#[test]
+fn a_lost_device_is_its_own_stop_reason_not_a_divergence() {
+    let profile = heave_profile(0.5);
+    let case = Case {
+        device_lost_at_s: Some(2.0),
+        ..Case::default()
+    };
+    let setup = (SafetyConfig::default(), &[][..], FeedbackKind::Mocap, false);
+    let o = run_case("device-lost", &profile, setup, &case);
+    let super::supervisor::StopReason::DeviceLost { stream, reason } = &o.result.stop else {
+        panic!("{:?}", o.result.stop);
+    };
+    assert_eq!(stream, "surrogate");
+    assert_eq!(reason, "device `surrogate` lost: no datagram for 0.1 s");
+    assert_eq!(o.result.stop.code(), "device-lost");
+    assert_eq!(o.result.stop.outcome(), "fault", "exit 3");
+    assert!(!o.result.stop.relative_position_valid());
+    // The run ends at once: no row for the tick the device was lost in, no ramp.
+    assert!((198..=201).contains(&o.result.ticks), "{}", o.result.ticks);
+    assert_eq!(o.samples.lines().count() as u64, o.result.ticks + 1);
+    assert!(rows_in(&o.samples, "stopping").is_empty());
+    assert!(
+        o.events
+            .contains(",fault,device-lost: device `surrogate` lost"),
+        "{}",
+        o.events
+    );
+}
+
+#[test]
+fn a_diverged_plant_stays_plant_diverged() {
+    let profile = heave_profile(0.5);
+    // A spool command that is not finite makes the fake's length NaN: its step fails.
+    let safety = SafetyConfig {
+        payout_voltage_v: f64::NAN,
+        tension_limit_n: 0.0,
+        ..SafetyConfig::default()
+    };
+    let setup = (safety, &[][..], FeedbackKind::Mocap, false);
+    let o = run_case("diverged", &profile, setup, &Case::default());
+    assert_eq!(
+        o.result.stop.code(),
+        "plant-diverged",
+        "{:?}",
+        o.result.stop
+    );
+    assert!(o.result.stop.to_string().contains("length is not finite"));
 }

@@ -10,6 +10,7 @@
 //! and formats it. SI units except the `_deg` columns. `None` is an EMPTY cell (never `NaN`);
 //! a non-finite value is written as an empty cell too, and counted, so that a run can report it.
 
+use crate::frame::RelativePosition;
 use crate::decimal::Decimal;
 
 /// The run's mode in a tick.
@@ -35,33 +36,9 @@ impl Mode {
     }
 }
 
-/// The dGPS gate's decision on a sample, as logged.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum GateLabel {
-    /// Fed to the filter.
-    Accepted,
-    /// Its GNSS time does not advance consistently with the local clock.
-    Stale,
-    /// Its GNSS time did not advance at all.
-    Duplicate,
-    /// More than the jump limit away from the last accepted value.
-    Jump,
-    /// The receiver flagged the solution invalid.
-    Invalid,
-}
-
-impl GateLabel {
-    /// The CSV label.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            GateLabel::Accepted => "accepted",
-            GateLabel::Stale => "stale",
-            GateLabel::Duplicate => "duplicate",
-            GateLabel::Jump => "jump",
-            GateLabel::Invalid => "invalid",
-        }
-    }
-}
+/// The dGPS gate's decision on a sample, as logged: `reel`'s own [`GateDecision`], whose
+/// `as_str` is the CSV label (`accepted`, `stale`, `duplicate`, `jump`, `invalid`).
+pub use reel::estimate::GateDecision as GateLabel;
 
 /// When a column must hold a value (the report's data-quality rules, `docs/results.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -221,16 +198,6 @@ schema! {
     "tick_lateness_s" "s" Always Number |r| Some(r.tick_lateness_s);
 }
 
-/// The relative position (Δr, Δz) the theory columns are computed for: the plant's truth, or on
-/// hardware the latest MoCap measurement (the paper's reference, sec. 4.1).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct TheoryReference {
-    /// Δr (m).
-    pub dr_m: f64,
-    /// Δz (m).
-    pub dz_m: f64,
-}
-
 /// One 100 Hz tick of every channel (see the module docs and [`COLUMNS`]).
 ///
 /// The theory columns (`model_length_m` … `geometric_angle_deg`) are `None` when the tick sends
@@ -284,7 +251,7 @@ pub struct SampleRow {
     pub kp: Option<f64>,
     pub kd: Option<f64>,
     /// Where the theory columns are computed (not a column itself; `None`: no reference yet).
-    pub theory_reference: Option<TheoryReference>,
+    pub theory_reference: Option<RelativePosition>,
     pub model_length_m: Option<f64>,
     pub theory_tension_n: Option<f64>,
     pub theory_arrival_angle_deg: Option<f64>,

@@ -5,8 +5,8 @@
 //! Setup: rig.toml is read as TOML, the experiment's `[plant]` table deep-merged over its
 //! `[plant]`, then deserialised into `RigConfig` and validated. The whole profile is checked
 //! against the mechanism (`psr::check_profile`): infeasible → nothing moves. The initial tether
-//! length (a first plant is built to find where the surrogate sits, then the real one with that
-//! length): for catenary control the paper's reference length at the initial relative position;
+//! length (at the relative position where the plant starts, `Plant::initial_relative_position`,
+//! computed once by [`assemble`], which both backends share): for catenary control the paper's reference length at the initial relative position;
 //! for taut control the run's own equilibrium, the taut tether whose reel-exit tension is the
 //! reel-in torque's static tension `−torque_nm / drum_radius_m` (docs/controller.md). If the profile
 //! does not start at neutral the platform ramps there first (cosine, slow enough for half the
@@ -17,26 +17,26 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
-use super::sample::GateLabel;
 use super::seams::{
-    Actuation, AltitudeFilter, AltitudeState, Backend, ControlInputs, ControlReport, DgpsGateCheck,
-    DgpsReading, HoldEstimate, IkGeometry, Kinematics, MocapReading, PoseCommand, Readings,
-    ReelState, SpoolController, SpoolDemand, SurrogateReading, TheoryModel, Truth,
+    Actuators, AltitudeFilter, AltitudeState, Backend, ControlReport, DeviceError, DgpsGateCheck,
+    FaultInjection, HoldEstimate, IkGeometry, Kinematics, Lifecycle, NoteKind, RealTimeReport,
+    Sensors, SpoolCommand, SpoolController, SteppedPlant, TheoryModel,
 };
 use super::spec::{ControllerKind, FaultKind, FaultSpec, FilterSection, SensorName, deep_merge};
+use crate::rt::RunClock;
 use crate::config::{ConfigError, Validate, load_toml};
-use crate::plant::{
-    ActuatorCommand, InjectedFault, Plant, PlantConfig, PlantError, PlantSetup, SensorBatch,
-    SensorId,
+use crate::frame::{RelativePosition, Vector};
+use crate::msg::{
+    Actuation, ControlInput, GateDecision, GroundTruth, PlatformTarget, Readings, SensorBatch,
 };
-use crate::psr::{Mechanism, PlatformTarget, Pose, ProfileCheck, check_profile};
+use crate::plant::{InjectedFault, Plant, PlantConfig, PlantError, PlantSetup, SensorId};
+use crate::psr::{Mechanism, Pose, ProfileCheck, PsrError, check_profile};
 use crate::rigfile::RigConfig;
 use reel::control::{
-    CatenaryController, CatenaryParams, ControlInput, SpoolCommand, TautController, TautParams,
-    TautStart, taut_equilibrium,
+    CatenaryController, CatenaryParams, TautController, TautParams, TautStart, taut_equilibrium,
 };
 use reel::estimate::{
-    DgpsGate, FirstOrderHold, GateDecision, GateParams, KalmanSigmas, RelativeAltitudeFilter,
+    DgpsGate, EstimateError, FirstOrderHold, GateParams, KalmanSigmas, RelativeAltitudeFilter,
 };
 use reel::tether::{CatenarySolution, Span, TetherProperties};
 
@@ -126,85 +126,153 @@ pub const GRAVITY_MPS2: f64 = crate::plant::sensors::GRAVITY_MPS2;
 
 impl RigBuilder for SimBuilder {
     fn prepare(&self, run: &ResolvedRun) -> Result<PreparedRun, ExperimentError> {
-        let e = &run.experiment;
-        let mut catenary: CatenaryParams = typed(&run.experiment_path, "catenary", &e.catenary)?;
-        if e.catenary.contains_key("rate_hz") && catenary.rate_hz != e.rates.controller_rate_hz {
-            return Err(ConfigError::Invalid {
-                path: run.experiment_path.clone(),
-                key: "catenary.rate_hz".into(),
-                reason: format!(
-                    "must equal rates.controller_rate_hz ({} Hz), got {}",
-                    e.rates.controller_rate_hz, catenary.rate_hz
-                ),
-            }
-            .into());
-        }
-        catenary.rate_hz = e.rates.controller_rate_hz;
-        let taut: TautParams = typed(&run.experiment_path, "taut", &e.taut)?;
-        let gate_params: GateParams = typed(&run.experiment_path, "gate", &e.gate)?;
-        let sigmas = sigmas(&e.filter);
-        let dt = e.rates.tick_period_s();
-        let controller: Box<dyn SpoolController> = match e.controller {
-            ControllerKind::Catenary => Box::new(CatenaryAdapter(
-                CatenaryController::new(&catenary)
-                    .map_err(|err| invalid(&run.experiment_path, "catenary", err))?,
-            )),
-            ControllerKind::Taut => Box::new(TautAdapter(
-                TautController::new(&taut)
-                    .map_err(|err| invalid(&run.experiment_path, "taut", err))?,
-            )),
-        };
-        // Checks the filter's parameters now (it starts at its first Δz sample).
-        RelativeAltitudeFilter::new(&sigmas, dt, 1.0)
-            .map_err(|err| invalid(&run.experiment_path, "filter", err))?;
-        let (rig_table, rig) = load_rig(run)?;
-        let mechanism = rig.mechanism(&run.rig_path)?;
-        let check = check_profile(&mechanism, &run.profile);
-        if !check.is_feasible() {
-            return Err(ExperimentError::Infeasible {
-                path: run.profile_path.clone(),
-                report: describe_check(&check),
-            });
-        }
-        let (initial_target, ramp_in_s) = initial_target(run, &mechanism)?;
-        let (backend, tether) = build_backend(run, &rig, &mechanism, initial_target)?;
-        let mut resolved = toml::Table::new();
-        resolved.insert("rig".into(), toml::Value::Table(rig_table));
-        insert_serialised(&mut resolved, "catenary", &catenary);
-        insert_serialised(&mut resolved, "taut", &taut);
-        insert_serialised(&mut resolved, "gate", &gate_params);
-        // The `rig estimate --filter` keys, so the table can be reused as a filter file.
-        let filter = FilterSection {
-            sigma_z: Some(sigmas.z),
-            sigma_zdot: Some(sigmas.zdot),
-            sigma_zddot: Some(sigmas.zddot),
-            sigma_mu1: Some(sigmas.mu1),
-            sigma_mu2: Some(sigmas.mu2),
-            sigma_acc1: Some(sigmas.acc1),
-            sigma_acc2: Some(sigmas.acc2),
-            sigma_dgps: Some(sigmas.dgps),
-        };
-        insert_serialised(&mut resolved, "filter", &filter);
-        Ok(PreparedRun {
-            backend,
-            kinematics: Box::new(IkAdapter {
-                mechanism,
-                previous: None,
-            }),
-            controller,
-            filter: Box::new(FilterAdapter {
-                sigmas,
-                dt_s: dt,
-                filter: None,
-            }),
-            gate: Box::new(GateAdapter(DgpsGate::new(gate_params))),
-            hold: Box::new(HoldAdapter(FirstOrderHold::new())),
-            theory: Box::new(Theory { tether, last: None }),
-            ramp_in_s,
-            gravity_mps2: GRAVITY_MPS2,
-            resolved,
-        })
+        let models = assemble(run)?;
+        let plant = build_plant(run, &models)?;
+        Ok(models.into_prepared(Box::new(SimBackend {
+            plant,
+            batch: SensorBatch::default(),
+            spool: Actuation::default().spool,
+            clock: RunClock::lock_step(),
+        })))
     }
+}
+
+/// The models of a run, built once for either backend (the hardware backend never builds the
+/// simulator): inverse kinematics, the controller, the filter, the gate, the hold, the theory,
+/// and what the plant (or the reel without CAN) starts from.
+pub struct Assembly {
+    /// The rig file with the experiment's `[plant]` overrides, validated.
+    pub rig: RigConfig,
+    /// The mechanism (a copy for the simulated plant).
+    pub plant_mechanism: Mechanism,
+    /// Where the platform starts.
+    pub initial_target: PlatformTarget,
+    /// The tether length the run starts with (m): the simulated plant's and, without `[can]`,
+    /// the hardware backend's reel reading.
+    pub initial_length_m: f64,
+    /// Inverse kinematics.
+    pub kinematics: Box<dyn Kinematics>,
+    /// The reel controller.
+    pub controller: Box<dyn SpoolController>,
+    /// The Kalman filter.
+    pub filter: Box<dyn AltitudeFilter>,
+    /// The dGPS gate.
+    pub gate: Box<dyn DgpsGateCheck>,
+    /// The first-order hold.
+    pub hold: Box<dyn HoldEstimate>,
+    /// The theory columns.
+    pub theory: Box<dyn TheoryModel>,
+    /// The ramp from neutral to the profile's first pose (s).
+    pub ramp_in_s: f64,
+    /// Gravity (m/s²).
+    pub gravity_mps2: f64,
+    /// The resolved configuration (`config.toml`).
+    pub resolved: toml::Table,
+}
+
+impl Assembly {
+    /// The prepared run with `backend`.
+    pub fn into_prepared(self, backend: Box<dyn Backend>) -> PreparedRun {
+        PreparedRun {
+            backend,
+            kinematics: self.kinematics,
+            controller: self.controller,
+            filter: self.filter,
+            gate: self.gate,
+            hold: self.hold,
+            theory: self.theory,
+            ramp_in_s: self.ramp_in_s,
+            gravity_mps2: self.gravity_mps2,
+            resolved: self.resolved,
+        }
+    }
+}
+
+/// Reads the run's configuration, checks the profile against the mechanism and builds every
+/// model (see [`Assembly`]).
+pub fn assemble(run: &ResolvedRun) -> Result<Assembly, ExperimentError> {
+    let e = &run.experiment;
+    let mut catenary: CatenaryParams = typed(&run.experiment_path, "catenary", &e.catenary)?;
+    if e.catenary.contains_key("rate_hz") && catenary.rate_hz != e.rates.controller_rate_hz {
+        return Err(ConfigError::Invalid {
+            path: run.experiment_path.clone(),
+            key: "catenary.rate_hz".into(),
+            reason: format!(
+                "must equal rates.controller_rate_hz ({} Hz), got {}",
+                e.rates.controller_rate_hz, catenary.rate_hz
+            ),
+        }
+        .into());
+    }
+    catenary.rate_hz = e.rates.controller_rate_hz;
+    let taut: TautParams = typed(&run.experiment_path, "taut", &e.taut)?;
+    let gate_params: GateParams = typed(&run.experiment_path, "gate", &e.gate)?;
+    let sigmas = sigmas(&e.filter);
+    let dt = e.rates.tick_period_s();
+    let controller: Box<dyn SpoolController> = match e.controller {
+        ControllerKind::Catenary => Box::new(CatenaryAdapter(
+            CatenaryController::new(&catenary)
+                .map_err(|err| invalid(&run.experiment_path, "catenary", err))?,
+        )),
+        ControllerKind::Taut => Box::new(TautAdapter(
+            TautController::new(&taut).map_err(|err| invalid(&run.experiment_path, "taut", err))?,
+        )),
+    };
+    // Checks the filter's parameters now (it starts at its first Δz sample).
+    RelativeAltitudeFilter::new(&sigmas, dt, 1.0)
+        .map_err(|err| invalid(&run.experiment_path, "filter", err))?;
+    let (rig_table, rig) = load_rig(run)?;
+    let mechanism = rig.mechanism(&run.rig_path)?;
+    let check = check_profile(&mechanism, &run.profile);
+    if !check.is_feasible() {
+        return Err(ExperimentError::Infeasible {
+            path: run.profile_path.clone(),
+            report: describe_check(&check),
+        });
+    }
+    let (initial_target, ramp_in_s) = initial_target(run, &mechanism)?;
+    let tether = TetherProperties::new(rig.plant.tether.weight_n_per_m, rig.plant.tether.ea_n)
+        .map_err(|err| setup_error(run, err))?;
+    let initial_length_m = initial_length_for(run, &rig, &mechanism, initial_target)?;
+    let mut resolved = toml::Table::new();
+    resolved.insert("rig".into(), toml::Value::Table(rig_table));
+    insert_serialised(&mut resolved, "catenary", &catenary);
+    insert_serialised(&mut resolved, "taut", &taut);
+    insert_serialised(&mut resolved, "gate", &gate_params);
+    // The `rig estimate --filter` keys, so the table can be reused as a filter file.
+    let filter = FilterSection {
+        sigma_z: Some(sigmas.z),
+        sigma_zdot: Some(sigmas.zdot),
+        sigma_zddot: Some(sigmas.zddot),
+        sigma_mu1: Some(sigmas.mu1),
+        sigma_mu2: Some(sigmas.mu2),
+        sigma_acc1: Some(sigmas.acc1),
+        sigma_acc2: Some(sigmas.acc2),
+        sigma_dgps: Some(sigmas.dgps),
+    };
+    insert_serialised(&mut resolved, "filter", &filter);
+    Ok(Assembly {
+        plant_mechanism: mechanism.clone(),
+        rig,
+        initial_target,
+        initial_length_m,
+        kinematics: Box::new(IkAdapter {
+            mechanism,
+            previous: None,
+        }),
+        controller,
+        filter: Box::new(FilterAdapter {
+            sigmas,
+            dt_s: dt,
+            filter: None,
+        }),
+        gate: Box::new(GateAdapter(DgpsGate::new(gate_params))),
+        hold: Box::new(HoldAdapter(FirstOrderHold::new())),
+        theory: Box::new(Theory { tether, last: None }),
+        ramp_in_s,
+        gravity_mps2: GRAVITY_MPS2,
+        resolved,
+    })
 }
 
 fn invalid(path: &Path, table: &str, err: impl std::fmt::Display) -> ExperimentError {
@@ -256,8 +324,15 @@ fn initial_target(
 pub fn initial_plant(run: &ResolvedRun) -> Result<Plant, ExperimentError> {
     let (_, rig) = load_rig(run)?;
     let mechanism = rig.mechanism(&run.rig_path)?;
-    let (target, _) = initial_target(run, &mechanism)?;
-    build_plant(run, &rig, &mechanism, target)
+    let (initial_target, _) = initial_target(run, &mechanism)?;
+    let initial_length_m = initial_length_for(run, &rig, &mechanism, initial_target)?;
+    let setup = PlantSetup {
+        mechanism: &mechanism,
+        config: &rig.plant,
+        initial_target,
+        initial_length_m,
+    };
+    Plant::new(&setup, run.experiment.seed).map_err(plant_error(run))
 }
 
 /// The feasibility report: one line per run of violations, first one first.
@@ -278,51 +353,38 @@ pub fn describe_check(check: &ProfileCheck) -> String {
     out
 }
 
-/// The plant behind the [`Backend`] seam ([`build_plant`]) and the tether for the theory columns.
-fn build_backend(
-    run: &ResolvedRun,
-    rig: &RigConfig,
-    mechanism: &Mechanism,
-    initial_target: PlatformTarget,
-) -> Result<(Box<dyn Backend>, TetherProperties), ExperimentError> {
-    let plant = build_plant(run, rig, mechanism, initial_target)?;
-    let tether = TetherProperties::new(rig.plant.tether.weight_n_per_m, rig.plant.tether.ea_n)
-        .map_err(|err| setup_error(run, err))?;
-    Ok((
-        Box::new(SimBackend {
-            plant,
-            batch: SensorBatch::default(),
-        }),
-        tether,
-    ))
-}
-
-/// The run's plant: a first plant tells where the surrogate sits; the run's plant then starts
-/// at [`initial_length_m`] for that relative position.
-fn build_plant(
-    run: &ResolvedRun,
-    rig: &RigConfig,
-    mechanism: &Mechanism,
-    initial_target: PlatformTarget,
-) -> Result<Plant, ExperimentError> {
-    let seed = run.experiment.seed;
-    let setup = |initial_length_m| PlantSetup {
-        mechanism,
-        config: &rig.plant,
-        initial_target,
-        initial_length_m,
-    };
-    let plant_error = |err: PlantError| ExperimentError::Setup {
+fn plant_error(run: &ResolvedRun) -> impl Fn(PlantError) -> ExperimentError + '_ {
+    move |err| ExperimentError::Setup {
         path: run.rig_path.clone(),
         reason: format!(
             "{err} (with the [plant] overrides of {})",
             run.experiment_path.display()
         ),
+    }
+}
+
+/// The run's initial tether length ([`initial_length_m`]) at the relative position where the
+/// plant starts ([`Plant::initial_relative_position`], the plant's own calculation).
+fn initial_length_for(
+    run: &ResolvedRun,
+    rig: &RigConfig,
+    mechanism: &Mechanism,
+    initial_target: PlatformTarget,
+) -> Result<f64, ExperimentError> {
+    let d = Plant::initial_relative_position(mechanism, &rig.plant, &initial_target)
+        .map_err(plant_error(run))?;
+    initial_length_m(run, rig, d)
+}
+
+/// The run's simulated plant, at the assembly's initial target and length, seeded.
+fn build_plant(run: &ResolvedRun, models: &Assembly) -> Result<Plant, ExperimentError> {
+    let setup = PlantSetup {
+        mechanism: &models.plant_mechanism,
+        config: &models.rig.plant,
+        initial_target: models.initial_target,
+        initial_length_m: models.initial_length_m,
     };
-    let probe = Plant::new(&setup(8.0), seed).map_err(plant_error)?;
-    let t = probe.truth();
-    let initial_length_m = initial_length_m(run, rig, t.dr_m, t.dz_m)?;
-    Plant::new(&setup(initial_length_m), seed).map_err(plant_error)
+    Plant::new(&setup, run.experiment.seed).map_err(plant_error(run))
 }
 
 /// The tether length a run starts with, for the initial relative position (Δr, Δz): catenary
@@ -332,9 +394,9 @@ fn build_plant(
 fn initial_length_m(
     run: &ResolvedRun,
     rig: &RigConfig,
-    dr_m: f64,
-    dz_m: f64,
+    d: RelativePosition,
 ) -> Result<f64, ExperimentError> {
+    let RelativePosition { dr_m, dz_m } = d;
     match run.experiment.controller {
         ControllerKind::Catenary => reel::reference::reference_length_m(dr_m, dz_m)
             .map_err(|err| setup_error(run, format!("initial reference length: {err}"))),
@@ -356,99 +418,101 @@ fn initial_length_m(
     }
 }
 
+/// The simulated plant behind the seam: lock step on [`SimClock`].
 struct SimBackend {
     plant: Plant,
     batch: SensorBatch,
+    /// The spool command of the last actuation (applied over the next step).
+    spool: SpoolCommand,
+    clock: RunClock,
 }
 
-impl Backend for SimBackend {
-    fn advance(&mut self, dt_s: f64, c: &Actuation, out: &mut Readings) -> Result<(), String> {
-        let spool = match c.spool {
-            SpoolDemand::Voltage(volts) => SpoolCommand::Voltage { volts },
-            SpoolDemand::Torque(newton_metres) => SpoolCommand::Torque { newton_metres },
-        };
-        let command = ActuatorCommand {
-            slider_setpoints_m: c.slider_setpoints_m,
-            spool,
-        };
-        self.batch.clear();
-        self.plant
-            .advance(dt_s, &command, &mut self.batch)
-            .map_err(|e| e.to_string())?;
-        let b = &self.batch;
-        out.surrogate = b.surrogate.last().map(|s| SurrogateReading {
-            load_n: s.load_n,
-            arrival_angle_rad: s.arrival_angle_rad,
-        });
-        out.mocap = b
-            .mocap
-            .iter()
-            .max_by(|x, y| x.capture_time_s.total_cmp(&y.capture_time_s))
-            .map(|m| MocapReading {
-                capture_time_s: m.capture_time_s,
-                uav_m: m.uav_m,
-                reel_exit_m: m.reel_exit_m,
-            });
-        out.dgps.extend(b.dgps.iter().map(|d| DgpsReading {
-            arrival_time_s: d.arrival_time_s,
-            itow_ms: d.itow_ms,
-            rel_ned_m: d.rel_ned_m,
-            valid: d.valid,
-        }));
-        out.imu1 = b.imu1.last().map(|s| s.specific_force_mps2);
-        out.imu2 = b.imu2.last().map(|s| s.specific_force_mps2);
-        let r = &b.reel;
-        out.reel = ReelState {
-            length_m: r.length_m,
-            spool_speed_mps: r.spool_speed_mps,
-            motor_current_a: r.motor_current_a,
-            departure_angle_rad: r.departure_angle_rad,
-            drive_fault: r.drive_fault,
-        };
+impl Sensors for SimBackend {
+    fn read(&mut self, out: &mut Readings) -> Result<(), DeviceError> {
+        out.take_latest(&self.batch);
         out.sliders_m = self.plant.truth().sliders_m;
         Ok(())
     }
+}
 
-    fn truth(&self) -> Option<Truth> {
-        let t = self.plant.truth();
-        Some(Truth {
-            dz_m: t.dz_m,
-            dr_m: t.dr_m,
-            dz_dot_mps: t.dz_dot_mps,
-            tension_top_n: t.tension_top_n,
-            tension_bottom_n: t.tension_bottom_n,
-            arrival_angle_rad: t.arrival_angle_rad,
-            departure_angle_rad: t.departure_angle_rad,
-            motor_torque_nm: t.motor_torque_nm,
-            motor_voltage_v: t.motor_voltage_v,
-        })
-    }
-
-    fn inject(&mut self, fault: &FaultSpec) -> Result<(), String> {
-        let duration_s = fault.duration_s.unwrap_or(0.0);
-        let f = match fault.kind {
-            FaultKind::SpoolDrive => InjectedFault::SpoolDriveFault,
-            FaultKind::SliderDrive => InjectedFault::SliderDriveFault {
-                slider: usize::from(fault.slider.unwrap_or(1).clamp(1, 3) - 1),
-            },
-            FaultKind::SensorDropout => InjectedFault::SensorDropout {
-                sensor: match fault.sensor {
-                    Some(SensorName::Surrogate) | None => SensorId::Surrogate,
-                    Some(SensorName::Mocap) => SensorId::Mocap,
-                    Some(SensorName::Dgps) => SensorId::Dgps,
-                    Some(SensorName::Imu1) => SensorId::Imu1,
-                    Some(SensorName::Imu2) => SensorId::Imu2,
-                },
-                duration_s,
-            },
-            FaultKind::DgpsBurst => InjectedFault::DgpsBurst { duration_s },
-            // The surrogate sends at 100 Hz: a duration is that many datagrams.
-            FaultKind::SurrogateCorruption => InjectedFault::SurrogateCorruption {
-                count: (duration_s * 100.0).round().clamp(1.0, u32::MAX as f64) as u32,
-            },
-        };
-        self.plant.inject(f);
+impl Actuators for SimBackend {
+    fn actuate(&mut self, command: &Actuation) -> Result<(), DeviceError> {
+        self.spool = command.spool;
         Ok(())
+    }
+}
+
+impl Lifecycle for SimBackend {
+    fn start(&mut self) -> Result<(), DeviceError> {
+        Ok(())
+    }
+    fn stop(&mut self) {}
+}
+
+impl SteppedPlant for SimBackend {
+    fn step(&mut self, dt_s: f64, slider_setpoints_m: &[f64; 3]) -> Result<(), PlantError> {
+        let command = Actuation {
+            slider_setpoints_m: *slider_setpoints_m,
+            spool: self.spool,
+        };
+        self.plant.advance(dt_s, &command, &mut self.batch)
+    }
+    fn truth(&self) -> GroundTruth {
+        *self.plant.truth()
+    }
+}
+
+impl FaultInjection for SimBackend {
+    fn inject(&mut self, fault: &FaultSpec) {
+        self.plant.inject(injected(fault));
+    }
+}
+
+impl Backend for SimBackend {
+    fn clock(&mut self) -> &mut RunClock {
+        &mut self.clock
+    }
+    fn is_real_time(&self) -> bool {
+        false
+    }
+    fn stepped(&mut self) -> Option<&mut dyn SteppedPlant> {
+        Some(self)
+    }
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        Some(self)
+    }
+    fn truth(&self) -> Option<GroundTruth> {
+        Some(*self.plant.truth())
+    }
+    fn drain_notes(&mut self, _sink: &mut dyn FnMut(NoteKind, &str)) {}
+    fn real_time_report(&self) -> Option<RealTimeReport> {
+        None
+    }
+}
+
+/// The plant's fault for an experiment's `[[faults]]` entry.
+fn injected(fault: &FaultSpec) -> InjectedFault {
+    let duration_s = fault.duration_s.unwrap_or(0.0);
+    match fault.kind {
+        FaultKind::SpoolDrive => InjectedFault::SpoolDriveFault,
+        FaultKind::SliderDrive => InjectedFault::SliderDriveFault {
+            slider: usize::from(fault.slider.unwrap_or(1).clamp(1, 3) - 1),
+        },
+        FaultKind::SensorDropout => InjectedFault::SensorDropout {
+            sensor: match fault.sensor {
+                Some(SensorName::Surrogate) | None => SensorId::Surrogate,
+                Some(SensorName::Mocap) => SensorId::Mocap,
+                Some(SensorName::Dgps) => SensorId::Dgps,
+                Some(SensorName::Imu1) => SensorId::Imu1,
+                Some(SensorName::Imu2) => SensorId::Imu2,
+            },
+            duration_s,
+        },
+        FaultKind::DgpsBurst => InjectedFault::DgpsBurst { duration_s },
+        // The surrogate sends at 100 Hz: a duration is that many datagrams.
+        FaultKind::SurrogateCorruption => InjectedFault::SurrogateCorruption {
+            count: (duration_s * 100.0).round().clamp(1.0, u32::MAX as f64) as u32,
+        },
     }
 }
 
@@ -478,17 +542,11 @@ struct IkAdapter {
 }
 
 impl Kinematics for IkAdapter {
-    fn inverse(&mut self, p: &PoseCommand) -> Result<IkGeometry, String> {
-        let target = PlatformTarget {
-            heave_m: p.heave_m,
-            pitch_rad: p.pitch_rad,
-            roll_rad: p.roll_rad,
-        };
+    fn inverse(&mut self, target: &PlatformTarget) -> Result<IkGeometry, PsrError> {
         let ik = match &self.previous {
-            Some(p) => self.mechanism.inverse_from(&target, p),
-            None => self.mechanism.inverse(&target),
-        }
-        .map_err(|e| e.to_string())?;
+            Some(p) => self.mechanism.inverse_from(target, p),
+            None => self.mechanism.inverse(target),
+        }?;
         self.previous = Some(ik.pose);
         let reel = self.mechanism.reel_exit_world_m(&ik.pose);
         let mast = self.mechanism.mast_top_world_m(ik.sliders_m[0]);
@@ -496,36 +554,19 @@ impl Kinematics for IkAdapter {
         let r = m.matrix();
         Ok(IkGeometry {
             sliders_m: ik.sliders_m,
-            mast_minus_reel_exit_m: [mast.x - reel.x, mast.y - reel.y, mast.z - reel.z],
-            world_z_in_platform: [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+            mast_minus_reel_exit_m: Vector::from_nalgebra(mast - reel),
+            world_z_in_platform: Vector::new([r[(2, 0)], r[(2, 1)], r[(2, 2)]]),
         })
-    }
-}
-
-fn control_input(i: &ControlInputs) -> ControlInput {
-    ControlInput {
-        dz_m: i.dz_m,
-        dz_dot_mps: i.dz_dot_mps,
-        dr_m: i.dr_m,
-        length_m: i.length_m,
-        spool_speed_mps: i.spool_speed_mps,
-    }
-}
-
-fn demand(c: SpoolCommand) -> SpoolDemand {
-    match c {
-        SpoolCommand::Voltage { volts } => SpoolDemand::Voltage(volts),
-        SpoolCommand::Torque { newton_metres } => SpoolDemand::Torque(newton_metres),
     }
 }
 
 struct CatenaryAdapter(CatenaryController);
 
 impl SpoolController for CatenaryAdapter {
-    fn step(&mut self, i: &ControlInputs) -> ControlReport {
-        let o = self.0.step(&control_input(i));
+    fn step(&mut self, i: &ControlInput) -> ControlReport {
+        let o = self.0.step(i);
         ControlReport {
-            demand: demand(o.command),
+            demand: o.command,
             reference_length_m: Some(o.reference_length_m),
             commanded_length_m: Some(o.commanded_length_m),
             length_error_m: Some(o.length_error_m),
@@ -540,11 +581,8 @@ impl SpoolController for CatenaryAdapter {
 struct TautAdapter(TautController);
 
 impl SpoolController for TautAdapter {
-    fn step(&mut self, i: &ControlInputs) -> ControlReport {
-        ControlReport {
-            demand: demand(self.0.step(&control_input(i))),
-            ..ControlReport::default()
-        }
+    fn step(&mut self, i: &ControlInput) -> ControlReport {
+        ControlReport::command_only(self.0.step(i))
     }
 }
 
@@ -555,17 +593,21 @@ struct FilterAdapter {
 }
 
 impl AltitudeFilter for FilterAdapter {
-    fn start(&mut self, initial_dz_m: f64) -> Result<(), String> {
-        self.filter = Some(
-            RelativeAltitudeFilter::new(&self.sigmas, self.dt_s, initial_dz_m)
-                .map_err(|e| e.to_string())?,
-        );
+    fn start(&mut self, initial_dz_m: f64) -> Result<(), EstimateError> {
+        self.filter = Some(RelativeAltitudeFilter::new(
+            &self.sigmas,
+            self.dt_s,
+            initial_dz_m,
+        )?);
         Ok(())
     }
-    fn step(&mut self, dz: Option<f64>, acc1: f64, acc2: f64) -> AltitudeState {
+    fn step(&mut self, dz: Option<f64>, acc1: Option<f64>, acc2: Option<f64>) -> AltitudeState {
         match &mut self.filter {
             Some(f) => {
-                let e = f.step(dz, acc1, acc2);
+                // reel's filter skips the update of a non-finite measurement: that is how an
+                // absent accelerometer sample is passed (never as 0 m/s²).
+                let absent = f64::NAN;
+                let e = f.step(dz, acc1.unwrap_or(absent), acc2.unwrap_or(absent));
                 AltitudeState {
                     dz_m: e.dz_m,
                     dz_dot_mps: e.dz_dot_mps,
@@ -582,14 +624,8 @@ impl AltitudeFilter for FilterAdapter {
 struct GateAdapter(DgpsGate);
 
 impl DgpsGateCheck for GateAdapter {
-    fn check(&mut self, t: f64, itow: u32, dz: f64) -> GateLabel {
-        match self.0.check(t, itow, dz) {
-            GateDecision::Accepted => GateLabel::Accepted,
-            GateDecision::Stale => GateLabel::Stale,
-            GateDecision::Duplicate => GateLabel::Duplicate,
-            GateDecision::Jump => GateLabel::Jump,
-            GateDecision::Invalid => GateLabel::Invalid,
-        }
+    fn check(&mut self, t: f64, itow: u32, dz: f64) -> GateDecision {
+        self.0.check(t, itow, dz)
     }
 }
 
@@ -610,13 +646,13 @@ struct Theory {
 }
 
 impl TheoryModel for Theory {
-    fn reference_length_m(&self, dr: f64, dz: f64) -> Option<f64> {
-        reel::reference::reference_length_m(dr, dz).ok()
+    fn reference_length_m(&self, d: RelativePosition) -> Option<f64> {
+        reel::reference::reference_length_m(d.dr_m, d.dz_m).ok()
     }
-    fn catenary_at_uav(&mut self, dr: f64, dz: f64, length: f64) -> Option<(f64, f64)> {
+    fn catenary_at_uav(&mut self, d: RelativePosition, length: f64) -> Option<(f64, f64)> {
         let span = Span {
-            dr_m: dr,
-            dz_m: dz,
+            dr_m: d.dr_m,
+            dz_m: d.dz_m,
             length_m: length,
         };
         let s = match &self.last {
@@ -634,5 +670,34 @@ impl TheoryModel for Theory {
                 None
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn started() -> FilterAdapter {
+        let mut f = FilterAdapter {
+            sigmas: KalmanSigmas::default(),
+            dt_s: 0.01,
+            filter: None,
+        };
+        f.start(5.0).expect("default sigmas");
+        // Both accelerometers read 3 m/s²: Δz̈ moves away from 0.
+        f.step(Some(5.0), Some(3.0), Some(3.0));
+        f
+    }
+
+    #[test]
+    fn an_absent_accelerometer_sample_is_no_update_not_zero() {
+        let (mut absent, mut zero) = (started(), started());
+        let a = absent.step(None, None, None);
+        let z = zero.step(None, Some(0.0), Some(0.0));
+        // A 0 m/s² reading pulls Δz̈ towards 0; no reading leaves the prediction.
+        assert!(a.dz_ddot_mps2 > z.dz_ddot_mps2, "{a:?} vs {z:?}");
+        let mut again = started();
+        let predicted = again.step(None, None, None);
+        assert_eq!(a, predicted, "deterministic");
     }
 }
