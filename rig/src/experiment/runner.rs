@@ -1,4 +1,4 @@
-//! The tick loop: lock step or real time on a [`RunClock`], one tick per `1/tick_rate_hz` (100 Hz
+//! The tick loop: lock step or real time on a [`crate::rt::RunClock`], one tick per `1/tick_rate_hz` (100 Hz
 //! by default).
 //!
 //! Tick `k` starts at `t_s = k·dt` (the row's `t_s`). In order:
@@ -50,7 +50,6 @@ use super::supervisor::{LimitKind, SafetyInputs, StopReason, StopReel, Superviso
 use super::ticks::{due_tick, ending_tick};
 use crate::frame::RelativePosition;
 use crate::profile::Profile;
-use crate::rt::RunClock;
 
 pub use super::stop::{HOLD_KD_V_PER_MPS, HOLD_KP_V_PER_M, HOLD_MAX_V, STOP_DECEL_S, stop_reel};
 use super::stop::{

@@ -161,7 +161,7 @@ pub struct Assembly {
     /// The first-order hold.
     pub hold: Box<dyn HoldEstimate>,
     /// The theory columns.
-    pub theory: Box<dyn TheoryModel>,
+    pub theory: Box<dyn TheoryModel + Send>,
     /// The ramp from neutral to the profile's first pose (s).
     pub ramp_in_s: f64,
     /// Gravity (m/s²).
