@@ -397,6 +397,7 @@ impl DevicesFile {
     }
 }
 
+pub mod capture;
 pub mod iio;
 pub mod mocap_frame;
 pub mod receive;

@@ -13,6 +13,7 @@
 //! | [`link`] | device links and wire codecs: UDP, serial, CAN |
 //! | [`plant`] | the simulated plant: mechanism, reel and motor, tether, sensors, faults |
 //! | [`experiment`] | experiment and campaign specs, the runner, logging, results folders |
+//! | [`replay`] | run recordings (`replay.mcap`) and `rig replay` |
 //! | [`report`] | summaries, tables and plots |
 //! | [`rt`] | real-time loops: absolute deadlines, lateness, misses, watchdogs, shutdown |
 //! | [`devices`] | the devices file (`devices.toml`): where every hardware link is |
@@ -34,6 +35,7 @@ pub mod plant;
 pub mod plant_process;
 pub mod profile;
 pub mod psr;
+pub mod replay;
 pub mod report;
 pub mod rigfile;
 pub mod rt;

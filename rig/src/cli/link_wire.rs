@@ -314,6 +314,10 @@ pub struct MocapListenArgs {
     /// Address of the interface to join the group on (127.0.0.1 for loopback).
     #[arg(long, value_name = "IP", default_value = "0.0.0.0")]
     pub interface: Ipv4Addr,
+    /// Decode a capture instead of listening: a pcap file of NatNet datagrams (a hw run's
+    /// `mocap.pcap`, link type USER0: one datagram per record).
+    #[arg(long, value_name = "FILE.pcap", conflicts_with = "multicast")]
+    pub file: Option<std::path::PathBuf>,
     /// When to stop.
     #[command(flatten)]
     pub stop: StopArgs,
@@ -334,6 +338,9 @@ pub const MOCAP_FRAME_NOTE: &str = "rig link mocap: positions and quaternions in
 /// Listens for motion-capture frames: one CSV row per rigid body, raw in the stream frame (no
 /// conversion to the world frame; [`MOCAP_FRAME_NOTE`] on stderr says so), counters at the end.
 pub fn run_mocap(args: MocapListenArgs) -> anyhow::Result<ExitCode> {
+    if let Some(path) = &args.file {
+        return decode_mocap_file(path, &args.stop);
+    }
     let stop = Stop::new(&args.stop)?;
     let socket = match args.multicast {
         Some(group) => udp::bind_multicast(group, args.listen.port(), args.interface)
@@ -341,34 +348,73 @@ pub fn run_mocap(args: MocapListenArgs) -> anyhow::Result<ExitCode> {
         None => udp::bind_unicast(args.listen)
             .with_context(|| format!("binding UDP {}", args.listen))?,
     };
-    note!("{MOCAP_FRAME_NOTE}");
-    let mut out = Out::new();
-    writeln!(
-        out,
-        "frame_number,timestamp_s,id,x_m,y_m,z_m,qx,qy,qz,qw,mean_error_m,tracking_valid"
-    )?;
-    let mut tracker = datagram::SequenceTracker::new();
-    let mut extra = MocapCounters::default();
+    let mut rows = MocapRows::start()?;
     let mut buf = vec![0u8; udp::MAX_DATAGRAM];
-    while !stop.done(tracker.counters().accepted) {
+    while !stop.done(rows.tracker.counters().accepted) {
         let Some((n, from)) = udp::recv_until(&socket, &mut buf, stop.next_wait())? else {
             continue;
         };
-        let frame = match natnet::decode(&buf[..n]) {
+        rows.datagram(&buf[..n], &from.to_string())?;
+    }
+    rows.finish()
+}
+
+/// `rig link mocap --file F.pcap`: the same rows from a capture, to its end or `--count`.
+fn decode_mocap_file(path: &std::path::Path, stop: &StopArgs) -> anyhow::Result<ExitCode> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| super::bad_input(format!("{}: {e}", path.display())))?;
+    let records = rig::devices::capture::read_pcap(&bytes)
+        .map_err(|e| super::bad_input(format!("{}: {e}", path.display())))?;
+    let mut rows = MocapRows::start()?;
+    for (i, r) in records.iter().enumerate() {
+        if stop.count.is_some_and(|n| rows.tracker.counters().accepted >= n) {
+            break;
+        }
+        rows.datagram(r.data, &format!("{} record {}", path.display(), i + 1))?;
+    }
+    rows.finish()
+}
+
+/// The CSV rows of `rig link mocap` and its counters.
+struct MocapRows {
+    out: Out,
+    tracker: datagram::SequenceTracker,
+    extra: MocapCounters,
+}
+
+impl MocapRows {
+    fn start() -> anyhow::Result<MocapRows> {
+        note!("{MOCAP_FRAME_NOTE}");
+        let mut out = Out::new();
+        writeln!(
+            out,
+            "frame_number,timestamp_s,id,x_m,y_m,z_m,qx,qy,qz,qw,mean_error_m,tracking_valid"
+        )?;
+        Ok(MocapRows {
+            out,
+            tracker: datagram::SequenceTracker::new(),
+            extra: MocapCounters::default(),
+        })
+    }
+
+    /// One datagram from `from`: a row per rigid body of a new frame.
+    fn datagram(&mut self, bytes: &[u8], from: &str) -> anyhow::Result<()> {
+        let frame = match natnet::decode(bytes) {
             Ok(f) => f,
             Err(natnet::NatNetError::NotFrame(_)) => {
-                extra.other_messages += 1;
-                continue;
+                self.extra.other_messages += 1;
+                return Ok(());
             }
             Err(e) => {
-                extra.malformed += 1;
+                self.extra.malformed += 1;
                 tracing::warn!("NatNet datagram from {from} dropped: {e}");
-                continue;
+                return Ok(());
             }
         };
-        if tracker.track(frame.frame_number as u32) == datagram::Arrival::Duplicate {
-            continue;
+        if self.tracker.track(frame.frame_number as u32) == datagram::Arrival::Duplicate {
+            return Ok(());
         }
+        let out = &mut self.out;
         for rb in &frame.rigid_bodies {
             let [x, y, z] = rb.position_m;
             let [qx, qy, qz, qw] = rb.orientation_xyzw;
@@ -382,7 +428,15 @@ pub fn run_mocap(args: MocapListenArgs) -> anyhow::Result<ExitCode> {
                 u8::from(rb.tracking_valid)
             )?;
         }
+        Ok(())
     }
+
+    fn finish(self) -> anyhow::Result<ExitCode> {
+        let MocapRows {
+            out,
+            tracker,
+            extra,
+        } = self;
     out.finish()?;
     let c = tracker.counters();
     note!(
@@ -398,4 +452,5 @@ pub fn run_mocap(args: MocapListenArgs) -> anyhow::Result<ExitCode> {
         extra.other_messages
     );
     Ok(ExitCode::from(exit::OK))
+    }
 }

@@ -11,6 +11,7 @@ pub mod profile;
 pub mod profile_check;
 pub mod profile_generate;
 pub mod profile_show;
+pub mod replay;
 pub mod run;
 pub mod surrogate;
 pub mod tether;
@@ -94,6 +95,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Re-derive the summaries of result folders from their samples.
     Summarize(run::SummarizeArgs),
+    /// Feed a run's recorded readings through the tick again, as it was or with overrides.
+    Replay(replay::ReplayArgs),
     /// Tune the Kalman filter's standard deviations over a run with ground truth (Twiddle).
     Tune(estimate::TuneArgs),
     /// Run the relative-altitude Kalman filter offline over a trace.
@@ -117,6 +120,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Tether(cmd) => tether::run(cmd),
         Command::Run(args) => run::run(args, quiet),
         Command::Summarize(args) => run::summarize(args, quiet),
+        Command::Replay(args) => replay::run(args, quiet),
         Command::Tune(args) => estimate::run_tune(args, quiet),
         Command::Estimate(args) => estimate::run_estimate(args),
         Command::Link(cmd) => link::run(cmd),

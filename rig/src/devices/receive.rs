@@ -29,6 +29,7 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+use super::capture::Capture;
 use super::iio::IioAccel;
 use super::mocap_frame::{StreamPosition, StreamToWorld, WorldPosition};
 use super::{DevicesFile, MocapLink, SerialLink, Stream};
@@ -183,13 +184,22 @@ fn body_position(
         .map(|b| to_world.to_world(StreamPosition::new(b.position_m)))
 }
 
-fn receive_mocap(socket: UdpSocket, link: MocapLink, to_world: StreamToWorld, sink: Sink) {
+fn receive_mocap(
+    socket: UdpSocket,
+    link: MocapLink,
+    to_world: StreamToWorld,
+    sink: Sink,
+    mut capture: Option<Capture>,
+) {
     let mut buf = vec![0u8; udp::MAX_DATAGRAM];
     let mut bad_since_good = 0u64;
     while !sink.stopped() {
         let Ok(n) = socket.recv(&mut buf) else {
             continue;
         };
+        if let Some(c) = capture.as_mut() {
+            c.packet(&buf[..n]);
+        }
         match natnet::decode(&buf[..n]) {
             Ok(frame) => {
                 bad_since_good = 0;
@@ -235,9 +245,12 @@ fn read_serial(
     }
 }
 
-fn receive_dgps(port: Box<dyn serialport::SerialPort>, sink: Sink) {
+fn receive_dgps(port: Box<dyn serialport::SerialPort>, sink: Sink, mut capture: Option<Capture>) {
     let mut decoder = UbxDecoder::new();
     read_serial(port, &sink, |bytes, sink| {
+        if let Some(c) = capture.as_mut() {
+            c.write(bytes);
+        }
         decoder.push(bytes, &mut |e| {
             if let UbxEvent::RelPosNed(r) = e {
                 sink.send(Input::Dgps(r));
@@ -330,6 +343,31 @@ impl Receivers {
         capacity: usize,
         stamp: ArrivalStamp,
     ) -> io::Result<Self> {
+        Self::open_capturing(devices, streams, capacity, stamp, None)
+    }
+
+    /// As [`Receivers::open_with_stamp`], and with `capture_dir` the dGPS bytes and the NatNet
+    /// datagrams are also written there as received ([`super::capture`]).
+    pub fn open_capturing(
+        devices: &DevicesFile,
+        streams: &[Stream],
+        capacity: usize,
+        stamp: ArrivalStamp,
+        capture_dir: Option<&std::path::Path>,
+    ) -> io::Result<Self> {
+        let capture = |file: &str, pcap: bool| -> io::Result<Option<Capture>> {
+            let Some(dir) = capture_dir else {
+                return Ok(None);
+            };
+            let path = dir.join(file);
+            let c = if pcap {
+                Capture::create_pcap(&path)
+            } else {
+                Capture::create(&path)
+            };
+            c.map(Some)
+                .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))
+        };
         let (tx, rx) = sync_channel(capacity.max(1));
         let shared = Arc::new(Shared {
             surrogate_arrival: stamp,
@@ -371,11 +409,13 @@ impl Receivers {
                         .map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e.to_string()))?;
                     let socket = mocap_socket(&link)?;
                     socket.set_read_timeout(Some(POLL))?;
-                    builder.spawn(move || receive_mocap(socket, link, to_world, sink))?
+                    let capture = capture(super::capture::NATNET_FILE, true)?;
+                    builder.spawn(move || receive_mocap(socket, link, to_world, sink, capture))?
                 }
                 Stream::Dgps => {
                     let port = open_serial(devices.dgps.as_ref().ok_or_else(|| missing(stream))?)?;
-                    builder.spawn(move || receive_dgps(port, sink))?
+                    let capture = capture(super::capture::UBX_FILE, false)?;
+                    builder.spawn(move || receive_dgps(port, sink, capture))?
                 }
                 Stream::Imu2 => {
                     let port = open_serial(devices.imu2.as_ref().ok_or_else(|| missing(stream))?)?;

@@ -6,6 +6,8 @@
 //! [`super::hw::HwBuilder`] for real devices (or `rig plant`) in real time.
 
 use std::path::{Path, PathBuf};
+use std::cell::Cell;
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::SystemTime;
 
@@ -13,7 +15,7 @@ use super::campaign::PlannedRun;
 use super::clock::{Clock, MonotonicClock, RealTimeSetup, SimClock};
 use super::logger::{EventDetail, EventKind, Logger};
 use super::results::{
-    Provenance, RealtimeRecord, RunTiming, create_run_folder, git_commit, git_dirty, utc_rfc3339,
+    Provenance, RealtimeRecord, ReplaySource, RunTiming, create_run_folder, git_commit, git_dirty, utc_rfc3339,
 };
 use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
 use super::seams::{
@@ -219,11 +221,37 @@ pub struct RunRecord {
     pub provenance: Provenance,
 }
 
+/// What a replay ([`crate::replay`]) changes in [`execute_with`]; the default is a plain run.
+#[derive(Default)]
+pub struct RunHooks {
+    /// The clock, when the backend brings its own (replay: the recorded lateness, no waiting).
+    pub clock: Option<Box<dyn Clock>>,
+    /// The stop flag the backend sets itself (replay: at the recorded tick), instead of
+    /// [`ExecOptions::stop_flag`].
+    pub stop_flag: Option<Arc<AtomicBool>>,
+    /// The profile file's bytes for the recording (else read from the profile's path).
+    pub profile_bytes: Option<Vec<u8>>,
+    /// A replay's source, for provenance.
+    pub replay_of: Option<ReplaySource>,
+}
+
 /// Runs one prepared experiment into a new results folder.
 pub fn execute(
     run: &ResolvedRun,
+    prepared: PreparedRun,
+    options: &ExecOptions<'_>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunRecord, ExperimentError> {
+    execute_with(run, prepared, options, RunHooks::default(), progress)
+}
+
+/// [`execute`] with a replay's [`RunHooks`]. Every run records what its backend delivered into
+/// `replay.mcap` ([`crate::replay`]).
+pub fn execute_with(
+    run: &ResolvedRun,
     mut prepared: PreparedRun,
     options: &ExecOptions<'_>,
+    hooks: RunHooks,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunRecord, ExperimentError> {
     let start = SystemTime::now();
@@ -239,6 +267,8 @@ pub fn execute(
     let config_path = dir.join("config.toml");
     std::fs::write(&config_path, config).map_err(io_error(&config_path))?;
     let mut provenance = provenance(run, options, start);
+    provenance.replay = hooks.replay_of.is_some();
+    provenance.replay_of = hooks.replay_of;
     provenance.write(&dir).map_err(io_error(&dir))?;
 
     let mut logger = Logger::create(&dir, 1024).map_err(io_error(&dir))?;
@@ -268,21 +298,34 @@ pub fn execute(
     };
     // The hardware backend runs in real time (absolute deadlines, `[realtime]` applied to this
     // thread for the loop); the simulation in lock step.
-    let real_time = e.backend == BackendKind::Hw;
+    let real_time = e.backend == BackendKind::Hw && hooks.clock.is_none();
     let realtime_guard = real_time.then(|| apply_realtime(&e.realtime, &mut logger));
     let mut sim_clock = SimClock;
     let mut real_clock = MonotonicClock::with_setup(RealTimeSetup::from_options(
         &e.realtime,
         prepared.backend.surrogate_arrivals(),
     ));
-    let clock: &mut dyn Clock = if real_time {
-        &mut real_clock
-    } else {
-        &mut sim_clock
+    let mut hook_clock = hooks.clock;
+    let clock: &mut dyn Clock = match hook_clock.as_deref_mut() {
+        Some(c) => c,
+        None if real_time => &mut real_clock,
+        None => &mut sim_clock,
     };
+    prepared.backend.capture_wire(&dir);
+    let mut recorder = crate::replay::start_recording(&dir, run, start, hooks.profile_bytes);
+    let (lateness, tick_flag) = (Cell::new(0.0), AtomicBool::new(false));
+    let signal = hooks.stop_flag.as_deref().unwrap_or(options.stop_flag);
+    let mut clock = crate::replay::RecordingClock::new(clock, &lateness);
+    let mut backend = crate::replay::RecordingBackend::new(
+        prepared.backend.as_mut(),
+        recorder.as_mut().ok(),
+        &lateness,
+        signal,
+        &tick_flag,
+    );
     let parts = LoopParts {
-        backend: prepared.backend.as_mut(),
-        clock,
+        backend: &mut backend,
+        clock: &mut clock,
         kinematics: prepared.kinematics.as_mut(),
         controller: prepared.controller.as_mut(),
         filter: prepared.filter.as_mut(),
@@ -290,7 +333,9 @@ pub fn execute(
         hold: prepared.hold.as_mut(),
         theory: prepared.theory.as_mut(),
     };
-    let result = run_loop(parts, &plan, &mut logger, options.stop_flag, progress);
+    let result = run_loop(parts, &plan, &mut logger, &tick_flag, progress);
+    drop(backend);
+    provenance.recording = Some(crate::replay::finish_recording(recorder, &mut logger, &result));
     // Back to normal scheduling and timer slack before the teardown.
     let obtained = realtime_guard.map(|g| g.outcome().clone());
     let phase_lock = real_clock.phase_lock();
@@ -403,6 +448,9 @@ fn provenance(run: &ResolvedRun, options: &ExecOptions<'_>, start: SystemTime) -
         stop_reason: None,
         logged_rows: None,
         non_finite_values: None,
+        recording: None,
+        replay: false,
+        replay_of: None,
     }
 }
 

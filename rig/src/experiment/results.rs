@@ -120,6 +120,26 @@ pub struct Provenance {
     pub logged_rows: Option<u64>,
     /// Non-finite values written as empty cells (filled in at the end; should be 0).
     pub non_finite_values: Option<u64>,
+    /// The run's recording (`replay.mcap`, docs/replay.md): messages written, or why not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<String>,
+    /// `true` for a `rig replay` run (absent otherwise).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub replay: bool,
+    /// A replay's source run and overrides.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replay_of: Option<ReplaySource>,
+}
+
+/// What a replay replayed (`provenance.json` `replay_of`).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ReplaySource {
+    /// The source run folder.
+    pub run_dir: String,
+    /// The overrides applied (`key = value`, in order), empty for a replay of the run as it was.
+    pub overrides: Vec<String>,
+    /// What replay is: recorded readings, new commands (open loop).
+    pub mode: String,
 }
 
 /// The run's own timing.

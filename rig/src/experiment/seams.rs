@@ -173,6 +173,9 @@ pub trait Backend {
     fn surrogate_arrivals(&self) -> Option<crate::rt::ArrivalStamp> {
         None
     }
+    /// Real time only: write the raw wire captures (dGPS bytes, NatNet datagrams, CAN frames)
+    /// into `dir` (the run folder) once the links open ([`crate::devices::capture`]).
+    fn capture_wire(&mut self, _dir: &std::path::Path) {}
 }
 
 /// What kind of note a backend raises (see [`Backend::drain_notes`]).

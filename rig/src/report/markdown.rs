@@ -102,6 +102,17 @@ fn run_header(s: &Summary) -> String {
     let r = &s.run;
     let _ = writeln!(out, "# Run `{}`\n", r.name);
     let _ = writeln!(out, "**Ended: {}**\n", s.end.describe());
+    if let Some(source) = &r.replay_of {
+        let _ = writeln!(
+            out,
+            "**Open-loop replay** of {source}: the readings are the recorded run's, fed through \
+             this tick again; the commands are this tick's own, and the plant never saw them (it \
+             did not respond). With the run's own configuration the commands equal the recorded \
+             ones and the run is reproduced exactly; with overrides, the figures say what the \
+             tick would have decided on the same readings, not what the closed loop would have \
+             done.\n"
+        );
+    }
     let field = |v: &str| {
         if v.is_empty() {
             "—".to_string()

@@ -40,6 +40,9 @@ pub struct RunInfo {
     /// `duration_s` number in `config.toml`).
     #[serde(default)]
     pub duration_s: Option<f64>,
+    /// For a `rig replay` run: what it replayed, in words (from provenance `replay_of`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay_of: Option<String>,
 }
 
 /// How a run ended.
@@ -244,8 +247,25 @@ pub fn read_run_info(dir: &Path) -> Result<RunInfo, ReportError> {
             .and_then(Value::as_f64)
             .or_else(|| config.as_ref().and_then(|c| find_number(c, "duration_s")))
             .filter(|d| d.is_finite() && *d > 0.0),
+        replay_of: get("replay_of").and_then(replay_words),
         name,
     })
+}
+
+/// A replay's provenance `replay_of` (`run_dir`, `overrides`) in words.
+fn replay_words(replay: &Value) -> Option<String> {
+    let dir = replay.get("run_dir")?.as_str()?;
+    let overrides: Vec<&str> = replay
+        .get("overrides")
+        .and_then(Value::as_array)
+        .map(|a| a.iter().filter_map(Value::as_str).collect())
+        .unwrap_or_default();
+    let with = if overrides.is_empty() {
+        "with the run's own configuration".to_owned()
+    } else {
+        format!("with {}", overrides.join(", "))
+    };
+    Some(format!("`{dir}` {with}"))
 }
 
 fn folder_name(dir: &Path) -> String {

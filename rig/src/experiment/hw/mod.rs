@@ -55,6 +55,7 @@ use super::seams::{
 };
 use super::sim::SimBuilder;
 use super::spec::{FaultSpec, FeedbackKind};
+use crate::devices::capture::CapturingBus;
 use crate::devices::receive::{Input, Received, Receivers};
 use crate::devices::{DevicesFile, Stream};
 use crate::rt::{Clock as _, MonotonicClock, NANOS_PER_S, Nanos, StreamHealth, StreamWatchdog};
@@ -219,7 +220,7 @@ pub struct HwBackend {
     bus: Option<AnyBus>,
     started: bool,
     receivers: Option<Receivers>,
-    can: Option<CanActuators<AnyBus>>,
+    can: Option<CanActuators<CapturingBus<AnyBus>>>,
     clock: MonotonicClock,
     start_ns: Option<Nanos>,
     watched: Vec<Watched>,
@@ -231,6 +232,8 @@ pub struct HwBackend {
     /// The surrogate's arrival stamp: made here, before the links open at the run's start, so
     /// that the run clock (built before the run) can follow it.
     surrogate_arrivals: crate::rt::ArrivalStamp,
+    /// Where the receivers write the raw wire captures ([`Backend::capture_wire`]).
+    capture_dir: Option<PathBuf>,
 }
 
 impl HwBackend {
@@ -252,6 +255,7 @@ impl HwBackend {
             newest_datagram_ns: None,
             notes: Vec::with_capacity(8),
             surrogate_arrivals: crate::rt::ArrivalStamp::default(),
+            capture_dir: None,
         }
     }
 
@@ -272,7 +276,7 @@ impl HwBackend {
     }
 
     /// The CAN actuators, once started.
-    pub fn can(&mut self) -> Option<&mut CanActuators<AnyBus>> {
+    pub fn can(&mut self) -> Option<&mut CanActuators<CapturingBus<AnyBus>>> {
         self.can.as_mut()
     }
 
@@ -288,6 +292,7 @@ impl HwBackend {
             None => AnyBus::open(&plan.config)
                 .map_err(|e| format!("{devices}: can: opening the bus: {e}"))?,
         };
+        let bus = self.capturing(bus, plan)?;
         let notes = &mut self.notes;
         let can = CanActuators::start(bus, plan, &mut |k, t| notes.push((k, t.to_owned())))
             .map_err(|e| format!("{devices}: {e}; nothing moved"))?;
@@ -295,15 +300,32 @@ impl HwBackend {
         Ok(())
     }
 
+    /// The bus, logging its frames to the run folder's `can.log` once [`Backend::capture_wire`]
+    /// named the folder.
+    fn capturing(&self, bus: AnyBus, plan: &CanPlan) -> Result<CapturingBus<AnyBus>, String> {
+        let interface = plan.config.socketcan.as_deref().unwrap_or("slcan0");
+        let capture = match &self.capture_dir {
+            Some(dir) => {
+                let path = dir.join(crate::devices::capture::CAN_FILE);
+                let c = crate::devices::capture::Capture::create(&path)
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+                Some(c)
+            }
+            None => None,
+        };
+        Ok(CapturingBus::new(bus, interface, capture))
+    }
+
     fn open_receivers(&mut self) -> Result<(), String> {
         if self.links.streams.is_empty() {
             return Ok(());
         }
-        let receivers = Receivers::open_with_stamp(
+        let receivers = Receivers::open_capturing(
             &self.links.devices,
             &self.links.streams,
             CHANNEL_CAPACITY,
             self.surrogate_arrivals.clone(),
+            self.capture_dir.as_deref(),
         )
         .map_err(|e| {
             format!(
@@ -474,6 +496,10 @@ impl Backend for HwBackend {
         for (kind, text) in self.notes.drain(..) {
             sink(kind, &text);
         }
+    }
+
+    fn capture_wire(&mut self, dir: &std::path::Path) {
+        self.capture_dir = Some(dir.to_owned());
     }
 
     fn surrogate_arrivals(&self) -> Option<crate::rt::ArrivalStamp> {

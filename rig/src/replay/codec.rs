@@ -1,0 +1,618 @@
+//! The recording's message encoding `rig.replay.v1`: one MCAP channel per stream, each message a
+//! fixed little-endian layout that starts with the tick index (docs/replay.md lists them).
+//!
+//! Floats are IEEE 754 binary64 written bit for bit (`f64::to_le_bytes`), so NaN payloads and
+//! signed zeros come back exactly: replay is byte-exact because nothing is rounded here. The
+//! decoder refuses a payload of the wrong length, an unknown tag or text that is not UTF-8 with a
+//! [`DecodeError`] naming the stream and why; it never panics on input.
+
+use crate::experiment::seams::{
+    Actuation, DgpsReading, MocapReading, NoteKind, ReelState, SpoolDemand, SurrogateReading,
+    Truth,
+};
+
+/// The MCAP `message_encoding` of every channel.
+pub const ENCODING: &str = "rig.replay.v1";
+/// The MCAP schema encoding: the schema data is the layout in words (docs/replay.md).
+pub const SCHEMA_ENCODING: &str = "rig.replay.v1.layout";
+
+/// The recorded streams, one MCAP channel each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Topic {
+    /// Every tick: the clock's lateness and whether the stop flag was seen.
+    Tick,
+    /// The surrogate's datagram of the tick.
+    Surrogate,
+    /// The MoCap frame of the tick.
+    Mocap,
+    /// Every dGPS message.
+    Dgps,
+    /// Accelerometer 1.
+    Imu1,
+    /// Accelerometer 2.
+    Imu2,
+    /// The reel's sensors, every tick.
+    Reel,
+    /// The slider positions, every tick.
+    Sliders,
+    /// The simulation's ground truth.
+    Truth,
+    /// The tick's final command (what the backend was sent).
+    Command,
+    /// Start, advance and actuate failures, fault-injection outcomes, backend notes.
+    Event,
+}
+
+impl Topic {
+    /// Every topic, in channel order.
+    pub const ALL: [Topic; 11] = [
+        Topic::Tick,
+        Topic::Surrogate,
+        Topic::Mocap,
+        Topic::Dgps,
+        Topic::Imu1,
+        Topic::Imu2,
+        Topic::Reel,
+        Topic::Sliders,
+        Topic::Truth,
+        Topic::Command,
+        Topic::Event,
+    ];
+
+    /// The MCAP topic.
+    pub fn name(self) -> &'static str {
+        match self {
+            Topic::Tick => "/rig/tick",
+            Topic::Surrogate => "/rig/surrogate",
+            Topic::Mocap => "/rig/mocap",
+            Topic::Dgps => "/rig/dgps",
+            Topic::Imu1 => "/rig/imu1",
+            Topic::Imu2 => "/rig/imu2",
+            Topic::Reel => "/rig/reel",
+            Topic::Sliders => "/rig/sliders",
+            Topic::Truth => "/rig/truth",
+            Topic::Command => "/rig/command",
+            Topic::Event => "/rig/event",
+        }
+    }
+
+    /// The topic of an MCAP channel name.
+    pub fn from_name(name: &str) -> Option<Topic> {
+        Topic::ALL.into_iter().find(|t| t.name() == name)
+    }
+
+    /// The schema's name (`rig.replay.v1.<Stream>`).
+    pub fn schema_name(self) -> String {
+        let stream = &self.name()["/rig/".len()..];
+        format!("{ENCODING}.{stream}")
+    }
+
+    /// The schema text: the layout, little-endian, after the common `u64 tick`.
+    pub fn layout(self) -> &'static str {
+        match self {
+            Topic::Tick => "u64 tick; f64 lateness_s; u8 flags (bit 0: stop flag seen)",
+            Topic::Surrogate => "u64 tick; f64 load_n; f64 arrival_angle_rad",
+            Topic::Mocap => {
+                "u64 tick; f64 capture_time_s; f64[3] uav_m (world); f64[3] reel_exit_m (world)"
+            }
+            Topic::Dgps => {
+                "u64 tick; f64 arrival_time_s; u32 itow_ms; f64[3] rel_ned_m; u8 valid (0/1)"
+            }
+            Topic::Imu1 | Topic::Imu2 => "u64 tick; f64[3] specific_force_mps2 (platform)",
+            Topic::Reel => {
+                "u64 tick; f64 length_m; f64 spool_speed_mps; f64 motor_current_a; \
+                 f64 departure_angle_rad; u8 drive_fault (0/1)"
+            }
+            Topic::Sliders => "u64 tick; f64[3] sliders_m",
+            Topic::Truth => {
+                "u64 tick; f64 dz_m; f64 dr_m; f64 dz_dot_mps; f64 tension_top_n; \
+                 f64 tension_bottom_n; f64 arrival_angle_rad; f64 departure_angle_rad; \
+                 f64 motor_torque_nm; f64 motor_voltage_v"
+            }
+            Topic::Command => {
+                "u64 tick; f64[3] slider_setpoints_m; u8 spool_kind (0 voltage V, 1 torque N·m); \
+                 f64 spool_value"
+            }
+            Topic::Event => {
+                "u64 tick; u8 kind (0 start failed, 1 advance failed, 2 actuate failed, \
+                 3 fault injected, 4 fault refused, 5 note); u8 note_kind (0 info, 1 warning, \
+                 2 fault; 0 unless a note); u32 drain (the note's drain_notes call, 0-based; 0 \
+                 unless a note); u32 text_len; u8[text_len] text (UTF-8)"
+            }
+        }
+    }
+}
+
+/// What a recorded event says.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EventWhat {
+    /// `Backend::start` failed: the run ended before tick 0.
+    StartFailed(String),
+    /// `Backend::advance` failed at this tick: the run ended there.
+    AdvanceFailed(String),
+    /// `Backend::actuate` failed at this tick: the run ended there.
+    ActuateFailed(String),
+    /// A fault injection at this tick, and its outcome (`Err`: why it was refused).
+    Injected(Result<(), String>),
+    /// A backend note, handed over by the `drain`-th `drain_notes` call of the run.
+    Note {
+        /// The 0-based `drain_notes` call.
+        drain: u32,
+        /// Its kind.
+        kind: NoteKind,
+        /// Its text.
+        text: String,
+    },
+}
+
+/// One recorded event.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventRecord {
+    /// The tick it belongs to (for a note: the tick during which it was drained).
+    pub tick: u64,
+    /// What happened.
+    pub what: EventWhat,
+}
+
+/// A decoded message.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Decoded {
+    /// [`Topic::Tick`]: lateness (s) and the stop flag.
+    Tick(u64, f64, bool),
+    /// [`Topic::Surrogate`].
+    Surrogate(u64, SurrogateReading),
+    /// [`Topic::Mocap`].
+    Mocap(u64, MocapReading),
+    /// [`Topic::Dgps`].
+    Dgps(u64, DgpsReading),
+    /// [`Topic::Imu1`].
+    Imu1(u64, [f64; 3]),
+    /// [`Topic::Imu2`].
+    Imu2(u64, [f64; 3]),
+    /// [`Topic::Reel`].
+    Reel(u64, ReelState),
+    /// [`Topic::Sliders`].
+    Sliders(u64, [f64; 3]),
+    /// [`Topic::Truth`].
+    Truth(u64, Truth),
+    /// [`Topic::Command`].
+    Command(u64, Actuation),
+    /// [`Topic::Event`].
+    Event(EventRecord),
+}
+
+/// Why a payload does not decode.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{topic}: {reason}")]
+pub struct DecodeError {
+    /// The channel.
+    pub topic: &'static str,
+    /// Why.
+    pub reason: String,
+}
+
+/// Appends one message's bytes (a reused buffer; nothing allocates once it has grown).
+#[derive(Debug, Default)]
+pub struct Encoder {
+    /// The encoded payload.
+    pub buf: Vec<u8>,
+}
+
+impl Encoder {
+    fn start(&mut self, tick: u64) -> &mut Self {
+        self.buf.clear();
+        self.u64(tick)
+    }
+    fn u64(&mut self, v: u64) -> &mut Self {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    fn u32(&mut self, v: u32) -> &mut Self {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    fn u8(&mut self, v: u8) -> &mut Self {
+        self.buf.push(v);
+        self
+    }
+    fn f64(&mut self, v: f64) -> &mut Self {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    fn f3(&mut self, v: &[f64; 3]) -> &mut Self {
+        v.iter().for_each(|x| {
+            self.f64(*x);
+        });
+        self
+    }
+
+    /// [`Topic::Tick`].
+    pub fn tick(&mut self, tick: u64, lateness_s: f64, signal: bool) -> &[u8] {
+        self.start(tick).f64(lateness_s).u8(u8::from(signal));
+        &self.buf
+    }
+    /// [`Topic::Surrogate`].
+    pub fn surrogate(&mut self, tick: u64, s: &SurrogateReading) -> &[u8] {
+        self.start(tick).f64(s.load_n).f64(s.arrival_angle_rad);
+        &self.buf
+    }
+    /// [`Topic::Mocap`].
+    pub fn mocap(&mut self, tick: u64, m: &MocapReading) -> &[u8] {
+        self.start(tick)
+            .f64(m.capture_time_s)
+            .f3(&m.uav_m)
+            .f3(&m.reel_exit_m);
+        &self.buf
+    }
+    /// [`Topic::Dgps`].
+    pub fn dgps(&mut self, tick: u64, d: &DgpsReading) -> &[u8] {
+        self.start(tick)
+            .f64(d.arrival_time_s)
+            .u32(d.itow_ms)
+            .f3(&d.rel_ned_m)
+            .u8(u8::from(d.valid));
+        &self.buf
+    }
+    /// [`Topic::Imu1`], [`Topic::Imu2`], [`Topic::Sliders`].
+    pub fn vector(&mut self, tick: u64, v: &[f64; 3]) -> &[u8] {
+        self.start(tick).f3(v);
+        &self.buf
+    }
+    /// [`Topic::Reel`].
+    pub fn reel(&mut self, tick: u64, r: &ReelState) -> &[u8] {
+        self.start(tick)
+            .f64(r.length_m)
+            .f64(r.spool_speed_mps)
+            .f64(r.motor_current_a)
+            .f64(r.departure_angle_rad)
+            .u8(u8::from(r.drive_fault));
+        &self.buf
+    }
+    /// [`Topic::Truth`].
+    pub fn truth(&mut self, tick: u64, t: &Truth) -> &[u8] {
+        self.start(tick)
+            .f64(t.dz_m)
+            .f64(t.dr_m)
+            .f64(t.dz_dot_mps)
+            .f64(t.tension_top_n)
+            .f64(t.tension_bottom_n)
+            .f64(t.arrival_angle_rad)
+            .f64(t.departure_angle_rad)
+            .f64(t.motor_torque_nm)
+            .f64(t.motor_voltage_v);
+        &self.buf
+    }
+    /// [`Topic::Command`].
+    pub fn command(&mut self, tick: u64, c: &Actuation) -> &[u8] {
+        let (kind, value) = match c.spool {
+            SpoolDemand::Voltage(v) => (0, v),
+            SpoolDemand::Torque(t) => (1, t),
+        };
+        self.start(tick).f3(&c.slider_setpoints_m).u8(kind).f64(value);
+        &self.buf
+    }
+    /// [`Topic::Event`].
+    pub fn event(&mut self, e: &EventRecord) -> &[u8] {
+        let (kind, note, drain, text) = match &e.what {
+            EventWhat::StartFailed(t) => (0, 0, 0, t.as_str()),
+            EventWhat::AdvanceFailed(t) => (1, 0, 0, t.as_str()),
+            EventWhat::ActuateFailed(t) => (2, 0, 0, t.as_str()),
+            EventWhat::Injected(Ok(())) => (3, 0, 0, ""),
+            EventWhat::Injected(Err(t)) => (4, 0, 0, t.as_str()),
+            EventWhat::Note { drain, kind, text } => (5, note_code(*kind), *drain, text.as_str()),
+        };
+        let len = u32::try_from(text.len()).unwrap_or(u32::MAX);
+        let text = &text.as_bytes()[..len as usize];
+        self.start(e.tick).u8(kind).u8(note).u32(drain).u32(len);
+        self.buf.extend_from_slice(text);
+        &self.buf
+    }
+}
+
+fn note_code(kind: NoteKind) -> u8 {
+    match kind {
+        NoteKind::Info => 0,
+        NoteKind::Warning => 1,
+        NoteKind::Fault => 2,
+    }
+}
+
+/// Reads a payload front to back.
+struct Reader<'a> {
+    topic: Topic,
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn error(&self, reason: impl Into<String>) -> DecodeError {
+        DecodeError {
+            topic: self.topic.name(),
+            reason: reason.into(),
+        }
+    }
+    fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
+        let end = self.at.checked_add(n).filter(|&e| e <= self.bytes.len());
+        let Some(end) = end else {
+            return Err(self.error(format!(
+                "payload of {} bytes ends inside the field at byte {} ({n} bytes)",
+                self.bytes.len(),
+                self.at
+            )));
+        };
+        let s = &self.bytes[self.at..end];
+        self.at = end;
+        Ok(s)
+    }
+    fn array<const N: usize>(&mut self) -> Result<[u8; N], DecodeError> {
+        let mut a = [0; N];
+        a.copy_from_slice(self.take(N)?);
+        Ok(a)
+    }
+    fn u64(&mut self) -> Result<u64, DecodeError> {
+        self.array().map(u64::from_le_bytes)
+    }
+    fn u32(&mut self) -> Result<u32, DecodeError> {
+        self.array().map(u32::from_le_bytes)
+    }
+    fn u8(&mut self) -> Result<u8, DecodeError> {
+        self.array::<1>().map(|a| a[0])
+    }
+    fn flag(&mut self, what: &str) -> Result<bool, DecodeError> {
+        match self.u8()? {
+            0 => Ok(false),
+            1 => Ok(true),
+            v => Err(self.error(format!("{what} is {v}, not 0 or 1"))),
+        }
+    }
+    fn f64(&mut self) -> Result<f64, DecodeError> {
+        self.array().map(f64::from_le_bytes)
+    }
+    fn f3(&mut self) -> Result<[f64; 3], DecodeError> {
+        Ok([self.f64()?, self.f64()?, self.f64()?])
+    }
+    fn end<T>(&self, value: T) -> Result<T, DecodeError> {
+        if self.at == self.bytes.len() {
+            Ok(value)
+        } else {
+            Err(self.error(format!(
+                "payload of {} bytes has {} bytes after its last field",
+                self.bytes.len(),
+                self.bytes.len() - self.at
+            )))
+        }
+    }
+}
+
+/// Decodes one payload of `topic`.
+pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Decoded, DecodeError> {
+    let mut r = Reader {
+        topic,
+        bytes,
+        at: 0,
+    };
+    let tick = r.u64()?;
+    let d = match topic {
+        Topic::Tick => {
+            let lateness = r.f64()?;
+            match r.u8()? {
+                f if f & !1 == 0 => Decoded::Tick(tick, lateness, f == 1),
+                f => return Err(r.error(format!("flags {f:#04x} has unknown bits"))),
+            }
+        }
+        Topic::Surrogate => Decoded::Surrogate(
+            tick,
+            SurrogateReading {
+                load_n: r.f64()?,
+                arrival_angle_rad: r.f64()?,
+            },
+        ),
+        Topic::Mocap => Decoded::Mocap(
+            tick,
+            MocapReading {
+                capture_time_s: r.f64()?,
+                uav_m: r.f3()?,
+                reel_exit_m: r.f3()?,
+            },
+        ),
+        Topic::Dgps => Decoded::Dgps(
+            tick,
+            DgpsReading {
+                arrival_time_s: r.f64()?,
+                itow_ms: r.u32()?,
+                rel_ned_m: r.f3()?,
+                valid: r.flag("valid")?,
+            },
+        ),
+        Topic::Imu1 => Decoded::Imu1(tick, r.f3()?),
+        Topic::Imu2 => Decoded::Imu2(tick, r.f3()?),
+        Topic::Sliders => Decoded::Sliders(tick, r.f3()?),
+        Topic::Reel => Decoded::Reel(
+            tick,
+            ReelState {
+                length_m: r.f64()?,
+                spool_speed_mps: r.f64()?,
+                motor_current_a: r.f64()?,
+                departure_angle_rad: r.f64()?,
+                drive_fault: r.flag("drive_fault")?,
+            },
+        ),
+        Topic::Truth => Decoded::Truth(
+            tick,
+            Truth {
+                dz_m: r.f64()?,
+                dr_m: r.f64()?,
+                dz_dot_mps: r.f64()?,
+                tension_top_n: r.f64()?,
+                tension_bottom_n: r.f64()?,
+                arrival_angle_rad: r.f64()?,
+                departure_angle_rad: r.f64()?,
+                motor_torque_nm: r.f64()?,
+                motor_voltage_v: r.f64()?,
+            },
+        ),
+        Topic::Command => {
+            let sliders = r.f3()?;
+            let kind = r.u8()?;
+            let value = r.f64()?;
+            let spool = match kind {
+                0 => SpoolDemand::Voltage(value),
+                1 => SpoolDemand::Torque(value),
+                k => return Err(r.error(format!("spool_kind {k} is not 0 or 1"))),
+            };
+            Decoded::Command(
+                tick,
+                Actuation {
+                    slider_setpoints_m: sliders,
+                    spool,
+                },
+            )
+        }
+        Topic::Event => Decoded::Event(EventRecord {
+            tick,
+            what: decode_event(&mut r)?,
+        }),
+    };
+    r.end(d)
+}
+
+fn decode_event(r: &mut Reader<'_>) -> Result<EventWhat, DecodeError> {
+    let kind = r.u8()?;
+    let note = r.u8()?;
+    let drain = r.u32()?;
+    let len = r.u32()? as usize;
+    let text = std::str::from_utf8(r.take(len)?)
+        .map_err(|e| r.error(format!("text is not UTF-8: {e}")))?
+        .to_owned();
+    let note_kind = match note {
+        0 => NoteKind::Info,
+        1 => NoteKind::Warning,
+        2 => NoteKind::Fault,
+        n => return Err(r.error(format!("note_kind {n} is not 0, 1 or 2"))),
+    };
+    Ok(match kind {
+        0 => EventWhat::StartFailed(text),
+        1 => EventWhat::AdvanceFailed(text),
+        2 => EventWhat::ActuateFailed(text),
+        3 => EventWhat::Injected(Ok(())),
+        4 => EventWhat::Injected(Err(text)),
+        5 => EventWhat::Note {
+            drain,
+            kind: note_kind,
+            text,
+        },
+        k => return Err(r.error(format!("event kind {k} is not 0 to 5"))),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn samples() -> Vec<(Topic, Vec<u8>, Decoded)> {
+        let mut e = Encoder::default();
+        let reel = ReelState {
+            length_m: 4.5,
+            spool_speed_mps: -0.1,
+            motor_current_a: 0.3,
+            departure_angle_rad: f64::NAN,
+            drive_fault: true,
+        };
+        let dgps = DgpsReading {
+            arrival_time_s: 1.25,
+            itow_ms: 123_456,
+            rel_ned_m: [1.0, -2.0, -3.5],
+            valid: true,
+        };
+        let command = Actuation {
+            slider_setpoints_m: [0.1, 0.2, 0.3],
+            spool: SpoolDemand::Torque(-0.4),
+        };
+        let note = EventRecord {
+            tick: 9,
+            what: EventWhat::Note {
+                drain: 19,
+                kind: NoteKind::Fault,
+                text: "drive 3 lost ✓".into(),
+            },
+        };
+        vec![
+            (
+                Topic::Tick,
+                e.tick(7, 1.5e-4, true).to_vec(),
+                Decoded::Tick(7, 1.5e-4, true),
+            ),
+            (
+                Topic::Reel,
+                e.reel(8, &reel).to_vec(),
+                Decoded::Reel(8, reel),
+            ),
+            (Topic::Dgps, e.dgps(8, &dgps).to_vec(), Decoded::Dgps(8, dgps)),
+            (
+                Topic::Command,
+                e.command(8, &command).to_vec(),
+                Decoded::Command(8, command),
+            ),
+            (Topic::Event, e.event(&note).to_vec(), Decoded::Event(note)),
+        ]
+    }
+
+    #[test]
+    fn every_layout_round_trips_bit_for_bit() {
+        for (topic, bytes, want) in samples() {
+            let got = decode(topic, &bytes).unwrap();
+            // NaN != NaN: compare the re-encoding instead of the values.
+            assert_eq!(format!("{got:?}"), format!("{want:?}"), "{topic:?}");
+        }
+        let (_, bytes, _) = &samples()[1];
+        let Ok(Decoded::Reel(_, r)) = decode(Topic::Reel, bytes) else {
+            panic!("reel")
+        };
+        assert!(r.departure_angle_rad.is_nan());
+    }
+
+    #[test]
+    fn truncated_and_padded_payloads_are_refused_with_the_stream() {
+        for (topic, bytes, _) in samples() {
+            for n in 0..bytes.len() {
+                let e = decode(topic, &bytes[..n]).unwrap_err();
+                assert_eq!(e.topic, topic.name());
+                assert!(e.reason.contains("ends inside"), "{e}");
+            }
+            let mut long = bytes.clone();
+            long.push(0);
+            let e = decode(topic, &long).unwrap_err();
+            assert!(e.reason.contains("after its last field"), "{e}");
+        }
+    }
+
+    #[test]
+    fn bad_tags_are_refused() {
+        let mut e = Encoder::default();
+        let mut b = e.tick(1, 0.0, false).to_vec();
+        b[16] = 2;
+        assert!(decode(Topic::Tick, &b).unwrap_err().reason.contains("flags"));
+        let mut b = e
+            .command(1, &Actuation::default())
+            .to_vec();
+        b[8 + 24] = 7;
+        assert!(decode(Topic::Command, &b).unwrap_err().reason.contains("spool_kind"));
+    }
+
+    proptest! {
+        #[test]
+        fn garbage_never_panics(topic in 0usize..11, bytes in proptest::collection::vec(any::<u8>(), 0..160)) {
+            let _ = decode(Topic::ALL[topic], &bytes);
+        }
+
+        #[test]
+        fn flipped_bytes_decode_or_are_refused(index in 0usize..64, value in any::<u8>()) {
+            for (topic, mut bytes, _) in samples() {
+                let i = index % bytes.len();
+                bytes[i] = value;
+                let _ = decode(topic, &bytes);
+            }
+        }
+    }
+}

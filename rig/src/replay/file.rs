@@ -1,0 +1,508 @@
+//! The recording file `replay.mcap`: the writer thread and the reader (docs/replay.md).
+//!
+//! The tick hands [`Item`]s to a bounded channel (`sync_channel`, allocated once); the writer
+//! thread encodes them ([`super::codec`]) and writes the MCAP file with zstd-compressed chunks of
+//! [`CHUNK_SIZE`] bytes. A run that dies keeps every chunk written so far: the last chunk (at most
+//! [`CHUNK_SIZE`] bytes of messages, about 4 s of a 100 Hz simulated run) and the summary are lost,
+//! plus what was still in the channel.
+
+use std::borrow::Cow;
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+
+use mcap::records::{MessageHeader, Metadata, Record};
+
+use super::codec::{
+    Decoded, ENCODING, Encoder, EventRecord, SCHEMA_ENCODING, Topic, decode,
+};
+use super::record::{Item, TickRecord};
+
+/// The recording's file name in a run folder.
+pub const FILE_NAME: &str = "replay.mcap";
+/// Uncompressed chunk size (bytes).
+pub const CHUNK_SIZE: u64 = 256 * 1024;
+/// The channel between the tick and the writer (items; ~40 s of a 100 Hz run).
+const CAPACITY: usize = 4096;
+/// The name of the run's metadata record.
+pub const METADATA_NAME: &str = "rig.run";
+/// The name of the attachment that holds the profile file.
+pub const PROFILE_ATTACHMENT: &str = "profile";
+
+/// Why a recording could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// Reading or writing the file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The MCAP container is invalid (or could not be written).
+    #[error("{path}: {what}: {source}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// Where (e.g. `record 12`).
+        what: String,
+        /// The cause.
+        source: mcap::McapError,
+    },
+    /// The container reads but its content is not a rig recording.
+    #[error("{path}: {reason}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+}
+
+impl RecordingError {
+    fn mcap(path: &Path, what: impl Into<String>) -> impl FnOnce(mcap::McapError) -> Self {
+        let (path, what) = (path.to_owned(), what.into());
+        move |source| RecordingError::Mcap { path, what, source }
+    }
+    fn invalid(path: &Path, reason: impl Into<String>) -> Self {
+        RecordingError::Invalid {
+            path: path.to_owned(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// What the file says about its run (its `rig.run` metadata record and profile attachment).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RecordingHeader {
+    /// The run's name.
+    pub run: String,
+    /// The run's start, UTC (ns since the Unix epoch); log times are this plus the tick's time.
+    pub start_utc_ns: u64,
+    /// The tick rate (Hz).
+    pub tick_rate_hz: f64,
+    /// `sim` or `hw`.
+    pub backend: String,
+    /// Where the profile was read from.
+    pub profile_path: String,
+    /// The profile file's bytes.
+    pub profile: Vec<u8>,
+}
+
+/// How much was written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RecordingStats {
+    /// Messages written.
+    pub messages: u64,
+    /// Items the tick could not hand over (the writer had failed).
+    pub lost: u64,
+}
+
+/// The writer thread's handle (see the module docs).
+pub struct RecordingWriter {
+    path: PathBuf,
+    tx: Option<SyncSender<Item>>,
+    thread: Option<JoinHandle<Result<u64, RecordingError>>>,
+    lost: u64,
+}
+
+impl RecordingWriter {
+    /// Creates the file and starts the writer thread.
+    pub fn create(path: &Path, header: RecordingHeader) -> Result<RecordingWriter, RecordingError> {
+        let file = File::create(path).map_err(|source| RecordingError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        let (tx, rx) = sync_channel(CAPACITY);
+        let thread_path = path.to_owned();
+        let thread = std::thread::Builder::new()
+            .name("rig-recorder".into())
+            .spawn(move || write_file(&thread_path, file, &header, rx))
+            .map_err(|source| RecordingError::Io {
+                path: path.to_owned(),
+                source,
+            })?;
+        Ok(RecordingWriter {
+            path: path.to_owned(),
+            tx: Some(tx),
+            thread: Some(thread),
+            lost: 0,
+        })
+    }
+
+    /// Hands an item to the writer (blocks while the channel is full; counts it lost when the
+    /// writer has stopped on an error).
+    pub fn send(&mut self, item: Item) {
+        let sent = self.tx.as_ref().map(|tx| tx.send(item).is_ok());
+        if sent != Some(true) {
+            self.lost += 1;
+        }
+    }
+
+    /// Closes the channel, waits for the writer and finishes the file (its summary).
+    pub fn finish(mut self) -> Result<RecordingStats, RecordingError> {
+        self.tx = None;
+        let joined = self.thread.take().map(JoinHandle::join);
+        let messages = match joined {
+            Some(Ok(result)) => result?,
+            Some(Err(_)) => {
+                return Err(RecordingError::invalid(
+                    &self.path,
+                    "the recorder thread panicked",
+                ));
+            }
+            None => 0,
+        };
+        Ok(RecordingStats {
+            messages,
+            lost: self.lost,
+        })
+    }
+}
+
+impl Drop for RecordingWriter {
+    fn drop(&mut self) {
+        self.tx = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn tick_time_ns(header: &RecordingHeader, tick: u64) -> u64 {
+    let run_ns = (tick as f64 * 1e9 / header.tick_rate_hz).round() as u64;
+    header.start_utc_ns.saturating_add(run_ns)
+}
+
+fn write_file(
+    path: &Path,
+    file: File,
+    header: &RecordingHeader,
+    rx: Receiver<Item>,
+) -> Result<u64, RecordingError> {
+    let options = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .chunk_size(Some(CHUNK_SIZE))
+        .library(format!("rig {}", env!("CARGO_PKG_VERSION")));
+    let mut w = options
+        .create(BufWriter::new(file))
+        .map_err(RecordingError::mcap(path, "creating"))?;
+    let metadata = BTreeMap::from([
+        ("format".to_owned(), ENCODING.to_owned()),
+        ("run".to_owned(), header.run.clone()),
+        ("start_utc_ns".to_owned(), header.start_utc_ns.to_string()),
+        ("tick_rate_hz".to_owned(), header.tick_rate_hz.to_string()),
+        ("backend".to_owned(), header.backend.clone()),
+        ("profile_path".to_owned(), header.profile_path.clone()),
+    ]);
+    w.write_metadata(&Metadata {
+        name: METADATA_NAME.into(),
+        metadata,
+    })
+    .map_err(RecordingError::mcap(path, "writing the metadata"))?;
+    w.attach(&mcap::Attachment {
+        log_time: header.start_utc_ns,
+        create_time: header.start_utc_ns,
+        name: PROFILE_ATTACHMENT.into(),
+        media_type: "text/csv".into(),
+        data: Cow::Borrowed(&header.profile),
+    })
+    .map_err(RecordingError::mcap(path, "attaching the profile"))?;
+    let mut ids = [0u16; Topic::ALL.len()];
+    for (i, topic) in Topic::ALL.into_iter().enumerate() {
+        let schema = w
+            .add_schema(&topic.schema_name(), SCHEMA_ENCODING, topic.layout().as_bytes())
+            .map_err(RecordingError::mcap(path, "adding a schema"))?;
+        ids[i] = w
+            .add_channel(schema, topic.name(), ENCODING, &BTreeMap::new())
+            .map_err(RecordingError::mcap(path, "adding a channel"))?;
+    }
+    let mut out = Out {
+        ids,
+        sequence: [0; Topic::ALL.len()],
+        encoder: Encoder::default(),
+        header,
+        messages: 0,
+    };
+    for item in rx {
+        out.item(&mut w, &item)
+            .map_err(RecordingError::mcap(path, "writing a message"))?;
+    }
+    w.finish()
+        .map_err(RecordingError::mcap(path, "writing the summary"))?;
+    Ok(out.messages)
+}
+
+/// The writer thread's encoder state.
+struct Out<'a> {
+    ids: [u16; Topic::ALL.len()],
+    sequence: [u32; Topic::ALL.len()],
+    encoder: Encoder,
+    header: &'a RecordingHeader,
+    messages: u64,
+}
+
+type McapWriter = mcap::Writer<BufWriter<File>>;
+
+impl Out<'_> {
+    fn item(&mut self, w: &mut McapWriter, item: &Item) -> mcap::McapResult<()> {
+        match item {
+            Item::Tick(t) => self.tick(w, t),
+            Item::Dgps(tick, d) => {
+                let time = tick_time_ns(self.header, *tick);
+                let bytes = self.encoder.dgps(*tick, d).to_vec();
+                self.put(w, Topic::Dgps, time, &bytes)
+            }
+            Item::Event(e) => self.event(w, e),
+        }
+    }
+
+    fn put(
+        &mut self,
+        w: &mut McapWriter,
+        topic: Topic,
+        time: u64,
+        bytes: &[u8],
+    ) -> mcap::McapResult<()> {
+        let i = topic as usize;
+        let header = MessageHeader {
+            channel_id: self.ids[i],
+            sequence: self.sequence[i],
+            log_time: time,
+            publish_time: time,
+        };
+        self.sequence[i] = self.sequence[i].wrapping_add(1);
+        self.messages += 1;
+        w.write_to_known_channel(&header, bytes)
+    }
+
+    fn event(&mut self, w: &mut McapWriter, e: &EventRecord) -> mcap::McapResult<()> {
+        let time = tick_time_ns(self.header, e.tick);
+        let bytes = self.encoder.event(e).to_vec();
+        self.put(w, Topic::Event, time, &bytes)
+    }
+
+    fn tick(&mut self, w: &mut McapWriter, t: &TickRecord) -> mcap::McapResult<()> {
+        let time = tick_time_ns(self.header, t.tick);
+        let k = t.tick;
+        let r = &t.readings;
+        let mut enc = std::mem::take(&mut self.encoder);
+        let result = (|| {
+            self.put(w, Topic::Tick, time, enc.tick(k, t.lateness_s, t.signal))?;
+            if let Some(s) = &r.surrogate {
+                self.put(w, Topic::Surrogate, time, enc.surrogate(k, s))?;
+            }
+            if let Some(m) = &r.mocap {
+                self.put(w, Topic::Mocap, time, enc.mocap(k, m))?;
+            }
+            if let Some(v) = &r.imu1 {
+                self.put(w, Topic::Imu1, time, enc.vector(k, v))?;
+            }
+            if let Some(v) = &r.imu2 {
+                self.put(w, Topic::Imu2, time, enc.vector(k, v))?;
+            }
+            self.put(w, Topic::Reel, time, enc.reel(k, &r.reel))?;
+            self.put(w, Topic::Sliders, time, enc.vector(k, &r.sliders_m))?;
+            if let Some(truth) = &t.truth {
+                self.put(w, Topic::Truth, time, enc.truth(k, truth))?;
+            }
+            if let Some(c) = &t.command {
+                self.put(w, Topic::Command, time, enc.command(k, c))?;
+            }
+            Ok(())
+        })();
+        self.encoder = enc;
+        result
+    }
+}
+
+/// A recording read back: every tick in order, the events, the header.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Recording {
+    /// The run's metadata and profile.
+    pub header: RecordingHeader,
+    /// Tick `k` at index `k`.
+    pub ticks: Vec<TickRecord>,
+    /// Every event in file order.
+    pub events: Vec<EventRecord>,
+}
+
+/// Reads and checks `path` (chunk CRCs included). Errors name the file and the record or tick.
+pub fn read_recording(path: &Path) -> Result<Recording, RecordingError> {
+    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    parse_recording(path, &bytes)
+}
+
+/// [`read_recording`] of bytes already read (`path` for messages).
+pub fn parse_recording(path: &Path, bytes: &[u8]) -> Result<Recording, RecordingError> {
+    let records = mcap::read::ChunkFlattener::new_with_options(
+        bytes,
+        mcap::read::Options::ValidateChunkCrcs.into(),
+    )
+    .map_err(RecordingError::mcap(path, "not an MCAP file"))?;
+    let mut channels: HashMap<u16, Topic> = HashMap::new();
+    let mut ticks: BTreeMap<u64, (bool, TickRecord)> = BTreeMap::new();
+    let mut rec = Recording::default();
+    let mut have_meta = false;
+    let mut footer = false;
+    for (index, record) in records.enumerate() {
+        let record = record.map_err(RecordingError::mcap(
+            path,
+            format!("record {index} (the file is truncated or damaged there)"),
+        ))?;
+        match record {
+            Record::Channel(c) => {
+                let topic = Topic::from_name(&c.topic).ok_or_else(|| {
+                    RecordingError::invalid(path, format!("unknown channel `{}`", c.topic))
+                })?;
+                if c.message_encoding != ENCODING {
+                    return Err(RecordingError::invalid(
+                        path,
+                        format!(
+                            "channel `{}` is encoded `{}`, not `{ENCODING}`",
+                            c.topic, c.message_encoding
+                        ),
+                    ));
+                }
+                channels.insert(c.id, topic);
+            }
+            Record::Message { header, data } => {
+                let topic = *channels.get(&header.channel_id).ok_or_else(|| {
+                    RecordingError::invalid(
+                        path,
+                        format!("record {index}: message on undeclared channel {}", header.channel_id),
+                    )
+                })?;
+                let decoded = decode(topic, &data).map_err(|e| {
+                    RecordingError::invalid(
+                        path,
+                        format!("record {index} (sequence {}): {e}", header.sequence),
+                    )
+                })?;
+                place(&mut ticks, &mut rec.events, decoded);
+            }
+            Record::Metadata(m) if m.name == METADATA_NAME => {
+                rec.header = header_of(path, &m.metadata)?;
+                have_meta = true;
+            }
+            Record::Attachment { header, data, .. } if header.name == PROFILE_ATTACHMENT => {
+                rec.header.profile = data.into_owned();
+            }
+            Record::Footer(_) => footer = true,
+            _ => {}
+        }
+    }
+    if !have_meta {
+        return Err(RecordingError::invalid(
+            path,
+            format!("no `{METADATA_NAME}` metadata record: not a rig recording"),
+        ));
+    }
+    if !footer {
+        return Err(RecordingError::invalid(
+            path,
+            "the file ends without its footer (the run did not finish writing it)",
+        ));
+    }
+    rec.ticks = contiguous(path, ticks)?;
+    Ok(rec)
+}
+
+/// Tick `k`'s entry (created empty).
+fn entry(ticks: &mut BTreeMap<u64, (bool, TickRecord)>, k: u64) -> &mut (bool, TickRecord) {
+    ticks.entry(k).or_insert_with(|| {
+        let t = TickRecord {
+            tick: k,
+            ..TickRecord::default()
+        };
+        (false, t)
+    })
+}
+
+/// Puts a decoded message into its tick (or the events).
+fn place(ticks: &mut BTreeMap<u64, (bool, TickRecord)>, events: &mut Vec<EventRecord>, d: Decoded) {
+    match d {
+        Decoded::Tick(k, late, signal) => {
+            let e = entry(ticks, k);
+            e.0 = true;
+            e.1.lateness_s = late;
+            e.1.signal = signal;
+        }
+        Decoded::Surrogate(k, s) => entry(ticks, k).1.readings.surrogate = Some(s),
+        Decoded::Mocap(k, m) => entry(ticks, k).1.readings.mocap = Some(m),
+        Decoded::Dgps(k, g) => entry(ticks, k).1.readings.dgps.push(g),
+        Decoded::Imu1(k, v) => entry(ticks, k).1.readings.imu1 = Some(v),
+        Decoded::Imu2(k, v) => entry(ticks, k).1.readings.imu2 = Some(v),
+        Decoded::Reel(k, r) => entry(ticks, k).1.readings.reel = r,
+        Decoded::Sliders(k, v) => entry(ticks, k).1.readings.sliders_m = v,
+        Decoded::Truth(k, t) => entry(ticks, k).1.truth = Some(t),
+        Decoded::Command(k, c) => entry(ticks, k).1.command = Some(c),
+        Decoded::Event(e) => events.push(e),
+    }
+}
+
+/// Ticks 0…n−1, each with its `/rig/tick` message.
+fn contiguous(
+    path: &Path,
+    ticks: BTreeMap<u64, (bool, TickRecord)>,
+) -> Result<Vec<TickRecord>, RecordingError> {
+    let mut out = Vec::with_capacity(ticks.len());
+    for (expected, (k, (seen, t))) in (0u64..).zip(ticks) {
+        if k != expected {
+            return Err(RecordingError::invalid(
+                path,
+                format!("tick {expected} is missing (the next recorded tick is {k})"),
+            ));
+        }
+        if !seen {
+            return Err(RecordingError::invalid(
+                path,
+                format!("tick {k} has readings but no `{}` message", Topic::Tick.name()),
+            ));
+        }
+        out.push(t);
+    }
+    Ok(out)
+}
+
+fn header_of(
+    path: &Path,
+    m: &BTreeMap<String, String>,
+) -> Result<RecordingHeader, RecordingError> {
+    let get = |key: &str| {
+        m.get(key).cloned().ok_or_else(|| {
+            RecordingError::invalid(path, format!("metadata `{METADATA_NAME}` lacks `{key}`"))
+        })
+    };
+    let format = get("format")?;
+    if format != ENCODING {
+        return Err(RecordingError::invalid(
+            path,
+            format!("format `{format}`: this rig reads `{ENCODING}`"),
+        ));
+    }
+    let number = |key: &str| {
+        let text = get(key)?;
+        text.parse::<f64>().map_err(|e| {
+            RecordingError::invalid(path, format!("metadata `{key}` = `{text}`: {e}"))
+        })
+    };
+    let start = get("start_utc_ns")?;
+    Ok(RecordingHeader {
+        run: get("run")?,
+        start_utc_ns: start.parse().map_err(|e| {
+            RecordingError::invalid(path, format!("metadata `start_utc_ns` = `{start}`: {e}"))
+        })?,
+        tick_rate_hz: number("tick_rate_hz")?,
+        backend: get("backend")?,
+        profile_path: get("profile_path")?,
+        profile: Vec::new(),
+    })
+}
