@@ -121,10 +121,15 @@ fn sim_runs_replay_byte_for_byte() {
         assert_eq!(run_code, code, "{name}");
         assert!(run_dir.join("replay.mcap").is_file(), "{name}: recorded");
         let replay_dir = assert_byte_exact(&run_dir, &dir.join(format!("{name}-replay")), code);
-        let (ea, eb) = (
-            read(&run_dir.join("events.csv")),
-            read(&replay_dir.join("events.csv")),
-        );
+        // The events too, but for the start event's run name.
+        let events = |dir: &Path| -> Vec<u8> {
+            let text = String::from_utf8(read(&dir.join("events.csv"))).unwrap();
+            text.lines()
+                .filter(|l| !l.starts_with("0,start,"))
+                .flat_map(|l| format!("{l}\n").into_bytes())
+                .collect()
+        };
+        let (ea, eb) = (events(&run_dir), events(&replay_dir));
         assert!(ea == eb, "{name}: events.csv differs: {}", first_difference(&ea, &eb));
     }
 }
@@ -172,11 +177,19 @@ fn an_override_is_compared_beside_the_original_as_open_loop() {
     let (code, replay_dir, o) = replay_into(
         &run_dir,
         &dir.join("replay"),
-        &["--set", "catenary.kp=0.5", "--filter", filter.to_str().unwrap()],
+        &[
+            "--set",
+            "catenary.gains[0].kp_v_per_m=100",
+            "--filter",
+            filter.to_str().unwrap(),
+        ],
     );
     assert_eq!(code, Some(0), "{}", common::stderr(&o));
     let stdout = common::stdout(&o);
-    assert!(stdout.contains("override: catenary.kp = 0.5"), "{stdout}");
+    assert!(
+        stdout.contains("override: catenary.gains[0].kp_v_per_m = 100"),
+        "{stdout}"
+    );
     let (a, b) = (read(&run_dir.join("samples.csv")), read(&replay_dir.join("samples.csv")));
     assert!(a != b, "a different kp commands differently");
     // The readings are the run's: the measured length is the same, the commands are not.
@@ -196,11 +209,15 @@ fn an_override_is_compared_beside_the_original_as_open_loop() {
     assert!(comparison.contains(&replay_name), "{comparison}");
     let summary = String::from_utf8(read(&replay_dir.join("summary.md"))).unwrap();
     assert!(
-        summary.contains("Open-loop replay") && summary.contains("catenary.kp = 0.5"),
+        summary.contains("Open-loop replay")
+            && summary.contains("catenary.gains[0].kp_v_per_m = 100"),
         "{summary}"
     );
     let provenance = String::from_utf8(read(&replay_dir.join("provenance.json"))).unwrap();
-    assert!(provenance.contains("catenary.kp = 0.5"), "{provenance}");
+    assert!(
+        provenance.contains("catenary.gains[0].kp_v_per_m = 100"),
+        "{provenance}"
+    );
     // --experiment: the taut controller on the same readings.
     let other = experiment(&dir, "other", "taut", "mocap", "");
     let (code, taut_dir, o) = replay_into(
@@ -234,10 +251,14 @@ fn bad_folders_recordings_and_overrides_are_bad_input() {
     let missing = dir.join("no-such-run");
     expect_bad(&[missing.to_str().unwrap(), "--out", o], &out, &["no-such-run"]);
     let r = run_dir.to_str().unwrap();
-    expect_bad(&[r, "--out", o, "--set", "catenary.kpp=1"], &out, &["catenary.kpp", "unknown key"]);
+    expect_bad(&[r, "--out", o, "--set", "catenary.kp=1"], &out, &["catenary.kp", "unknown key `kp`", "gains"]);
     expect_bad(&[r, "--out", o, "--set", "rates.tick_rate_hz=50"], &out, &["rates", "cannot change"]);
     expect_bad(&[r, "--out", o, "--set", "plant.seed=3"], &out, &["plant", "no plant"]);
-    expect_bad(&[r, "--out", o, "--set", "catenary.kp=-1"], &out, &["config.toml", "catenary"]);
+    expect_bad(
+        &[r, "--out", o, "--set", "catenary.max_voltage_v=-1"],
+        &out,
+        &["config.toml", "catenary"],
+    );
 
     let recording = run_dir.join("replay.mcap");
     let good = read(&recording);
@@ -345,4 +366,32 @@ fn a_hil_run_against_rig_plant_replays_byte_for_byte() {
     assert!(provenance.contains("\"backend\": \"hw\""), "{provenance}");
     let config = String::from_utf8(read(&replay_dir.join("config.toml"))).unwrap();
     assert!(config.contains("[devices"), "the replay keeps the devices table: {config}");
+    wire_captures_decode_again(&run_dir);
+}
+
+/// A hw run's raw captures are read back by `rig link`: the dGPS bytes by `gnss --file`, the
+/// NatNet datagrams by `mocap --file`, the CAN frames by `can --file … decode`.
+fn wire_captures_decode_again(run_dir: &Path) {
+    let path = |f: &str| run_dir.join(f).to_str().unwrap().to_owned();
+    let rows = |o: &Output| common::stdout(o).lines().skip(1).count();
+    let gnss = common::rig(&["link", "gnss", "--file", &path("dgps.ubx"), "--csv"]);
+    assert_eq!(gnss.status.code(), Some(0), "{}", common::stderr(&gnss));
+    // 4 Hz for the 5 s run and its ramp and stop.
+    assert!(rows(&gnss) >= 15, "{}", common::stdout(&gnss));
+    let mocap = common::rig(&["link", "mocap", "--file", &path("mocap.pcap")]);
+    assert_eq!(mocap.status.code(), Some(0), "{}", common::stderr(&mocap));
+    // 120 Hz, two rigid bodies.
+    assert!(rows(&mocap) >= 1000, "{} rows", rows(&mocap));
+    let can = common::rig(&["link", "can", "--file", &path("can.log"), "decode"]);
+    assert_eq!(can.status.code(), Some(0), "{}", common::stderr(&can));
+    let text = common::stdout(&can);
+    for function in [",rpdo1,", ",tpdo1,", ",heartbeat,", ",sdo-rx,"] {
+        assert!(text.contains(function), "can.log has {function}: {}", &text[..text.len().min(2000)]);
+    }
+    // A damaged line is bad input naming the file and the line.
+    let bad = run_dir.join("bad.log");
+    std::fs::write(&bad, "(1700000000.000001) can0 123#DEADBEEF\n(oops) can0 1#00\n").unwrap();
+    let o = common::rig(&["link", "can", "--file", bad.to_str().unwrap(), "decode"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(common::stderr(&o).contains("bad.log:2"), "{}", common::stderr(&o));
 }

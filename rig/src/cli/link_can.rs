@@ -27,7 +27,7 @@ use super::{bad_input, exit};
 
 /// Arguments of `rig link can`.
 #[derive(Debug, clap::Args)]
-#[command(group(clap::ArgGroup::new("bus").required(true).args(["slcan", "socketcan"])))]
+#[command(group(clap::ArgGroup::new("bus").required(true).args(["slcan", "socketcan", "file"])))]
 pub struct CanArgs {
     /// An SLCAN (Lawicel) adapter's serial port, e.g. /dev/ttyACM0.
     #[arg(long, value_name = "PORT")]
@@ -35,6 +35,9 @@ pub struct CanArgs {
     /// A SocketCAN interface, e.g. can0.
     #[arg(long, value_name = "IFACE")]
     pub socketcan: Option<String>,
+    /// A `candump -l` log (a hw run's `can.log`), for `decode`.
+    #[arg(long, value_name = "FILE.log")]
+    pub file: Option<std::path::PathBuf>,
     /// CAN bitrate in bit/s for SLCAN (SocketCAN interfaces are configured with `ip link`).
     #[arg(long, default_value_t = 500_000)]
     pub bitrate: u32,
@@ -59,10 +62,20 @@ pub enum CanAction {
         /// Node id 1..=127.
         node: u8,
     },
+    /// Print every frame of a `candump -l` log (--file) with its CANopen function and node.
+    Decode,
 }
 
 /// Runs a CAN diagnostic.
 pub fn run(args: CanArgs) -> anyhow::Result<ExitCode> {
+    match (&args.file, &args.action) {
+        (Some(path), CanAction::Decode) => return decode_file(path),
+        (Some(_), _) => return Err(bad_input("--file FILE.log works with `decode` only")),
+        (None, CanAction::Decode) => {
+            return Err(bad_input("`decode` reads a candump log: give --file FILE.log"));
+        }
+        (None, _) => {}
+    }
     if let CanAction::Status { node } = args.action
         && !is_valid_node(node)
     {
@@ -78,6 +91,40 @@ pub fn run(args: CanArgs) -> anyhow::Result<ExitCode> {
     let iface = args.socketcan.as_deref().unwrap_or_default();
     let bus = SocketCanBus::open(iface).context("opening the CAN interface")?;
     run_on(bus, &args)
+}
+
+/// `rig link can --file F decode`: one CSV row per frame of a `candump -l` log
+/// (`t_s,interface,id,function,node,data`); a malformed line is bad input naming file and line.
+fn decode_file(path: &std::path::Path) -> anyhow::Result<ExitCode> {
+    use rig::devices::capture::{canopen_function, parse_candump};
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let mut out = Out::new();
+    writeln!(out, "t_s,interface,id,function,node,data")?;
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let l = parse_candump(line)
+            .map_err(|e| bad_input(format!("{}:{}: {e}", path.display(), i + 1)))?;
+        let id = l.frame.id();
+        let (function, node) = canopen_function(id);
+        let data: String = if l.frame.is_remote() {
+            format!("R{}", l.frame.dlc())
+        } else {
+            l.frame.data().iter().map(|b| format!("{b:02X}")).collect()
+        };
+        writeln!(
+            out,
+            "{:.6},{},{:X},{function},{},{data}",
+            l.t_s,
+            l.interface,
+            id.raw(),
+            node.map_or(String::new(), |n| n.to_string())
+        )?;
+    }
+    out.finish()?;
+    Ok(ExitCode::from(exit::OK))
 }
 
 fn run_on<B: CanBus>(mut bus: B, args: &CanArgs) -> anyhow::Result<ExitCode> {
@@ -99,6 +146,7 @@ fn run_on<B: CanBus>(mut bus: B, args: &CanArgs) -> anyhow::Result<ExitCode> {
         CanAction::Status { node } => {
             status(&mut bus, node, Duration::from_millis(args.timeout_ms))
         }
+        CanAction::Decode => Err(bad_input("`decode` reads a candump log: give --file FILE.log")),
     }
 }
 

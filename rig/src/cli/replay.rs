@@ -18,8 +18,9 @@ pub struct ReplayArgs {
     /// one RUN_DIR is in).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Overrides a key of the run's configuration, e.g. `catenary.kp=2.5`, `controller=taut`
-    /// (keys of catenary, taut, filter, gate, safety; controller, feedback); repeatable, applied
+    /// Overrides a key of the run's configuration, e.g. `catenary.gains[0].kp_v_per_m=300`,
+    /// `controller=taut` (keys of catenary, taut, filter, gate, safety, `[i]` into arrays;
+    /// controller, feedback); repeatable, applied
     /// after --experiment and --filter.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,

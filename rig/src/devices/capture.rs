@@ -393,3 +393,32 @@ mod can_tests {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+/// The CANopen meaning of a standard COB-ID in the predefined connection set (CiA 301):
+/// (function, node id). Extended ids have none (`"extended"`, None).
+pub fn canopen_function(id: crate::link::can::CanId) -> (&'static str, Option<u8>) {
+    if id.is_extended() {
+        return ("extended", None);
+    }
+    let raw = id.raw();
+    let node = (raw & 0x7F) as u8;
+    let function = match (raw & 0x780, node) {
+        (0x000, 0) => return ("nmt", None),
+        (0x080, 0) => return ("sync", None),
+        (0x080, _) => "emcy",
+        (0x100, 0) => return ("time", None),
+        (0x180, _) => "tpdo1",
+        (0x200, _) => "rpdo1",
+        (0x280, _) => "tpdo2",
+        (0x300, _) => "rpdo2",
+        (0x380, _) => "tpdo3",
+        (0x400, _) => "rpdo3",
+        (0x480, _) => "tpdo4",
+        (0x500, _) => "rpdo4",
+        (0x580, _) => "sdo-tx",
+        (0x600, _) => "sdo-rx",
+        (0x700, _) => "heartbeat",
+        _ => return ("other", None),
+    };
+    (function, Some(node))
+}

@@ -83,34 +83,10 @@ pub fn apply(
     Ok(said)
 }
 
-/// The keys a table may hold: the resolved `config.toml` table (every key filled in), else the
-/// experiment's own (safety: serialised with every key).
-fn known_keys(experiment: &toml::Table, resolved: &toml::Table, table: &str) -> Vec<String> {
-    let from = |t: Option<&toml::Value>| {
-        t.and_then(toml::Value::as_table)
-            .map(|t| t.keys().cloned().collect::<Vec<_>>())
-    };
-    let mut keys = from(resolved.get(table))
-        .or_else(|| from(experiment.get(table)))
-        .unwrap_or_default();
-    if table == "filter" {
-        keys = [
-            "sigma_z",
-            "sigma_zdot",
-            "sigma_zddot",
-            "sigma_mu1",
-            "sigma_mu2",
-            "sigma_acc1",
-            "sigma_acc2",
-            "sigma_dgps",
-        ]
-        .map(str::to_owned)
-        .to_vec();
-    }
-    keys
-}
-
 /// `KEY=VALUE`: VALUE is a TOML value (`2.5`, `true`, `"taut"`), or else a bare string (`taut`).
+/// KEY is `controller`, `feedback` or `TABLE.KEY`, with `[i]` into arrays
+/// (`catenary.gains[1].kp_v_per_m`). The table is the run's resolved one (every key filled in),
+/// so the rest of it stays as the run had it.
 fn set(
     experiment: &mut toml::Table,
     resolved: &toml::Table,
@@ -118,13 +94,11 @@ fn set(
 ) -> Result<String, OverrideError> {
     let origin = format!("--set {text}");
     let Some((key, value)) = text.split_once('=') else {
-        return Err(refuse(origin, "expected KEY=VALUE, e.g. catenary.kp=2.5"));
+        return Err(refuse(origin, "expected KEY=VALUE, e.g. catenary.max_voltage_v=20"));
     };
     let key = key.trim();
     let value = parse_value(value.trim());
-    let mut parts = key.split('.');
-    let root = parts.next().unwrap_or_default();
-    let rest: Vec<&str> = parts.collect();
+    let (root, rest) = key.split_once('.').unwrap_or((key, ""));
     if let Some(why) = fixed_reason(root) {
         return Err(refuse(
             origin,
@@ -142,33 +116,69 @@ fn set(
         return Err(refuse(
             origin,
             format!(
-                "unknown key `{root}`: a replay may set {}, {} (tables: KEY.sub)",
+                "unknown key `{root}`: a replay may set {}, or a key of {} (TABLE.KEY)",
                 SCALARS.join(", "),
                 TABLES.join(", ")
             ),
         ));
     }
-    let [sub] = rest.as_slice() else {
+    if rest.is_empty() {
         return Err(refuse(
             origin,
             format!("`{root}` is a table: give one of its keys, e.g. {root}.KEY=VALUE"),
         ));
-    };
-    let known = known_keys(experiment, resolved, root);
-    if !known.iter().any(|k| k == sub) {
-        return Err(refuse(
-            origin,
-            format!("unknown key `{sub}` in [{root}]; it has {}", known.join(", ")),
-        ));
     }
-    let table = experiment
-        .entry(root.to_owned())
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    let Some(table) = table.as_table_mut() else {
-        return Err(refuse(origin, format!("the run's `{root}` is not a table")));
+    let table = resolved
+        .get(root)
+        .or_else(|| experiment.get(root))
+        .and_then(toml::Value::as_table)
+        .cloned()
+        .unwrap_or_default();
+    let mut table = toml::Value::Table(table);
+    set_path(&mut table, root, rest, value.clone()).map_err(|why| refuse(&origin, why))?;
+    experiment.insert(root.to_owned(), table);
+    Ok(format!("{key} = {value}"))
+}
+
+/// Sets the existing entry `path` (`a.b[1].c`) under `at` in `node`; the error says why.
+fn set_path(node: &mut toml::Value, at: &str, path: &str, value: toml::Value) -> Result<(), String> {
+    let (segment, rest) = path.split_once('.').unwrap_or((path, ""));
+    let (name, index) = match segment.split_once('[') {
+        Some((name, i)) => {
+            let i = i
+                .strip_suffix(']')
+                .and_then(|i| i.parse::<usize>().ok())
+                .ok_or_else(|| format!("`{segment}`: expected NAME[INDEX]"))?;
+            (name, Some(i))
+        }
+        None => (segment, None),
     };
-    table.insert((*sub).to_owned(), value.clone());
-    Ok(format!("{root}.{sub} = {value}"))
+    let toml::Value::Table(table) = node else {
+        return Err(format!("`{at}` is not a table"));
+    };
+    let keys = table.keys().cloned().collect::<Vec<_>>().join(", ");
+    let Some(mut child) = table.get_mut(name) else {
+        return Err(format!("unknown key `{name}` in [{at}]; it has {keys}"));
+    };
+    let mut here = format!("{at}.{name}");
+    if let Some(i) = index {
+        let toml::Value::Array(items) = child else {
+            return Err(format!("`{here}` is not an array"));
+        };
+        let n = items.len();
+        child = items
+            .get_mut(i)
+            .ok_or_else(|| format!("`{here}` has {n} entries: [{i}] is not one of them"))?;
+        here = format!("{here}[{i}]");
+    }
+    if !rest.is_empty() {
+        return set_path(child, &here, rest, value);
+    }
+    if child.is_table() || child.is_array() {
+        return Err(format!("`{here}` is a table or an array: set one of its keys"));
+    }
+    *child = value;
+    Ok(())
 }
 
 fn parse_value(text: &str) -> toml::Value {
@@ -183,7 +193,7 @@ fn read_table(path: &Path, option: &str) -> Result<toml::Table, OverrideError> {
     let origin = format!("{option} {}", path.display());
     let text = std::fs::read_to_string(path).map_err(|e| refuse(&origin, e.to_string()))?;
     text.parse::<toml::Table>()
-        .map_err(|e| refuse(format!("{origin}"), e.to_string()))
+        .map_err(|e| refuse(&origin, e.to_string()))
 }
 
 /// `--filter FILE.toml`: every key replaces the run's `filter.KEY`.
@@ -249,7 +259,8 @@ mod tests {
     use super::*;
 
     fn resolved() -> toml::Table {
-        "[catenary]\nkp = 1.0\nkd = 0.5\n[gate]\nmax_age_s = 0.5\n"
+        "[catenary]\nmax_voltage_v = 24.0\n[[catenary.gains]]\nkp_v_per_m = 240.0\n\
+         [[catenary.gains]]\nkp_v_per_m = 400.0\n[gate]\nmax_jump_m = 1.0\n"
             .parse()
             .unwrap()
     }
@@ -261,13 +272,19 @@ mod tests {
             &mut e,
             &resolved(),
             &[
-                Override::Set("catenary.kp=2.5".into()),
+                Override::Set("catenary.gains[1].kp_v_per_m=2.5".into()),
                 Override::Set("controller=taut".into()),
             ],
         )
         .unwrap();
-        assert_eq!(said, ["catenary.kp = 2.5", "controller = \"taut\""]);
-        assert_eq!(e["catenary"]["kp"].as_float(), Some(2.5));
+        assert_eq!(
+            said,
+            ["catenary.gains[1].kp_v_per_m = 2.5", "controller = \"taut\""]
+        );
+        let gains = e["catenary"]["gains"].as_array().unwrap();
+        assert_eq!(gains[0]["kp_v_per_m"].as_float(), Some(240.0), "kept");
+        assert_eq!(gains[1]["kp_v_per_m"].as_float(), Some(2.5));
+        assert_eq!(e["catenary"]["max_voltage_v"].as_float(), Some(24.0), "kept");
         assert_eq!(e["controller"].as_str(), Some("taut"));
     }
 
@@ -275,9 +292,18 @@ mod tests {
     fn unknown_and_fixed_keys_are_refused_with_why() {
         let mut e = toml::Table::new();
         let r = resolved();
-        let err = apply(&mut e, &r, &[Override::Set("catenary.kpp=1".into())]).unwrap_err();
-        assert_eq!(err.origin, "--set catenary.kpp=1");
-        assert!(err.reason.contains("unknown key `kpp`") && err.reason.contains("kp, kd") || err.reason.contains("kd, kp"), "{err}");
+        let err = apply(&mut e, &r, &[Override::Set("catenary.kp=1".into())]).unwrap_err();
+        assert_eq!(err.origin, "--set catenary.kp=1");
+        assert!(
+            err.reason.contains("unknown key `kp` in [catenary]")
+                && err.reason.contains("gains, max_voltage_v"),
+            "{err}"
+        );
+        let err = apply(&mut e, &r, &[Override::Set("catenary.gains[2].kp_v_per_m=1".into())])
+            .unwrap_err();
+        assert!(err.reason.contains("has 2 entries"), "{err}");
+        let err = apply(&mut e, &r, &[Override::Set("catenary.gains=1".into())]).unwrap_err();
+        assert!(err.reason.contains("is a table or an array"), "{err}");
         let err = apply(&mut e, &r, &[Override::Set("plant.tether.ea_n=1".into())]).unwrap_err();
         assert!(err.reason.contains("simulates no plant"), "{err}");
         let err = apply(&mut e, &r, &[Override::Set("rates.tick_rate_hz=50".into())]).unwrap_err();
