@@ -81,8 +81,17 @@ fn first_difference(a: &[u8], b: &[u8]) -> String {
 /// the replay's folder.
 fn assert_byte_exact(run_dir: &Path, out: &Path, want_code: Option<i32>) -> PathBuf {
     let (code, dir, o) = replay_into(run_dir, out, &[]);
-    assert_eq!(code, want_code, "{}{}", common::stdout(&o), common::stderr(&o));
-    let (a, b) = (read(&run_dir.join("samples.csv")), read(&dir.join("samples.csv")));
+    assert_eq!(
+        code,
+        want_code,
+        "{}{}",
+        common::stdout(&o),
+        common::stderr(&o)
+    );
+    let (a, b) = (
+        read(&run_dir.join("samples.csv")),
+        read(&dir.join("samples.csv")),
+    );
     assert!(a == b, "samples.csv differs: {}", first_difference(&a, &b));
     let provenance = String::from_utf8(read(&dir.join("provenance.json"))).unwrap();
     assert!(provenance.contains("\"replay\": true"), "{provenance}");
@@ -96,7 +105,13 @@ fn assert_byte_exact(run_dir: &Path, out: &Path, want_code: Option<i32>) -> Path
 fn sim_runs_replay_byte_for_byte() {
     let dir = common::scratch("cli_replay_sim");
     let cases = [
-        ("catenary", "catenary", "mocap", "duration_s = 20.0\n", Some(0)),
+        (
+            "catenary",
+            "catenary",
+            "mocap",
+            "duration_s = 20.0\n",
+            Some(0),
+        ),
         ("taut", "taut", "mocap", "duration_s = 20.0\n", Some(0)),
         (
             "kf-faults",
@@ -130,7 +145,11 @@ fn sim_runs_replay_byte_for_byte() {
                 .collect()
         };
         let (ea, eb) = (events(&run_dir), events(&replay_dir));
-        assert!(ea == eb, "{name}: events.csv differs: {}", first_difference(&ea, &eb));
+        assert!(
+            ea == eb,
+            "{name}: events.csv differs: {}",
+            first_difference(&ea, &eb)
+        );
     }
 }
 
@@ -140,13 +159,22 @@ fn a_run_stopped_by_sigint_replays_byte_for_byte() {
     let file = experiment(&dir, "long", "catenary", "mocap", "");
     let out = dir.join("run");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_rig"))
-        .args(["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
         .current_dir(common::repo_root())
         .spawn()
         .unwrap();
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
     while !(out.exists() && std::fs::read_dir(&out).unwrap().next().is_some()) {
-        assert!(std::time::Instant::now() < deadline, "the run never started");
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the run never started"
+        );
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
     std::thread::sleep(std::time::Duration::from_millis(50));
@@ -190,7 +218,10 @@ fn an_override_is_compared_beside_the_original_as_open_loop() {
         stdout.contains("override: catenary.gains[0].kp_v_per_m = 100"),
         "{stdout}"
     );
-    let (a, b) = (read(&run_dir.join("samples.csv")), read(&replay_dir.join("samples.csv")));
+    let (a, b) = (
+        read(&run_dir.join("samples.csv")),
+        read(&replay_dir.join("samples.csv")),
+    );
     assert!(a != b, "a different kp commands differently");
     // The readings are the run's: the measured length is the same, the commands are not.
     let column = |bytes: &[u8], name: &str| -> Vec<String> {
@@ -198,14 +229,20 @@ fn an_override_is_compared_beside_the_original_as_open_loop() {
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
         let i = header.iter().position(|h| *h == name).unwrap();
-        lines.map(|l| l.split(',').nth(i).unwrap_or("").to_owned()).collect()
+        lines
+            .map(|l| l.split(',').nth(i).unwrap_or("").to_owned())
+            .collect()
     };
     assert_eq!(column(&a, "length_m"), column(&b, "length_m"), "open loop");
     assert_ne!(column(&a, "kp"), column(&b, "kp"));
     let comparison = String::from_utf8(read(&replay_dir.join("comparison.md"))).unwrap();
     let source_name = run_dir.file_name().unwrap().to_string_lossy().into_owned();
     assert!(comparison.contains(&source_name), "{comparison}");
-    let replay_name = replay_dir.file_name().unwrap().to_string_lossy().into_owned();
+    let replay_name = replay_dir
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned();
     assert!(comparison.contains(&replay_name), "{comparison}");
     let summary = String::from_utf8(read(&replay_dir.join("summary.md"))).unwrap();
     assert!(
@@ -227,7 +264,10 @@ fn an_override_is_compared_beside_the_original_as_open_loop() {
     );
     assert_eq!(code, Some(0), "{}", common::stderr(&o));
     let samples = read(&taut_dir.join("samples.csv"));
-    assert!(column(&samples, "kp").iter().all(String::is_empty), "taut logs no kp");
+    assert!(
+        column(&samples, "kp").iter().all(String::is_empty),
+        "taut logs no kp"
+    );
 }
 
 /// Asserts `rig replay ARGS` exits 2 naming `names` and writes nothing into `out`.
@@ -249,11 +289,27 @@ fn bad_folders_recordings_and_overrides_are_bad_input() {
     let out = dir.join("never");
     let o = out.to_str().unwrap();
     let missing = dir.join("no-such-run");
-    expect_bad(&[missing.to_str().unwrap(), "--out", o], &out, &["no-such-run"]);
+    expect_bad(
+        &[missing.to_str().unwrap(), "--out", o],
+        &out,
+        &["no-such-run"],
+    );
     let r = run_dir.to_str().unwrap();
-    expect_bad(&[r, "--out", o, "--set", "catenary.kp=1"], &out, &["catenary.kp", "unknown key `kp`", "gains"]);
-    expect_bad(&[r, "--out", o, "--set", "rates.tick_rate_hz=50"], &out, &["rates", "cannot change"]);
-    expect_bad(&[r, "--out", o, "--set", "plant.seed=3"], &out, &["plant", "no plant"]);
+    expect_bad(
+        &[r, "--out", o, "--set", "catenary.kp=1"],
+        &out,
+        &["catenary.kp", "unknown key `kp`", "gains"],
+    );
+    expect_bad(
+        &[r, "--out", o, "--set", "rates.tick_rate_hz=50"],
+        &out,
+        &["rates", "cannot change"],
+    );
+    expect_bad(
+        &[r, "--out", o, "--set", "plant.seed=3"],
+        &out,
+        &["plant", "no plant"],
+    );
     expect_bad(
         &[r, "--out", o, "--set", "catenary.max_voltage_v=-1"],
         &out,
@@ -278,7 +334,10 @@ fn bad_folders_recordings_and_overrides_are_bad_input() {
         let o = replay(&[r, "--out", out.to_str().unwrap()]);
         let stderr = common::stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{what}: {stderr}");
-        assert!(stderr.contains("replay.mcap"), "{what}: names the file: {stderr}");
+        assert!(
+            stderr.contains("replay.mcap"),
+            "{what}: names the file: {stderr}"
+        );
         assert!(!stderr.contains("panicked"), "{what}: {stderr}");
         assert!(!out.exists(), "{what}: nothing written");
     }
@@ -330,7 +389,11 @@ for tick, length in ticks:
         .collect();
     let samples = String::from_utf8(read(&run_dir.join("samples.csv"))).unwrap();
     let rows: Vec<&str> = samples.lines().skip(1).collect();
-    assert_eq!(counts, vec![rows.len(); 3], "one tick, reel and truth message per row");
+    assert_eq!(
+        counts,
+        vec![rows.len(); 3],
+        "one tick, reel and truth message per row"
+    );
     // The reel's length as Python decodes it is samples.csv's length_m of the same tick.
     let header: Vec<&str> = samples.lines().next().unwrap().split(',').collect();
     let i = header.iter().position(|h| *h == "length_m").unwrap();
@@ -338,7 +401,10 @@ for tick, length in ticks:
         let (tick, length) = line.split_once(' ').unwrap();
         let cell: f64 = row.split(',').nth(i).unwrap().parse().unwrap();
         let length: f64 = length.parse().unwrap();
-        assert!((cell - length).abs() <= 1e-9 * length.abs().max(1.0), "tick {tick}: {cell} vs {length}");
+        assert!(
+            (cell - length).abs() <= 1e-9 * length.abs().max(1.0),
+            "tick {tick}: {cell} vs {length}"
+        );
     }
 }
 
@@ -365,7 +431,10 @@ fn a_hil_run_against_rig_plant_replays_byte_for_byte() {
     let provenance = String::from_utf8(read(&replay_dir.join("provenance.json"))).unwrap();
     assert!(provenance.contains("\"backend\": \"hw\""), "{provenance}");
     let config = String::from_utf8(read(&replay_dir.join("config.toml"))).unwrap();
-    assert!(config.contains("[devices"), "the replay keeps the devices table: {config}");
+    assert!(
+        config.contains("[devices"),
+        "the replay keeps the devices table: {config}"
+    );
     wire_captures_decode_again(&run_dir);
 }
 
@@ -386,12 +455,24 @@ fn wire_captures_decode_again(run_dir: &Path) {
     assert_eq!(can.status.code(), Some(0), "{}", common::stderr(&can));
     let text = common::stdout(&can);
     for function in [",rpdo1,", ",tpdo1,", ",heartbeat,", ",sdo-rx,"] {
-        assert!(text.contains(function), "can.log has {function}: {}", &text[..text.len().min(2000)]);
+        assert!(
+            text.contains(function),
+            "can.log has {function}: {}",
+            &text[..text.len().min(2000)]
+        );
     }
     // A damaged line is bad input naming the file and the line.
     let bad = run_dir.join("bad.log");
-    std::fs::write(&bad, "(1700000000.000001) can0 123#DEADBEEF\n(oops) can0 1#00\n").unwrap();
+    std::fs::write(
+        &bad,
+        "(1700000000.000001) can0 123#DEADBEEF\n(oops) can0 1#00\n",
+    )
+    .unwrap();
     let o = common::rig(&["link", "can", "--file", bad.to_str().unwrap(), "decode"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(common::stderr(&o).contains("bad.log:2"), "{}", common::stderr(&o));
+    assert!(
+        common::stderr(&o).contains("bad.log:2"),
+        "{}",
+        common::stderr(&o)
+    );
 }

@@ -72,7 +72,9 @@ pub fn run(args: CanArgs) -> anyhow::Result<ExitCode> {
         (Some(path), CanAction::Decode) => return decode_file(path),
         (Some(_), _) => return Err(bad_input("--file FILE.log works with `decode` only")),
         (None, CanAction::Decode) => {
-            return Err(bad_input("`decode` reads a candump log: give --file FILE.log"));
+            return Err(bad_input(
+                "`decode` reads a candump log: give --file FILE.log",
+            ));
         }
         (None, _) => {}
     }
@@ -97,8 +99,8 @@ pub fn run(args: CanArgs) -> anyhow::Result<ExitCode> {
 /// (`t_s,interface,id,function,node,data`); a malformed line is bad input naming file and line.
 fn decode_file(path: &std::path::Path) -> anyhow::Result<ExitCode> {
     use rig::devices::capture::{canopen_function, parse_candump};
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| bad_input(format!("{}: {e}", path.display())))?;
     let mut out = Out::new();
     writeln!(out, "t_s,interface,id,function,node,data")?;
     for (i, line) in text.lines().enumerate() {
@@ -146,7 +148,9 @@ fn run_on<B: CanBus>(mut bus: B, args: &CanArgs) -> anyhow::Result<ExitCode> {
         CanAction::Status { node } => {
             status(&mut bus, node, Duration::from_millis(args.timeout_ms))
         }
-        CanAction::Decode => Err(bad_input("`decode` reads a candump log: give --file FILE.log")),
+        CanAction::Decode => Err(bad_input(
+            "`decode` reads a candump log: give --file FILE.log",
+        )),
     }
 }
 

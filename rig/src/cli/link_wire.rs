@@ -361,13 +361,16 @@ pub fn run_mocap(args: MocapListenArgs) -> anyhow::Result<ExitCode> {
 
 /// `rig link mocap --file F.pcap`: the same rows from a capture, to its end or `--count`.
 fn decode_mocap_file(path: &std::path::Path, stop: &StopArgs) -> anyhow::Result<ExitCode> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| super::bad_input(format!("{}: {e}", path.display())))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| super::bad_input(format!("{}: {e}", path.display())))?;
     let records = rig::devices::capture::read_pcap(&bytes)
         .map_err(|e| super::bad_input(format!("{}: {e}", path.display())))?;
     let mut rows = MocapRows::start()?;
     for (i, r) in records.iter().enumerate() {
-        if stop.count.is_some_and(|n| rows.tracker.counters().accepted >= n) {
+        if stop
+            .count
+            .is_some_and(|n| rows.tracker.counters().accepted >= n)
+        {
             break;
         }
         rows.datagram(r.data, &format!("{} record {}", path.display(), i + 1))?;
@@ -437,20 +440,20 @@ impl MocapRows {
             tracker,
             extra,
         } = self;
-    out.finish()?;
-    let c = tracker.counters();
-    note!(
-        "mocap counters: frames {} lost {} gaps {} duplicates {} reordered {} restarts {} \
+        out.finish()?;
+        let c = tracker.counters();
+        note!(
+            "mocap counters: frames {} lost {} gaps {} duplicates {} reordered {} restarts {} \
          malformed {} other_messages {}",
-        c.accepted,
-        c.lost,
-        c.gaps,
-        c.duplicates,
-        c.reordered,
-        c.restarts,
-        extra.malformed,
-        extra.other_messages
-    );
-    Ok(ExitCode::from(exit::OK))
+            c.accepted,
+            c.lost,
+            c.gaps,
+            c.duplicates,
+            c.reordered,
+            c.restarts,
+            extra.malformed,
+            extra.other_messages
+        );
+        Ok(ExitCode::from(exit::OK))
     }
 }

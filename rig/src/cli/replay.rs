@@ -96,7 +96,11 @@ fn print_outcome(out: &mut Out, args: &ReplayArgs, o: &ReplayOutcome) -> Result<
             writeln!(out, "  override: {line}")?;
         }
     }
-    writeln!(out, "  end: {}", p.stop_reason.as_deref().unwrap_or("unknown"))?;
+    writeln!(
+        out,
+        "  end: {}",
+        p.stop_reason.as_deref().unwrap_or("unknown")
+    )?;
     if let Some(t) = &p.timing {
         writeln!(
             out,

@@ -81,7 +81,9 @@ impl Capture {
         let now = SystemTime::now()
             .duration_since(UNIX_EPOCH)
             .unwrap_or_default();
-        let len = u32::try_from(payload.len()).unwrap_or(MAX_RECORD).min(MAX_RECORD);
+        let len = u32::try_from(payload.len())
+            .unwrap_or(MAX_RECORD)
+            .min(MAX_RECORD);
         let mut record = Vec::with_capacity(16 + len as usize);
         record.extend_from_slice(&(now.as_secs() as u32).to_le_bytes());
         record.extend_from_slice(&now.subsec_nanos().to_le_bytes());
@@ -143,7 +145,10 @@ pub fn read_pcap(bytes: &[u8]) -> Result<Vec<PcapRecord<'_>>, PcapError> {
             return Err(err(at, "the file ends inside a record header".into()));
         };
         if len > MAX_RECORD {
-            return Err(err(at, format!("a record of {len} bytes (at most {MAX_RECORD})")));
+            return Err(err(
+                at,
+                format!("a record of {len} bytes (at most {MAX_RECORD})"),
+            ));
         }
         let start = at + 16;
         let data = bytes
@@ -320,7 +325,9 @@ pub fn parse_candump(line: &str) -> Result<CandumpLine, String> {
         CanFrame::remote(id, dlc).map_err(|e| e.to_string())?
     } else {
         if data_text.len() % 2 != 0 {
-            return Err(format!("data `{data_text}` has an odd number of hex digits"));
+            return Err(format!(
+                "data `{data_text}` has an odd number of hex digits"
+            ));
         }
         let data: Result<Vec<u8>, String> = (0..data_text.len())
             .step_by(2)
@@ -350,10 +357,7 @@ mod can_tests {
             self.0.push(f.clone());
             Ok(())
         }
-        fn receive(
-            &mut self,
-            _t: std::time::Duration,
-        ) -> Result<Option<CanFrame>, std::io::Error> {
+        fn receive(&mut self, _t: std::time::Duration) -> Result<Option<CanFrame>, std::io::Error> {
             Ok(self.0.pop())
         }
     }
@@ -387,7 +391,14 @@ mod can_tests {
         let p = parse_candump("(1700000000.123456) can0 123#DEADBEEF").unwrap();
         assert_eq!(p.t_s, 1_700_000_000.123456);
         assert_eq!(p.interface, "can0");
-        for bad in ["", "(x) can0 1#00", "(1.0) can0 123", "(1.0) can0 XYZ#00", "(1.0) can0 1#0", "(1.0) can0 1#001122334455667788"] {
+        for bad in [
+            "",
+            "(x) can0 1#00",
+            "(1.0) can0 123",
+            "(1.0) can0 XYZ#00",
+            "(1.0) can0 1#0",
+            "(1.0) can0 1#001122334455667788",
+        ] {
             assert!(parse_candump(bad).is_err(), "{bad}");
         }
         let _ = std::fs::remove_dir_all(&dir);

@@ -5,8 +5,8 @@
 //! The parts come from a [`RigBuilder`]: [`super::sim::SimBuilder`] for the simulated plant,
 //! [`super::hw::HwBuilder`] for real devices (or `rig plant`) in real time.
 
-use std::path::{Path, PathBuf};
 use std::cell::Cell;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::SystemTime;
@@ -15,7 +15,8 @@ use super::campaign::PlannedRun;
 use super::clock::{Clock, MonotonicClock, RealTimeSetup, SimClock};
 use super::logger::{EventDetail, EventKind, Logger};
 use super::results::{
-    Provenance, RealtimeRecord, ReplaySource, RunTiming, create_run_folder, git_commit, git_dirty, utc_rfc3339,
+    Provenance, RealtimeRecord, ReplaySource, RunTiming, create_run_folder, git_commit, git_dirty,
+    utc_rfc3339,
 };
 use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
 use super::seams::{
@@ -335,7 +336,11 @@ pub fn execute_with(
     };
     let result = run_loop(parts, &plan, &mut logger, &tick_flag, progress);
     drop(backend);
-    provenance.recording = Some(crate::replay::finish_recording(recorder, &mut logger, &result));
+    provenance.recording = Some(crate::replay::finish_recording(
+        recorder,
+        &mut logger,
+        &result,
+    ));
     // Back to normal scheduling and timer slack before the teardown.
     let obtained = realtime_guard.map(|g| g.outcome().clone());
     let phase_lock = real_clock.phase_lock();

@@ -7,8 +7,7 @@
 //! [`DecodeError`] naming the stream and why; it never panics on input.
 
 use crate::experiment::seams::{
-    Actuation, DgpsReading, MocapReading, NoteKind, ReelState, SpoolDemand, SurrogateReading,
-    Truth,
+    Actuation, DgpsReading, MocapReading, NoteKind, ReelState, SpoolDemand, SurrogateReading, Truth,
 };
 
 /// The MCAP `message_encoding` of every channel.
@@ -288,7 +287,10 @@ impl Encoder {
             SpoolDemand::Voltage(v) => (0, v),
             SpoolDemand::Torque(t) => (1, t),
         };
-        self.start(tick).f3(&c.slider_setpoints_m).u8(kind).f64(value);
+        self.start(tick)
+            .f3(&c.slider_setpoints_m)
+            .u8(kind)
+            .f64(value);
         &self.buf
     }
     /// [`Topic::Event`].
@@ -548,7 +550,11 @@ mod tests {
                 e.reel(8, &reel).to_vec(),
                 Decoded::Reel(8, reel),
             ),
-            (Topic::Dgps, e.dgps(8, &dgps).to_vec(), Decoded::Dgps(8, dgps)),
+            (
+                Topic::Dgps,
+                e.dgps(8, &dgps).to_vec(),
+                Decoded::Dgps(8, dgps),
+            ),
             (
                 Topic::Command,
                 e.command(8, &command).to_vec(),
@@ -592,12 +598,20 @@ mod tests {
         let mut e = Encoder::default();
         let mut b = e.tick(1, 0.0, false).to_vec();
         b[16] = 2;
-        assert!(decode(Topic::Tick, &b).unwrap_err().reason.contains("flags"));
-        let mut b = e
-            .command(1, &Actuation::default())
-            .to_vec();
+        assert!(
+            decode(Topic::Tick, &b)
+                .unwrap_err()
+                .reason
+                .contains("flags")
+        );
+        let mut b = e.command(1, &Actuation::default()).to_vec();
         b[8 + 24] = 7;
-        assert!(decode(Topic::Command, &b).unwrap_err().reason.contains("spool_kind"));
+        assert!(
+            decode(Topic::Command, &b)
+                .unwrap_err()
+                .reason
+                .contains("spool_kind")
+        );
     }
 
     proptest! {

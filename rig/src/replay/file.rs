@@ -16,9 +16,7 @@ use std::thread::JoinHandle;
 
 use mcap::records::{MessageHeader, Metadata, Record};
 
-use super::codec::{
-    Decoded, ENCODING, Encoder, EventRecord, SCHEMA_ENCODING, Topic, decode,
-};
+use super::codec::{Decoded, ENCODING, Encoder, EventRecord, SCHEMA_ENCODING, Topic, decode};
 use super::record::{Item, TickRecord};
 
 /// The recording's file name in a run folder.
@@ -215,7 +213,11 @@ fn write_file(
     let mut ids = [0u16; Topic::ALL.len()];
     for (i, topic) in Topic::ALL.into_iter().enumerate() {
         let schema = w
-            .add_schema(&topic.schema_name(), SCHEMA_ENCODING, topic.layout().as_bytes())
+            .add_schema(
+                &topic.schema_name(),
+                SCHEMA_ENCODING,
+                topic.layout().as_bytes(),
+            )
             .map_err(RecordingError::mcap(path, "adding a schema"))?;
         ids[i] = w
             .add_channel(schema, topic.name(), ENCODING, &BTreeMap::new())
@@ -340,65 +342,48 @@ pub fn read_recording(path: &Path) -> Result<Recording, RecordingError> {
     parse_recording(path, &bytes)
 }
 
+/// The largest record the reader accepts (bytes): the recorder's chunks are 256 KiB, the
+/// profile attachment a few MB at most. A damaged length field beyond it is an error, not an
+/// allocation.
+pub const RECORD_LIMIT: usize = 64 * 1024 * 1024;
+
 /// [`read_recording`] of bytes already read (`path` for messages).
 pub fn parse_recording(path: &Path, bytes: &[u8]) -> Result<Recording, RecordingError> {
-    let records = mcap::read::ChunkFlattener::new_with_options(
-        bytes,
-        mcap::read::Options::ValidateChunkCrcs.into(),
-    )
-    .map_err(RecordingError::mcap(path, "not an MCAP file"))?;
-    let mut channels: HashMap<u16, Topic> = HashMap::new();
-    let mut ticks: BTreeMap<u64, (bool, TickRecord)> = BTreeMap::new();
-    let mut rec = Recording::default();
-    let mut have_meta = false;
-    let mut footer = false;
-    for (index, record) in records.enumerate() {
-        let record = record.map_err(RecordingError::mcap(
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let options = LinearReaderOptions::default()
+        .with_validate_chunk_crcs(true)
+        .with_record_length_limit(RECORD_LIMIT);
+    let mut reader = LinearReader::new_with_options(options);
+    let mut rest = bytes;
+    let mut state = Parse::default();
+    let mut index = 0usize;
+    while let Some(event) = reader.next_event() {
+        let event = event.map_err(RecordingError::mcap(
             path,
             format!("record {index} (the file is truncated or damaged there)"),
         ))?;
-        match record {
-            Record::Channel(c) => {
-                let topic = Topic::from_name(&c.topic).ok_or_else(|| {
-                    RecordingError::invalid(path, format!("unknown channel `{}`", c.topic))
-                })?;
-                if c.message_encoding != ENCODING {
-                    return Err(RecordingError::invalid(
-                        path,
-                        format!(
-                            "channel `{}` is encoded `{}`, not `{ENCODING}`",
-                            c.topic, c.message_encoding
-                        ),
-                    ));
-                }
-                channels.insert(c.id, topic);
+        match event {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
             }
-            Record::Message { header, data } => {
-                let topic = *channels.get(&header.channel_id).ok_or_else(|| {
-                    RecordingError::invalid(
-                        path,
-                        format!("record {index}: message on undeclared channel {}", header.channel_id),
-                    )
-                })?;
-                let decoded = decode(topic, &data).map_err(|e| {
-                    RecordingError::invalid(
-                        path,
-                        format!("record {index} (sequence {}): {e}", header.sequence),
-                    )
-                })?;
-                place(&mut ticks, &mut rec.events, decoded);
+            LinearReadEvent::Record { data, opcode } => {
+                let record = mcap::parse_record(opcode, data)
+                    .map_err(RecordingError::mcap(path, format!("record {index}")))?;
+                state.record(path, index, record)?;
+                index += 1;
             }
-            Record::Metadata(m) if m.name == METADATA_NAME => {
-                rec.header = header_of(path, &m.metadata)?;
-                have_meta = true;
-            }
-            Record::Attachment { header, data, .. } if header.name == PROFILE_ATTACHMENT => {
-                rec.header.profile = data.into_owned();
-            }
-            Record::Footer(_) => footer = true,
-            _ => {}
         }
     }
+    let Parse {
+        channels: _,
+        ticks,
+        mut rec,
+        have_meta,
+        footer,
+    } = state;
     if !have_meta {
         return Err(RecordingError::invalid(
             path,
@@ -413,6 +398,74 @@ pub fn parse_recording(path: &Path, bytes: &[u8]) -> Result<Recording, Recording
     }
     rec.ticks = contiguous(path, ticks)?;
     Ok(rec)
+}
+
+/// The reader's state over the records.
+#[derive(Default)]
+struct Parse {
+    channels: HashMap<u16, Topic>,
+    ticks: BTreeMap<u64, (bool, TickRecord)>,
+    rec: Recording,
+    have_meta: bool,
+    footer: bool,
+}
+
+impl Parse {
+    fn record(
+        &mut self,
+        path: &Path,
+        index: usize,
+        record: Record<'_>,
+    ) -> Result<(), RecordingError> {
+        match record {
+            Record::Channel(c) => {
+                let topic = Topic::from_name(&c.topic).ok_or_else(|| {
+                    RecordingError::invalid(path, format!("unknown channel `{}`", c.topic))
+                })?;
+                if c.message_encoding != ENCODING {
+                    return Err(RecordingError::invalid(
+                        path,
+                        format!(
+                            "channel `{}` is encoded `{}`, not `{ENCODING}`",
+                            c.topic, c.message_encoding
+                        ),
+                    ));
+                }
+                self.channels.insert(c.id, topic);
+            }
+            Record::Message { header, data } => {
+                let topic = *self.channels.get(&header.channel_id).ok_or_else(|| {
+                    RecordingError::invalid(
+                        path,
+                        format!(
+                            "record {index}: message on undeclared channel {}",
+                            header.channel_id
+                        ),
+                    )
+                })?;
+                let decoded = decode(topic, &data).map_err(|e| {
+                    RecordingError::invalid(
+                        path,
+                        format!("record {index} (sequence {}): {e}", header.sequence),
+                    )
+                })?;
+                place(&mut self.ticks, &mut self.rec.events, decoded);
+            }
+            Record::Metadata(m) if m.name == METADATA_NAME => {
+                self.rec.header = RecordingHeader {
+                    profile: std::mem::take(&mut self.rec.header.profile),
+                    ..header_of(path, &m.metadata)?
+                };
+                self.have_meta = true;
+            }
+            Record::Attachment { header, data, .. } if header.name == PROFILE_ATTACHMENT => {
+                self.rec.header.profile = data.into_owned();
+            }
+            Record::Footer(_) => self.footer = true,
+            _ => {}
+        }
+        Ok(())
+    }
 }
 
 /// Tick `k`'s entry (created empty).
@@ -464,7 +517,10 @@ fn contiguous(
         if !seen {
             return Err(RecordingError::invalid(
                 path,
-                format!("tick {k} has readings but no `{}` message", Topic::Tick.name()),
+                format!(
+                    "tick {k} has readings but no `{}` message",
+                    Topic::Tick.name()
+                ),
             ));
         }
         out.push(t);
@@ -472,10 +528,7 @@ fn contiguous(
     Ok(out)
 }
 
-fn header_of(
-    path: &Path,
-    m: &BTreeMap<String, String>,
-) -> Result<RecordingHeader, RecordingError> {
+fn header_of(path: &Path, m: &BTreeMap<String, String>) -> Result<RecordingHeader, RecordingError> {
     let get = |key: &str| {
         m.get(key).cloned().ok_or_else(|| {
             RecordingError::invalid(path, format!("metadata `{METADATA_NAME}` lacks `{key}`"))
@@ -490,9 +543,8 @@ fn header_of(
     }
     let number = |key: &str| {
         let text = get(key)?;
-        text.parse::<f64>().map_err(|e| {
-            RecordingError::invalid(path, format!("metadata `{key}` = `{text}`: {e}"))
-        })
+        text.parse::<f64>()
+            .map_err(|e| RecordingError::invalid(path, format!("metadata `{key}` = `{text}`: {e}")))
     };
     let start = get("start_utc_ns")?;
     Ok(RecordingHeader {
@@ -505,4 +557,123 @@ fn header_of(
         profile_path: get("profile_path")?,
         profile: Vec::new(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::seams::{
+        Actuation, DgpsReading, NoteKind, Readings, SpoolDemand, SurrogateReading, Truth,
+    };
+    use crate::replay::codec::EventWhat;
+
+    fn ticks() -> Vec<TickRecord> {
+        (0..700)
+            .map(|k| TickRecord {
+                tick: k,
+                lateness_s: k as f64 * 1e-6,
+                signal: k >= 650,
+                readings: Readings {
+                    surrogate: (k % 2 == 0).then_some(SurrogateReading {
+                        load_n: 2.0 + k as f64,
+                        arrival_angle_rad: 0.5,
+                    }),
+                    dgps: if k % 25 == 0 {
+                        vec![DgpsReading {
+                            arrival_time_s: k as f64 / 100.0,
+                            itow_ms: 1000 + k as u32,
+                            rel_ned_m: [1.0, 2.0, -3.0],
+                            valid: k % 50 == 0,
+                        }]
+                    } else {
+                        Vec::new()
+                    },
+                    imu1: Some([0.1, 0.2, 9.8]),
+                    sliders_m: [1.0, 1.1, 1.2],
+                    ..Readings::default()
+                },
+                truth: Some(Truth {
+                    dz_m: -(k as f64),
+                    ..Truth::default()
+                }),
+                command: Some(Actuation {
+                    slider_setpoints_m: [0.0; 3],
+                    spool: SpoolDemand::Torque(-0.2),
+                }),
+            })
+            .collect()
+    }
+
+    fn write(path: &Path) -> (Vec<TickRecord>, Vec<EventRecord>) {
+        let header = RecordingHeader {
+            run: "unit".into(),
+            start_utc_ns: 1_700_000_000_000_000_000,
+            tick_rate_hz: 100.0,
+            backend: "sim".into(),
+            profile_path: "p.csv".into(),
+            profile: b"t_s,heave_m,pitch_deg,roll_deg\n0,0,0,0\n".to_vec(),
+        };
+        let mut w = RecordingWriter::create(path, header).unwrap();
+        let events = vec![
+            EventRecord {
+                tick: 3,
+                what: EventWhat::Injected(Err("no such sensor".into())),
+            },
+            EventRecord {
+                tick: 4,
+                what: EventWhat::Note {
+                    drain: 9,
+                    kind: NoteKind::Warning,
+                    text: "log-only".into(),
+                },
+            },
+        ];
+        for e in &events {
+            w.send(Item::Event(e.clone()));
+        }
+        let ticks = ticks();
+        for t in &ticks {
+            for d in &t.readings.dgps {
+                w.send(Item::Dgps(t.tick, *d));
+            }
+            let mut plain = t.clone();
+            plain.readings.dgps.clear();
+            w.send(Item::Tick(plain));
+        }
+        let stats = w.finish().unwrap();
+        assert_eq!(stats.lost, 0);
+        (ticks, events)
+    }
+
+    #[test]
+    fn a_recording_reads_back_as_written() {
+        let dir = std::env::temp_dir().join(format!("rig-replay-file-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(FILE_NAME);
+        let (ticks, events) = write(&path);
+        let rec = read_recording(&path).unwrap();
+        assert_eq!(rec.ticks, ticks);
+        assert_eq!(rec.events, events);
+        assert_eq!(rec.header.run, "unit");
+        assert_eq!(rec.header.tick_rate_hz, 100.0);
+        assert!(rec.header.profile.starts_with(b"t_s,"));
+
+        // Every truncation, and garbled bytes, are refused with the file named; none panics.
+        let bytes = std::fs::read(&path).unwrap();
+        let step = (bytes.len() / 97).max(1);
+        for n in (0..bytes.len()).step_by(step) {
+            let e = parse_recording(&path, &bytes[..n]).unwrap_err();
+            assert!(e.to_string().contains(FILE_NAME), "{e}");
+        }
+        for at in (8..bytes.len() - 8).step_by(step) {
+            let mut garbled = bytes.clone();
+            for b in &mut garbled[at..at + 8] {
+                *b = b.wrapping_mul(31).wrapping_add(7);
+            }
+            if let Err(e) = parse_recording(&path, &garbled) {
+                assert!(e.to_string().contains(FILE_NAME), "{e}");
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -94,7 +94,10 @@ fn set(
 ) -> Result<String, OverrideError> {
     let origin = format!("--set {text}");
     let Some((key, value)) = text.split_once('=') else {
-        return Err(refuse(origin, "expected KEY=VALUE, e.g. catenary.max_voltage_v=20"));
+        return Err(refuse(
+            origin,
+            "expected KEY=VALUE, e.g. catenary.max_voltage_v=20",
+        ));
     };
     let key = key.trim();
     let value = parse_value(value.trim());
@@ -141,7 +144,12 @@ fn set(
 }
 
 /// Sets the existing entry `path` (`a.b[1].c`) under `at` in `node`; the error says why.
-fn set_path(node: &mut toml::Value, at: &str, path: &str, value: toml::Value) -> Result<(), String> {
+fn set_path(
+    node: &mut toml::Value,
+    at: &str,
+    path: &str,
+    value: toml::Value,
+) -> Result<(), String> {
     let (segment, rest) = path.split_once('.').unwrap_or((path, ""));
     let (name, index) = match segment.split_once('[') {
         Some((name, i)) => {
@@ -175,7 +183,9 @@ fn set_path(node: &mut toml::Value, at: &str, path: &str, value: toml::Value) ->
         return set_path(child, &here, rest, value);
     }
     if child.is_table() || child.is_array() {
-        return Err(format!("`{here}` is a table or an array: set one of its keys"));
+        return Err(format!(
+            "`{here}` is a table or an array: set one of its keys"
+        ));
     }
     *child = value;
     Ok(())
@@ -200,10 +210,9 @@ fn read_table(path: &Path, option: &str) -> Result<toml::Table, OverrideError> {
 fn filter_file(experiment: &mut toml::Table, path: &Path) -> Result<Vec<String>, OverrideError> {
     let table = read_table(path, "--filter")?;
     // The format's own check: known keys, numbers, > 0.
-    let section: crate::experiment::spec::FilterSection =
-        toml::Value::Table(table.clone())
-            .try_into()
-            .map_err(|e: toml::de::Error| refuse(path.display().to_string(), e.to_string()))?;
+    let section: crate::experiment::spec::FilterSection = toml::Value::Table(table.clone())
+        .try_into()
+        .map_err(|e: toml::de::Error| refuse(path.display().to_string(), e.to_string()))?;
     crate::config::Validate::validate(&section).map_err(|e| {
         refuse(
             format!("{}: {}", path.display(), e.key),
@@ -279,12 +288,19 @@ mod tests {
         .unwrap();
         assert_eq!(
             said,
-            ["catenary.gains[1].kp_v_per_m = 2.5", "controller = \"taut\""]
+            [
+                "catenary.gains[1].kp_v_per_m = 2.5",
+                "controller = \"taut\""
+            ]
         );
         let gains = e["catenary"]["gains"].as_array().unwrap();
         assert_eq!(gains[0]["kp_v_per_m"].as_float(), Some(240.0), "kept");
         assert_eq!(gains[1]["kp_v_per_m"].as_float(), Some(2.5));
-        assert_eq!(e["catenary"]["max_voltage_v"].as_float(), Some(24.0), "kept");
+        assert_eq!(
+            e["catenary"]["max_voltage_v"].as_float(),
+            Some(24.0),
+            "kept"
+        );
         assert_eq!(e["controller"].as_str(), Some("taut"));
     }
 
@@ -299,8 +315,12 @@ mod tests {
                 && err.reason.contains("gains, max_voltage_v"),
             "{err}"
         );
-        let err = apply(&mut e, &r, &[Override::Set("catenary.gains[2].kp_v_per_m=1".into())])
-            .unwrap_err();
+        let err = apply(
+            &mut e,
+            &r,
+            &[Override::Set("catenary.gains[2].kp_v_per_m=1".into())],
+        )
+        .unwrap_err();
         assert!(err.reason.contains("has 2 entries"), "{err}");
         let err = apply(&mut e, &r, &[Override::Set("catenary.gains=1".into())]).unwrap_err();
         assert!(err.reason.contains("is a table or an array"), "{err}");

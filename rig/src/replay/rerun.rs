@@ -190,14 +190,13 @@ pub fn replay(
 }
 
 /// The run as `config.toml` and the recording describe it, with the overrides applied.
-fn rebuild(
-    dir: &Path,
-    recording: &Recording,
-    given: &[Override],
-) -> Result<Rebuilt, ReplayError> {
+fn rebuild(dir: &Path, recording: &Recording, given: &[Override]) -> Result<Rebuilt, ReplayError> {
     let config_path = dir.join("config.toml");
     if !config_path.is_file() {
-        return Err(bad(&config_path, "missing: a run folder holds its config.toml"));
+        return Err(bad(
+            &config_path,
+            "missing: a run folder holds its config.toml",
+        ));
     }
     let config: toml::Table = load_toml(&config_path).map_err(ExperimentError::from)?;
     let table = |key: &str| {
@@ -205,7 +204,12 @@ fn rebuild(
             .get(key)
             .and_then(toml::Value::as_table)
             .cloned()
-            .ok_or_else(|| bad(&config_path, format!("no [{key}] table: not a run's config.toml")))
+            .ok_or_else(|| {
+                bad(
+                    &config_path,
+                    format!("no [{key}] table: not a run's config.toml"),
+                )
+            })
     };
     let mut experiment = table("experiment")?;
     table("rig")?;
@@ -235,10 +239,17 @@ fn rebuild(
             ),
         ));
     }
-    let text = std::str::from_utf8(&recording.header.profile)
-        .map_err(|err| bad(&recording_path, format!("the profile attachment is not UTF-8: {err}")))?;
+    let text = std::str::from_utf8(&recording.header.profile).map_err(|err| {
+        bad(
+            &recording_path,
+            format!("the profile attachment is not UTF-8: {err}"),
+        )
+    })?;
     if text.is_empty() {
-        return Err(bad(&recording_path, "the recording has no profile attachment"));
+        return Err(bad(
+            &recording_path,
+            "the recording has no profile attachment",
+        ));
     }
     let profile_path = e.profile.clone();
     let profile = Profile::parse(text, &profile_path).map_err(ExperimentError::from)?;
@@ -275,7 +286,10 @@ impl Drop for TemporaryRig {
 fn temporary_rig(dir: &Path) -> Result<TemporaryRig, ReplayError> {
     let config_path = dir.join("config.toml");
     let config: toml::Table = load_toml(&config_path).map_err(ExperimentError::from)?;
-    let rig = config.get("rig").cloned().unwrap_or(toml::Value::Table(toml::Table::new()));
+    let rig = config
+        .get("rig")
+        .cloned()
+        .unwrap_or(toml::Value::Table(toml::Table::new()));
     let nanos = SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| d.subsec_nanos());
