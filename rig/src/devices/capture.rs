@@ -354,7 +354,7 @@ mod can_tests {
     impl CanBus for Loop {
         type Error = std::io::Error;
         fn send(&mut self, f: &CanFrame) -> Result<(), std::io::Error> {
-            self.0.push(f.clone());
+            self.0.push(*f);
             Ok(())
         }
         fn receive(&mut self, _t: std::time::Duration) -> Result<Option<CanFrame>, std::io::Error> {
@@ -375,7 +375,7 @@ mod can_tests {
         bus.send(&b).unwrap();
         bus.send(&r).unwrap();
         let got = bus.receive(std::time::Duration::ZERO).unwrap();
-        assert_eq!(got, Some(r.clone()));
+        assert_eq!(got, Some(r));
         drop(bus);
         let text = std::fs::read_to_string(&path).unwrap();
         let lines: Vec<&str> = text.lines().collect();
@@ -387,7 +387,7 @@ mod can_tests {
             .iter()
             .map(|l| parse_candump(l).unwrap().frame)
             .collect();
-        assert_eq!(parsed, vec![a, b, r.clone(), r]);
+        assert_eq!(parsed, vec![a, b, r, r]);
         let p = parse_candump("(1700000000.123456) can0 123#DEADBEEF").unwrap();
         assert_eq!(p.t_s, 1_700_000_000.123456);
         assert_eq!(p.interface, "can0");

@@ -37,6 +37,8 @@ pub struct TickRecord {
 }
 
 /// What the taps hand to the writer thread.
+// Unboxed on purpose: the channel's slots are allocated once; a Box would allocate every tick.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Item {
     /// A finished tick (its `readings.dgps` empty: the messages come as [`Item::Dgps`] first).
