@@ -1,10 +1,11 @@
 //! The recording file `replay.mcap`: the writer thread and the reader (docs/replay.md).
 //!
-//! The tick hands [`Item`]s to a bounded channel (`sync_channel`, allocated once); the writer
-//! thread encodes them ([`super::codec`]) and writes the MCAP file with zstd-compressed chunks of
-//! [`CHUNK_SIZE`] bytes. A run that dies keeps every chunk written so far: the last chunk (at most
-//! [`CHUNK_SIZE`] bytes of messages, about 4 s of a 100 Hz simulated run) and the summary are lost,
-//! plus what was still in the channel.
+//! The tick hands [`Item`]s in batches of 256 to a bounded channel (`sync_channel`; the emptied
+//! batches come back for reuse); the writer thread encodes them ([`super::codec`]) and writes the
+//! MCAP file with zstd-compressed chunks of [`CHUNK_SIZE`] bytes. A run that dies keeps every chunk
+//! written so far: the last chunk (at most [`CHUNK_SIZE`] bytes of messages, about 4 s of a 100 Hz
+//! simulated run) and the summary are lost, plus the batch being filled and what was still in the
+//! channel.
 
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
@@ -23,8 +24,11 @@ use super::record::{Item, TickRecord};
 pub const FILE_NAME: &str = "replay.mcap";
 /// Uncompressed chunk size (bytes).
 pub const CHUNK_SIZE: u64 = 256 * 1024;
-/// The channel between the tick and the writer (items; ~40 s of a 100 Hz run).
-const CAPACITY: usize = 4096;
+/// Items per batch handed to the writer (about 25 ticks): one channel operation per batch.
+const BATCH: usize = 256;
+/// Batches in flight between the tick and the writer (~30 s of a 100 Hz run, ~13 MB at most): in
+/// lock step the writer on a busy machine falls behind the tick for a while without holding it.
+const CAPACITY: usize = 128;
 /// The name of the run's metadata record.
 pub const METADATA_NAME: &str = "rig.run";
 /// The name of the attachment that holds the profile file.
@@ -103,7 +107,10 @@ pub struct RecordingStats {
 /// The writer thread's handle (see the module docs).
 pub struct RecordingWriter {
     path: PathBuf,
-    tx: Option<SyncSender<Item>>,
+    tx: Option<SyncSender<Vec<Item>>>,
+    /// Emptied batches coming back from the writer (no allocation once warmed up).
+    spare: Receiver<Vec<Item>>,
+    batch: Vec<Item>,
     thread: Option<JoinHandle<Result<u64, RecordingError>>>,
     lost: u64,
 }
@@ -116,10 +123,14 @@ impl RecordingWriter {
             source,
         })?;
         let (tx, rx) = sync_channel(CAPACITY);
+        let (back, spare) = sync_channel(CAPACITY + 2);
+        for _ in 0..2 {
+            let _ = back.try_send(Vec::with_capacity(BATCH));
+        }
         let thread_path = path.to_owned();
         let thread = std::thread::Builder::new()
             .name("rig-recorder".into())
-            .spawn(move || write_file(&thread_path, file, &header, rx))
+            .spawn(move || write_file(&thread_path, file, &header, rx, back))
             .map_err(|source| RecordingError::Io {
                 path: path.to_owned(),
                 source,
@@ -127,6 +138,8 @@ impl RecordingWriter {
         Ok(RecordingWriter {
             path: path.to_owned(),
             tx: Some(tx),
+            spare,
+            batch: Vec::with_capacity(BATCH),
             thread: Some(thread),
             lost: 0,
         })
@@ -135,14 +148,32 @@ impl RecordingWriter {
     /// Hands an item to the writer (blocks while the channel is full; counts it lost when the
     /// writer has stopped on an error).
     pub fn send(&mut self, item: Item) {
-        let sent = self.tx.as_ref().map(|tx| tx.send(item).is_ok());
+        self.batch.push(item);
+        if self.batch.len() >= BATCH {
+            self.flush();
+        }
+    }
+
+    /// Hands the batch to the writer (blocks while the channel is full).
+    fn flush(&mut self) {
+        if self.batch.is_empty() {
+            return;
+        }
+        let next = self
+            .spare
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(BATCH));
+        let batch = std::mem::replace(&mut self.batch, next);
+        let n = batch.len() as u64;
+        let sent = self.tx.as_ref().map(|tx| tx.send(batch).is_ok());
         if sent != Some(true) {
-            self.lost += 1;
+            self.lost += n;
         }
     }
 
     /// Closes the channel, waits for the writer and finishes the file (its summary).
     pub fn finish(mut self) -> Result<RecordingStats, RecordingError> {
+        self.flush();
         self.tx = None;
         let joined = self.thread.take().map(JoinHandle::join);
         let messages = match joined {
@@ -164,6 +195,7 @@ impl RecordingWriter {
 
 impl Drop for RecordingWriter {
     fn drop(&mut self) {
+        self.flush();
         self.tx = None;
         if let Some(t) = self.thread.take() {
             let _ = t.join();
@@ -180,11 +212,15 @@ fn write_file(
     path: &Path,
     file: File,
     header: &RecordingHeader,
-    rx: Receiver<Item>,
+    rx: Receiver<Vec<Item>>,
+    back: SyncSender<Vec<Item>>,
 ) -> Result<u64, RecordingError> {
     let options = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .chunk_size(Some(CHUNK_SIZE))
+        .compression_level(1)
+        // Compress in this thread: zstd worker threads only compete with the tick for the cores.
+        .compression_threads(0)
         .library(format!("rig {}", env!("CARGO_PKG_VERSION")));
     let mut w = options
         .create(BufWriter::new(file))
@@ -230,9 +266,13 @@ fn write_file(
         header,
         messages: 0,
     };
-    for item in rx {
-        out.item(&mut w, &item)
-            .map_err(RecordingError::mcap(path, "writing a message"))?;
+    for mut batch in rx {
+        for item in &batch {
+            out.item(&mut w, item)
+                .map_err(RecordingError::mcap(path, "writing a message"))?;
+        }
+        batch.clear();
+        let _ = back.try_send(batch);
     }
     w.finish()
         .map_err(RecordingError::mcap(path, "writing the summary"))?;
