@@ -16,6 +16,7 @@
 //! | [`msg`] | the message vocabulary: sensor samples, readings, actuation, ground truth |
 //! | [`frame`] | frame-tagged vectors (world, platform, NED, MoCap), the relative position Δ |
 //! | [`experiment`] | experiment and campaign specs, the runner, logging, results folders |
+//! | [`replay`] | run recordings (`replay.mcap`) and `rig replay` |
 //! | [`report`] | summaries, tables and plots |
 //! | [`rt`] | real-time loops: absolute deadlines, lateness, misses, watchdogs, shutdown |
 //! | [`devices`] | the devices file (`devices.toml`): where every hardware link is |
@@ -40,6 +41,7 @@ pub mod plant;
 pub mod plant_process;
 pub mod profile;
 pub mod psr;
+pub mod replay;
 pub mod report;
 pub mod rigfile;
 pub mod rt;

@@ -57,6 +57,7 @@ use super::seams::{
 };
 use super::sim::assemble;
 use super::spec::FeedbackKind;
+use crate::devices::capture::CapturingBus;
 use crate::devices::receive::{Input, Received, Receivers};
 use crate::devices::{DevicesFile, Stream};
 use crate::frame::Vector;
@@ -228,7 +229,7 @@ pub struct HwBackend {
     bus: Option<AnyBus>,
     started: bool,
     receivers: Option<Receivers>,
-    can: Option<CanActuators<AnyBus>>,
+    can: Option<CanActuators<CapturingBus<AnyBus>>>,
     clock: MonotonicClock,
     start_ns: Option<Nanos>,
     watched: Vec<Watched>,
@@ -242,6 +243,8 @@ pub struct HwBackend {
     surrogate_arrivals: crate::rt::ArrivalStamp,
     /// The run clock (absolute deadlines, phase-locked to the surrogate where it is received).
     run_clock: RunClock,
+    /// Where the receivers write the raw wire captures ([`Backend::capture_wire`]).
+    capture_dir: Option<PathBuf>,
 }
 
 impl HwBackend {
@@ -264,6 +267,7 @@ impl HwBackend {
             notes: Vec::with_capacity(8),
             surrogate_arrivals: crate::rt::ArrivalStamp::default(),
             run_clock: RunClock::real_time(RealTimeSetup::default()),
+            capture_dir: None,
         }
         .with_realtime(&crate::rt::RealtimeOptions::default())
     }
@@ -309,7 +313,7 @@ impl HwBackend {
     }
 
     /// The CAN actuators, once started.
-    pub fn can(&mut self) -> Option<&mut CanActuators<AnyBus>> {
+    pub fn can(&mut self) -> Option<&mut CanActuators<CapturingBus<AnyBus>>> {
         self.can.as_mut()
     }
 
@@ -327,6 +331,7 @@ impl HwBackend {
                 reason: format!("{devices}: can: opening the bus: {e}"),
             })?,
         };
+        let bus = self.capturing(bus, plan)?;
         let notes = &mut self.notes;
         let can = CanActuators::start(bus, plan, &mut |k, t| notes.push((k, t.to_owned())))
             .map_err(|e| DeviceError::Start {
@@ -337,15 +342,39 @@ impl HwBackend {
         Ok(())
     }
 
+    /// The bus, logging its frames to the run folder's `can.log` once [`Backend::capture_wire`]
+    /// named the folder.
+    fn capturing(
+        &self,
+        bus: AnyBus,
+        plan: &CanPlan,
+    ) -> Result<CapturingBus<AnyBus>, DeviceError> {
+        let interface = plan.config.socketcan.as_deref().unwrap_or("slcan0");
+        let capture = match &self.capture_dir {
+            Some(dir) => {
+                let path = dir.join(crate::devices::capture::CAN_FILE);
+                let c = crate::devices::capture::Capture::create(&path)
+                    .map_err(|e| DeviceError::Start {
+                        stream: "can",
+                        reason: format!("{}: {e}", path.display()),
+                    })?;
+                Some(c)
+            }
+            None => None,
+        };
+        Ok(CapturingBus::new(bus, interface, capture))
+    }
+
     fn open_receivers(&mut self) -> Result<(), DeviceError> {
         if self.links.streams.is_empty() {
             return Ok(());
         }
-        let receivers = Receivers::open_with_stamp(
+        let receivers = Receivers::open_capturing(
             &self.links.devices,
             &self.links.streams,
             CHANNEL_CAPACITY,
             self.surrogate_arrivals.clone(),
+            self.capture_dir.as_deref(),
         )
         .map_err(|e| DeviceError::Start {
             stream: "receivers",
@@ -558,6 +587,10 @@ impl Backend for HwBackend {
             phase_lock: self.run_clock.phase_lock(),
             datagram_to_command: self.datagram_to_command(),
         })
+    }
+
+    fn capture_wire(&mut self, dir: &std::path::Path) {
+        self.capture_dir = Some(dir.to_owned());
     }
 }
 
