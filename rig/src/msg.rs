@@ -204,8 +204,9 @@ impl Default for Actuation {
     }
 }
 
-/// The simulated plant's true state at the end of the last step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The simulated plant's true state at the end of the last step (the default: everything 0,
+/// no fault).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GroundTruth {
     /// Plant time (s).
     pub t_s: f64,

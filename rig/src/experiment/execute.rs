@@ -5,7 +5,6 @@
 //! The parts come from a [`RigBuilder`]: [`super::sim::SimBuilder`] for the simulated plant,
 //! [`super::hw::HwBuilder`] for real devices (or `rig plant`) in real time.
 
-use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -224,8 +223,6 @@ pub struct RunRecord {
 /// What a replay ([`crate::replay`]) changes in [`execute_with`]; the default is a plain run.
 #[derive(Default)]
 pub struct RunHooks {
-    /// The clock, when the backend brings its own (replay: the recorded lateness, no waiting).
-    pub clock: Option<Box<dyn Clock>>,
     /// The stop flag the backend sets itself (replay: at the recorded tick), instead of
     /// [`ExecOptions::stop_flag`].
     pub stop_flag: Option<Arc<AtomicBool>>,

@@ -68,4 +68,7 @@ pub enum PlantError {
     /// `advance` was called with a step that is not finite and positive.
     #[error("plant advance: dt must be finite and > 0, got {0}")]
     BadStep(f64),
+    /// A recorded plant error, as the run reported it (replay: [`crate::replay`]).
+    #[error("{0}")]
+    Replayed(String),
 }

@@ -6,10 +6,13 @@
 //! decoder refuses a payload of the wrong length, an unknown tag or text that is not UTF-8 with a
 //! [`DecodeError`] naming the stream and why; it never panics on input.
 
-use crate::experiment::seams::DeviceError;
-use crate::experiment::seams::{
-    Actuation, DgpsReading, MocapReading, NoteKind, ReelState, SpoolDemand, SurrogateReading, Truth,
+use crate::experiment::seams::{DeviceError, NoteKind};
+use crate::frame::{Frame, Vector};
+use crate::msg::{
+    Actuation, DgpsSample, GroundTruth, ImuSample, MocapSample, ReelReading, SpoolCommand,
+    SurrogateSample,
 };
+use crate::psr::Pose;
 
 /// The MCAP `message_encoding` of every channel.
 pub const ENCODING: &str = "rig.replay.v1";
@@ -91,23 +94,31 @@ impl Topic {
     pub fn layout(self) -> &'static str {
         match self {
             Topic::Tick => "u64 tick; f64 lateness_s; u8 flags (bit 0: stop flag seen)",
-            Topic::Surrogate => "u64 tick; f64 load_n; f64 arrival_angle_rad",
+            Topic::Surrogate => {
+                "u64 tick; f64 sender_time_s; f64 load_n; f64 arrival_angle_rad"
+            }
             Topic::Mocap => {
-                "u64 tick; f64 capture_time_s; f64[3] uav_m (world); f64[3] reel_exit_m (world)"
+                "u64 tick; f64 capture_time_s; f64 arrival_time_s; f64[3] uav_m (world); \
+                 f64[3] reel_exit_m (world)"
             }
             Topic::Dgps => {
-                "u64 tick; f64 arrival_time_s; u32 itow_ms; f64[3] rel_ned_m; u8 valid (0/1)"
+                "u64 tick; f64 arrival_time_s; u32 itow_ms; f64[3] rel_ned_m (NED); u8 valid (0/1)"
             }
-            Topic::Imu1 | Topic::Imu2 => "u64 tick; f64[3] specific_force_mps2 (platform)",
+            Topic::Imu1 | Topic::Imu2 => "u64 tick; f64 t_s; f64[3] specific_force_mps2 (platform)",
             Topic::Reel => {
                 "u64 tick; f64 length_m; f64 spool_speed_mps; f64 motor_current_a; \
-                 f64 departure_angle_rad; u8 drive_fault (0/1)"
+                 u8 has_departure_angle (0/1); f64 departure_angle_rad (0 when absent); \
+                 u8 drive_fault (0/1)"
             }
             Topic::Sliders => "u64 tick; f64[3] sliders_m",
             Topic::Truth => {
-                "u64 tick; f64 dz_m; f64 dr_m; f64 dz_dot_mps; f64 tension_top_n; \
-                 f64 tension_bottom_n; f64 arrival_angle_rad; f64 departure_angle_rad; \
-                 f64 motor_torque_nm; f64 motor_voltage_v"
+                "u64 tick; f64 t_s; f64[6] pose (x_m, y_m, z_m, roll_rad, pitch_rad, yaw_rad); \
+                 f64[3] sliders_m; f64[3] reel_exit_m (world); f64[3] uav_m (world); \
+                 f64[3] mast_top_m (world); f64 dz_m; f64 dr_m; f64 dz_dot_mps; f64 length_m; \
+                 f64 stretched_length_m; f64 tension_top_n; f64 tension_bottom_n; f64 v_top_n; \
+                 f64 arrival_angle_rad; f64 departure_angle_rad; f64 spool_speed_mps; \
+                 f64 motor_torque_nm; f64 motor_voltage_v; f64 motor_current_a; \
+                 u8 spool_drive_fault (0/1); u8[3] slider_drive_fault (0/1)"
             }
             Topic::Command => {
                 "u64 tick; f64[3] slider_setpoints_m; u8 spool_kind (0 voltage V, 1 torque N·m); \
@@ -115,7 +126,7 @@ impl Topic {
             }
             Topic::Event => {
                 "u64 tick; u8 kind (0 start failed, 1 advance failed, 2 actuate failed, \
-                 3 fault injected, 4 fault refused, 5 note); u8 note_kind (0 info, 1 warning, \
+                 3 fault injected, 4 fault refused, 5 note, 6 plant step failed); u8 note_kind (0 info, 1 warning, \
                  2 fault; 0 unless a note); u32 drain (the note's drain_notes call, 0-based; 0 \
                  unless a note); u32 text_len; u8[text_len] text (UTF-8)"
             }
@@ -164,21 +175,21 @@ pub enum Decoded {
     /// [`Topic::Tick`]: lateness (s) and the stop flag.
     Tick(u64, f64, bool),
     /// [`Topic::Surrogate`].
-    Surrogate(u64, SurrogateReading),
+    Surrogate(u64, SurrogateSample),
     /// [`Topic::Mocap`].
-    Mocap(u64, MocapReading),
+    Mocap(u64, MocapSample),
     /// [`Topic::Dgps`].
-    Dgps(u64, DgpsReading),
+    Dgps(u64, DgpsSample),
     /// [`Topic::Imu1`].
-    Imu1(u64, [f64; 3]),
+    Imu1(u64, ImuSample),
     /// [`Topic::Imu2`].
-    Imu2(u64, [f64; 3]),
+    Imu2(u64, ImuSample),
     /// [`Topic::Reel`].
-    Reel(u64, ReelState),
+    Reel(u64, ReelReading),
     /// [`Topic::Sliders`].
     Sliders(u64, [f64; 3]),
     /// [`Topic::Truth`].
-    Truth(u64, Truth),
+    Truth(u64, Box<GroundTruth>),
     /// [`Topic::Command`].
     Command(u64, Actuation),
     /// [`Topic::Event`].
@@ -229,6 +240,12 @@ impl Encoder {
         });
         self
     }
+    fn vec3<F: Frame>(&mut self, v: Vector<F>) -> &mut Self {
+        self.f3(&v.to_array())
+    }
+    fn flag(&mut self, v: bool) -> &mut Self {
+        self.u8(u8::from(v))
+    }
 
     /// [`Topic::Tick`].
     pub fn tick(&mut self, tick: u64, lateness_s: f64, signal: bool) -> &[u8] {
@@ -236,61 +253,88 @@ impl Encoder {
         &self.buf
     }
     /// [`Topic::Surrogate`].
-    pub fn surrogate(&mut self, tick: u64, s: &SurrogateReading) -> &[u8] {
-        self.start(tick).f64(s.load_n).f64(s.arrival_angle_rad);
+    pub fn surrogate(&mut self, tick: u64, s: &SurrogateSample) -> &[u8] {
+        self.start(tick)
+            .f64(s.sender_time_s)
+            .f64(s.load_n)
+            .f64(s.arrival_angle_rad);
         &self.buf
     }
     /// [`Topic::Mocap`].
-    pub fn mocap(&mut self, tick: u64, m: &MocapReading) -> &[u8] {
+    pub fn mocap(&mut self, tick: u64, m: &MocapSample) -> &[u8] {
         self.start(tick)
             .f64(m.capture_time_s)
-            .f3(&m.uav_m)
-            .f3(&m.reel_exit_m);
+            .f64(m.arrival_time_s)
+            .vec3(m.uav_m)
+            .vec3(m.reel_exit_m);
         &self.buf
     }
     /// [`Topic::Dgps`].
-    pub fn dgps(&mut self, tick: u64, d: &DgpsReading) -> &[u8] {
+    pub fn dgps(&mut self, tick: u64, d: &DgpsSample) -> &[u8] {
         self.start(tick)
             .f64(d.arrival_time_s)
             .u32(d.itow_ms)
-            .f3(&d.rel_ned_m)
-            .u8(u8::from(d.valid));
+            .vec3(d.rel_ned_m)
+            .flag(d.valid);
         &self.buf
     }
-    /// [`Topic::Imu1`], [`Topic::Imu2`], [`Topic::Sliders`].
+    /// [`Topic::Imu1`], [`Topic::Imu2`].
+    pub fn imu(&mut self, tick: u64, s: &ImuSample) -> &[u8] {
+        self.start(tick).f64(s.t_s).vec3(s.specific_force_mps2);
+        &self.buf
+    }
+    /// [`Topic::Sliders`].
     pub fn vector(&mut self, tick: u64, v: &[f64; 3]) -> &[u8] {
         self.start(tick).f3(v);
         &self.buf
     }
     /// [`Topic::Reel`].
-    pub fn reel(&mut self, tick: u64, r: &ReelState) -> &[u8] {
+    pub fn reel(&mut self, tick: u64, r: &ReelReading) -> &[u8] {
         self.start(tick)
             .f64(r.length_m)
             .f64(r.spool_speed_mps)
             .f64(r.motor_current_a)
-            .f64(r.departure_angle_rad)
-            .u8(u8::from(r.drive_fault));
+            .flag(r.departure_angle_rad.is_some())
+            .f64(r.departure_angle_rad.unwrap_or(0.0))
+            .flag(r.drive_fault);
         &self.buf
     }
-    /// [`Topic::Truth`].
-    pub fn truth(&mut self, tick: u64, t: &Truth) -> &[u8] {
+    /// [`Topic::Truth`]: every field of the ground truth.
+    pub fn truth(&mut self, tick: u64, t: &GroundTruth) -> &[u8] {
+        let p = &t.pose;
         self.start(tick)
+            .f64(t.t_s)
+            .f3(&[p.x_m, p.y_m, p.z_m])
+            .f3(&[p.roll_rad, p.pitch_rad, p.yaw_rad])
+            .f3(&t.sliders_m)
+            .vec3(t.reel_exit_m)
+            .vec3(t.uav_m)
+            .vec3(t.mast_top_m)
             .f64(t.dz_m)
             .f64(t.dr_m)
             .f64(t.dz_dot_mps)
+            .f64(t.length_m)
+            .f64(t.stretched_length_m)
             .f64(t.tension_top_n)
             .f64(t.tension_bottom_n)
+            .f64(t.v_top_n)
             .f64(t.arrival_angle_rad)
             .f64(t.departure_angle_rad)
+            .f64(t.spool_speed_mps)
             .f64(t.motor_torque_nm)
-            .f64(t.motor_voltage_v);
+            .f64(t.motor_voltage_v)
+            .f64(t.motor_current_a)
+            .flag(t.spool_drive_fault);
+        for f in t.slider_drive_fault {
+            self.flag(f);
+        }
         &self.buf
     }
     /// [`Topic::Command`].
     pub fn command(&mut self, tick: u64, c: &Actuation) -> &[u8] {
         let (kind, value) = match c.spool {
-            SpoolDemand::Voltage(v) => (0, v),
-            SpoolDemand::Torque(t) => (1, t),
+            SpoolCommand::Voltage { volts } => (0, volts),
+            SpoolCommand::Torque { newton_metres } => (1, newton_metres),
         };
         self.start(tick)
             .f3(&c.slider_setpoints_m)
@@ -379,6 +423,9 @@ impl<'a> Reader<'a> {
     fn f3(&mut self) -> Result<[f64; 3], DecodeError> {
         Ok([self.f64()?, self.f64()?, self.f64()?])
     }
+    fn vec3<F: Frame>(&mut self) -> Result<Vector<F>, DecodeError> {
+        self.f3().map(Vector::new)
+    }
     fn end<T>(&self, value: T) -> Result<T, DecodeError> {
         if self.at == self.bytes.len() {
             Ok(value)
@@ -410,62 +457,44 @@ pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Decoded, DecodeError> {
         }
         Topic::Surrogate => Decoded::Surrogate(
             tick,
-            SurrogateReading {
+            SurrogateSample {
+                sender_time_s: r.f64()?,
                 load_n: r.f64()?,
                 arrival_angle_rad: r.f64()?,
             },
         ),
         Topic::Mocap => Decoded::Mocap(
             tick,
-            MocapReading {
+            MocapSample {
                 capture_time_s: r.f64()?,
-                uav_m: r.f3()?,
-                reel_exit_m: r.f3()?,
+                arrival_time_s: r.f64()?,
+                uav_m: r.vec3()?,
+                reel_exit_m: r.vec3()?,
             },
         ),
         Topic::Dgps => Decoded::Dgps(
             tick,
-            DgpsReading {
+            DgpsSample {
                 arrival_time_s: r.f64()?,
                 itow_ms: r.u32()?,
-                rel_ned_m: r.f3()?,
+                rel_ned_m: r.vec3()?,
                 valid: r.flag("valid")?,
             },
         ),
-        Topic::Imu1 => Decoded::Imu1(tick, r.f3()?),
-        Topic::Imu2 => Decoded::Imu2(tick, r.f3()?),
+        Topic::Imu1 => Decoded::Imu1(tick, decode_imu(&mut r)?),
+        Topic::Imu2 => Decoded::Imu2(tick, decode_imu(&mut r)?),
         Topic::Sliders => Decoded::Sliders(tick, r.f3()?),
-        Topic::Reel => Decoded::Reel(
-            tick,
-            ReelState {
-                length_m: r.f64()?,
-                spool_speed_mps: r.f64()?,
-                motor_current_a: r.f64()?,
-                departure_angle_rad: r.f64()?,
-                drive_fault: r.flag("drive_fault")?,
-            },
-        ),
-        Topic::Truth => Decoded::Truth(
-            tick,
-            Truth {
-                dz_m: r.f64()?,
-                dr_m: r.f64()?,
-                dz_dot_mps: r.f64()?,
-                tension_top_n: r.f64()?,
-                tension_bottom_n: r.f64()?,
-                arrival_angle_rad: r.f64()?,
-                departure_angle_rad: r.f64()?,
-                motor_torque_nm: r.f64()?,
-                motor_voltage_v: r.f64()?,
-            },
-        ),
+        Topic::Reel => Decoded::Reel(tick, decode_reel(&mut r)?),
+        Topic::Truth => Decoded::Truth(tick, Box::new(decode_truth(&mut r)?)),
         Topic::Command => {
             let sliders = r.f3()?;
             let kind = r.u8()?;
             let value = r.f64()?;
             let spool = match kind {
-                0 => SpoolDemand::Voltage(value),
-                1 => SpoolDemand::Torque(value),
+                0 => SpoolCommand::Voltage { volts: value },
+                1 => SpoolCommand::Torque {
+                    newton_metres: value,
+                },
                 k => return Err(r.error(format!("spool_kind {k} is not 0 or 1"))),
             };
             Decoded::Command(
@@ -482,6 +511,69 @@ pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Decoded, DecodeError> {
         }),
     };
     r.end(d)
+}
+
+fn decode_imu(r: &mut Reader<'_>) -> Result<ImuSample, DecodeError> {
+    Ok(ImuSample {
+        t_s: r.f64()?,
+        specific_force_mps2: r.vec3()?,
+    })
+}
+
+fn decode_reel(r: &mut Reader<'_>) -> Result<ReelReading, DecodeError> {
+    let length_m = r.f64()?;
+    let spool_speed_mps = r.f64()?;
+    let motor_current_a = r.f64()?;
+    let has_angle = r.flag("has_departure_angle")?;
+    let angle = r.f64()?;
+    Ok(ReelReading {
+        length_m,
+        spool_speed_mps,
+        motor_current_a,
+        departure_angle_rad: has_angle.then_some(angle),
+        drive_fault: r.flag("drive_fault")?,
+    })
+}
+
+fn decode_truth(r: &mut Reader<'_>) -> Result<GroundTruth, DecodeError> {
+    let t_s = r.f64()?;
+    let [x_m, y_m, z_m] = r.f3()?;
+    let [roll_rad, pitch_rad, yaw_rad] = r.f3()?;
+    Ok(GroundTruth {
+        t_s,
+        pose: Pose {
+            x_m,
+            y_m,
+            z_m,
+            roll_rad,
+            pitch_rad,
+            yaw_rad,
+        },
+        sliders_m: r.f3()?,
+        reel_exit_m: r.vec3()?,
+        uav_m: r.vec3()?,
+        mast_top_m: r.vec3()?,
+        dz_m: r.f64()?,
+        dr_m: r.f64()?,
+        dz_dot_mps: r.f64()?,
+        length_m: r.f64()?,
+        stretched_length_m: r.f64()?,
+        tension_top_n: r.f64()?,
+        tension_bottom_n: r.f64()?,
+        v_top_n: r.f64()?,
+        arrival_angle_rad: r.f64()?,
+        departure_angle_rad: r.f64()?,
+        spool_speed_mps: r.f64()?,
+        motor_torque_nm: r.f64()?,
+        motor_voltage_v: r.f64()?,
+        motor_current_a: r.f64()?,
+        spool_drive_fault: r.flag("spool_drive_fault")?,
+        slider_drive_fault: [
+            r.flag("slider_drive_fault")?,
+            r.flag("slider_drive_fault")?,
+            r.flag("slider_drive_fault")?,
+        ],
+    })
 }
 
 fn decode_event(r: &mut Reader<'_>) -> Result<EventWhat, DecodeError> {
@@ -510,7 +602,7 @@ fn decode_event(r: &mut Reader<'_>) -> Result<EventWhat, DecodeError> {
             text,
         },
         6 => EventWhat::StepFailed(text),
-        k => return Err(r.error(format!("event kind {k} is not 0 to 5"))),
+        k => return Err(r.error(format!("event kind {k} is not 0 to 6"))),
     })
 }
 
@@ -521,22 +613,79 @@ mod tests {
 
     fn samples() -> Vec<(Topic, Vec<u8>, Decoded)> {
         let mut e = Encoder::default();
-        let reel = ReelState {
+        let reel = ReelReading {
             length_m: 4.5,
             spool_speed_mps: -0.1,
             motor_current_a: 0.3,
-            departure_angle_rad: f64::NAN,
+            departure_angle_rad: Some(f64::NAN),
             drive_fault: true,
         };
-        let dgps = DgpsReading {
+        let hw_reel = ReelReading {
+            departure_angle_rad: None,
+            drive_fault: false,
+            ..reel
+        };
+        let dgps = DgpsSample {
             arrival_time_s: 1.25,
             itow_ms: 123_456,
-            rel_ned_m: [1.0, -2.0, -3.5],
+            rel_ned_m: Vector::new([1.0, -2.0, -3.5]),
             valid: true,
         };
         let command = Actuation {
             slider_setpoints_m: [0.1, 0.2, 0.3],
-            spool: SpoolDemand::Torque(-0.4),
+            spool: SpoolCommand::Torque {
+                newton_metres: -0.4,
+            },
+        };
+        let surrogate = SurrogateSample {
+            sender_time_s: 12.5,
+            load_n: -0.0,
+            arrival_angle_rad: 0.7,
+        };
+        let mocap = MocapSample {
+            capture_time_s: 1.0,
+            arrival_time_s: 1.004,
+            uav_m: Vector::new([0.1, 0.2, 5.0]),
+            reel_exit_m: Vector::new([0.0, -0.1, 0.3]),
+        };
+        let imu = ImuSample {
+            t_s: 0.99,
+            specific_force_mps2: Vector::new([0.01, -0.02, 9.81]),
+        };
+        let truth = Box::new(GroundTruth {
+            t_s: 2.0,
+            pose: Pose {
+                x_m: 0.01,
+                y_m: 0.02,
+                z_m: 1.1,
+                roll_rad: 0.03,
+                pitch_rad: 0.04,
+                yaw_rad: 0.05,
+            },
+            sliders_m: [0.4, 0.5, 0.6],
+            reel_exit_m: Vector::new([0.0, 0.0, 0.3]),
+            uav_m: Vector::new([0.5, 0.1, 6.0]),
+            mast_top_m: Vector::new([1.0, 1.0, 2.0]),
+            dz_m: 5.7,
+            dr_m: 0.51,
+            dz_dot_mps: -0.2,
+            length_m: 6.1,
+            stretched_length_m: 6.12,
+            tension_top_n: 3.0,
+            tension_bottom_n: 3.5,
+            v_top_n: 2.9,
+            arrival_angle_rad: 1.2,
+            departure_angle_rad: 1.0,
+            spool_speed_mps: 0.05,
+            motor_torque_nm: 0.2,
+            motor_voltage_v: 4.0,
+            motor_current_a: 0.8,
+            spool_drive_fault: false,
+            slider_drive_fault: [false, true, false],
+        });
+        let step = EventRecord {
+            tick: 11,
+            what: EventWhat::StepFailed("plant diverged at t = 0.110 s: NaN".into()),
         };
         let note = EventRecord {
             tick: 9,
@@ -558,10 +707,36 @@ mod tests {
                 Decoded::Reel(8, reel),
             ),
             (
+                Topic::Reel,
+                e.reel(8, &hw_reel).to_vec(),
+                Decoded::Reel(8, hw_reel),
+            ),
+            (
                 Topic::Dgps,
                 e.dgps(8, &dgps).to_vec(),
                 Decoded::Dgps(8, dgps),
             ),
+            (
+                Topic::Surrogate,
+                e.surrogate(8, &surrogate).to_vec(),
+                Decoded::Surrogate(8, surrogate),
+            ),
+            (
+                Topic::Mocap,
+                e.mocap(8, &mocap).to_vec(),
+                Decoded::Mocap(8, mocap),
+            ),
+            (
+                Topic::Imu2,
+                e.imu(8, &imu).to_vec(),
+                Decoded::Imu2(8, imu),
+            ),
+            (
+                Topic::Truth,
+                e.truth(8, &truth).to_vec(),
+                Decoded::Truth(8, truth),
+            ),
+            (Topic::Event, e.event(&step).to_vec(), Decoded::Event(step)),
             (
                 Topic::Command,
                 e.command(8, &command).to_vec(),
@@ -582,7 +757,17 @@ mod tests {
         let Ok(Decoded::Reel(_, r)) = decode(Topic::Reel, bytes) else {
             panic!("reel")
         };
-        assert!(r.departure_angle_rad.is_nan());
+        assert!(r.departure_angle_rad.is_some_and(f64::is_nan));
+        let (_, bytes, _) = &samples()[2];
+        let Ok(Decoded::Reel(_, r)) = decode(Topic::Reel, bytes) else {
+            panic!("reel")
+        };
+        assert_eq!(r.departure_angle_rad, None);
+        let (_, bytes, _) = &samples()[5];
+        let Ok(Decoded::Surrogate(_, s)) = decode(Topic::Surrogate, bytes) else {
+            panic!("surrogate")
+        };
+        assert!(s.load_n.is_sign_negative(), "-0.0 keeps its sign");
     }
 
     #[test]

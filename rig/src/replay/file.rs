@@ -342,10 +342,10 @@ impl Out<'_> {
                 self.put(w, Topic::Mocap, time, enc.mocap(k, m))?;
             }
             if let Some(v) = &r.imu1 {
-                self.put(w, Topic::Imu1, time, enc.vector(k, v))?;
+                self.put(w, Topic::Imu1, time, enc.imu(k, v))?;
             }
             if let Some(v) = &r.imu2 {
-                self.put(w, Topic::Imu2, time, enc.vector(k, v))?;
+                self.put(w, Topic::Imu2, time, enc.imu(k, v))?;
             }
             self.put(w, Topic::Reel, time, enc.reel(k, &r.reel))?;
             self.put(w, Topic::Sliders, time, enc.vector(k, &r.sliders_m))?;
@@ -535,7 +535,7 @@ fn place(ticks: &mut BTreeMap<u64, (bool, TickRecord)>, events: &mut Vec<EventRe
         Decoded::Imu2(k, v) => entry(ticks, k).1.readings.imu2 = Some(v),
         Decoded::Reel(k, r) => entry(ticks, k).1.readings.reel = r,
         Decoded::Sliders(k, v) => entry(ticks, k).1.readings.sliders_m = v,
-        Decoded::Truth(k, t) => entry(ticks, k).1.truth = Some(t),
+        Decoded::Truth(k, t) => entry(ticks, k).1.truth = Some(*t),
         Decoded::Command(k, c) => entry(ticks, k).1.command = Some(c),
         Decoded::Event(e) => events.push(e),
     }
@@ -603,8 +603,10 @@ fn header_of(path: &Path, m: &BTreeMap<String, String>) -> Result<RecordingHeade
 mod tests {
     use super::*;
     use crate::experiment::seams::{
-        Actuation, DgpsReading, NoteKind, Readings, SpoolDemand, SurrogateReading, Truth,
+        Actuation, DgpsSample, GroundTruth, ImuSample, NoteKind, Readings, SpoolCommand,
+        SurrogateSample,
     };
+    use crate::frame::Vector;
     use crate::replay::codec::EventWhat;
 
     fn ticks() -> Vec<TickRecord> {
@@ -614,31 +616,37 @@ mod tests {
                 lateness_s: k as f64 * 1e-6,
                 signal: k >= 650,
                 readings: Readings {
-                    surrogate: (k % 2 == 0).then_some(SurrogateReading {
+                    surrogate: (k % 2 == 0).then_some(SurrogateSample {
+                        sender_time_s: k as f64 * 0.01 + 3.0,
                         load_n: 2.0 + k as f64,
                         arrival_angle_rad: 0.5,
                     }),
                     dgps: if k % 25 == 0 {
-                        vec![DgpsReading {
+                        vec![DgpsSample {
                             arrival_time_s: k as f64 / 100.0,
                             itow_ms: 1000 + k as u32,
-                            rel_ned_m: [1.0, 2.0, -3.0],
+                            rel_ned_m: Vector::new([1.0, 2.0, -3.0]),
                             valid: k % 50 == 0,
                         }]
                     } else {
                         Vec::new()
                     },
-                    imu1: Some([0.1, 0.2, 9.8]),
+                    imu1: Some(ImuSample {
+                        t_s: k as f64 / 100.0,
+                        specific_force_mps2: Vector::new([0.1, 0.2, 9.8]),
+                    }),
                     sliders_m: [1.0, 1.1, 1.2],
                     ..Readings::default()
                 },
-                truth: Some(Truth {
+                truth: Some(GroundTruth {
                     dz_m: -(k as f64),
-                    ..Truth::default()
+                    ..GroundTruth::default()
                 }),
                 command: Some(Actuation {
                     slider_setpoints_m: [0.0; 3],
-                    spool: SpoolDemand::Torque(-0.2),
+                    spool: SpoolCommand::Torque {
+                        newton_metres: -0.2,
+                    },
                 }),
             })
             .collect()

@@ -6,8 +6,8 @@
 //!
 //! | module | what |
 //! |---|---|
-//! | [`record`] | the per-tick record and the taps on the run's backend and clock (the seam, recording side) |
-//! | [`source`] | the replay backend and clock over a recording (the seam, replay side) |
+//! | [`record`] | the per-tick record and the tap on the run's backend (the seam, recording side) |
+//! | [`source`] | the replay backend and its scripted clock over a recording (the seam, replay side) |
 //! | [`codec`] | the `rig.replay.v1` message layouts |
 //! | [`file`] | the MCAP writer thread and the reader |
 //! | [`overrides`] | `--set`, `--filter`, `--experiment` over a run's configuration |
@@ -24,8 +24,8 @@ use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 pub use file::{Recording, RecordingError, RecordingHeader, RecordingWriter, read_recording};
-pub use record::{RecordingBackend, RecordingClock, TickRecord};
-pub use source::{ReplayBackend, ReplayClock};
+pub use record::{RecordingBackend, TickRecord};
+pub use source::{ReplayBackend, ScriptedClock};
 
 use crate::experiment::execute::ResolvedRun;
 use crate::experiment::logger::{EventDetail, EventKind, Logger};

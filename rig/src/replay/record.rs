@@ -1,23 +1,29 @@
-//! The recorder's side of the tick: what one tick delivered ([`TickRecord`]) and the taps that
-//! collect it from today's seam, a [`RecordingBackend`] around the run's backend and a
-//! [`RecordingClock`] around its clock. This is the only file of the recorder that knows the
-//! seam's traits.
+//! The recorder's side of the tick: what one tick delivered ([`TickRecord`]) and the tap that
+//! collects it from the seam, a [`RecordingBackend`] around the run's backend. This is the only
+//! file of the recorder that knows the seam's traits.
 //!
-//! Per tick the taps collect everything the tick's outcome depends on besides the run's own
-//! configuration: the clock's lateness, whether the stop flag (SIGINT/SIGTERM/SIGHUP) was set,
-//! the backend's readings, its ground truth, a failed advance or actuate, every fault
+//! Per tick the tap collects everything the tick's outcome depends on besides the run's own
+//! configuration: the clock's lateness (read from the backend's [`crate::rt::RunClock`] after
+//! the tick's wait), whether the stop flag (SIGINT/SIGTERM/SIGHUP) was set, the backend's
+//! readings, its ground truth, a failed start, plant step, read or actuate, every fault
 //! injection's outcome, and the notes it raised (they become events). The tick reads the stop
 //! flag through the tap: [`RecordingBackend`] copies the signal flag into the flag the tick
-//! reads at the tick's advance, so the recorded value is exactly the one the tick saw.
+//! reads at the tick's read, so the recorded value is exactly the one the tick saw.
 
-use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::codec::{EventRecord, EventWhat};
+use super::codec::{EventRecord, EventWhat, device_error_text};
 use super::file::RecordingWriter;
-use crate::experiment::clock::Clock;
-use crate::experiment::seams::{Actuation, Backend, DgpsReading, NoteKind, Readings, Truth};
+use crate::experiment::seams::{
+    Actuation, Actuators, Backend, DeviceError, DgpsSample, FaultInjection, GroundTruth,
+    Lifecycle, NoteKind, Readings, RealTimeReport, Sensors, SteppedPlant,
+};
 use crate::experiment::spec::FaultSpec;
+use crate::plant::PlantError;
+use crate::rt::RunClock;
+
+/// What the runner says when a backend has no fault injection (recorded as the refusal).
+pub const NO_FAULT_INJECTION: &str = "faults are injected only into the simulated backend";
 
 /// Everything one tick got from its backend and clock, and the command it sent.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -30,13 +36,13 @@ pub struct TickRecord {
     pub signal: bool,
     /// The readings the backend returned.
     pub readings: Readings,
-    /// The backend's ground truth after the advance.
-    pub truth: Option<Truth>,
-    /// The tick's final command (None when the tick ended at a failed advance).
+    /// The backend's ground truth after the read.
+    pub truth: Option<GroundTruth>,
+    /// The tick's final command (None when the tick ended at a failed read).
     pub command: Option<Actuation>,
 }
 
-/// What the taps hand to the writer thread.
+/// What the tap hands to the writer thread.
 // Unboxed on purpose: the channel's slots are allocated once; a Box would allocate every tick.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
@@ -44,59 +50,36 @@ pub enum Item {
     /// A finished tick (its `readings.dgps` empty: the messages come as [`Item::Dgps`] first).
     Tick(TickRecord),
     /// One dGPS message of the tick.
-    Dgps(u64, DgpsReading),
+    Dgps(u64, DgpsSample),
     /// An event.
     Event(EventRecord),
-}
-
-/// Records the lateness the wrapped clock returns for the [`RecordingBackend`] to pick up.
-pub struct RecordingClock<'a> {
-    inner: &'a mut dyn Clock,
-    lateness: &'a Cell<f64>,
-}
-
-impl<'a> RecordingClock<'a> {
-    /// Wraps `inner`; each tick's lateness goes to `lateness`.
-    pub fn new(inner: &'a mut dyn Clock, lateness: &'a Cell<f64>) -> Self {
-        RecordingClock { inner, lateness }
-    }
-}
-
-impl Clock for RecordingClock<'_> {
-    fn wait_for_tick(&mut self, tick: u64, period_s: f64) -> f64 {
-        let late = self.inner.wait_for_tick(tick, period_s);
-        self.lateness.set(late);
-        late
-    }
 }
 
 /// A [`Backend`] that records what the wrapped backend delivers (module docs).
 pub struct RecordingBackend<'a> {
     inner: &'a mut dyn Backend,
     writer: Option<&'a mut RecordingWriter>,
-    lateness: &'a Cell<f64>,
     signal: &'a AtomicBool,
     tick_flag: &'a AtomicBool,
     pending: Option<TickRecord>,
+    /// Reads so far (during tick k, after its read: k + 1).
     ticks: u64,
     drains: u32,
 }
 
 impl<'a> RecordingBackend<'a> {
     /// Wraps `inner`. `signal` is the process's stop flag; the tick must read `tick_flag`,
-    /// which this backend sets from `signal` at each advance. Without a `writer` nothing is
+    /// which this backend sets from `signal` at each read. Without a `writer` nothing is
     /// recorded (the flag is still copied).
     pub fn new(
         inner: &'a mut dyn Backend,
         writer: Option<&'a mut RecordingWriter>,
-        lateness: &'a Cell<f64>,
         signal: &'a AtomicBool,
         tick_flag: &'a AtomicBool,
     ) -> Self {
         RecordingBackend {
             inner,
             writer,
-            lateness,
             signal,
             tick_flag,
             pending: None,
@@ -120,87 +103,146 @@ impl<'a> RecordingBackend<'a> {
             self.send(Item::Tick(t));
         }
     }
+
+    /// The tick now running: before its read `ticks`, after it `ticks − 1`.
+    fn current_tick(&self) -> u64 {
+        self.ticks.saturating_sub(1)
+    }
+
+    /// Keeps tick `tick`'s record (the dGPS messages go at once, one item each).
+    fn keep(&mut self, tick: u64, out: &Readings, signal: bool) {
+        for d in &out.dgps {
+            self.send(Item::Dgps(tick, *d));
+        }
+        // Field by field: the dGPS Vec is not cloned (no allocation in the tick).
+        self.pending = Some(TickRecord {
+            tick,
+            lateness_s: self.inner.clock().last_lateness_s(),
+            signal,
+            readings: Readings {
+                surrogate: out.surrogate,
+                mocap: out.mocap,
+                dgps: Vec::new(),
+                imu1: out.imu1,
+                imu2: out.imu2,
+                reel: out.reel,
+                sliders_m: out.sliders_m,
+            },
+            truth: self.inner.truth(),
+            command: None,
+        });
+    }
 }
 
-impl Backend for RecordingBackend<'_> {
-    fn advance(
-        &mut self,
-        dt_s: f64,
-        command: &Actuation,
-        out: &mut Readings,
-    ) -> Result<(), String> {
+impl Sensors for RecordingBackend<'_> {
+    fn read(&mut self, out: &mut Readings) -> Result<(), DeviceError> {
         self.flush_tick();
-        let advanced = self.inner.advance(dt_s, command, out);
-        let signal = self.signal.load(Ordering::Relaxed);
-        if signal {
+        let read = self.inner.read(out);
+        if self.signal.load(Ordering::Relaxed) {
             self.tick_flag.store(true, Ordering::Relaxed);
         }
         let signal = self.tick_flag.load(Ordering::Relaxed);
         let tick = self.ticks;
         self.ticks += 1;
         if self.writer.is_some() {
-            for d in &out.dgps {
-                self.send(Item::Dgps(tick, *d));
-            }
-            // Field by field: the dGPS Vec is not cloned (no allocation in the tick).
-            self.pending = Some(TickRecord {
-                tick,
-                lateness_s: self.lateness.get(),
-                signal,
-                readings: Readings {
-                    surrogate: out.surrogate,
-                    mocap: out.mocap,
-                    dgps: Vec::new(),
-                    imu1: out.imu1,
-                    imu2: out.imu2,
-                    reel: out.reel,
-                    sliders_m: out.sliders_m,
-                },
-                truth: self.inner.truth(),
-                command: None,
-            });
+            self.keep(tick, out, signal);
         }
-        if let Err(why) = &advanced {
+        if let Err(e) = &read {
             self.flush_tick();
-            self.event(tick, EventWhat::AdvanceFailed(why.clone()));
+            self.event(tick, EventWhat::AdvanceFailed(device_error_text(e)));
         }
-        advanced
+        read
     }
+}
 
-    fn truth(&self) -> Option<Truth> {
-        self.inner.truth()
-    }
-
-    fn inject(&mut self, fault: &FaultSpec) -> Result<(), String> {
-        let outcome = self.inner.inject(fault);
-        // Injections come before the tick's advance: they belong to the next tick.
-        self.event(self.ticks, EventWhat::Injected(outcome.clone()));
-        outcome
-    }
-
-    fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
-        self.inner.datagram_to_command()
-    }
-
-    fn actuate(&mut self, command: &Actuation) -> Result<(), String> {
+impl Actuators for RecordingBackend<'_> {
+    fn actuate(&mut self, command: &Actuation) -> Result<(), DeviceError> {
         let actuated = self.inner.actuate(command);
         if let Some(t) = self.pending.as_mut() {
             t.command = Some(*command);
         }
         self.flush_tick();
-        if let Err(why) = &actuated {
-            let tick = self.ticks.saturating_sub(1);
-            self.event(tick, EventWhat::ActuateFailed(why.clone()));
+        if let Err(e) = &actuated {
+            let tick = self.current_tick();
+            self.event(tick, EventWhat::ActuateFailed(device_error_text(e)));
         }
         actuated
     }
+}
 
-    fn start(&mut self) -> Result<(), String> {
+impl Lifecycle for RecordingBackend<'_> {
+    fn start(&mut self) -> Result<(), DeviceError> {
         let started = self.inner.start();
-        if let Err(why) = &started {
-            self.event(0, EventWhat::StartFailed(why.clone()));
+        if let Err(e) = &started {
+            self.event(0, EventWhat::StartFailed(device_error_text(e)));
         }
         started
+    }
+
+    fn stop(&mut self) {
+        self.inner.stop();
+    }
+}
+
+impl SteppedPlant for RecordingBackend<'_> {
+    fn step(&mut self, dt_s: f64, slider_setpoints_m: &[f64; 3]) -> Result<(), PlantError> {
+        let Some(plant) = self.inner.stepped() else {
+            return Ok(());
+        };
+        let stepped = plant.step(dt_s, slider_setpoints_m);
+        if let Err(e) = &stepped {
+            // The step comes before the tick's read: it belongs to tick `ticks`.
+            self.event(self.ticks, EventWhat::StepFailed(e.to_string()));
+        }
+        stepped
+    }
+
+    fn truth(&self) -> GroundTruth {
+        self.inner.truth().unwrap_or_default()
+    }
+}
+
+impl FaultInjection for RecordingBackend<'_> {
+    fn inject(&mut self, fault: &FaultSpec) {
+        if let Some(f) = self.inner.fault_injection() {
+            f.inject(fault);
+        }
+        // Injections come before the tick's read: they belong to tick `ticks`.
+        self.event(self.ticks, EventWhat::Injected(Ok(())));
+    }
+}
+
+impl Backend for RecordingBackend<'_> {
+    fn clock(&mut self) -> &mut RunClock {
+        self.inner.clock()
+    }
+
+    fn is_real_time(&self) -> bool {
+        self.inner.is_real_time()
+    }
+
+    fn stepped(&mut self) -> Option<&mut dyn SteppedPlant> {
+        if self.inner.stepped().is_some() {
+            Some(self)
+        } else {
+            None
+        }
+    }
+
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        if self.inner.fault_injection().is_some() {
+            Some(self)
+        } else {
+            self.event(
+                self.ticks,
+                EventWhat::Injected(Err(NO_FAULT_INJECTION.to_owned())),
+            );
+            None
+        }
+    }
+
+    fn truth(&self) -> Option<GroundTruth> {
+        self.inner.truth()
     }
 
     fn drain_notes(&mut self, sink: &mut dyn FnMut(NoteKind, &str)) {
@@ -211,8 +253,7 @@ impl Backend for RecordingBackend<'_> {
             notes.push((kind, text.to_owned()));
             sink(kind, text);
         });
-        // The tick the notes were drained in: during tick k (after its advance) `ticks` is k + 1.
-        let tick = self.ticks.saturating_sub(1);
+        let tick = self.current_tick();
         for (kind, text) in notes {
             self.send(Item::Event(EventRecord {
                 tick,
@@ -221,8 +262,8 @@ impl Backend for RecordingBackend<'_> {
         }
     }
 
-    fn surrogate_arrivals(&self) -> Option<crate::rt::ArrivalStamp> {
-        self.inner.surrogate_arrivals()
+    fn real_time_report(&self) -> Option<RealTimeReport> {
+        self.inner.real_time_report()
     }
 
     fn capture_wire(&mut self, dir: &std::path::Path) {

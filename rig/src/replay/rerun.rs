@@ -1,6 +1,6 @@
 //! A replay run (`rig replay RUN_DIR`): the run's models rebuilt from its folder's `config.toml`
 //! (with any [`super::overrides`]), the recorded readings fed through the same tick by a
-//! [`ReplayBackend`] on a [`ReplayClock`], into a new run folder, and a comparison of the two
+//! [`ReplayBackend`] (its clock returns the recorded lateness), into a new run folder, and a comparison of the two
 //! summaries beside it.
 //!
 //! Nothing outside the run folder is read: the experiment, the rig (with the plant overrides
@@ -16,7 +16,7 @@ use serde::Deserialize;
 
 use super::file::{FILE_NAME, Recording, RecordingError, read_recording};
 use super::overrides::{self, Override, OverrideError};
-use super::source::{ReplayBackend, ReplayClock};
+use super::source::ReplayBackend;
 use crate::config::{ConfigError, Validate, load_toml};
 use crate::experiment::ExperimentFile;
 use crate::experiment::execute::{
@@ -170,7 +170,6 @@ pub fn replay(
         stop_flag: request.stop_flag,
     };
     let hooks = RunHooks {
-        clock: Some(Box::new(ReplayClock::new(recording.clone()))),
         stop_flag: Some(flag),
         profile_bytes: Some(recording.header.profile.clone()),
         replay_of: Some(ReplaySource {

@@ -71,6 +71,8 @@ pub struct RunClock {
     /// The latest tick's deadline and period, not yet judged.
     pending: Option<(Nanos, Nanos)>,
     misses: u64,
+    /// The latest tick's lateness (ns).
+    last_late_ns: Nanos,
 }
 
 impl std::fmt::Debug for RunClock {
@@ -108,12 +110,18 @@ impl RunClock {
             lateness: LatenessHistogram::new(),
             pending: None,
             misses: 0,
+            last_late_ns: 0,
         }
     }
 
     /// The lateness of every tick so far.
     pub fn lateness(&self) -> &LatenessHistogram {
         &self.lateness
+    }
+
+    /// The latest [`RunClock::wait_for_tick`]'s lateness, as it returned it (s; 0 before tick 0).
+    pub fn last_lateness_s(&self) -> f64 {
+        self.last_late_ns as f64 / 1e9
     }
 
     /// What the phase lock did (None without one).
@@ -146,6 +154,7 @@ impl RunClock {
         let late = woke.saturating_sub(deadline);
         self.lateness.record(late);
         self.pending = Some((deadline, period_ns));
+        self.last_late_ns = late;
         late as f64 / 1e9
     }
 
