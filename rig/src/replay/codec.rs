@@ -94,9 +94,7 @@ impl Topic {
     pub fn layout(self) -> &'static str {
         match self {
             Topic::Tick => "u64 tick; f64 lateness_s; u8 flags (bit 0: stop flag seen)",
-            Topic::Surrogate => {
-                "u64 tick; f64 sender_time_s; f64 load_n; f64 arrival_angle_rad"
-            }
+            Topic::Surrogate => "u64 tick; f64 sender_time_s; f64 load_n; f64 arrival_angle_rad",
             Topic::Mocap => {
                 "u64 tick; f64 capture_time_s; f64 arrival_time_s; f64[3] uav_m (world); \
                  f64[3] reel_exit_m (world)"
@@ -726,11 +724,7 @@ mod tests {
                 e.mocap(8, &mocap).to_vec(),
                 Decoded::Mocap(8, mocap),
             ),
-            (
-                Topic::Imu2,
-                e.imu(8, &imu).to_vec(),
-                Decoded::Imu2(8, imu),
-            ),
+            (Topic::Imu2, e.imu(8, &imu).to_vec(), Decoded::Imu2(8, imu)),
             (
                 Topic::Truth,
                 e.truth(8, &truth).to_vec(),
@@ -763,7 +757,10 @@ mod tests {
             panic!("reel")
         };
         assert_eq!(r.departure_angle_rad, None);
-        let (_, bytes, _) = &samples()[5];
+        let all = samples();
+        let Some((_, bytes, _)) = all.iter().find(|(t, ..)| *t == Topic::Surrogate) else {
+            panic!("no surrogate sample")
+        };
         let Ok(Decoded::Surrogate(_, s)) = decode(Topic::Surrogate, bytes) else {
             panic!("surrogate")
         };

@@ -15,8 +15,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::codec::{EventRecord, EventWhat, device_error_text};
 use super::file::RecordingWriter;
 use crate::experiment::seams::{
-    Actuation, Actuators, Backend, DeviceError, DgpsSample, FaultInjection, GroundTruth,
-    Lifecycle, NoteKind, Readings, RealTimeReport, Sensors, SteppedPlant,
+    Actuation, Actuators, Backend, DeviceError, DgpsSample, FaultInjection, GroundTruth, Lifecycle,
+    NoteKind, Readings, RealTimeReport, Sensors, SteppedPlant,
 };
 use crate::experiment::spec::FaultSpec;
 use crate::plant::PlantError;

@@ -261,3 +261,105 @@ impl Clock for ScriptedClock {
         woke
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::replay::file::RecordingHeader;
+    use crate::replay::record::TickRecord;
+
+    fn recording(lateness_s: &[f64], events: Vec<EventRecord>, truth: bool) -> Arc<Recording> {
+        let ticks = lateness_s
+            .iter()
+            .enumerate()
+            .map(|(k, &l)| TickRecord {
+                tick: k as u64,
+                lateness_s: l,
+                truth: truth.then(GroundTruth::default),
+                ..TickRecord::default()
+            })
+            .collect();
+        Arc::new(Recording {
+            header: RecordingHeader {
+                run: "unit".into(),
+                start_utc_ns: 0,
+                tick_rate_hz: 100.0,
+                backend: "hw".into(),
+                profile_path: "p.csv".into(),
+                profile: Vec::new(),
+            },
+            ticks,
+            events,
+        })
+    }
+
+    #[test]
+    fn the_run_clock_reports_the_recorded_lateness_to_the_bit() {
+        // As a real-time run records them: nanoseconds / 1e9.
+        let late: Vec<f64> = [0_u64, 1, 999_999, 12_345_678_901, 7]
+            .iter()
+            .map(|&ns| ns as f64 / 1e9)
+            .collect();
+        let mut b = ReplayBackend::new(
+            recording(&late, Vec::new(), false),
+            Arc::new(AtomicBool::new(false)),
+        );
+        let mut readings = Readings::default();
+        for (k, want) in late.iter().enumerate() {
+            let got = b.clock().wait_for_tick(k as u64, 0.01);
+            assert_eq!(got.to_bits(), want.to_bits(), "tick {k}");
+            assert_eq!(b.clock().last_lateness_s().to_bits(), want.to_bits());
+            b.read(&mut readings).unwrap();
+        }
+        assert!(
+            b.stepped().is_none(),
+            "no truth, no step failure: not lock step"
+        );
+        assert!(b.fault_injection().is_none());
+    }
+
+    #[test]
+    fn a_recorded_step_failure_and_injection_come_back_as_the_run_had_them() {
+        let text = "plant diverged at t = 0.010 s: tension non-finite";
+        let events = vec![
+            EventRecord {
+                tick: 1,
+                what: EventWhat::Injected(Ok(())),
+            },
+            EventRecord {
+                tick: 1,
+                what: EventWhat::Injected(Err("refused".into())),
+            },
+            EventRecord {
+                tick: 1,
+                what: EventWhat::StepFailed(text.into()),
+            },
+        ];
+        let mut b = ReplayBackend::new(
+            recording(&[0.0], events, true),
+            Arc::new(AtomicBool::new(false)),
+        );
+        let mut readings = Readings::default();
+        assert_eq!(b.stepped().map(|p| p.step(0.01, &[0.0; 3])), Some(Ok(())));
+        b.read(&mut readings).unwrap();
+        assert!(Backend::truth(&b).is_some());
+        let fault = FaultSpec {
+            at_s: 0.01,
+            kind: crate::experiment::spec::FaultKind::SpoolDrive,
+            duration_s: None,
+            sensor: None,
+            slider: None,
+        };
+        match b.fault_injection() {
+            Some(f) => f.inject(&fault),
+            None => panic!("the run injected its first fault"),
+        }
+        assert!(b.fault_injection().is_none(), "the run refused its second");
+        let Some(plant) = b.stepped() else {
+            panic!("lock step")
+        };
+        let e = plant.step(0.01, &[0.0; 3]).unwrap_err();
+        assert_eq!(e, PlantError::Replayed(text.into()));
+        assert_eq!(e.to_string(), text);
+    }
+}

@@ -344,20 +344,17 @@ impl HwBackend {
 
     /// The bus, logging its frames to the run folder's `can.log` once [`Backend::capture_wire`]
     /// named the folder.
-    fn capturing(
-        &self,
-        bus: AnyBus,
-        plan: &CanPlan,
-    ) -> Result<CapturingBus<AnyBus>, DeviceError> {
+    fn capturing(&self, bus: AnyBus, plan: &CanPlan) -> Result<CapturingBus<AnyBus>, DeviceError> {
         let interface = plan.config.socketcan.as_deref().unwrap_or("slcan0");
         let capture = match &self.capture_dir {
             Some(dir) => {
                 let path = dir.join(crate::devices::capture::CAN_FILE);
-                let c = crate::devices::capture::Capture::create(&path)
-                    .map_err(|e| DeviceError::Start {
+                let c = crate::devices::capture::Capture::create(&path).map_err(|e| {
+                    DeviceError::Start {
                         stream: "can",
                         reason: format!("{}: {e}", path.display()),
-                    })?;
+                    }
+                })?;
                 Some(c)
             }
             None => None,
