@@ -604,6 +604,46 @@ fn decode_event(r: &mut Reader<'_>) -> Result<EventWhat, DecodeError> {
     })
 }
 
+/// A device error as an event's text: `lost|STREAM|REASON` or `start|STREAM|REASON`.
+pub fn device_error_text(e: &DeviceError) -> String {
+    let (kind, reason) = match e {
+        DeviceError::Lost { reason, .. } => ("lost", reason),
+        DeviceError::Start { reason, .. } => ("start", reason),
+    };
+    format!("{kind}|{}|{reason}", e.stream())
+}
+
+/// The device error of [`device_error_text`]'s text (a stream the run cannot name becomes
+/// `device`; text without the fields is the reason of a lost `device`).
+pub fn device_error_of(text: &str) -> DeviceError {
+    let mut parts = text.splitn(3, '|');
+    let (kind, stream, reason) = match (parts.next(), parts.next(), parts.next()) {
+        (Some(k), Some(s), Some(r)) => (k, s, r),
+        _ => ("lost", "device", text),
+    };
+    let stream = KNOWN_STREAMS
+        .into_iter()
+        .find(|known| *known == stream)
+        .unwrap_or("device");
+    let reason = reason.to_owned();
+    match kind {
+        "start" => DeviceError::Start { stream, reason },
+        _ => DeviceError::Lost { stream, reason },
+    }
+}
+
+/// Every stream a [`DeviceError`] names.
+const KNOWN_STREAMS: [&str; 8] = [
+    "surrogate",
+    "mocap",
+    "dgps",
+    "imu1",
+    "imu2",
+    "can",
+    "receivers",
+    "device",
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -803,6 +843,21 @@ mod tests {
         );
     }
 
+    #[test]
+    fn device_errors_come_back_from_their_text() {
+        let lost = DeviceError::Lost {
+            stream: "imu2",
+            reason: "no sample for 0.5 s | watchdog".into(),
+        };
+        let start = DeviceError::Start {
+            stream: "can",
+            reason: "devices.toml: can0: no such device".into(),
+        };
+        for e in [lost, start] {
+            assert_eq!(device_error_of(&device_error_text(&e)), e);
+        }
+    }
+
     proptest! {
         #[test]
         fn garbage_never_panics(topic in 0usize..11, bytes in proptest::collection::vec(any::<u8>(), 0..160)) {
@@ -819,43 +874,3 @@ mod tests {
         }
     }
 }
-
-/// A device error as an event's text: `lost|STREAM|REASON` or `start|STREAM|REASON`.
-pub fn device_error_text(e: &DeviceError) -> String {
-    let (kind, reason) = match e {
-        DeviceError::Lost { reason, .. } => ("lost", reason),
-        DeviceError::Start { reason, .. } => ("start", reason),
-    };
-    format!("{kind}|{}|{reason}", e.stream())
-}
-
-/// The device error of [`device_error_text`]'s text (a stream the run cannot name becomes
-/// `device`; text without the fields is the reason of a lost `device`).
-pub fn device_error_of(text: &str) -> DeviceError {
-    let mut parts = text.splitn(3, '|');
-    let (kind, stream, reason) = match (parts.next(), parts.next(), parts.next()) {
-        (Some(k), Some(s), Some(r)) => (k, s, r),
-        _ => ("lost", "device", text),
-    };
-    let stream = KNOWN_STREAMS
-        .into_iter()
-        .find(|known| *known == stream)
-        .unwrap_or("device");
-    let reason = reason.to_owned();
-    match kind {
-        "start" => DeviceError::Start { stream, reason },
-        _ => DeviceError::Lost { stream, reason },
-    }
-}
-
-/// Every stream a [`DeviceError`] names.
-const KNOWN_STREAMS: [&str; 8] = [
-    "surrogate",
-    "mocap",
-    "dgps",
-    "imu1",
-    "imu2",
-    "can",
-    "receivers",
-    "device",
-];
