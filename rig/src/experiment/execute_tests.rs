@@ -184,12 +184,10 @@ fn a_hw_run_records_its_timing_and_the_summary_shows_it() {
     let prepared = PreparedRun {
         backend: Box::new(FakeRealTime {
             sliders_m: [0.0; 3],
-            clock: crate::rt::RunClock::real_time(
-                crate::rt::RealTimeSetup::from_options(
-                    &run.experiment.realtime,
-                    Some(stamp),
-                ),
-            ),
+            clock: crate::rt::RunClock::real_time(crate::rt::RealTimeSetup::from_options(
+                &run.experiment.realtime,
+                Some(stamp),
+            )),
         }),
         kinematics: Box::new(Ik),
         controller: Box::new(Hold0),

@@ -475,4 +475,3 @@ fn log_notes(backend: &mut dyn Backend, logger: &mut Logger, t_s: f64) {
         logger.event(t_s, kind, EventDetail::Text(text));
     });
 }
-

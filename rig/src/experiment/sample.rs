@@ -10,8 +10,8 @@
 //! and formats it. SI units except the `_deg` columns. `None` is an EMPTY cell (never `NaN`);
 //! a non-finite value is written as an empty cell too, and counted, so that a run can report it.
 
-use crate::frame::RelativePosition;
 use crate::decimal::Decimal;
+use crate::frame::RelativePosition;
 
 /// The run's mode in a tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -23,7 +23,6 @@ use super::seams::{
     Sensors, SpoolCommand, SpoolController, SteppedPlant, TheoryModel,
 };
 use super::spec::{ControllerKind, FaultKind, FaultSpec, FilterSection, SensorName, deep_merge};
-use crate::rt::RunClock;
 use crate::config::{ConfigError, Validate, load_toml};
 use crate::frame::{RelativePosition, Vector};
 use crate::msg::{
@@ -32,6 +31,7 @@ use crate::msg::{
 use crate::plant::{InjectedFault, Plant, PlantConfig, PlantError, PlantSetup, SensorId};
 use crate::psr::{Mechanism, Pose, ProfileCheck, PsrError, check_profile};
 use crate::rigfile::RigConfig;
+use crate::rt::RunClock;
 use reel::control::{
     CatenaryController, CatenaryParams, TautController, TautParams, TautStart, taut_equilibrium,
 };
