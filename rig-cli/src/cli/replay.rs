@@ -96,18 +96,7 @@ fn print_outcome(out: &mut Out, args: &ReplayArgs, o: &ReplayOutcome) -> Result<
             writeln!(out, "  override: {line}")?;
         }
     }
-    writeln!(
-        out,
-        "  end: {}",
-        p.stop_reason.as_deref().unwrap_or("unknown")
-    )?;
-    if let Some(t) = &p.timing {
-        writeln!(
-            out,
-            "  {} ticks, {:.1} s replayed in {:.3} s wall ({:.0}× real time)",
-            t.ticks, t.run_time_s, t.wall_time_s, t.real_time_factor
-        )?;
-    }
+    super::run::print_end_and_timing(out, p, "replayed")?;
     if o.comparison.is_ok() {
         writeln!(
             out,

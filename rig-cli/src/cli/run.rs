@@ -317,13 +317,13 @@ fn progress_bar(show: bool, name: &str, index: usize, total: usize) -> ProgressB
     bar
 }
 
-fn print_record(
+/// The `  end:` line and the `  N ticks, T s <verb> in W s wall (F× real time)` line of a run
+/// (`rig run`, `rig replay`).
+pub fn print_end_and_timing(
     out: &mut Out,
-    record: &RunRecord,
-    summary: Option<&crate_report::Summary>,
+    p: &rig::experiment::results::Provenance,
+    verb: &str,
 ) -> Result<(), StdoutError> {
-    let p = &record.provenance;
-    writeln!(out, "results: {}", record.dir.display())?;
     writeln!(
         out,
         "  end: {}",
@@ -332,10 +332,21 @@ fn print_record(
     if let Some(t) = &p.timing {
         writeln!(
             out,
-            "  {} ticks, {:.1} s simulated in {:.3} s wall ({:.0}× real time)",
+            "  {} ticks, {:.1} s {verb} in {:.3} s wall ({:.0}× real time)",
             t.ticks, t.run_time_s, t.wall_time_s, t.real_time_factor
         )?;
     }
+    Ok(())
+}
+
+fn print_record(
+    out: &mut Out,
+    record: &RunRecord,
+    summary: Option<&crate_report::Summary>,
+) -> Result<(), StdoutError> {
+    let p = &record.provenance;
+    writeln!(out, "results: {}", record.dir.display())?;
+    print_end_and_timing(out, p, "simulated")?;
     let Some(s) = summary else { return Ok(()) };
     if let Some(e) = s.length.vs_model_m {
         writeln!(
