@@ -5,11 +5,12 @@
 //! | [`spec`] | experiment files (TOML): controller, feedback, duration, seed, limits, faults, overrides |
 //! | [`campaign`] | campaign files: a list or a product of experiments, with repeats |
 //! | [`seams`] | the traits between the tick and what it drives (backend, kinematics, filter, controller) |
-//! | [`runner`] | the tick loop |
+//! | [`runner`] | the tick loop: a list of stage calls |
+//! | [`tick`] | the tick's owned stages: faults, pose, estimation, control, stop sequencer, sink |
 //! | [`feedback`] | readings → feedback and filter inputs |
 //! | [`supervisor`] | safety limits and stop reasons |
 //! | [`ticks`] | scheduling on integer ticks |
-//! | [`stop`] | the stop sequencer: deceleration, ramp to neutral, the reel in a stop |
+//! | [`stop`] | the stop's motion (deceleration, ramp to neutral) and the reel in a stop |
 //! | [`hw`] | the hardware backend over a devices file (real time) |
 //! | [`sample`] | the `samples.csv` schema, row and formatting |
 //! | [`row`] | the tick's row and its theory columns (solved on the logger thread) |
@@ -34,6 +35,7 @@ pub mod sim;
 pub mod spec;
 pub mod stop;
 pub mod supervisor;
+pub mod tick;
 pub mod ticks;
 
 pub use campaign::{CampaignFile, PlannedRun};

@@ -1,22 +1,32 @@
 //! The tick loop: lock step or real time on a [`crate::rt::RunClock`], one tick per `1/tick_rate_hz` (100 Hz
 //! by default).
 //!
-//! Tick `k` starts at `t_s = k·dt` (the row's `t_s`). In order:
-//! 1. wait for the clock (lateness logged), start any injected fault due at `t_s`;
-//! 2. the commanded pose: the initial ramp from neutral (cosine, `ramp_in_s`), then the profile at
+//! Tick `k` starts at `t_s = k·dt` (the row's `t_s`). The loop body is a list of calls to the
+//! stages of [`super::tick`], each owning its state; in order:
+//! 1. wait for the clock (lateness logged), start any injected fault due at `t_s`
+//!    ([`super::tick::faults`]);
+//! 2. the commanded pose ([`super::tick::pose`]): the initial ramp from neutral (cosine, `ramp_in_s`), then the profile at
 //!    `t_s − ramp_in_s`; while stopping, from the last commanded pose and velocity, a linear
 //!    deceleration to rest ([`STOP_DECEL_S`] at most) then a cosine ramp to neutral;
 //! 3. inverse kinematics → slider setpoints; the spool command decided in the previous tick;
 //! 4. lock step: `plant.step(dt)` with this tick's setpoints and the last spool command; then
 //!    `backend.read`: readings and truth are those at the END of the tick (`t_s + dt`) (a
 //!    real-time backend only receives here);
-//! 5. feedback (see [`super::feedback`]) → Kalman filter (every tick), first-order hold;
-//! 6. the reel controller every `tick_rate_hz / controller_rate_hz` ticks (50 Hz), in run mode;
-//! 7. the safety supervisor; the reel in a controlled stop (below); the tension pay-out overrides
-//!    every spool command; the tick's final command to `backend.actuate` (a real-time backend
-//!    sends it now);
+//! 5. estimation ([`super::tick::estimation`]): feedback (see [`super::feedback`]) → Kalman
+//!    filter (every tick), first-order hold;
+//! 6. the reel controller every `tick_rate_hz / controller_rate_hz` ticks (50 Hz), in run mode
+//!    ([`super::tick::control`]);
+//! 7. the safety supervisor; the stop sequencer ([`super::tick::stopping`]: the stop flag
+//!    (SIGINT/SIGTERM/SIGHUP), a limit, the run's end; the reel in a controlled stop, below);
+//!    the tension pay-out overrides every spool command; the tick's final command to
+//!    `backend.actuate` (a real-time backend sends it now);
 //! 8. the row to the logger (its theory columns, against the truth or the latest MoCap Δ where
-//!    there is none, are solved on the logger thread: [`super::row`]), the stop flag (SIGINT/SIGTERM/SIGHUP), progress.
+//!    there is none, are solved on the logger thread: [`super::row`]), the mode changes, the
+//!    tick's events ([`super::tick::sink`]), progress.
+//!
+//! The early exits are explicit in the loop: a lost device at start-up, not even the first pose
+//! reachable, a plant divergence, a lost device while reading (and, after the tick's row, while
+//! actuating).
 //!
 //! A completed profile also ends through the stop sequence (ramp to neutral if the platform is
 //! not there already, then `stopped_hold_s` at rest), so every run ends at rest with the reel
@@ -37,25 +47,26 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use super::feedback::{FeedbackProcessor, FeedbackSetup, TickFeedback};
+use super::feedback::FeedbackSetup;
 use super::logger::{EventDetail, EventKind, Logger};
-use super::row::{RowInputs, build_row};
+use super::row::RowInputs;
 use super::sample::Mode;
 use super::seams::{
-    Actuation, AltitudeFilter, Backend, ControlInput, DgpsGateCheck, HoldEstimate, IkGeometry,
-    Kinematics, NoteKind, PlatformTarget, Readings, SpoolCommand, SpoolController,
+    Actuation, AltitudeFilter, Backend, DgpsGateCheck, HoldEstimate, Kinematics, Readings,
+    SpoolController,
 };
 use super::spec::{FaultSpec, FeedbackKind, RatesConfig, SafetyConfig};
-use super::supervisor::{LimitKind, SafetyInputs, StopReason, StopReel, Supervisor};
-use super::ticks::{due_tick, ending_tick};
-use crate::frame::RelativePosition;
+use super::supervisor::{LimitKind, SafetyInputs, StopReason, Supervisor};
+use super::tick::control::Control;
+use super::tick::estimation::{Estimate, Estimation};
+use super::tick::faults::{FaultSchedule, inject};
+use super::tick::pose::PoseSequencer;
+use super::tick::sink::{Sink, notes};
+use super::tick::stopping::StopSequencer;
+use super::tick::{TickEvents, TickTime};
 use crate::profile::Profile;
 
 pub use super::stop::{HOLD_KD_V_PER_MPS, HOLD_KP_V_PER_M, HOLD_MAX_V, STOP_DECEL_S, stop_reel};
-use super::stop::{
-    PoseRange, StopMotion, StopState, begin_stop, blend, cosine, hold_length, profile_pose,
-    reel_in_stop,
-};
 
 /// The parts the tick drives.
 pub struct LoopParts<'a> {
@@ -124,131 +135,53 @@ pub fn run_loop(
     progress: &mut dyn FnMut(f64),
 ) -> LoopResult {
     let wall = Instant::now();
-    let dt = plan.rates.tick_period_s();
-    let divider = plan.rates.controller_divider();
-    let run_s = plan.ramp_in_s + plan.profile_s;
-    let first = plan.profile.samples.first().copied();
-    let profile_t0 = first.map_or(0.0, |s| s.t_s);
-    let first_pose = first.map_or(PlatformTarget::default(), |s| PlatformTarget {
-        heave_m: s.heave_m,
-        pitch_rad: s.pitch_rad,
-        roll_rad: s.roll_rad,
-    });
-    let total_ticks_estimate = ((run_s + plan.safety.stopped_hold_s) / dt).ceil().max(1.0);
-
-    let mut faults: Vec<FaultSpec> = plan.faults.to_vec();
-    faults.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
-    let mut next_fault = 0;
-    // Every time the loop waits for, as a tick index (see super::ticks).
     let rate = plan.rates.tick_rate_hz;
-    let fault_ticks: Vec<u64> = faults.iter().map(|f| due_tick(f.at_s, rate)).collect();
-    let run_end_tick = ending_tick(0, 0.0, run_s, rate);
-    // The stop's: the platform at rest (end of the motion) and the end of the hold at rest.
-    let mut stop_ticks: Option<(u64, u64)> = None;
-
+    let dt = plan.rates.tick_period_s();
+    let total_ticks = ((plan.ramp_in_s + plan.profile_s + plan.safety.stopped_hold_s) / dt)
+        .ceil()
+        .max(1.0);
+    let backend = parts.backend;
+    let mut faults = FaultSchedule::new(plan.faults, rate);
+    let mut poses = PoseSequencer::new(parts.kinematics, plan);
+    let setup = feedback_setup(plan);
+    let mut estimation = Estimation::new(&setup, parts.filter, parts.gate, parts.hold);
+    let divider = plan.rates.controller_divider();
+    let mut control = Control::new(parts.controller, divider, plan.uses_relative_position);
+    let mut supervisor = Supervisor::new(&plan.safety);
+    let mut stopper = StopSequencer::new(plan);
+    let mut sink = Sink::new(logger);
+    let mut events = TickEvents::with_capacity(64);
     let mut readings = Readings {
         dgps: Vec::with_capacity(16),
         ..Readings::default()
     };
-    let mut feedback = FeedbackProcessor::new(&FeedbackSetup {
-        kind: plan.feedback,
-        derated_rate_hz: plan.rates.derated_mocap_rate_hz,
-        gravity_mps2: plan.gravity_mps2,
-    });
-    let mut supervisor = Supervisor::new(&plan.safety);
-    let mut demand = SpoolCommand::Voltage { volts: 0.0 };
-    let mut report = None;
-    let mut geometry = IkGeometry::default();
-    let mut have_geometry = false;
-    let mut stop: Option<StopState> = None;
-    let mut mode = Mode::Run;
-    let mut pose;
-    let mut previous_pose: Option<PlatformTarget> = None;
-    let range = PoseRange::of(plan.profile);
     let mut max_late = 0.0_f64;
     let mut tick: u64 = 0;
-    let mut halt: Option<StopReason> = None;
-    let mut mocap_reference: Option<RelativePosition> = None;
 
     // Real time: links open and devices come up before tick 0 (the clock starts at tick 0).
-    if let Err(e) = parts.backend.start() {
-        halt = Some(device_lost(&e));
-    }
-    log_notes(parts.backend, logger, 0.0);
-    logger.event(0.0, EventKind::Mode, EventDetail::Mode(Mode::Run));
+    let mut halt = backend.start().err().map(|e| device_lost(&e));
+    notes(backend, 0.0, &mut events);
+    sink.flush(&mut events);
+    sink.event(0.0, EventKind::Mode, EventDetail::Mode(Mode::Run));
     while halt.is_none() {
-        // k / rate rather than k·dt: 2999 / 100 prints as 29.99, not 29.990000000000002.
-        let t_s = tick as f64 / plan.rates.tick_rate_hz;
-        let t_end = (tick + 1) as f64 / plan.rates.tick_rate_hz;
-        let lateness = parts.backend.clock().wait_for_tick(tick, dt);
+        let at = TickTime::of(tick, rate);
+        let lateness = backend.clock().wait_for_tick(tick, dt);
         max_late = max_late.max(lateness);
-        while next_fault < faults.len() && fault_ticks[next_fault] <= tick {
-            let f = faults[next_fault];
-            next_fault += 1;
-            match parts.backend.fault_injection() {
-                Some(plant) => {
-                    plant.inject(&f);
-                    logger.event(t_s, EventKind::Inject, EventDetail::Fault(f));
-                }
-                None => logger.event(
-                    t_s,
-                    EventKind::Info,
-                    EventDetail::Text(
-                        "fault not injected: faults are injected only into the simulated backend"
-                            .into(),
-                    ),
-                ),
-            }
+        for f in faults.due(tick) {
+            inject(f, at.start_s, backend.fault_injection(), &mut events);
         }
-
-        // The commanded pose.
-        pose = match &stop {
-            None if t_s < plan.ramp_in_s => blend(
-                &PlatformTarget::default(),
-                &first_pose,
-                cosine(t_s / plan.ramp_in_s),
-            ),
-            None => profile_pose(plan.profile, profile_t0 + t_s - plan.ramp_in_s),
-            Some(s) => s.pose_at(t_s - s.start_t_s),
-        };
-        let velocity = previous_pose.map_or(PlatformTarget::default(), |p| PlatformTarget {
-            heave_m: (pose.heave_m - p.heave_m) / dt,
-            pitch_rad: (pose.pitch_rad - p.pitch_rad) / dt,
-            roll_rad: (pose.roll_rad - p.roll_rad) / dt,
-        });
-        previous_pose = Some(pose);
-        let motion = StopMotion {
-            pose,
-            velocity,
-            range: &range,
-        };
-        match parts.kinematics.inverse(&pose) {
-            Ok(g) => {
-                geometry = g;
-                have_geometry = true;
-            }
-            Err(error) => {
-                if stop.is_none() {
-                    let reason = StopReason::Unreachable { error };
-                    // The reel's length as last read (the previous tick's).
-                    let length_m = readings.reel.length_m;
-                    // No deceleration: the motion went out of reach already.
-                    let motion = StopMotion {
-                        velocity: PlatformTarget::default(),
-                        ..motion
-                    };
-                    stop = Some(begin_stop(logger, t_s, reason, &motion, length_m, plan));
-                }
-            }
+        let mut step = poses.next(at.start_s, stopper.state());
+        if let Some(error) = step.unreachable.take() {
+            // The reel's length as last read (the previous tick's).
+            let length_m = readings.reel.length_m;
+            let motion = poses.motion(&step);
+            stopper.unreachable(at.start_s, error, &motion, length_m, &mut events);
         }
-        if !have_geometry {
-            // Not even the first pose is reachable: nothing moves.
-            break;
-        }
-
+        // Not even the first pose is reachable: nothing moves.
+        let Some(geometry) = step.geometry else { break };
         // Lock step: the plant moves over the tick under this tick's setpoints and the spool
         // command sent at the end of the last tick.
-        if let Some(plant) = parts.backend.stepped()
+        if let Some(plant) = backend.stepped()
             && let Err(e) = plant.step(dt, &geometry.sliders_m)
         {
             halt = Some(StopReason::PlantDiverged {
@@ -257,202 +190,114 @@ pub fn run_loop(
             break;
         }
         readings.clear();
-        let read = parts.backend.read(&mut readings);
-        log_notes(parts.backend, logger, t_s);
+        let read = backend.read(&mut readings);
+        notes(backend, at.start_s, &mut events);
         if let Err(e) = read {
             halt = Some(device_lost(&e));
             break;
         }
-        let truth = parts.backend.truth();
-        let fb: TickFeedback =
-            feedback.process(t_end, &readings, &geometry, &mut *parts.gate, logger);
-        if let Some(d) = fb.mocap {
-            mocap_reference = Some(d);
-        }
-        let est = match fb.filter_sample_dz_m {
-            Some(dz) if !feedback.filter_started => match parts.filter.start(dz) {
-                Ok(()) => {
-                    feedback.filter_started = true;
-                    Some(parts.filter.step(Some(dz), fb.acc1_mps2, fb.acc2_mps2))
-                }
-                // Not swallowed: the event says why (the next sample tries again).
-                Err(e) => {
-                    logger.event(
-                        t_s,
-                        EventKind::Info,
-                        EventDetail::Text(format!("filter not started at Δz = {dz} m: {e}")),
-                    );
-                    None
-                }
-            },
-            _ if feedback.filter_started => Some(parts.filter.step(
-                fb.filter_sample_dz_m,
-                fb.acc1_mps2,
-                fb.acc2_mps2,
-            )),
-            _ => None,
-        };
-        if let Some(dz) = fb.filter_sample_dz_m {
-            parts.hold.update(t_end, dz);
-        }
-        let foh = parts.hold.estimate(t_end);
-        let control_in = feedback.control_inputs(&fb, est.as_ref(), &readings);
-
-        // The controller at its rate, in run mode and while it keeps the reel in a stop.
-        let in_charge = stop.as_ref().is_none_or(|s| s.reel == StopReel::Controller);
-        if in_charge && tick.is_multiple_of(divider) {
-            let input = control_in.unwrap_or(ControlInput {
-                length_m: readings.reel.length_m,
-                spool_speed_mps: readings.reel.spool_speed_mps,
-                ..ControlInput::default()
-            });
-            if control_in.is_some() || !plan.uses_relative_position {
-                let r = parts.controller.step(&input);
-                demand = r.demand;
-                report = Some(r);
-            }
-        }
-
-        // Safety.
-        let tension_n = fb.tension_n;
-        let verdict = supervisor.check(&SafetyInputs {
-            tension_n,
-            length_m: readings.reel.length_m,
-            spool_speed_mps: readings.reel.spool_speed_mps,
-            relative_position_age_s: plan
-                .uses_relative_position
-                .then_some(fb.relative_position_age_s),
-            drive_fault: readings.reel.drive_fault,
-        });
+        let truth = backend.truth();
+        let e: Estimate = estimation.step(&at, &readings, &geometry, &mut events);
+        let in_charge = stopper.controller_in_charge();
+        control.step(tick, in_charge, e.control_in.as_ref(), &readings);
+        let verdict = supervisor.check(&safety_inputs(plan, &e, &readings));
         if let Some((active, value)) = verdict.pay_out_changed {
-            logger.event(
-                t_s,
-                EventKind::Limit,
-                EventDetail::Limit(LimitKind::TensionPayOut, active, value),
-            );
+            let detail = EventDetail::Limit(LimitKind::TensionPayOut, active, value);
+            events.push(at.start_s, EventKind::Limit, detail);
         }
-        if stop.is_none() {
-            let reason = if stop_flag.load(Ordering::Relaxed) {
-                Some(StopReason::Interrupted)
-            } else if let Some(r) = &verdict.stop {
-                Some(r.clone())
-            } else if tick >= run_end_tick {
-                Some(StopReason::Completed)
-            } else {
-                None
-            };
-            if let Some(reason) = reason {
-                stop = Some(begin_stop(
-                    logger,
-                    t_s,
-                    reason,
-                    &motion,
-                    readings.reel.length_m,
-                    plan,
-                ));
-            }
-        }
-        if let Some(s) = stop.as_mut() {
-            reel_in_stop(
-                s,
-                &verdict,
-                control_in.is_some(),
-                plan,
-                &readings,
-                logger,
-                t_s,
-            );
-            if let StopReel::Hold { length_m } = s.reel {
-                demand = hold_length(length_m, &readings);
-                report = None;
-            }
+        let interrupted = stop_flag.load(Ordering::Relaxed);
+        let motion = poses.motion(&step);
+        let length_m = readings.reel.length_m;
+        stopper.check(&at, interrupted, &verdict, &motion, length_m, &mut events);
+        let have_feedback = e.control_in.is_some();
+        if let Some(hold) = stopper.reel(at.start_s, &verdict, have_feedback, &readings, &mut events)
+        {
+            control.hold(hold);
         }
         if verdict.pay_out {
-            demand = SpoolCommand::Voltage {
-                volts: plan.safety.payout_voltage_v,
-            };
+            control.pay_out(plan.safety.payout_voltage_v);
         }
         // Real time: the final command goes out now, not at the next tick.
-        let actuated = parts.backend.actuate(&Actuation {
+        let actuated = backend.actuate(&Actuation {
             slider_setpoints_m: geometry.sliders_m,
-            spool: demand,
+            spool: control.demand(),
         });
-        log_notes(parts.backend, logger, t_s);
+        notes(backend, at.start_s, &mut events);
         if let Err(e) = actuated {
             halt = Some(device_lost(&e));
         }
-
-        let row = build_row(RowInputs {
-            t_s,
-            pose: &pose,
+        sink.row(RowInputs {
+            t_s: at.start_s,
+            pose: &step.pose,
             geometry: &geometry,
             readings: &readings,
             truth: truth.as_ref(),
-            mocap_reference,
-            fb: &fb,
-            est: est.as_ref(),
-            foh,
-            control_in: control_in.as_ref(),
-            report: report.as_ref(),
-            mode,
+            mocap_reference: e.mocap_reference,
+            fb: &e.fb,
+            est: e.est.as_ref(),
+            foh: e.foh,
+            control_in: e.control_in.as_ref(),
+            report: control.report(),
+            mode: stopper.mode(),
             lateness,
         });
-        logger.sample(&row);
-
         // Mode changes take effect from the next row.
-        if let Some(s) = stop.as_mut() {
-            let (at_rest_tick, end_tick) = *stop_ticks.get_or_insert_with(|| {
-                let at_rest = ending_tick(tick, s.start_t_s, s.motion_s(), rate);
-                let hold_s = s.motion_s() + plan.safety.stopped_hold_s;
-                (at_rest, ending_tick(tick, s.start_t_s, hold_s, rate))
-            });
-            if mode == Mode::Run {
-                mode = Mode::Stopping;
-                logger.event(t_s, EventKind::Mode, EventDetail::Mode(mode));
-            }
-            if mode == Mode::Stopping && tick >= at_rest_tick {
-                mode = Mode::Stopped;
-                logger.event(t_end, EventKind::Mode, EventDetail::Mode(mode));
-                // The platform is at rest: the reel holds from the next tick.
-                s.hold(readings.reel.length_m);
-            }
-            if mode == Mode::Stopped && tick >= end_tick {
-                tick += 1;
-                break;
-            }
-        }
+        let ended = stopper.end_of_tick(&at, readings.reel.length_m, &mut events);
+        sink.flush(&mut events);
         tick += 1;
+        if ended {
+            break;
+        }
         if tick.is_multiple_of(256) {
-            progress((tick as f64 / total_ticks_estimate).min(1.0));
+            progress((tick as f64 / total_ticks).min(1.0));
         }
     }
+    // An early exit leaves its tick's events in the buffer.
+    sink.flush(&mut events);
     progress(1.0);
     // Every way out of the loop halts or has begun a stop (an unreachable first pose begins one
     // before the loop breaks), so the fallback is not taken.
     let stop_reason = halt
-        .or_else(|| stop.map(|s| s.reason))
+        .or_else(|| stopper.reason())
         .unwrap_or(StopReason::Completed);
-    let t_final = tick as f64 / plan.rates.tick_rate_hz;
+    let t_final = tick as f64 / rate;
     if let StopReason::PlantDiverged { .. } | StopReason::DeviceLost { .. } = &stop_reason {
-        logger.event(
-            t_final,
-            EventKind::Fault,
-            EventDetail::Stop(stop_reason.clone()),
-        );
+        let detail = EventDetail::Stop(stop_reason.clone());
+        sink.event(t_final, EventKind::Fault, detail);
     }
-    logger.event(
-        t_final,
-        EventKind::Stop,
-        EventDetail::Stop(stop_reason.clone()),
-    );
+    sink.event(t_final, EventKind::Stop, EventDetail::Stop(stop_reason.clone()));
     LoopResult {
         stop: stop_reason,
         ticks: tick,
         run_time_s: t_final,
         wall_time_s: wall.elapsed().as_secs_f64(),
-        deadline_misses: parts.backend.clock().misses(),
+        deadline_misses: backend.clock().misses(),
         max_tick_lateness_s: max_late,
-        dgps_dropped: feedback.dgps_dropped,
+        dgps_dropped: estimation.dgps_dropped(),
+    }
+}
+
+/// The feedback processor's setup for `plan`.
+fn feedback_setup(plan: &LoopPlan<'_>) -> FeedbackSetup {
+    FeedbackSetup {
+        kind: plan.feedback,
+        derated_rate_hz: plan.rates.derated_mocap_rate_hz,
+        tick_rate_hz: plan.rates.tick_rate_hz,
+        gravity_mps2: plan.gravity_mps2,
+    }
+}
+
+/// What the supervisor checks this tick (the relative position's age only when the controller
+/// uses it).
+fn safety_inputs(plan: &LoopPlan<'_>, e: &Estimate, readings: &Readings) -> SafetyInputs {
+    SafetyInputs {
+        tension_n: e.fb.tension_n,
+        length_m: readings.reel.length_m,
+        spool_speed_mps: readings.reel.spool_speed_mps,
+        relative_position_age_s: plan
+            .uses_relative_position
+            .then_some(e.fb.relative_position_age_s),
+        drive_fault: readings.reel.drive_fault,
     }
 }
 
@@ -462,16 +307,4 @@ fn device_lost(e: &super::seams::DeviceError) -> StopReason {
         stream: e.stream().to_owned(),
         reason: e.to_string(),
     }
-}
-
-/// Logs the backend's notes at `t_s` (device faults as `fault`, the rest as `info`).
-fn log_notes(backend: &mut dyn Backend, logger: &mut Logger, t_s: f64) {
-    backend.drain_notes(&mut |kind, text| {
-        let (kind, text) = match kind {
-            NoteKind::Info => (EventKind::Info, text.to_owned()),
-            NoteKind::Warning => (EventKind::Info, format!("warning: {text}")),
-            NoteKind::Fault => (EventKind::Fault, text.to_owned()),
-        };
-        logger.event(t_s, kind, EventDetail::Text(text));
-    });
 }

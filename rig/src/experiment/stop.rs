@@ -5,10 +5,10 @@
 //! ([`StopReel`], [`stop_reel`], [`reel_in_stop`], [`hold_length`]). Also the pose helpers the
 //! pose sequencer shares ([`cosine`], [`blend`], [`profile_pose`]).
 
-use super::logger::{EventDetail, EventKind, Logger};
-use super::runner::LoopPlan;
+use super::logger::{EventDetail, EventKind};
 use super::seams::{PlatformTarget, Readings, SpoolCommand};
 use super::supervisor::{StopReason, StopReel};
+use super::tick::TickEvents;
 use crate::profile::Profile;
 
 /// The longest deceleration at the start of a stop (s): the platform's commanded velocity goes
@@ -126,13 +126,16 @@ impl PoseRange {
     }
 }
 
+/// The stop for `reason` beginning at `t_s` from `motion`, the reel at `length_m`, with a cosine
+/// ramp of `stop_ramp_s` (`[safety]`) after the deceleration; its events (the reason's, then
+/// which way the reel goes) into `events`.
 pub(crate) fn begin_stop(
-    logger: &mut Logger,
+    events: &mut TickEvents,
     t_s: f64,
     reason: StopReason,
     motion: &StopMotion<'_>,
     length_m: f64,
-    plan: &LoopPlan<'_>,
+    stop_ramp_s: f64,
 ) -> StopState {
     let pose = &motion.pose;
     let kind = match &reason {
@@ -148,7 +151,7 @@ pub(crate) fn begin_stop(
             EventKind::Signal => EventDetail::Signal,
             _ => EventDetail::Stop(reason.clone()),
         };
-        logger.event(t_s, kind, detail);
+        events.push(t_s, kind, detail);
     }
     let at_neutral =
         pose.heave_m.abs() < 0.005 && pose.pitch_rad.abs() < 0.002 && pose.roll_rad.abs() < 0.002;
@@ -162,7 +165,7 @@ pub(crate) fn begin_stop(
     let (decel_s, ramp_s) = if at_neutral && !moving {
         (0.0, 0.0)
     } else {
-        (decel_s, plan.safety.stop_ramp_s)
+        (decel_s, stop_ramp_s)
     };
     let reel = stop_reel(&reason, decel_s + ramp_s, length_m);
     let text = match reel {
@@ -171,7 +174,7 @@ pub(crate) fn begin_stop(
         }
         StopReel::Hold { length_m } => format!("stop: the reel holds its length {length_m:.3} m"),
     };
-    logger.event(t_s, EventKind::Info, EventDetail::Text(text));
+    events.push(t_s, EventKind::Info, EventDetail::Text(text));
     StopState {
         reason,
         start_t_s: t_s,
@@ -197,27 +200,27 @@ pub fn stop_reel(reason: &StopReason, ramp_s: f64, length_m: f64) -> StopReel {
 /// Switches a stop whose controller keeps the reel to the hold when the relative position is
 /// lost during it: the supervisor's [`SafetyVerdict::position_lost`](super::supervisor::SafetyVerdict)
 /// this tick (watchdog, drive fault; reported even beside a more severe limit) or no feedback for
-/// the controller. Logs the switch.
+/// a controller that `uses_relative_position`. The switch is an event in `events`.
 pub(crate) fn reel_in_stop(
     s: &mut StopState,
     verdict: &super::supervisor::SafetyVerdict,
     have_feedback: bool,
-    plan: &LoopPlan<'_>,
+    uses_relative_position: bool,
     readings: &Readings,
-    logger: &mut Logger,
+    events: &mut TickEvents,
     t_s: f64,
 ) {
     if s.reel != StopReel::Controller {
         return;
     }
     let lost = verdict.position_lost.as_ref();
-    if lost.is_none() && (have_feedback || !plan.uses_relative_position) {
+    if lost.is_none() && (have_feedback || !uses_relative_position) {
         return;
     }
     let length_m = readings.reel.length_m;
     s.hold(length_m);
     let why = lost.map_or_else(|| "no relative position".to_owned(), ToString::to_string);
-    logger.event(
+    events.push(
         t_s,
         EventKind::Info,
         EventDetail::Text(format!(

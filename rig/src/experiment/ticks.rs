@@ -6,6 +6,11 @@
 //! The conversion is the first tick at which the time condition holds, evaluated with the same
 //! floating-point expression as the condition itself (so that every run schedules exactly as it
 //! did when the loop compared seconds with a 1e-9 s tolerance): [`first_tick`].
+//!
+//! The MoCap de-rating ([`super::feedback`]) schedules its instants `j / derated_rate` the same
+//! way: each is due at the first tick whose end reaches it ([`reaching_tick`]), so a rate that
+//! does not divide the tick rate keeps its average rate exactly (3 Hz at 100 Hz: ticks 0, 33, 66,
+//! 99, 133, …), without the drift of a rounded tick divider or of summed periods.
 
 /// Tolerance of the time conditions (s): a time within it counts as reached.
 pub const TIME_TOLERANCE_S: f64 = 1e-9;
@@ -44,6 +49,14 @@ pub fn ending_tick(from: u64, start_s: f64, span_s: f64, rate_hz: f64) -> u64 {
     })
 }
 
+/// The first tick `k ≥ from` whose end `(k + 1) / rate` reaches `at_s` (within the tolerance),
+/// as the de-rating compares it: `(k + 1) / rate + tolerance ≥ at_s`.
+pub fn reaching_tick(from: u64, at_s: f64, rate_hz: f64) -> u64 {
+    first_tick(from, at_s * rate_hz - 1.0, |k| {
+        (k + 1) as f64 / rate_hz + TIME_TOLERANCE_S >= at_s
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -67,6 +80,16 @@ mod tests {
         // A motion of 0 s: at rest at the end of the stop's own tick.
         assert_eq!(ending_tick(500, 5.0, 0.0, 100.0), 500);
         assert_eq!(ending_tick(0, 0.0, 2.345, 100.0), 234);
+    }
+
+    #[test]
+    fn a_reached_time_is_the_tick_whose_end_reaches_it() {
+        // 0.25 s at 100 Hz: tick 24 ends at exactly 0.25 s.
+        assert_eq!(reaching_tick(0, 0.25, 100.0), 24);
+        assert_eq!(reaching_tick(0, 0.0, 100.0), 0);
+        // 1/3 s: tick 33 ends at 0.34 s, tick 32 at 0.33 s.
+        assert_eq!(reaching_tick(0, 1.0 / 3.0, 100.0), 33);
+        assert_eq!(reaching_tick(50, 0.25, 100.0), 50, "never before `from`");
     }
 
     #[test]
