@@ -371,8 +371,14 @@ mod tests {
         assert_eq!(&ticks[..5], [0, 33, 66, 99, 133]);
         for (j, &k) in ticks.iter().enumerate().skip(1) {
             let instant = j as f64 / 3.0;
-            assert!((k + 1) as f64 / 100.0 + 1e-9 >= instant, "tick {k} reaches {instant}");
-            assert!((k as f64) / 100.0 < instant - 1e-9, "tick {k} is the first to reach it");
+            assert!(
+                (k + 1) as f64 / 100.0 + 1e-9 >= instant,
+                "tick {k} reaches {instant}"
+            );
+            assert!(
+                (k as f64) / 100.0 < instant - 1e-9,
+                "tick {k} is the first to reach it"
+            );
         }
         // 240 s: 720 periods and the sample at 0 s, no drift (a rounded divider of 33 ticks
         // would give 728).

@@ -210,7 +210,8 @@ pub fn run_loop(
         let length_m = readings.reel.length_m;
         stopper.check(&at, interrupted, &verdict, &motion, length_m, &mut events);
         let have_feedback = e.control_in.is_some();
-        if let Some(hold) = stopper.reel(at.start_s, &verdict, have_feedback, &readings, &mut events)
+        if let Some(hold) =
+            stopper.reel(at.start_s, &verdict, have_feedback, &readings, &mut events)
         {
             control.hold(hold);
         }
@@ -265,7 +266,11 @@ pub fn run_loop(
         let detail = EventDetail::Stop(stop_reason.clone());
         sink.event(t_final, EventKind::Fault, detail);
     }
-    sink.event(t_final, EventKind::Stop, EventDetail::Stop(stop_reason.clone()));
+    sink.event(
+        t_final,
+        EventKind::Stop,
+        EventDetail::Stop(stop_reason.clone()),
+    );
     LoopResult {
         stop: stop_reason,
         ticks: tick,

@@ -11,7 +11,9 @@
 //! relative position. The stop's hold ([`Control::hold`]) and the supervisor's pay-out
 //! ([`Control::pay_out`]) override the demand afterwards, in that order.
 
-use crate::experiment::seams::{ControlInput, ControlReport, Readings, SpoolCommand, SpoolController};
+use crate::experiment::seams::{
+    ControlInput, ControlReport, Readings, SpoolCommand, SpoolController,
+};
 
 /// The control stage's state.
 pub struct Control<'a> {
@@ -95,7 +97,9 @@ mod tests {
     impl SpoolController for Echo {
         fn step(&mut self, i: &ControlInput) -> ControlReport {
             self.0 += 1;
-            ControlReport::command_only(SpoolCommand::Voltage { volts: i.dz_m + i.length_m })
+            ControlReport::command_only(SpoolCommand::Voltage {
+                volts: i.dz_m + i.length_m,
+            })
         }
     }
 

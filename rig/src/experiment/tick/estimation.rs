@@ -219,21 +219,48 @@ mod tests {
         let out = e.step(&at, &mocap(0.5, 0.01), &geometry, &mut events);
         assert_eq!(out.est, None);
         assert!(!e.filter_started());
-        let [ev] = events.as_slice() else { panic!("one event") };
+        let [ev] = events.as_slice() else {
+            panic!("one event")
+        };
         assert_eq!((ev.t_s, ev.kind), (0.0, EventKind::Info));
-        assert!(matches!(&ev.detail, EventDetail::Text(t) if t.starts_with("filter not started at Δz = 0.5 m")));
+        assert!(
+            matches!(&ev.detail, EventDetail::Text(t) if t.starts_with("filter not started at Δz = 0.5 m"))
+        );
         assert_eq!(out.foh, Some(0.5), "the hold takes the sample anyway");
         // Tick 1: no de-rated sample (next at tick 24): the filter waits.
         events.clear();
-        let out = e.step(&TickTime::of(1, 100.0), &mocap(1.5, 0.02), &geometry, &mut events);
+        let out = e.step(
+            &TickTime::of(1, 100.0),
+            &mocap(1.5, 0.02),
+            &geometry,
+            &mut events,
+        );
         assert!(out.est.is_none() && events.as_slice().is_empty());
         // Tick 24: the sample at 1.5 m starts it; from then on it steps every tick.
-        let out = e.step(&TickTime::of(24, 100.0), &mocap(1.5, 0.25), &geometry, &mut events);
+        let out = e.step(
+            &TickTime::of(24, 100.0),
+            &mocap(1.5, 0.25),
+            &geometry,
+            &mut events,
+        );
         assert_eq!(out.est.map(|s| s.dz_m), Some(1.5));
         assert!(e.filter_started());
-        let out = e.step(&TickTime::of(25, 100.0), &Readings::default(), &geometry, &mut events);
-        assert_eq!(out.est.map(|s| s.dz_dot_mps), Some(2.0), "stepped without a sample");
-        assert_eq!(out.mocap_reference.map(|d| d.dz_m), Some(1.5), "the latest MoCap Δ stays");
+        let out = e.step(
+            &TickTime::of(25, 100.0),
+            &Readings::default(),
+            &geometry,
+            &mut events,
+        );
+        assert_eq!(
+            out.est.map(|s| s.dz_dot_mps),
+            Some(2.0),
+            "stepped without a sample"
+        );
+        assert_eq!(
+            out.mocap_reference.map(|d| d.dz_m),
+            Some(1.5),
+            "the latest MoCap Δ stays"
+        );
         let c = out.control_in.expect("the controller has its inputs");
         assert_eq!((c.dz_m, c.dr_m), (1.5, 2.0));
     }
@@ -252,11 +279,19 @@ mod tests {
                 valid: true,
             });
         }
-        let out = e.step(&TickTime::of(0, 100.0), &r, &IkGeometry::default(), &mut events);
+        let out = e.step(
+            &TickTime::of(0, 100.0),
+            &r,
+            &IkGeometry::default(),
+            &mut events,
+        );
         assert_eq!(e.dgps_dropped(), 2);
         assert_eq!(out.fb.dgps_gate, Some(GateDecision::Stale));
         let times: Vec<_> = events.as_slice().iter().map(|e| (e.t_s, e.kind)).collect();
-        assert_eq!(times, [(0.004, EventKind::DgpsDrop), (0.008, EventKind::DgpsDrop)]);
+        assert_eq!(
+            times,
+            [(0.004, EventKind::DgpsDrop), (0.008, EventKind::DgpsDrop)]
+        );
         assert!(out.control_in.is_none() && out.est.is_none());
     }
 }

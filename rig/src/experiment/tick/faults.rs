@@ -43,7 +43,6 @@ impl FaultSchedule {
         }
         &self.faults[from..self.next]
     }
-
 }
 
 /// Injects one due `fault` at `t_s` into `plant` (the backend's fault injection, asked once per

@@ -180,7 +180,11 @@ mod tests {
         let mut s = PoseSequencer::new(&mut k, &plan(&p, 2.0));
         let first = s.next(0.0, None);
         assert_eq!(first.pose, PlatformTarget::default());
-        assert_eq!(first.velocity, PlatformTarget::default(), "no previous pose");
+        assert_eq!(
+            first.velocity,
+            PlatformTarget::default(),
+            "no previous pose"
+        );
         // Half way through the cosine ramp: half of the first pose.
         assert!((s.pose_at(1.0, None).heave_m - 0.1).abs() < 1e-12);
         // After the ramp: the profile from its start (0.2 + 0.5 · 1 s at t = 3 s).

@@ -67,9 +67,15 @@ mod tests {
             other => panic!("{other:?}"),
         };
         let (k, d) = note_event(NoteKind::Fault, "spool drive lost");
-        assert_eq!((k, text(d)), (EventKind::Fault, "spool drive lost".to_owned()));
+        assert_eq!(
+            (k, text(d)),
+            (EventKind::Fault, "spool drive lost".to_owned())
+        );
         let (k, d) = note_event(NoteKind::Warning, "actuators log-only");
-        assert_eq!((k, text(d)), (EventKind::Info, "warning: actuators log-only".to_owned()));
+        assert_eq!(
+            (k, text(d)),
+            (EventKind::Info, "warning: actuators log-only".to_owned())
+        );
         let (k, d) = note_event(NoteKind::Info, "links up");
         assert_eq!((k, text(d)), (EventKind::Info, "links up".to_owned()));
     }

@@ -247,12 +247,32 @@ mod tests {
         let mut events = TickEvents::with_capacity(8);
         let verdict = SafetyVerdict::default();
         // 1 s at 100 Hz: ticks 0..=99 run.
-        s.check(&TickTime::of(98, 100.0), false, &verdict, &at_heave(&r, 0.5), 4.0, &mut events);
+        s.check(
+            &TickTime::of(98, 100.0),
+            false,
+            &verdict,
+            &at_heave(&r, 0.5),
+            4.0,
+            &mut events,
+        );
         assert!(s.state().is_none() && !s.end_of_tick(&TickTime::of(98, 100.0), 4.0, &mut events));
-        s.check(&TickTime::of(99, 100.0), false, &verdict, &at_heave(&r, 0.5), 4.0, &mut events);
+        s.check(
+            &TickTime::of(99, 100.0),
+            false,
+            &verdict,
+            &at_heave(&r, 0.5),
+            4.0,
+            &mut events,
+        );
         let stop = s.state().expect("the run ends with tick 99");
-        assert_eq!((stop.reason.clone(), stop.start_t_s), (StopReason::Completed, 0.99));
-        assert!(s.controller_in_charge(), "Δ is valid: the controller keeps the reel");
+        assert_eq!(
+            (stop.reason.clone(), stop.start_t_s),
+            (StopReason::Completed, 0.99)
+        );
+        assert!(
+            s.controller_in_charge(),
+            "Δ is valid: the controller keeps the reel"
+        );
         assert_eq!(s.mode(), Mode::Run, "the stop's first row is still run");
         assert!(!s.end_of_tick(&TickTime::of(99, 100.0), 4.0, &mut events));
         assert_eq!(s.mode(), Mode::Stopping);
@@ -267,7 +287,11 @@ mod tests {
             })
             .collect();
         assert_eq!(modes, [(0.99, Mode::Stopping), (1.49, Mode::Stopped)]);
-        assert_eq!(kinds(&events)[0], EventKind::Info, "the reel's way, no fault");
+        assert_eq!(
+            kinds(&events)[0],
+            EventKind::Info,
+            "the reel's way, no fault"
+        );
         assert!(!s.controller_in_charge(), "the reel holds at rest");
         let held = s.reel(1.6, &verdict, true, &Readings::default(), &mut events);
         assert!(matches!(held, Some(SpoolCommand::Voltage { .. })));
@@ -284,10 +308,33 @@ mod tests {
             stop: Some(StopReason::DriveFault),
             ..SafetyVerdict::default()
         };
-        s.check(&TickTime::of(10, 100.0), true, &verdict, &at_heave(&r, 0.5), 4.0, &mut events);
+        s.check(
+            &TickTime::of(10, 100.0),
+            true,
+            &verdict,
+            &at_heave(&r, 0.5),
+            4.0,
+            &mut events,
+        );
         assert_eq!(kinds(&events), [EventKind::Signal, EventKind::Info]);
-        s.check(&TickTime::of(11, 100.0), false, &verdict, &at_heave(&r, 0.5), 4.0, &mut events);
-        s.unreachable(0.11, PsrError::NonFinite { what: "heave", value: f64::NAN }, &at_heave(&r, 0.5), 4.0, &mut events);
+        s.check(
+            &TickTime::of(11, 100.0),
+            false,
+            &verdict,
+            &at_heave(&r, 0.5),
+            4.0,
+            &mut events,
+        );
+        s.unreachable(
+            0.11,
+            PsrError::NonFinite {
+                what: "heave",
+                value: f64::NAN,
+            },
+            &at_heave(&r, 0.5),
+            4.0,
+            &mut events,
+        );
         assert_eq!(events.as_slice().len(), 2, "no second stop");
         assert_eq!(s.reason(), Some(StopReason::Interrupted));
     }
@@ -302,13 +349,24 @@ mod tests {
             stop: Some(StopReason::DriveFault),
             ..SafetyVerdict::default()
         };
-        s.check(&TickTime::of(10, 100.0), false, &verdict, &at_heave(&r, 0.5), 4.0, &mut events);
+        s.check(
+            &TickTime::of(10, 100.0),
+            false,
+            &verdict,
+            &at_heave(&r, 0.5),
+            4.0,
+            &mut events,
+        );
         assert_eq!(kinds(&events), [EventKind::Fault, EventKind::Info]);
         assert!(!s.controller_in_charge());
         let mut readings = Readings::default();
         readings.reel.length_m = 4.0;
         let cmd = s.reel(0.1, &verdict, true, &readings, &mut events);
-        assert_eq!(cmd, Some(SpoolCommand::Voltage { volts: 0.0 }), "holds 4 m at 4 m");
+        assert_eq!(
+            cmd,
+            Some(SpoolCommand::Voltage { volts: 0.0 }),
+            "holds 4 m at 4 m"
+        );
     }
 
     #[test]
@@ -318,12 +376,24 @@ mod tests {
         let r = range();
         let mut events = TickEvents::with_capacity(8);
         let verdict = SafetyVerdict::default();
-        s.check(&TickTime::of(99, 100.0), false, &verdict, &at_heave(&r, 0.5), 4.0, &mut events);
-        assert_eq!(s.reel(0.99, &verdict, true, &Readings::default(), &mut events), None);
+        s.check(
+            &TickTime::of(99, 100.0),
+            false,
+            &verdict,
+            &at_heave(&r, 0.5),
+            4.0,
+            &mut events,
+        );
+        assert_eq!(
+            s.reel(0.99, &verdict, true, &Readings::default(), &mut events),
+            None
+        );
         events.clear();
         let cmd = s.reel(1.0, &verdict, false, &Readings::default(), &mut events);
         assert!(cmd.is_some() && !s.controller_in_charge());
-        assert!(matches!(&events.as_slice()[0].detail, EventDetail::Text(t) if t.starts_with("stop: no relative position")));
+        assert!(
+            matches!(&events.as_slice()[0].detail, EventDetail::Text(t) if t.starts_with("stop: no relative position"))
+        );
     }
 
     #[test]
@@ -334,7 +404,10 @@ mod tests {
         let mut events = TickEvents::with_capacity(8);
         let mut motion = at_heave(&r, 0.5);
         motion.velocity.heave_m = 1.0;
-        let error = PsrError::NonFinite { what: "heave", value: f64::NAN };
+        let error = PsrError::NonFinite {
+            what: "heave",
+            value: f64::NAN,
+        };
         s.unreachable(0.3, error, &motion, 4.0, &mut events);
         let stop = s.state().expect("a stop");
         assert_eq!((stop.decel_s, stop.velocity.heave_m), (0.0, 0.0));
