@@ -133,7 +133,6 @@ mod tests {
         assert!(c.report().is_some(), "the last report stays");
         c.step(6, true, Some(&input(4.0)), &r);
         assert_eq!(volts(&c), 4.0);
-        drop(c);
         assert_eq!(echo.0, 2);
     }
 
