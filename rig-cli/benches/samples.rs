@@ -2,6 +2,8 @@
 //! logger's [`RowFormatter`], the float text itself ([`rig::decimal`] against `core::fmt`), and
 //! `rig estimate` over 600 s (60 000 rows) as a whole process.
 
+mod estimate_trace;
+
 use std::hint::black_box;
 use std::io::Write as _;
 
@@ -115,21 +117,7 @@ fn bench_estimate(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("rig-bench-estimate-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let input = dir.join("trace.csv");
-    let mut text = String::from("t_s,dgps_dz_m,acc1_mps2,acc2_mps2\n");
-    for i in 0..60_000u32 {
-        let t = i as f64 * 0.01;
-        let z = 3.0 + 0.5 * (0.6 * t).sin();
-        let ripple = (t * 37.0).sin() * 0.02;
-        let dgps = if i.is_multiple_of(25) {
-            format!("{}", z + ripple)
-        } else {
-            String::new()
-        };
-        let acc1 = -0.18 * (0.6 * t).sin() + 0.05 * (t * 53.0).sin();
-        let acc2 = 0.05 * (t * 71.0).cos();
-        text += &format!("{t},{dgps},{acc1},{acc2}\n");
-    }
-    std::fs::write(&input, text).unwrap();
+    std::fs::write(&input, estimate_trace::trace_600s()).unwrap();
     let output = dir.join("out.csv");
     let mut group = c.benchmark_group("rig estimate");
     group.sample_size(20);

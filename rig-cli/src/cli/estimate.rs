@@ -14,10 +14,12 @@ use std::time::Duration;
 
 use anyhow::Context;
 use reel::estimate::{
-    KalmanSigmas, TwiddleParams, TwiddleResult, TwiddleTrace, rmse_against_truth, run_filter,
-    run_first_order_hold, run_rmse, twiddle,
+    KalmanSigmas, RelativeAltitudeFilter, TwiddleParams, TwiddleResult, TwiddleTrace,
+    rmse_against_truth, run_first_order_hold, run_rmse, twiddle,
 };
 use serde::{Deserialize, Serialize};
+
+mod plain;
 
 use super::out::Out;
 use super::{bad_input, exit};
@@ -188,14 +190,15 @@ fn find_columns(path: &Path, headers: &csv::ByteRecord, truth: bool) -> anyhow::
 /// from its initial state alone and drift without bound).
 ///
 /// The file is read whole; a plain file (no quotes, no carriage returns, no blank lines, every
-/// row as wide as the header, every cell a finite number) is split by hand ([`plain_trace`]),
+/// row as wide as the header, every cell a finite number) is read in one pass
+/// ([`plain::plain_trace`]),
 /// anything else goes through the csv crate ([`csv_trace`]), which also words every error.
 fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<LoadedTrace> {
     // An input that cannot be read is bad input (exit 2), like every input file.
     let bytes = std::fs::read(path)
         .map_err(|e| bad_input(format!("cannot read {}: {e}", path.display())))?;
     let text = rig::csv_columns::strip_bom_bytes(&bytes);
-    let mut out = match plain_trace(text, truth) {
+    let mut out = match plain::plain_trace(text, truth) {
         Some(out) => out,
         None => csv_trace(path, text, truth)?,
     };
@@ -215,64 +218,8 @@ fn read_trace(path: &Path, truth: bool, rate_hz: Option<f64>) -> anyhow::Result<
 
 /// A finite number in `cell` (ASCII blanks around it allowed).
 fn finite(cell: &[u8]) -> Option<f64> {
-    finite_str(std::str::from_utf8(cell).ok()?)
-}
-
-/// A finite number in `cell` (ASCII blanks around it allowed).
-fn finite_str(cell: &str) -> Option<f64> {
-    let v: f64 = cell.trim_ascii().parse().ok()?;
+    let v: f64 = std::str::from_utf8(cell).ok()?.trim_ascii().parse().ok()?;
     v.is_finite().then_some(v)
-}
-
-/// The fast reading of a plain trace (see [`read_trace`]); `None` when the text is not plain or
-/// holds a bad cell, so that [`csv_trace`] reads it and names the problem.
-fn plain_trace(text: &[u8], truth: bool) -> Option<LoadedTrace> {
-    if text.contains(&b'"') || text.contains(&b'\r') {
-        return None;
-    }
-    let text = std::str::from_utf8(text).ok()?;
-    let body = text.strip_suffix('\n').unwrap_or(text);
-    let mut lines = body.split('\n').filter(|l| !l.starts_with('#'));
-    let header = lines.next()?;
-    let names = header.split(',').map(|n| n.trim_ascii().as_bytes());
-    let columns = rig::csv_columns::Columns::new(names).ok()?;
-    let width = header.split(',').count();
-    let cols = Columns {
-        t: columns.find("t_s")?,
-        dgps: columns.find("dgps_dz_m")?,
-        acc1: columns.find("acc1_mps2")?,
-        acc2: columns.find("acc2_mps2")?,
-        truth: if truth {
-            Some(columns.find("true_dz_m")?)
-        } else {
-            None
-        },
-    };
-    let mut out = LoadedTrace {
-        t_s: Vec::with_capacity(text.len() / 32),
-        trace: TwiddleTrace::default(),
-    };
-    let mut cells: Vec<&str> = Vec::with_capacity(width);
-    for line in lines {
-        cells.clear();
-        cells.extend(line.split(','));
-        if cells.len() != width || line.is_empty() {
-            return None;
-        }
-        out.t_s.push(finite_str(cells[cols.t])?);
-        let dgps = cells[cols.dgps].trim_ascii();
-        out.trace.dgps_dz_m.push(if dgps.is_empty() {
-            None
-        } else {
-            Some(finite_str(dgps)?)
-        });
-        out.trace.acc1_mps2.push(finite_str(cells[cols.acc1])?);
-        out.trace.acc2_mps2.push(finite_str(cells[cols.acc2])?);
-        if let Some(i) = cols.truth {
-            out.trace.true_dz_m.push(finite_str(cells[i])?);
-        }
-    }
-    Some(out)
 }
 
 /// Reads a trace through the csv crate (comments, quoting, ragged rows), naming `file:line` and
@@ -357,43 +304,47 @@ fn filter_period(path: &Path, t_s: &[f64], rate_hz: Option<f64>) -> anyhow::Resu
     Ok(dt)
 }
 
-/// Runs the filter offline.
+/// The output's header line.
+const ESTIMATE_HEADER: &[u8] =
+    b"t_s,est_dz_m,est_dzdot_mps,est_dzddot_mps2,est_mu1_mps2,est_mu2_mps2\n";
+
+/// Output is formatted into a buffer of about this size and written to the file in such chunks.
+const OUTPUT_CHUNK: usize = 1 << 16;
+
+/// Runs the filter offline: each step's estimate is formatted as soon as it is computed and the
+/// text goes to the file in [`OUTPUT_CHUNK`] pieces (no estimate vector, no second buffer).
 pub fn run_estimate(args: EstimateArgs) -> anyhow::Result<ExitCode> {
     let sigmas = load_sigmas(args.filter.as_deref())?;
     let loaded = read_trace(&args.input, false, args.rate_hz)?;
-    let estimates = run_filter(&loaded.trace, &sigmas).map_err(bad_input)?;
-    let file = std::fs::File::create(&args.output)
-        .with_context(|| format!("{}", args.output.display()))?;
-    let mut w = std::io::BufWriter::with_capacity(1 << 16, file);
-    writeln!(
-        w,
-        "t_s,est_dz_m,est_dzdot_mps,est_dzddot_mps2,est_mu1_mps2,est_mu2_mps2"
-    )?;
+    let trace = &loaded.trace;
+    // What `run_filter` checks and builds, without collecting its estimates.
+    trace.validate().map_err(bad_input)?;
+    let mut filter = RelativeAltitudeFilter::new(&sigmas, trace.dt_s, trace.initial_dz_m())
+        .map_err(bad_input)?;
+    let shown = args.output.display();
+    let mut file = std::fs::File::create(&args.output).with_context(|| format!("{shown}"))?;
+    let mut text = Vec::with_capacity(OUTPUT_CHUNK + 256);
+    text.extend_from_slice(ESTIMATE_HEADER);
     let mut decimal = rig::decimal::Decimal::default();
-    let mut line = Vec::with_capacity(1 << 16);
-    for (t, e) in loaded.t_s.iter().zip(&estimates) {
-        for v in [
-            *t,
-            e.dz_m,
-            e.dz_dot_mps,
-            e.dz_ddot_mps2,
-            e.mu1_mps2,
-            e.mu2_mps2,
-        ] {
-            push_number(&mut line, &mut decimal, v);
-            line.push(b',');
+    let steps = trace
+        .dgps_dz_m
+        .iter()
+        .zip(&trace.acc1_mps2)
+        .zip(&trace.acc2_mps2);
+    for (t, ((dgps, acc1), acc2)) in loaded.t_s.iter().zip(steps) {
+        let e = filter.step(*dgps, *acc1, *acc2);
+        for v in [*t, e.dz_m, e.dz_dot_mps, e.dz_ddot_mps2, e.mu1_mps2] {
+            push_number(&mut text, &mut decimal, v);
+            text.push(b',');
         }
-        if let Some(last) = line.last_mut() {
-            *last = b'\n';
-        }
-        if line.len() > (1 << 16) - 256 {
-            w.write_all(&line)?;
-            line.clear();
+        push_number(&mut text, &mut decimal, e.mu2_mps2);
+        text.push(b'\n');
+        if text.len() > OUTPUT_CHUNK {
+            file.write_all(&text).with_context(|| format!("{shown}"))?;
+            text.clear();
         }
     }
-    w.write_all(&line)?;
-    w.flush()
-        .with_context(|| format!("{}", args.output.display()))?;
+    file.write_all(&text).with_context(|| format!("{shown}"))?;
     Ok(ExitCode::from(exit::OK))
 }
 
