@@ -306,7 +306,7 @@ fn decode(x: f64) -> Option<(u64, i32)> {
 /// How `m / 10^k` compares with `n · 2^f`, exactly: `m · 2^(-f-k)` against `n · 5^k`; `None`
 /// if a side would not fit in 128 bits.
 fn compare(m: u64, k: usize, (n, f): (u128, i32)) -> Option<std::cmp::Ordering> {
-    let (mut lhs, mut rhs) = (u128::from(m), n.checked_mul(5u128.pow(k as u32))?);
+    let (mut lhs, mut rhs) = (u128::from(m), n.checked_mul(*POW5.get(k)?)?);
     let shift = -f - k as i32;
     if shift >= 0 {
         lhs = shift_left(lhs, shift.unsigned_abs())?;
@@ -315,6 +315,17 @@ fn compare(m: u64, k: usize, (n, f): (u128, i32)) -> Option<std::cmp::Ordering> 
     }
     Some(lhs.cmp(&rhs))
 }
+
+/// Powers of five, 5^0 ..= 5^22.
+const POW5: [u128; 23] = {
+    let mut table = [1u128; 23];
+    let mut i = 1;
+    while i < table.len() {
+        table[i] = table[i - 1] * 5;
+        i += 1;
+    }
+    table
+};
 
 /// `x << s` when no bit is lost.
 fn shift_left(x: u128, s: u32) -> Option<u128> {
