@@ -292,5 +292,7 @@ impl CatenarySolution {
 
 mod newton;
 
+pub mod dynamics;
+
 #[cfg(test)]
 mod tests;

@@ -16,6 +16,7 @@ pub mod replay;
 pub mod run;
 pub mod surrogate;
 pub mod tether;
+pub mod tether_simulate;
 
 use std::process::ExitCode;
 
@@ -89,7 +90,7 @@ pub enum Command {
     Ik(kinematics::IkArgs),
     /// Forward kinematics: slider positions → pose.
     Fk(kinematics::FkArgs),
-    /// Tether statics.
+    /// Tether statics and dynamics.
     #[command(subcommand)]
     Tether(tether::TetherCommand),
     /// Run an experiment or a campaign.

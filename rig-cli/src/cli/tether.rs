@@ -1,5 +1,7 @@
-//! `rig tether solve --input FILE.csv --output FILE.csv`: batch elastic catenary.
+//! `rig tether solve --input FILE.csv --output FILE.csv`: batch elastic catenary; `rig tether
+//! simulate` (the lumped-mass dynamics) is in [`super::tether_simulate`].
 //!
+//! `rig tether solve`:
 //! Input: CSV with the columns `dr_m,dz_m,length_m,weight_n_per_m,ea_n` (any order, found by
 //! name; other columns are ignored), `#` comment lines allowed anywhere. Output: the five input
 //! columns as written, then `h_top_n,v_top_n,tension_top_n,arrival_angle_deg,tension_bottom_n,
@@ -30,6 +32,8 @@ pub enum TetherCommand {
         #[arg(long)]
         output: PathBuf,
     },
+    /// Lumped-mass tether dynamics with prescribed ends (MoorDyn's model).
+    Simulate(super::tether_simulate::SimulateArgs),
 }
 
 /// The input columns, in output order.
@@ -49,6 +53,7 @@ pub const OUTPUT_COLUMNS: [&str; 7] = [
 pub fn run(cmd: TetherCommand) -> anyhow::Result<ExitCode> {
     match cmd {
         TetherCommand::Solve { input, output } => solve_file(&input, &output),
+        TetherCommand::Simulate(args) => super::tether_simulate::run(&args),
     }
 }
 
