@@ -213,6 +213,72 @@ fn angles_are_the_end_chords_signed() {
     assert!(t.arrival_angle_rad() > t.departure_angle_rad());
 }
 
+/// The fixture's motion rows (tests/fixtures/tether_dynamic/MOTION.csv).
+fn fixture_rows() -> Vec<EndPoints> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/fixtures/tether_dynamic/MOTION.csv"
+    );
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|f| f.parse().unwrap()).collect();
+            EndPoints {
+                bottom_m: [v[1], v[2], v[3]],
+                top_m: [v[4], v[5], v[6]],
+                length_m: v[7],
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn long_steps_iterate_and_stay_stable_on_the_fixture() {
+    // Regression: one linearised iteration per 1 ms step blew the bottom tension up to 14-21 N
+    // (MoorDyn: at most 1.6 N) around t = 19.9 s while the reel hauled in at 0.7 m/s.
+    let rows = fixture_rows();
+    let mut t = LumpedMassTether::in_equilibrium(line(), 20, &rows[0], 1e-3).unwrap();
+    let mut largest = 0.0_f64;
+    for r in &rows[1..2100] {
+        t.advance(r, 0.01).unwrap();
+        largest = largest.max(t.tension_bottom_n().abs());
+    }
+    assert!(largest < 2.0, "bottom tension reached {largest} N");
+}
+
+#[test]
+fn bdf2_restarts_at_every_row_to_agree_with_moordyn() {
+    // Regression: BDF2 with its history carried across the rows (where the ends' velocities
+    // jump) was 3.7 % RMS of the mean bottom tension off MoorDyn at the default 0.2 ms step
+    // (restarted: 1.3 %). Compared over the fixture's first 30 s with MoorDyn's OUT.csv.
+    let rows = fixture_rows();
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/fixtures/tether_dynamic/OUT.csv"
+    );
+    let reference: Vec<f64> = std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    let mut t = LumpedMassTether::in_equilibrium(line(), 20, &rows[0], 2e-4).unwrap();
+    let (mut sum_sq, mut sum) = (0.0, reference[0]);
+    for (r, expected) in rows[1..3001].iter().zip(&reference[1..]) {
+        t.advance(r, 0.01).unwrap();
+        sum_sq += (t.tension_bottom_n() - expected).powi(2);
+        sum += expected;
+    }
+    let error = (sum_sq / 3001.0).sqrt() / (sum / 3001.0);
+    assert!(
+        error < 0.02,
+        "bottom tension {:.2} % RMS of the mean",
+        error * 100.0
+    );
+}
+
 /// The agreement with MoorDyn's OUT.csv over the fixture for the steps in PROBE_STEPS_S
 /// (comma-separated, s; default 2e-4), printed with the wall time: the study behind
 /// `rig tether simulate`'s default step (`cargo test --release -p reel --lib probe_fixture --
