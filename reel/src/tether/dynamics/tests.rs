@@ -251,8 +251,8 @@ fn long_steps_iterate_and_stay_stable_on_the_fixture() {
 #[test]
 fn bdf2_restarts_at_every_row_to_agree_with_moordyn() {
     // Regression: BDF2 with its history carried across the rows (where the ends' velocities
-    // jump) was 3.7 % RMS of the mean bottom tension off MoorDyn at the default 0.2 ms step
-    // (restarted: 1.3 %). Compared over the fixture's first 30 s with MoorDyn's OUT.csv.
+    // jump) was 3.7 % RMS of the mean bottom tension off MoorDyn at the default 0.2 ms step over
+    // 60 s, 4.0 % over the first 30 s compared here with MoorDyn's OUT.csv (restarted: 1.3 %).
     let rows = fixture_rows();
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
