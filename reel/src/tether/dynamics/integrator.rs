@@ -133,8 +133,9 @@ fn node_loads(
 }
 
 /// Steps up to this length make one Newton iteration (linearly implicit BDF2): on the fixture a
-/// second iteration changes the tensions by < 1e-5 of the RMS error at 0.2 ms, while at 1 ms a
-/// single iteration goes unstable (bottom tension 21 N instead of 0.9 N).
+/// second iteration moved the RMS difference to MoorDyn by < 0.001 % of the mean tension at 0.1
+/// and 0.2 ms, while at 1 ms a single iteration goes unstable (bottom tension 14–21 N, MoorDyn
+/// ≤ 1.6 N).
 const LINEARLY_IMPLICIT_MAX_STEP_S: f64 = 5e-4;
 /// Newton iterations per longer step at most; they stop earlier once the position update is
 /// below [`POSITION_TOLERANCE_M`].
