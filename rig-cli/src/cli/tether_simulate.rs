@@ -230,7 +230,7 @@ fn parse_motion(text: &str, path: &Path) -> Result<(Vec<MotionRow>, f64), String
 }
 
 fn check_step(step: f64, first: f64, t_s: f64) -> Result<(), String> {
-    if !(step > 0.0) {
+    if step.is_nan() || step <= 0.0 {
         return Err(format!("t_s = {t_s} does not increase"));
     }
     if (step - first).abs() > 1e-6 * first + 1e-12 * t_s.abs() {

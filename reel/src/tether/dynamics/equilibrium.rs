@@ -82,7 +82,7 @@ pub fn discrete_equilibrium(
     if dr <= 1e-9 * ends.length_m {
         return Err(fail("the ends are vertically above each other".into()));
     }
-    if !(w_n_per_m > 0.0) {
+    if w_n_per_m.is_nan() || w_n_per_m <= 0.0 {
         return Err(fail(format!(
             "weight in air {w_n_per_m} N/m is not positive"
         )));
@@ -133,7 +133,7 @@ pub fn discrete_equilibrium(
         }
     }
     let closure_m = r[0].abs().max(r[1].abs());
-    if !(closure_m <= 1e-9 * scale) {
+    if closure_m.is_nan() || closure_m > 1e-9 * scale {
         return Err(fail(format!("closure error {closure_m} m")));
     }
     Ok(build(ends, &chain, h, v0, closure_m))
