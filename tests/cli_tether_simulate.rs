@@ -87,7 +87,7 @@ fn agrees_with_moordyn_on_the_fixture() {
         &[],
     );
     eprintln!(
-        "fixture: 60 s simulated in {:.3} s wall (debug build)",
+        "fixture: 60 s simulated in {:.3} s wall (this build)",
         started.elapsed().as_secs_f64()
     );
     assert!(run.status.success(), "{}", common::stderr(&run));
