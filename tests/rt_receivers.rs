@@ -52,7 +52,7 @@ fn watch(receivers: &Receivers, dogs: &mut [StreamWatchdog; 5], seconds: f64) ->
     let report = run_loop(&clock, config, &ShutdownFlag::new(), |_| {
         let t = clock.now();
         while let Some(r) = receivers.try_next() {
-            let i = STREAMS.iter().position(|s| *s == r.input.stream()).unwrap();
+            let i = STREAMS.iter().position(|s| *s == r.stream).unwrap();
             dogs[i].good(r.t_ns);
             tally[i].samples += 1;
         }

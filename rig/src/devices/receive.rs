@@ -2,8 +2,16 @@
 //! `rig::link` and hands each good sample, stamped with its monotonic receive time, to the control
 //! loop through one bounded channel; garbage counts go to shared counters for the watchdogs.
 //!
+//! Each good message becomes the rig's own sample ([`crate::msg::Reading`]: the receivers speak
+//! `rig::msg`, there is no mapping in the backend): the surrogate's sender clock in seconds, the
+//! MoCap frame's two rigid bodies in the world frame (a frame without both tracked is delivered
+//! as a good message without a reading, so its watchdog still sees the link alive), the dGPS
+//! validity from the fix and relative-position flags, the IMUs' specific force. The run-clock
+//! times of a sample are left 0: the backend sets them from [`Received::t_ns`] when it takes the
+//! sample ([`crate::msg::Reading::stamped`]), as only it knows when the run started.
+//!
 //! The control loop drains [`Receivers::try_next`] every tick (never blocks) and feeds one
-//! [`crate::rt::StreamWatchdog`] per stream with [`Input::stream`], the receive time and
+//! [`crate::rt::StreamWatchdog`] per stream with [`Received::stream`], the receive time and
 //! [`Receivers::garbage_since_good`]. Samples are small `Copy` values (no heap in the channel), so
 //! draining does not allocate or free. A full channel (the loop stalled) drops the newest sample
 //! and counts it ([`Receivers::dropped`]).
@@ -34,65 +42,81 @@ use super::iio::IioAccel;
 use super::mocap_frame::{StreamPosition, StreamToWorld, WorldPosition};
 use super::{DevicesFile, MocapLink, SerialLink, Stream};
 use crate::frame::{Platform, Vector};
+use crate::msg::{DgpsSample, ImuSample, MocapSample, Reading, SurrogateSample};
 use crate::link::datagram::{self, Arrival, SequenceTracker};
 use crate::link::mip::{MipDecoder, MipEvent};
 use crate::link::ubx::{RelPosNed, UbxDecoder, UbxEvent};
 use crate::link::{natnet, udp};
 use crate::rt::{
-    ArrivalStamp, Clock, LoopConfig, MonotonicClock, Nanos, Overrun, ShutdownFlag, TickControl,
+    ArrivalStamp, Clock, LoopConfig, MonotonicClock, NANOS_PER_S, Nanos, Overrun, ShutdownFlag,
+    TickControl,
 };
 
-/// One motion-capture frame reduced to the rig's two rigid bodies, in the world frame (the
-/// receiver converted them from the stream frame with the devices file's `[mocap]` frame keys).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MocapInput {
-    /// NatNet frame number.
-    pub frame_number: i32,
-    /// Motive's timestamp, s.
-    pub timestamp_s: f64,
-    /// UAV attachment (None when the body is missing, not tracked or not finite).
-    pub uav: Option<WorldPosition>,
-    /// Reel exit (None when missing or not tracked).
-    pub reel_exit: Option<WorldPosition>,
-}
+/// The streams that have a receiver here, in the order a run opens them (CAN is the drives'
+/// master's, `experiment::hw::can`).
+pub const RECEIVED: [Stream; 5] = [
+    Stream::Surrogate,
+    Stream::Mocap,
+    Stream::Dgps,
+    Stream::Imu1,
+    Stream::Imu2,
+];
 
-/// A decoded sample of one stream: the wire's own message (sequence numbers, status and fix
-/// flags included), which the hardware backend maps into the tick's [`crate::msg::Readings`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Input {
-    /// A surrogate datagram (duplicates already dropped).
-    Surrogate(datagram::SurrogateSample),
-    /// A motion-capture frame.
-    Mocap(MocapInput),
-    /// A dGPS relative position.
-    Dgps(RelPosNed),
-    /// An IMU 1 specific force (IIO: raw counts × scale), m/s²: the sensor frame, taken as the
-    /// platform frame.
-    Imu1(Vector<Platform>),
-    /// An IMU 2 specific force, m/s²: the sensor frame, taken as the platform frame.
-    Imu2(Vector<Platform>),
-}
-
-impl Input {
-    /// The stream it came on.
-    pub fn stream(&self) -> Stream {
-        match self {
-            Input::Surrogate(_) => Stream::Surrogate,
-            Input::Mocap(_) => Stream::Mocap,
-            Input::Dgps(_) => Stream::Dgps,
-            Input::Imu1(_) => Stream::Imu1,
-            Input::Imu2(_) => Stream::Imu2,
-        }
-    }
-}
-
-/// A sample and its receive time.
+/// A good message of one stream and its receive time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Received {
     /// Monotonic receive time, ns.
     pub t_ns: Nanos,
-    /// The sample.
-    pub input: Input,
+    /// The stream it came on.
+    pub stream: Stream,
+    /// The sample in the rig's vocabulary, its run-clock times 0 (the backend stamps them,
+    /// [`Reading::stamped`]). `None` for a good message that is not a sample: a MoCap frame
+    /// without both rigid bodies tracked (it still shows the link is alive).
+    pub reading: Option<Reading>,
+}
+
+/// A surrogate datagram as the rig's sample (its sender clock in seconds).
+pub fn surrogate_reading(s: &datagram::SurrogateSample) -> Reading {
+    Reading::Surrogate(SurrogateSample {
+        sender_time_s: s.sender_time_ns as f64 / NANOS_PER_S as f64,
+        load_n: s.load_n,
+        arrival_angle_rad: s.arrival_angle_rad,
+    })
+}
+
+/// A MoCap frame as the rig's sample: both rigid bodies, world frame, or `None` when either is
+/// missing, not tracked or not finite.
+pub fn mocap_reading(
+    uav: Option<WorldPosition>,
+    reel_exit: Option<WorldPosition>,
+) -> Option<Reading> {
+    let (uav_m, reel_exit_m) = (uav?, reel_exit?);
+    Some(Reading::Mocap(MocapSample {
+        capture_time_s: 0.0,
+        arrival_time_s: 0.0,
+        uav_m,
+        reel_exit_m,
+    }))
+}
+
+/// A UBX-NAV-RELPOSNED as the rig's sample: valid when the fix is OK and the relative position
+/// valid. UBX carries the position as integers (cm + 0.1 mm): always finite.
+pub fn dgps_reading(d: &RelPosNed) -> Reading {
+    Reading::Dgps(DgpsSample {
+        arrival_time_s: 0.0,
+        itow_ms: d.itow_ms,
+        rel_ned_m: Vector::new([d.rel_n_m, d.rel_e_m, d.rel_d_m]),
+        valid: d.rel_pos_valid && d.gnss_fix_ok,
+    })
+}
+
+/// An accelerometer's specific force as the rig's sample (the sensor frame taken as the
+/// platform frame).
+fn imu(specific_force_mps2: Vector<Platform>) -> ImuSample {
+    ImuSample {
+        t_s: 0.0,
+        specific_force_mps2,
+    }
 }
 
 /// Counters shared between a receiver thread and the loop.
@@ -127,12 +151,16 @@ struct Sink {
 }
 
 impl Sink {
-    fn send(&self, input: Input) {
-        self.send_at(self.clock.now(), input);
+    fn send(&self, stream: Stream, reading: Option<Reading>) {
+        self.send_at(self.clock.now(), stream, reading);
     }
 
-    fn send_at(&self, t_ns: Nanos, input: Input) {
-        let item = Received { t_ns, input };
+    fn send_at(&self, t_ns: Nanos, stream: Stream, reading: Option<Reading>) {
+        let item = Received {
+            t_ns,
+            stream,
+            reading,
+        };
         if let Err(TrySendError::Full(_)) = self.tx.try_send(item) {
             self.shared.dropped.fetch_add(1, Ordering::Relaxed);
         }
@@ -167,7 +195,7 @@ fn receive_surrogate(socket: UdpSocket, sink: Sink) {
             // The stamp first (the phase lock reads it), then the sample, with the same time.
             let t_ns = sink.clock.now();
             sink.shared.surrogate_arrival.publish(t_ns);
-            sink.send_at(t_ns, Input::Surrogate(sample));
+            sink.send_at(t_ns, Stream::Surrogate, Some(surrogate_reading(&sample)));
         }
         sink.garbage(Stream::Surrogate, tracker.counters().bad_since_good);
     }
@@ -207,12 +235,11 @@ fn receive_mocap(
         match natnet::decode(&buf[..n]) {
             Ok(frame) => {
                 bad_since_good = 0;
-                sink.send(Input::Mocap(MocapInput {
-                    frame_number: frame.frame_number,
-                    timestamp_s: frame.timestamp_s,
-                    uav: body_position(&frame, link.uav_body_id, &to_world),
-                    reel_exit: body_position(&frame, link.reel_body_id, &to_world),
-                }));
+                let reading = mocap_reading(
+                    body_position(&frame, link.uav_body_id, &to_world),
+                    body_position(&frame, link.reel_body_id, &to_world),
+                );
+                sink.send(Stream::Mocap, reading);
             }
             Err(_) => bad_since_good += 1,
         }
@@ -257,7 +284,7 @@ fn receive_dgps(port: Box<dyn serialport::SerialPort>, sink: Sink, mut capture: 
         }
         decoder.push(bytes, &mut |e| {
             if let UbxEvent::RelPosNed(r) = e {
-                sink.send(Input::Dgps(r));
+                sink.send(Stream::Dgps, Some(dgps_reading(&r)));
             }
         });
         let c = decoder.counters();
@@ -276,7 +303,7 @@ fn receive_imu2(port: Box<dyn serialport::SerialPort>, sink: Sink) {
             if let MipEvent::ScaledAccel { accel_mps2 } = e
                 && let Ok(f) = Vector::try_new(accel_mps2)
             {
-                sink.send(Input::Imu2(f));
+                sink.send(Stream::Imu2, Some(Reading::Imu2(imu(f))));
             }
         });
         let c = decoder.counters();
@@ -305,7 +332,7 @@ fn receive_imu1(accel: IioAccel, sink: Sink) {
         match accel.read_mps2().ok().and_then(|f| Vector::try_new(f).ok()) {
             Some(f) => {
                 bad_since_good = 0;
-                sink.send(Input::Imu1(f));
+                sink.send(Stream::Imu1, Some(Reading::Imu1(imu(f))));
             }
             None => {
                 bad_since_good += 1;
@@ -530,8 +557,8 @@ mod tests {
             assert!(std::time::Instant::now() < deadline, "nothing received");
             std::thread::sleep(Duration::from_millis(5));
         };
-        assert_eq!(got.input, Input::Surrogate(sample));
-        assert_eq!(got.input.stream(), Stream::Surrogate);
+        assert_eq!(got.reading, Some(surrogate_reading(&sample)));
+        assert_eq!(got.stream, Stream::Surrogate);
         assert!(got.t_ns > 0);
         // The arrival stamp: the good datagram only, at the sample's receive time.
         let stamp = rx.surrogate_arrival().read().expect("published");
@@ -548,6 +575,88 @@ mod tests {
             std::thread::sleep(Duration::from_millis(5));
         }
         rx.stop();
+    }
+
+    // Moved from `experiment::hw` (its `map_input` is gone: the receivers deliver `rig::msg`).
+    #[test]
+    fn maps_surrogate_and_imu2() {
+        let s = datagram::SurrogateSample {
+            sequence: 1,
+            sender_time_ns: 2_500_000_000,
+            load_n: 3.5,
+            arrival_angle_rad: 0.25,
+            status: 0,
+        };
+        assert_eq!(
+            surrogate_reading(&s),
+            Reading::Surrogate(SurrogateSample {
+                sender_time_s: 2.5,
+                load_n: 3.5,
+                arrival_angle_rad: 0.25
+            })
+        );
+        let r = Reading::Imu2(imu(Vector::new([0.0, 0.0, 9.8]))).stamped(0.6);
+        let Reading::Imu2(got) = r else {
+            panic!("{r:?}")
+        };
+        assert_eq!(
+            (got.t_s, got.specific_force_mps2.to_array()),
+            (0.6, [0.0, 0.0, 9.8])
+        );
+    }
+
+    #[test]
+    fn mocap_without_both_bodies_is_skipped() {
+        let uav = Some(WorldPosition::new([1.0, 0.0, 2.0]));
+        let reel = Some(WorldPosition::new([0.0, 0.0, 0.5]));
+        assert_eq!(mocap_reading(uav, None), None);
+        assert_eq!(mocap_reading(None, reel), None);
+        let Some(Reading::Mocap(got)) = mocap_reading(uav, reel).map(|r| r.stamped(0.2)) else {
+            panic!("both bodies")
+        };
+        assert_eq!((got.capture_time_s, got.arrival_time_s), (0.2, 0.2));
+        assert_eq!(got.uav_m.to_array(), [1.0, 0.0, 2.0]);
+        assert_eq!(got.reel_exit_m.to_array(), [0.0, 0.0, 0.5]);
+    }
+
+    #[test]
+    fn dgps_is_valid_with_a_fix_and_a_valid_relative_position() {
+        let d = RelPosNed {
+            version: 1,
+            ref_station_id: 0,
+            itow_ms: 42,
+            rel_n_m: 1.0,
+            rel_e_m: -2.0,
+            rel_d_m: -3.5,
+            acc_n_m: 0.01,
+            acc_e_m: 0.01,
+            acc_d_m: 0.02,
+            gnss_fix_ok: true,
+            diff_soln: true,
+            rel_pos_valid: true,
+            carr_soln: 2,
+            is_moving: false,
+            ref_pos_miss: false,
+            ref_obs_miss: false,
+            v1: None,
+        };
+        let valid = |d: RelPosNed| match dgps_reading(&d) {
+            Reading::Dgps(g) => (g.itow_ms, g.rel_ned_m.to_array(), g.valid),
+            r => panic!("{r:?}"),
+        };
+        assert_eq!(valid(d), (42, [1.0, -2.0, -3.5], true));
+        for d in [
+            RelPosNed {
+                gnss_fix_ok: false,
+                ..d
+            },
+            RelPosNed {
+                rel_pos_valid: false,
+                ..d
+            },
+        ] {
+            assert!(!valid(d).2);
+        }
     }
 
     #[test]
@@ -599,10 +708,10 @@ mod tests {
         let deadline = std::time::Instant::now() + Duration::from_secs(3);
         let first = next_imu1(&rx, deadline);
         assert_eq!(
-            first.input,
-            Input::Imu1(Vector::new([0.02, -0.04, 4903.0 * 0.002]))
+            first.reading,
+            Some(Reading::Imu1(imu(Vector::new([0.02, -0.04, 4903.0 * 0.002]))))
         );
-        assert_eq!(first.input.stream(), Stream::Imu1);
+        assert_eq!(first.stream, Stream::Imu1);
         // 0.5 s of polling: about 50 samples, monotonic stamps about 10 ms apart.
         std::thread::sleep(Duration::from_millis(500));
         let mut stamps = vec![first.t_ns];
@@ -626,7 +735,7 @@ mod tests {
         wait_garbage(2);
         // Samples polled before the garbage was written are old values; after, nothing.
         while let Some(r) = rx.try_next() {
-            assert_eq!(r.input, first.input);
+            assert_eq!(r.reading, first.reading);
         }
         wait_garbage(6);
         assert!(rx.try_next().is_none(), "nothing sent from a garbage read");
@@ -634,7 +743,10 @@ mod tests {
         // Good again: the since-good count resets and samples flow.
         write_accel(&dir, ["0\n", "0\n", "-1\n"]);
         let r = next_imu1(&rx, deadline);
-        assert_eq!(r.input, Input::Imu1(Vector::new([0.0, 0.0, -0.002])));
+        assert_eq!(
+            r.reading,
+            Some(Reading::Imu1(imu(Vector::new([0.0, 0.0, -0.002]))))
+        );
         while rx.garbage_since_good(Stream::Imu1) != 0 {
             assert!(std::time::Instant::now() < deadline);
             std::thread::sleep(Duration::from_millis(5));

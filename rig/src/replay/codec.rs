@@ -6,12 +6,11 @@
 //! decoder refuses a payload of the wrong length, an unknown tag or text that is not UTF-8 with a
 //! [`DecodeError`] naming the stream and why; it never panics on input.
 
+use crate::devices::Stream;
 use crate::experiment::seams::{DeviceError, NoteKind};
-use crate::frame::{Frame, Vector};
-use crate::msg::{
-    Actuation, DgpsSample, GroundTruth, ImuSample, MocapSample, ReelReading, SpoolCommand,
-    SurrogateSample,
-};
+pub use crate::msg::bytes::DecodeError;
+use crate::msg::bytes::{Reader, Writer};
+use crate::msg::{Actuation, GroundTruth, Reading, ReelReading, SensorStream, SpoolCommand};
 use crate::psr::Pose;
 
 /// The MCAP `message_encoding` of every channel.
@@ -19,21 +18,14 @@ pub const ENCODING: &str = "rig.replay.v1";
 /// The MCAP schema encoding: the schema data is the layout in words (docs/replay.md).
 pub const SCHEMA_ENCODING: &str = "rig.replay.v1.layout";
 
-/// The recorded streams, one MCAP channel each.
+/// The recorded streams, one MCAP channel each. The sensor streams are `rig::msg`'s table
+/// ([`SensorStream`]); their layouts are their samples' ([`crate::msg::SensorSample`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Topic {
     /// Every tick: the clock's lateness and whether the stop flag was seen.
     Tick,
-    /// The surrogate's datagram of the tick.
-    Surrogate,
-    /// The MoCap frame of the tick.
-    Mocap,
-    /// Every dGPS message.
-    Dgps,
-    /// Accelerometer 1.
-    Imu1,
-    /// Accelerometer 2.
-    Imu2,
+    /// A sensor stream's samples of the tick (`/rig/<stream>`).
+    Sensor(SensorStream),
     /// The reel's sensors, every tick.
     Reel,
     /// The slider positions, every tick.
@@ -46,31 +38,45 @@ pub enum Topic {
     Event,
 }
 
+/// The number of sensor streams.
+const SENSORS: usize = SensorStream::ALL.len();
+
 impl Topic {
-    /// Every topic, in channel order.
-    pub const ALL: [Topic; 11] = [
-        Topic::Tick,
-        Topic::Surrogate,
-        Topic::Mocap,
-        Topic::Dgps,
-        Topic::Imu1,
-        Topic::Imu2,
-        Topic::Reel,
-        Topic::Sliders,
-        Topic::Truth,
-        Topic::Command,
-        Topic::Event,
-    ];
+    /// Every topic, in channel order: the tick, the sensor streams in table order, then the
+    /// reel, sliders, truth, command and event.
+    pub const ALL: [Topic; SENSORS + 6] = {
+        let mut all = [Topic::Tick; SENSORS + 6];
+        let mut i = 0;
+        while i < SENSORS {
+            all[1 + i] = Topic::Sensor(SensorStream::ALL[i]);
+            i += 1;
+        }
+        all[SENSORS + 1] = Topic::Reel;
+        all[SENSORS + 2] = Topic::Sliders;
+        all[SENSORS + 3] = Topic::Truth;
+        all[SENSORS + 4] = Topic::Command;
+        all[SENSORS + 5] = Topic::Event;
+        all
+    };
+
+    /// Its position in [`Topic::ALL`].
+    pub fn index(self) -> usize {
+        match self {
+            Topic::Tick => 0,
+            Topic::Sensor(s) => 1 + s as usize,
+            Topic::Reel => SENSORS + 1,
+            Topic::Sliders => SENSORS + 2,
+            Topic::Truth => SENSORS + 3,
+            Topic::Command => SENSORS + 4,
+            Topic::Event => SENSORS + 5,
+        }
+    }
 
     /// The MCAP topic.
     pub fn name(self) -> &'static str {
         match self {
             Topic::Tick => "/rig/tick",
-            Topic::Surrogate => "/rig/surrogate",
-            Topic::Mocap => "/rig/mocap",
-            Topic::Dgps => "/rig/dgps",
-            Topic::Imu1 => "/rig/imu1",
-            Topic::Imu2 => "/rig/imu2",
+            Topic::Sensor(s) => s.topic(),
             Topic::Reel => "/rig/reel",
             Topic::Sliders => "/rig/sliders",
             Topic::Truth => "/rig/truth",
@@ -94,15 +100,7 @@ impl Topic {
     pub fn layout(self) -> &'static str {
         match self {
             Topic::Tick => "u64 tick; f64 lateness_s; u8 flags (bit 0: stop flag seen)",
-            Topic::Surrogate => "u64 tick; f64 sender_time_s; f64 load_n; f64 arrival_angle_rad",
-            Topic::Mocap => {
-                "u64 tick; f64 capture_time_s; f64 arrival_time_s; f64[3] uav_m (world); \
-                 f64[3] reel_exit_m (world)"
-            }
-            Topic::Dgps => {
-                "u64 tick; f64 arrival_time_s; u32 itow_ms; f64[3] rel_ned_m (NED); u8 valid (0/1)"
-            }
-            Topic::Imu1 | Topic::Imu2 => "u64 tick; f64 t_s; f64[3] specific_force_mps2 (platform)",
+            Topic::Sensor(s) => s.layout(),
             Topic::Reel => {
                 "u64 tick; f64 length_m; f64 spool_speed_mps; f64 motor_current_a; \
                  u8 has_departure_angle (0/1); f64 departure_angle_rad (0 when absent); \
@@ -172,16 +170,8 @@ pub struct EventRecord {
 pub enum Decoded {
     /// [`Topic::Tick`]: lateness (s) and the stop flag.
     Tick(u64, f64, bool),
-    /// [`Topic::Surrogate`].
-    Surrogate(u64, SurrogateSample),
-    /// [`Topic::Mocap`].
-    Mocap(u64, MocapSample),
-    /// [`Topic::Dgps`].
-    Dgps(u64, DgpsSample),
-    /// [`Topic::Imu1`].
-    Imu1(u64, ImuSample),
-    /// [`Topic::Imu2`].
-    Imu2(u64, ImuSample),
+    /// [`Topic::Sensor`]: one sample.
+    Sensor(u64, Reading),
     /// [`Topic::Reel`].
     Reel(u64, ReelReading),
     /// [`Topic::Sliders`].
@@ -194,97 +184,31 @@ pub enum Decoded {
     Event(EventRecord),
 }
 
-/// Why a payload does not decode.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{topic}: {reason}")]
-pub struct DecodeError {
-    /// The channel.
-    pub topic: &'static str,
-    /// Why.
-    pub reason: String,
-}
-
-/// Appends one message's bytes (a reused buffer; nothing allocates once it has grown).
+/// Encodes one message at a time into a reused buffer (nothing allocates once it has grown).
 #[derive(Debug, Default)]
 pub struct Encoder {
-    /// The encoded payload.
-    pub buf: Vec<u8>,
+    w: Writer,
 }
 
 impl Encoder {
-    fn start(&mut self, tick: u64) -> &mut Self {
-        self.buf.clear();
-        self.u64(tick)
-    }
-    fn u64(&mut self, v: u64) -> &mut Self {
-        self.buf.extend_from_slice(&v.to_le_bytes());
-        self
-    }
-    fn u32(&mut self, v: u32) -> &mut Self {
-        self.buf.extend_from_slice(&v.to_le_bytes());
-        self
-    }
-    fn u8(&mut self, v: u8) -> &mut Self {
-        self.buf.push(v);
-        self
-    }
-    fn f64(&mut self, v: f64) -> &mut Self {
-        self.buf.extend_from_slice(&v.to_le_bytes());
-        self
-    }
-    fn f3(&mut self, v: &[f64; 3]) -> &mut Self {
-        v.iter().for_each(|x| {
-            self.f64(*x);
-        });
-        self
-    }
-    fn vec3<F: Frame>(&mut self, v: Vector<F>) -> &mut Self {
-        self.f3(&v.to_array())
-    }
-    fn flag(&mut self, v: bool) -> &mut Self {
-        self.u8(u8::from(v))
+    fn start(&mut self, tick: u64) -> &mut Writer {
+        self.w.clear().u64(tick)
     }
 
     /// [`Topic::Tick`].
     pub fn tick(&mut self, tick: u64, lateness_s: f64, signal: bool) -> &[u8] {
         self.start(tick).f64(lateness_s).u8(u8::from(signal));
-        &self.buf
+        self.w.bytes()
     }
-    /// [`Topic::Surrogate`].
-    pub fn surrogate(&mut self, tick: u64, s: &SurrogateSample) -> &[u8] {
-        self.start(tick)
-            .f64(s.sender_time_s)
-            .f64(s.load_n)
-            .f64(s.arrival_angle_rad);
-        &self.buf
-    }
-    /// [`Topic::Mocap`].
-    pub fn mocap(&mut self, tick: u64, m: &MocapSample) -> &[u8] {
-        self.start(tick)
-            .f64(m.capture_time_s)
-            .f64(m.arrival_time_s)
-            .vec3(m.uav_m)
-            .vec3(m.reel_exit_m);
-        &self.buf
-    }
-    /// [`Topic::Dgps`].
-    pub fn dgps(&mut self, tick: u64, d: &DgpsSample) -> &[u8] {
-        self.start(tick)
-            .f64(d.arrival_time_s)
-            .u32(d.itow_ms)
-            .vec3(d.rel_ned_m)
-            .flag(d.valid);
-        &self.buf
-    }
-    /// [`Topic::Imu1`], [`Topic::Imu2`].
-    pub fn imu(&mut self, tick: u64, s: &ImuSample) -> &[u8] {
-        self.start(tick).f64(s.t_s).vec3(s.specific_force_mps2);
-        &self.buf
+    /// [`Topic::Sensor`]: one sample, on its stream's channel.
+    pub fn reading(&mut self, tick: u64, r: &Reading) -> &[u8] {
+        r.encode(self.start(tick));
+        self.w.bytes()
     }
     /// [`Topic::Sliders`].
     pub fn vector(&mut self, tick: u64, v: &[f64; 3]) -> &[u8] {
         self.start(tick).f3(v);
-        &self.buf
+        self.w.bytes()
     }
     /// [`Topic::Reel`].
     pub fn reel(&mut self, tick: u64, r: &ReelReading) -> &[u8] {
@@ -295,13 +219,13 @@ impl Encoder {
             .flag(r.departure_angle_rad.is_some())
             .f64(r.departure_angle_rad.unwrap_or(0.0))
             .flag(r.drive_fault);
-        &self.buf
+        self.w.bytes()
     }
     /// [`Topic::Truth`]: every field of the ground truth.
     pub fn truth(&mut self, tick: u64, t: &GroundTruth) -> &[u8] {
         let p = &t.pose;
-        self.start(tick)
-            .f64(t.t_s)
+        let w = self.start(tick);
+        w.f64(t.t_s)
             .f3(&[p.x_m, p.y_m, p.z_m])
             .f3(&[p.roll_rad, p.pitch_rad, p.yaw_rad])
             .f3(&t.sliders_m)
@@ -324,9 +248,9 @@ impl Encoder {
             .f64(t.motor_current_a)
             .flag(t.spool_drive_fault);
         for f in t.slider_drive_fault {
-            self.flag(f);
+            w.flag(f);
         }
-        &self.buf
+        self.w.bytes()
     }
     /// [`Topic::Command`].
     pub fn command(&mut self, tick: u64, c: &Actuation) -> &[u8] {
@@ -338,9 +262,9 @@ impl Encoder {
             .f3(&c.slider_setpoints_m)
             .u8(kind)
             .f64(value);
-        &self.buf
+        self.w.bytes()
     }
-    /// [`Topic::Event`].
+/// [`Topic::Event`].
     pub fn event(&mut self, e: &EventRecord) -> &[u8] {
         let (kind, note, drain, text) = match &e.what {
             EventWhat::StartFailed(t) => (0, 0, 0, t.as_str()),
@@ -353,9 +277,13 @@ impl Encoder {
         };
         let len = u32::try_from(text.len()).unwrap_or(u32::MAX);
         let text = &text.as_bytes()[..len as usize];
-        self.start(e.tick).u8(kind).u8(note).u32(drain).u32(len);
-        self.buf.extend_from_slice(text);
-        &self.buf
+        self.start(e.tick)
+            .u8(kind)
+            .u8(note)
+            .u32(drain)
+            .u32(len)
+            .raw(text);
+        self.w.bytes()
     }
 }
 
@@ -367,83 +295,9 @@ fn note_code(kind: NoteKind) -> u8 {
     }
 }
 
-/// Reads a payload front to back.
-struct Reader<'a> {
-    topic: Topic,
-    bytes: &'a [u8],
-    at: usize,
-}
-
-impl<'a> Reader<'a> {
-    fn error(&self, reason: impl Into<String>) -> DecodeError {
-        DecodeError {
-            topic: self.topic.name(),
-            reason: reason.into(),
-        }
-    }
-    fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
-        let end = self.at.checked_add(n).filter(|&e| e <= self.bytes.len());
-        let Some(end) = end else {
-            return Err(self.error(format!(
-                "payload of {} bytes ends inside the field at byte {} ({n} bytes)",
-                self.bytes.len(),
-                self.at
-            )));
-        };
-        let s = &self.bytes[self.at..end];
-        self.at = end;
-        Ok(s)
-    }
-    fn array<const N: usize>(&mut self) -> Result<[u8; N], DecodeError> {
-        let mut a = [0; N];
-        a.copy_from_slice(self.take(N)?);
-        Ok(a)
-    }
-    fn u64(&mut self) -> Result<u64, DecodeError> {
-        self.array().map(u64::from_le_bytes)
-    }
-    fn u32(&mut self) -> Result<u32, DecodeError> {
-        self.array().map(u32::from_le_bytes)
-    }
-    fn u8(&mut self) -> Result<u8, DecodeError> {
-        self.array::<1>().map(|a| a[0])
-    }
-    fn flag(&mut self, what: &str) -> Result<bool, DecodeError> {
-        match self.u8()? {
-            0 => Ok(false),
-            1 => Ok(true),
-            v => Err(self.error(format!("{what} is {v}, not 0 or 1"))),
-        }
-    }
-    fn f64(&mut self) -> Result<f64, DecodeError> {
-        self.array().map(f64::from_le_bytes)
-    }
-    fn f3(&mut self) -> Result<[f64; 3], DecodeError> {
-        Ok([self.f64()?, self.f64()?, self.f64()?])
-    }
-    fn vec3<F: Frame>(&mut self) -> Result<Vector<F>, DecodeError> {
-        self.f3().map(Vector::new)
-    }
-    fn end<T>(&self, value: T) -> Result<T, DecodeError> {
-        if self.at == self.bytes.len() {
-            Ok(value)
-        } else {
-            Err(self.error(format!(
-                "payload of {} bytes has {} bytes after its last field",
-                self.bytes.len(),
-                self.bytes.len() - self.at
-            )))
-        }
-    }
-}
-
 /// Decodes one payload of `topic`.
 pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Decoded, DecodeError> {
-    let mut r = Reader {
-        topic,
-        bytes,
-        at: 0,
-    };
+    let mut r = Reader::new(topic.name(), bytes);
     let tick = r.u64()?;
     let d = match topic {
         Topic::Tick => {
@@ -453,34 +307,7 @@ pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Decoded, DecodeError> {
                 f => return Err(r.error(format!("flags {f:#04x} has unknown bits"))),
             }
         }
-        Topic::Surrogate => Decoded::Surrogate(
-            tick,
-            SurrogateSample {
-                sender_time_s: r.f64()?,
-                load_n: r.f64()?,
-                arrival_angle_rad: r.f64()?,
-            },
-        ),
-        Topic::Mocap => Decoded::Mocap(
-            tick,
-            MocapSample {
-                capture_time_s: r.f64()?,
-                arrival_time_s: r.f64()?,
-                uav_m: r.vec3()?,
-                reel_exit_m: r.vec3()?,
-            },
-        ),
-        Topic::Dgps => Decoded::Dgps(
-            tick,
-            DgpsSample {
-                arrival_time_s: r.f64()?,
-                itow_ms: r.u32()?,
-                rel_ned_m: r.vec3()?,
-                valid: r.flag("valid")?,
-            },
-        ),
-        Topic::Imu1 => Decoded::Imu1(tick, decode_imu(&mut r)?),
-        Topic::Imu2 => Decoded::Imu2(tick, decode_imu(&mut r)?),
+        Topic::Sensor(stream) => Decoded::Sensor(tick, Reading::decode(stream, &mut r)?),
         Topic::Sliders => Decoded::Sliders(tick, r.f3()?),
         Topic::Reel => Decoded::Reel(tick, decode_reel(&mut r)?),
         Topic::Truth => Decoded::Truth(tick, Box::new(decode_truth(&mut r)?)),
@@ -509,13 +336,6 @@ pub fn decode(topic: Topic, bytes: &[u8]) -> Result<Decoded, DecodeError> {
         }),
     };
     r.end(d)
-}
-
-fn decode_imu(r: &mut Reader<'_>) -> Result<ImuSample, DecodeError> {
-    Ok(ImuSample {
-        t_s: r.f64()?,
-        specific_force_mps2: r.vec3()?,
-    })
 }
 
 fn decode_reel(r: &mut Reader<'_>) -> Result<ReelReading, DecodeError> {
@@ -621,8 +441,10 @@ pub fn device_error_of(text: &str) -> DeviceError {
         (Some(k), Some(s), Some(r)) => (k, s, r),
         _ => ("lost", "device", text),
     };
-    let stream = KNOWN_STREAMS
-        .into_iter()
+    let stream = Stream::ALL
+        .iter()
+        .map(|s| s.key())
+        .chain(OTHER_STREAMS)
         .find(|known| *known == stream)
         .unwrap_or("device");
     let reason = reason.to_owned();
@@ -632,22 +454,24 @@ pub fn device_error_of(text: &str) -> DeviceError {
     }
 }
 
-/// Every stream a [`DeviceError`] names.
-const KNOWN_STREAMS: [&str; 8] = [
-    "surrogate",
-    "mocap",
-    "dgps",
-    "imu1",
-    "imu2",
-    "can",
-    "receivers",
-    "device",
-];
+/// The streams a [`DeviceError`] names besides the devices file's ([`Stream::ALL`]).
+const OTHER_STREAMS: [&str; 2] = ["receivers", "device"];
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::frame::Vector;
+    use crate::msg::{DgpsSample, ImuSample, MocapSample, SurrogateSample};
     use proptest::prelude::*;
+
+    /// One sample's message on its stream's channel.
+    fn sensor(e: &mut Encoder, r: Reading) -> (Topic, Vec<u8>, Decoded) {
+        (
+            Topic::Sensor(r.stream()),
+            e.reading(8, &r).to_vec(),
+            Decoded::Sensor(8, r),
+        )
+    }
 
     fn samples() -> Vec<(Topic, Vec<u8>, Decoded)> {
         let mut e = Encoder::default();
@@ -749,22 +573,10 @@ mod tests {
                 e.reel(8, &hw_reel).to_vec(),
                 Decoded::Reel(8, hw_reel),
             ),
-            (
-                Topic::Dgps,
-                e.dgps(8, &dgps).to_vec(),
-                Decoded::Dgps(8, dgps),
-            ),
-            (
-                Topic::Surrogate,
-                e.surrogate(8, &surrogate).to_vec(),
-                Decoded::Surrogate(8, surrogate),
-            ),
-            (
-                Topic::Mocap,
-                e.mocap(8, &mocap).to_vec(),
-                Decoded::Mocap(8, mocap),
-            ),
-            (Topic::Imu2, e.imu(8, &imu).to_vec(), Decoded::Imu2(8, imu)),
+            sensor(&mut e, Reading::Dgps(dgps)),
+            sensor(&mut e, Reading::Surrogate(surrogate)),
+            sensor(&mut e, Reading::Mocap(mocap)),
+            sensor(&mut e, Reading::Imu2(imu)),
             (
                 Topic::Truth,
                 e.truth(8, &truth).to_vec(),
@@ -798,13 +610,72 @@ mod tests {
         };
         assert_eq!(r.departure_angle_rad, None);
         let all = samples();
-        let Some((_, bytes, _)) = all.iter().find(|(t, ..)| *t == Topic::Surrogate) else {
+        let surrogate = Topic::Sensor(SensorStream::Surrogate);
+        let Some((_, bytes, _)) = all.iter().find(|(t, ..)| *t == surrogate) else {
             panic!("no surrogate sample")
         };
-        let Ok(Decoded::Surrogate(_, s)) = decode(Topic::Surrogate, bytes) else {
+        let Ok(Decoded::Sensor(_, Reading::Surrogate(s))) = decode(surrogate, bytes) else {
             panic!("surrogate")
         };
         assert!(s.load_n.is_sign_negative(), "-0.0 keeps its sign");
+    }
+
+    #[test]
+    fn channels_names_and_sensor_layouts_are_those_of_docs_replay_md() {
+        let names: Vec<_> = Topic::ALL.iter().map(|t| t.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "/rig/tick",
+                "/rig/surrogate",
+                "/rig/mocap",
+                "/rig/dgps",
+                "/rig/imu1",
+                "/rig/imu2",
+                "/rig/reel",
+                "/rig/sliders",
+                "/rig/truth",
+                "/rig/command",
+                "/rig/event"
+            ]
+        );
+        for (i, t) in Topic::ALL.into_iter().enumerate() {
+            assert_eq!(t.index(), i);
+            assert_eq!(Topic::from_name(t.name()), Some(t));
+        }
+        let layout = |s| Topic::Sensor(s).layout();
+        assert_eq!(
+            layout(SensorStream::Surrogate),
+            "u64 tick; f64 sender_time_s; f64 load_n; f64 arrival_angle_rad"
+        );
+        assert_eq!(
+            layout(SensorStream::Mocap),
+            "u64 tick; f64 capture_time_s; f64 arrival_time_s; f64[3] uav_m (world); \
+             f64[3] reel_exit_m (world)"
+        );
+        assert_eq!(
+            layout(SensorStream::Dgps),
+            "u64 tick; f64 arrival_time_s; u32 itow_ms; f64[3] rel_ned_m (NED); u8 valid (0/1)"
+        );
+        for imu in [SensorStream::Imu1, SensorStream::Imu2] {
+            assert_eq!(
+                layout(imu),
+                "u64 tick; f64 t_s; f64[3] specific_force_mps2 (platform)"
+            );
+        }
+        // Message sizes as docs/replay.md lists them.
+        let mut e = Encoder::default();
+        for (topic, bytes, _) in samples() {
+            let want = match topic.name() {
+                "/rig/surrogate" => 32,
+                "/rig/mocap" => 72,
+                "/rig/dgps" => 45,
+                "/rig/imu2" => 40,
+                _ => continue,
+            };
+            assert_eq!(bytes.len(), want, "{topic:?}");
+        }
+        assert_eq!(e.tick(0, 0.0, false).len(), 17);
     }
 
     #[test]

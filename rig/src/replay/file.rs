@@ -294,10 +294,10 @@ impl Out<'_> {
     fn item(&mut self, w: &mut McapWriter, item: &Item) -> mcap::McapResult<()> {
         match item {
             Item::Tick(t) => self.tick(w, t),
-            Item::Dgps(tick, d) => {
+            Item::Reading(tick, r) => {
                 let time = tick_time_ns(self.header, *tick);
-                let bytes = self.encoder.dgps(*tick, d).to_vec();
-                self.put(w, Topic::Dgps, time, &bytes)
+                let bytes = self.encoder.reading(*tick, r).to_vec();
+                self.put(w, Topic::Sensor(r.stream()), time, &bytes)
             }
             Item::Event(e) => self.event(w, e),
         }
@@ -310,7 +310,7 @@ impl Out<'_> {
         time: u64,
         bytes: &[u8],
     ) -> mcap::McapResult<()> {
-        let i = topic as usize;
+        let i = topic.index();
         let header = MessageHeader {
             channel_id: self.ids[i],
             sequence: self.sequence[i],
@@ -335,18 +335,14 @@ impl Out<'_> {
         let mut enc = std::mem::take(&mut self.encoder);
         let result = (|| {
             self.put(w, Topic::Tick, time, enc.tick(k, t.lateness_s, t.signal))?;
-            if let Some(s) = &r.surrogate {
-                self.put(w, Topic::Surrogate, time, enc.surrogate(k, s))?;
-            }
-            if let Some(m) = &r.mocap {
-                self.put(w, Topic::Mocap, time, enc.mocap(k, m))?;
-            }
-            if let Some(v) = &r.imu1 {
-                self.put(w, Topic::Imu1, time, enc.imu(k, v))?;
-            }
-            if let Some(v) = &r.imu2 {
-                self.put(w, Topic::Imu2, time, enc.imu(k, v))?;
-            }
+            let mut sensors = Ok(());
+            r.for_each(|s| {
+                if sensors.is_ok() {
+                    let topic = Topic::Sensor(s.stream());
+                    sensors = self.put(w, topic, time, enc.reading(k, &s));
+                }
+            });
+            sensors?;
             self.put(w, Topic::Reel, time, enc.reel(k, &r.reel))?;
             self.put(w, Topic::Sliders, time, enc.vector(k, &r.sliders_m))?;
             if let Some(truth) = &t.truth {
@@ -528,11 +524,7 @@ fn place(ticks: &mut BTreeMap<u64, (bool, TickRecord)>, events: &mut Vec<EventRe
             e.1.lateness_s = late;
             e.1.signal = signal;
         }
-        Decoded::Surrogate(k, s) => entry(ticks, k).1.readings.surrogate = Some(s),
-        Decoded::Mocap(k, m) => entry(ticks, k).1.readings.mocap = Some(m),
-        Decoded::Dgps(k, g) => entry(ticks, k).1.readings.dgps.push(g),
-        Decoded::Imu1(k, v) => entry(ticks, k).1.readings.imu1 = Some(v),
-        Decoded::Imu2(k, v) => entry(ticks, k).1.readings.imu2 = Some(v),
+        Decoded::Sensor(k, s) => entry(ticks, k).1.readings.push(s),
         Decoded::Reel(k, r) => entry(ticks, k).1.readings.reel = r,
         Decoded::Sliders(k, v) => entry(ticks, k).1.readings.sliders_m = v,
         Decoded::Truth(k, t) => entry(ticks, k).1.truth = Some(*t),
@@ -682,7 +674,7 @@ mod tests {
         let ticks = ticks();
         for t in &ticks {
             for d in &t.readings.dgps {
-                w.send(Item::Dgps(t.tick, *d));
+                w.send(Item::Reading(t.tick, crate::msg::Reading::Dgps(*d)));
             }
             let mut plain = t.clone();
             plain.readings.dgps.clear();

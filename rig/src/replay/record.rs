@@ -15,10 +15,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::codec::{EventRecord, EventWhat, device_error_text};
 use super::file::RecordingWriter;
 use crate::experiment::seams::{
-    Actuation, Actuators, Backend, DeviceError, DgpsSample, FaultInjection, GroundTruth, Lifecycle,
-    NoteKind, Readings, RealTimeReport, Sensors, SteppedPlant,
+    Actuation, Actuators, Backend, DeviceError, FaultInjection, GroundTruth, Lifecycle, NoteKind,
+    Readings, RealTimeReport, Sensors, SteppedPlant,
 };
 use crate::experiment::spec::FaultSpec;
+use crate::msg::Reading;
 use crate::plant::PlantError;
 use crate::rt::RunClock;
 
@@ -47,10 +48,11 @@ pub struct TickRecord {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Item {
-    /// A finished tick (its `readings.dgps` empty: the messages come as [`Item::Dgps`] first).
+    /// A finished tick (the streams that keep every sample, dGPS, empty: their samples come as
+    /// [`Item::Reading`]s first).
     Tick(TickRecord),
-    /// One dGPS message of the tick.
-    Dgps(u64, DgpsSample),
+    /// One sample of a stream that keeps every sample (dGPS) of the tick.
+    Reading(u64, Reading),
     /// An event.
     Event(EventRecord),
 }
@@ -109,25 +111,20 @@ impl<'a> RecordingBackend<'a> {
         self.ticks.saturating_sub(1)
     }
 
-    /// Keeps tick `tick`'s record (the dGPS messages go at once, one item each).
+    /// Keeps tick `tick`'s record (the samples of the streams that keep every sample go at
+    /// once, one item each).
     fn keep(&mut self, tick: u64, out: &Readings, signal: bool) {
-        for d in &out.dgps {
-            self.send(Item::Dgps(tick, *d));
-        }
-        // Field by field: the dGPS Vec is not cloned (no allocation in the tick).
+        out.for_each(|r| {
+            if r.stream().keeps_every() {
+                self.send(Item::Reading(tick, r));
+            }
+        });
+        // Those streams' Vecs are not cloned (no allocation in the tick).
         self.pending = Some(TickRecord {
             tick,
             lateness_s: self.inner.clock().last_lateness_s(),
             signal,
-            readings: Readings {
-                surrogate: out.surrogate,
-                mocap: out.mocap,
-                dgps: Vec::new(),
-                imu1: out.imu1,
-                imu2: out.imu2,
-                reel: out.reel,
-                sliders_m: out.sliders_m,
-            },
+            readings: out.latest_copy(),
             truth: self.inner.truth(),
             command: None,
         });

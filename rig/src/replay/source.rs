@@ -117,14 +117,7 @@ impl Sensors for ReplayBackend {
             });
         };
         self.next += 1;
-        out.clear();
-        out.surrogate = t.readings.surrogate;
-        out.mocap = t.readings.mocap;
-        out.dgps.extend_from_slice(&t.readings.dgps);
-        out.imu1 = t.readings.imu1;
-        out.imu2 = t.readings.imu2;
-        out.reel = t.readings.reel;
-        out.sliders_m = t.readings.sliders_m;
+        out.copy_from(&t.readings);
         self.truth = t.truth;
         if let Some(truth) = t.truth {
             self.plant_truth = Some(truth);

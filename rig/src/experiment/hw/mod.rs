@@ -2,12 +2,13 @@
 //! (`rig run --backend hw --devices FILE`), run on the real-time clock
 //! ([`crate::rt::RunClock`], absolute deadlines).
 //!
-//! Sensors come from the receiver threads of [`crate::devices::receive`]: every tick drains the
-//! channel and keeps the latest surrogate datagram, the latest MoCap frame with both rigid bodies,
-//! every dGPS message and the latest IMU 1 and IMU 2 samples, mapped into the sample types the simulated
-//! backend yields. Times are on the run clock: seconds since the first [`Sensors::read`]
-//! (≈ tick 0), taken from each sample's monotonic receive time. Samples received before the run
-//! started are stamped 0.
+//! Sensors come from the receiver threads of [`crate::devices::receive`], already in the rig's
+//! vocabulary ([`crate::msg::Reading`]): every tick drains the channel, stamps each sample and
+//! places it with [`Readings::push`] (the latest surrogate datagram, the latest MoCap frame with
+//! both rigid bodies, every dGPS message, the latest IMU 1 and IMU 2 samples). Times are on the
+//! run clock: seconds since the first [`Sensors::read`] (≈ tick 0), taken from each sample's
+//! monotonic receive time ([`crate::msg::Reading::stamped`]; the origin lives here, the one
+//! place that knows when the run started). Samples received before the run started are stamped 0.
 //!
 //! Each opened stream has a [`StreamWatchdog`] (limits from the devices file's `[watchdog]`).
 //! A lost relative-position stream (MoCap, dGPS) simply stops yielding readings, so the
@@ -58,13 +59,9 @@ use super::seams::{
 use super::sim::assemble;
 use super::spec::FeedbackKind;
 use crate::devices::capture::CapturingBus;
-use crate::devices::receive::{Input, Received, Receivers};
+use crate::devices::receive::{RECEIVED, Received, Receivers};
 use crate::devices::{DevicesFile, Stream};
-use crate::frame::Vector;
-use crate::msg::{
-    Actuation, DgpsSample, GroundTruth, ImuSample, MocapSample, Readings, ReelReading,
-    SurrogateSample,
-};
+use crate::msg::{Actuation, GroundTruth, Readings, ReelReading, SensorStream};
 use crate::rt::{
     Clock as _, MonotonicClock, NANOS_PER_S, Nanos, RealTimeSetup, RunClock, StreamHealth,
     StreamWatchdog,
@@ -72,15 +69,6 @@ use crate::rt::{
 
 /// The receive channel's capacity (samples): about one second of every stream.
 const CHANNEL_CAPACITY: usize = 1024;
-
-/// The streams the backend receives, in the order they are opened.
-const RECEIVED: [Stream; 5] = [
-    Stream::Surrogate,
-    Stream::Mocap,
-    Stream::Dgps,
-    Stream::Imu1,
-    Stream::Imu2,
-];
 
 /// The warning note of a run without `[can]`.
 pub const LOG_ONLY_WARNING: &str = "actuators log-only: the devices file has no [can]";
@@ -406,16 +394,18 @@ impl HwBackend {
             .map(|w| &mut w.watchdog)
     }
 
+    /// Takes one received message: its watchdog sees it, its sample (if it is one) goes into
+    /// the readings on the run clock.
     fn take(&mut self, item: Received, out: &mut Readings) {
-        let t_s = self.run_time_s(item.t_ns);
-        let stream = item.input.stream();
-        if let Some(w) = self.watchdog(stream) {
+        if let Some(w) = self.watchdog(item.stream) {
             w.good(item.t_ns);
         }
-        if stream == Stream::Surrogate {
+        if item.stream == Stream::Surrogate {
             self.newest_datagram_ns = Some(item.t_ns);
         }
-        map_input(t_s, item.input, out);
+        if let Some(reading) = item.reading {
+            out.push(reading.stamped(self.run_time_s(item.t_ns)));
+        }
     }
 
     /// Checks every watchdog: `Err` for a lost surrogate, IMU 1 or IMU 2 stream; a lost MoCap or dGPS
@@ -431,8 +421,8 @@ impl HwBackend {
                 continue;
             };
             match w.stream {
-                Stream::Mocap => out.mocap = None,
-                Stream::Dgps => out.dgps.clear(),
+                Stream::Mocap => out.drop_stream(SensorStream::Mocap),
+                Stream::Dgps => out.drop_stream(SensorStream::Dgps),
                 stream => {
                     return Err(DeviceError::Lost {
                         stream: stream.key(),
@@ -442,48 +432,6 @@ impl HwBackend {
             }
         }
         Ok(())
-    }
-}
-
-/// Maps one decoded sample into the tick's readings (latest wins; every dGPS message kept).
-fn map_input(t_s: f64, input: Input, out: &mut Readings) {
-    match input {
-        Input::Surrogate(s) => {
-            out.surrogate = Some(SurrogateSample {
-                sender_time_s: s.sender_time_ns as f64 / NANOS_PER_S as f64,
-                load_n: s.load_n,
-                arrival_angle_rad: s.arrival_angle_rad,
-            });
-        }
-        Input::Mocap(m) => {
-            if let (Some(uav_m), Some(reel_exit_m)) = (m.uav, m.reel_exit) {
-                out.mocap = Some(MocapSample {
-                    capture_time_s: t_s,
-                    arrival_time_s: t_s,
-                    uav_m,
-                    reel_exit_m,
-                });
-            }
-        }
-        // UBX carries the relative position as integers (cm + 0.1 mm): always finite.
-        Input::Dgps(d) => out.dgps.push(DgpsSample {
-            arrival_time_s: t_s,
-            itow_ms: d.itow_ms,
-            rel_ned_m: Vector::new([d.rel_n_m, d.rel_e_m, d.rel_d_m]),
-            valid: d.rel_pos_valid && d.gnss_fix_ok,
-        }),
-        Input::Imu1(f) => {
-            out.imu1 = Some(ImuSample {
-                t_s,
-                specific_force_mps2: f,
-            })
-        }
-        Input::Imu2(f) => {
-            out.imu2 = Some(ImuSample {
-                t_s,
-                specific_force_mps2: f,
-            })
-        }
     }
 }
 
@@ -603,56 +551,6 @@ mod can_tests;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::devices::mocap_frame::WorldPosition;
-    use crate::link::datagram::SurrogateSample;
-
-    #[test]
-    fn maps_surrogate_and_imu2() {
-        let mut out = Readings::default();
-        let s = SurrogateSample {
-            sequence: 1,
-            sender_time_ns: 0,
-            load_n: 3.5,
-            arrival_angle_rad: 0.25,
-            status: 0,
-        };
-        map_input(0.5, Input::Surrogate(s), &mut out);
-        assert_eq!(
-            out.surrogate,
-            Some(crate::msg::SurrogateSample {
-                sender_time_s: 0.0,
-                load_n: 3.5,
-                arrival_angle_rad: 0.25
-            })
-        );
-        map_input(0.6, Input::Imu2(Vector::new([0.0, 0.0, 9.8])), &mut out);
-        assert_eq!(
-            out.imu2.map(|s| (s.t_s, s.specific_force_mps2.to_array())),
-            Some((0.6, [0.0, 0.0, 9.8]))
-        );
-    }
-
-    #[test]
-    fn mocap_without_both_bodies_is_skipped() {
-        let mut out = Readings::default();
-        let m = crate::devices::receive::MocapInput {
-            frame_number: 1,
-            timestamp_s: 0.0,
-            uav: Some(WorldPosition::new([1.0, 0.0, 2.0])),
-            reel_exit: None,
-        };
-        map_input(0.1, Input::Mocap(m), &mut out);
-        assert_eq!(out.mocap, None);
-        let m = crate::devices::receive::MocapInput {
-            reel_exit: Some(WorldPosition::new([0.0, 0.0, 0.5])),
-            ..m
-        };
-        map_input(0.2, Input::Mocap(m), &mut out);
-        let got = out.mocap.expect("both bodies");
-        assert_eq!(got.capture_time_s, 0.2);
-        assert_eq!(got.uav_m.to_array(), [1.0, 0.0, 2.0]);
-        assert_eq!(got.reel_exit_m.to_array(), [0.0, 0.0, 0.5]);
-    }
 
     fn loopback_devices() -> DevicesFile {
         let any = "127.0.0.1:0".parse().unwrap();
@@ -721,6 +619,42 @@ mod tests {
         assert!(hw.stepped().is_none() && hw.fault_injection().is_none());
     }
 
+    // The mapping moved into the receivers (devices::receive tests); what stays here is the
+    // stamping on the run clock and the watchdog seeing every good message.
+    #[test]
+    fn taken_samples_are_stamped_on_the_run_clock_and_feed_their_watchdog() {
+        use crate::devices::receive::mocap_reading;
+        use crate::frame::Vector;
+        use crate::msg::{ImuSample, Reading};
+        let mut hw = backend(&[Stream::Mocap]);
+        hw.start_ns = Some(1_000_000_000);
+        let mut out = Readings::default();
+        let imu = ImuSample {
+            t_s: 0.0,
+            specific_force_mps2: Vector::new([0.3, -0.2, 9.9]),
+        };
+        let at = |t_ns, stream, reading| Received {
+            t_ns,
+            stream,
+            reading,
+        };
+        hw.take(at(1_500_000_000, Stream::Imu1, Some(Reading::Imu1(imu))), &mut out);
+        assert_eq!(
+            out.imu1.map(|s| (s.t_s, s.specific_force_mps2.to_array())),
+            Some((0.5, [0.3, -0.2, 9.9]))
+        );
+        assert_eq!(out.imu2, None);
+        // Received before the run started: stamped 0.
+        hw.take(at(10, Stream::Imu1, Some(Reading::Imu1(imu))), &mut out);
+        assert_eq!(out.imu1.map(|s| s.t_s), Some(0.0));
+        // A frame without both bodies: no reading, but the link is alive.
+        let uav = Some(Vector::new([1.0, 0.0, 2.0]));
+        let seen = hw.watched[0].watchdog.good_samples();
+        hw.take(at(1_600_000_000, Stream::Mocap, mocap_reading(uav, None)), &mut out);
+        assert_eq!(out.mocap, None);
+        assert_eq!(hw.watched[0].watchdog.good_samples(), seen + 1);
+    }
+
     #[test]
     fn a_silent_mocap_only_drops_its_readings() {
         let mut hw = backend(&[Stream::Mocap]);
@@ -775,16 +709,5 @@ mod tests {
             let e = require_mocap(&d, fb).unwrap_err();
             assert!(e.contains("`mocap.up_axis`") && e.contains("y-up"), "{e}");
         }
-    }
-
-    #[test]
-    fn maps_imu1() {
-        let mut out = Readings::default();
-        map_input(0.1, Input::Imu1(Vector::new([0.3, -0.2, 9.9])), &mut out);
-        assert_eq!(
-            out.imu1.map(|s| s.specific_force_mps2.to_array()),
-            Some([0.3, -0.2, 9.9])
-        );
-        assert_eq!(out.imu2, None);
     }
 }
