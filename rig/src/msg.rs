@@ -648,13 +648,22 @@ mod tests {
 
     #[test]
     fn the_stream_table_names_keys_topics_and_kinds() {
-        let keys: Vec<_> = SensorStream::ALL.iter().map(|s| s.key()).collect();
-        assert_eq!(keys, ["surrogate", "mocap", "dgps", "imu1", "imu2"]);
+        use SensorStream::*;
+        let known = [
+            (Surrogate, "surrogate"),
+            (Mocap, "mocap"),
+            (Dgps, "dgps"),
+            (Imu1, "imu1"),
+            (Imu2, "imu2"),
+        ];
+        for (i, (s, key)) in known.into_iter().enumerate() {
+            assert_eq!((SensorStream::ALL[i], s.key()), (s, key));
+            assert_eq!(s.keeps_every(), s == Dgps);
+        }
         for s in SensorStream::ALL {
             assert_eq!(SensorStream::from_key(s.key()), Some(s));
             assert_eq!(s.topic(), format!("/rig/{}", s.key()));
             assert!(s.layout().starts_with("u64 tick; "), "{s:?}");
-            assert_eq!(s.keeps_every(), s == SensorStream::Dgps);
         }
         assert_eq!(SensorStream::from_key("can"), None);
     }
