@@ -42,11 +42,11 @@ use super::iio::IioAccel;
 use super::mocap_frame::{StreamPosition, StreamToWorld, WorldPosition};
 use super::{DevicesFile, MocapLink, SerialLink, Stream};
 use crate::frame::{Platform, Vector};
-use crate::msg::{DgpsSample, ImuSample, MocapSample, Reading, SurrogateSample};
 use crate::link::datagram::{self, Arrival, SequenceTracker};
 use crate::link::mip::{MipDecoder, MipEvent};
 use crate::link::ubx::{RelPosNed, UbxDecoder, UbxEvent};
 use crate::link::{natnet, udp};
+use crate::msg::{DgpsSample, ImuSample, MocapSample, Reading, SurrogateSample};
 use crate::rt::{
     ArrivalStamp, Clock, LoopConfig, MonotonicClock, NANOS_PER_S, Nanos, Overrun, ShutdownFlag,
     TickControl,
@@ -709,7 +709,11 @@ mod tests {
         let first = next_imu1(&rx, deadline);
         assert_eq!(
             first.reading,
-            Some(Reading::Imu1(imu(Vector::new([0.02, -0.04, 4903.0 * 0.002]))))
+            Some(Reading::Imu1(imu(Vector::new([
+                0.02,
+                -0.04,
+                4903.0 * 0.002
+            ]))))
         );
         assert_eq!(first.stream, Stream::Imu1);
         // 0.5 s of polling: about 50 samples, monotonic stamps about 10 ms apart.

@@ -167,7 +167,12 @@ mod tests {
     #[test]
     fn fields_round_trip_and_a_short_payload_names_the_topic() {
         let mut w = Writer::default();
-        w.u64(7).u32(9).u8(3).flag(true).f64(-0.0).f3(&[1.0, 2.0, 3.0]);
+        w.u64(7)
+            .u32(9)
+            .u8(3)
+            .flag(true)
+            .f64(-0.0)
+            .f3(&[1.0, 2.0, 3.0]);
         assert_eq!(w.bytes().len(), 8 + 4 + 1 + 1 + 8 + 24);
         let mut r = Reader::new("/rig/x", w.bytes());
         assert_eq!(r.u64(), Ok(7));

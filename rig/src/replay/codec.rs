@@ -264,7 +264,7 @@ impl Encoder {
             .f64(value);
         self.w.bytes()
     }
-/// [`Topic::Event`].
+    /// [`Topic::Event`].
     pub fn event(&mut self, e: &EventRecord) -> &[u8] {
         let (kind, note, drain, text) = match &e.what {
             EventWhat::StartFailed(t) => (0, 0, 0, t.as_str()),
@@ -630,16 +630,16 @@ mod tests {
             .filter(|n| KNOWN.contains(n))
             .collect();
         const KNOWN: [&str; 11] = [
-                "/rig/tick",
-                "/rig/surrogate",
-                "/rig/mocap",
-                "/rig/dgps",
-                "/rig/imu1",
-                "/rig/imu2",
-                "/rig/reel",
-                "/rig/sliders",
-                "/rig/truth",
-                "/rig/command",
+            "/rig/tick",
+            "/rig/surrogate",
+            "/rig/mocap",
+            "/rig/dgps",
+            "/rig/imu1",
+            "/rig/imu2",
+            "/rig/reel",
+            "/rig/sliders",
+            "/rig/truth",
+            "/rig/command",
             "/rig/event",
         ];
         assert_eq!(known, KNOWN);

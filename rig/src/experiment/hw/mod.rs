@@ -638,7 +638,10 @@ mod tests {
             stream,
             reading,
         };
-        hw.take(at(1_500_000_000, Stream::Imu1, Some(Reading::Imu1(imu))), &mut out);
+        hw.take(
+            at(1_500_000_000, Stream::Imu1, Some(Reading::Imu1(imu))),
+            &mut out,
+        );
         assert_eq!(
             out.imu1.map(|s| (s.t_s, s.specific_force_mps2.to_array())),
             Some((0.5, [0.3, -0.2, 9.9]))
@@ -650,7 +653,10 @@ mod tests {
         // A frame without both bodies: no reading, but the link is alive.
         let uav = Some(Vector::new([1.0, 0.0, 2.0]));
         let seen = hw.watched[0].watchdog.good_samples();
-        hw.take(at(1_600_000_000, Stream::Mocap, mocap_reading(uav, None)), &mut out);
+        hw.take(
+            at(1_600_000_000, Stream::Mocap, mocap_reading(uav, None)),
+            &mut out,
+        );
         assert_eq!(out.mocap, None);
         assert_eq!(hw.watched[0].watchdog.good_samples(), seen + 1);
     }
