@@ -392,9 +392,9 @@ impl Plant {
     /// Forward kinematics, the catenary and the ground truth for the present sliders and spool.
     fn update_geometry(&mut self, h: Option<f64>, exact: bool) -> Result<(), PlantError> {
         let sliders_m = self.sliders.each_ref().map(SliderDrive::position_m);
-        let pose = self
+        let (pose, rotation) = self
             .mechanism
-            .forward(
+            .forward_with_rotation(
                 sliders_m,
                 Some(&extrapolate(&self.previous_poses, &self.pose)),
             )
@@ -403,7 +403,7 @@ impl Plant {
             })?;
         self.previous_poses = [self.previous_poses[1], self.pose];
         self.pose = pose;
-        self.rotation = pose.rotation();
+        self.rotation = rotation;
         let exit = array(&pose.to_world_with(&self.rotation, &self.reel_exit_platform_m));
         let mast = array(&self.mechanism.mast_top_world_m(sliders_m[0]));
         let span = self.span(exit);

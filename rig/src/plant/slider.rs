@@ -29,6 +29,9 @@ pub struct SliderDrive {
     reference_speed_mps: f64,
     position_m: f64,
     faulted: bool,
+    /// The lag's blend factor 1 − exp(−h/τ) for the last sub-step h, as (h, factor): the
+    /// plant's sub-step is constant, so the exponential is computed once.
+    lag_blend: Option<(f64, f64)>,
 }
 
 impl SliderDrive {
@@ -41,6 +44,7 @@ impl SliderDrive {
             reference_speed_mps: 0.0,
             position_m,
             faulted: false,
+            lag_blend: None,
         }
     }
 
@@ -62,6 +66,18 @@ impl SliderDrive {
     /// Trips the drive: from now on it brakes at its acceleration limit and holds.
     pub fn trip(&mut self) {
         self.faulted = true;
+    }
+
+    /// 1 − exp(−h/τ), kept for the last `h_s`.
+    fn lag_blend_for(&mut self, h_s: f64) -> f64 {
+        match self.lag_blend {
+            Some((h, blend)) if h == h_s => blend,
+            _ => {
+                let blend = 1.0 - (-h_s / self.lag_time_constant_s).exp();
+                self.lag_blend = Some((h_s, blend));
+                blend
+            }
+        }
     }
 
     /// Advances one sub-step of `h_s` towards `setpoint_m`, which moves at `setpoint_speed_mps`.
@@ -92,7 +108,7 @@ impl SliderDrive {
         let v_new = v + dv;
         self.reference_m = (self.reference_m + 0.5 * (v + v_new) * h_s).clamp(l.min_m, l.max_m);
         self.reference_speed_mps = v_new;
-        let blend = 1.0 - (-h_s / self.lag_time_constant_s).exp();
+        let blend = self.lag_blend_for(h_s);
         self.position_m += blend * (self.reference_m - self.position_m);
     }
 }

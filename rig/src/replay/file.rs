@@ -10,7 +10,7 @@
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{self, BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
@@ -223,7 +223,7 @@ fn write_file(
         .compression_threads(0)
         .library(format!("rig {}", env!("CARGO_PKG_VERSION")));
     let mut w = options
-        .create(BufWriter::new(file))
+        .create(TrackedWriter::new(file))
         .map_err(RecordingError::mcap(path, "creating"))?;
     let metadata = BTreeMap::from([
         ("format".to_owned(), ENCODING.to_owned()),
@@ -288,7 +288,54 @@ struct Out<'a> {
     messages: u64,
 }
 
-type McapWriter = mcap::Writer<BufWriter<File>>;
+type McapWriter = mcap::Writer<TrackedWriter>;
+
+/// A buffered file that keeps its own position. `mcap` asks for the stream position several
+/// times per chunk (before and after each message index), and `BufWriter`'s `Seek` answers
+/// that by flushing the buffer and calling `lseek`: two system calls per small record, about
+/// 3000 per 240 s run. Here `SeekFrom::Current(0)` is answered from the count of bytes
+/// written; every other seek flushes and seeks the file as before. The bytes written are the
+/// same.
+struct TrackedWriter {
+    inner: BufWriter<File>,
+    /// The position in the file after everything written so far (buffered or not).
+    position: u64,
+}
+
+impl TrackedWriter {
+    /// Wraps a file opened for writing at its start (as `File::create` leaves it).
+    fn new(file: File) -> TrackedWriter {
+        TrackedWriter {
+            inner: BufWriter::new(file),
+            position: 0,
+        }
+    }
+}
+
+impl Write for TrackedWriter {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.position += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl Seek for TrackedWriter {
+    fn seek(&mut self, pos: SeekFrom) -> io::Result<u64> {
+        if pos != SeekFrom::Current(0) {
+            self.position = self.inner.seek(pos)?;
+        }
+        Ok(self.position)
+    }
+
+    fn stream_position(&mut self) -> io::Result<u64> {
+        Ok(self.position)
+    }
+}
 
 impl Out<'_> {
     fn item(&mut self, w: &mut McapWriter, item: &Item) -> mcap::McapResult<()> {
@@ -723,5 +770,48 @@ mod tests {
             }
         }
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The tracked position is the file's, through writes (small and larger than the buffer),
+    /// seeks back and to the end, and overwrites; the file holds exactly what a plain
+    /// `BufWriter` would have written.
+    #[test]
+    fn tracked_writer_knows_its_position_and_writes_the_same_bytes() {
+        let dir = std::env::temp_dir().join(format!("rig-tracked-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (tracked_path, plain_path) = (dir.join("tracked"), dir.join("plain"));
+        fn script<W: Write + Seek>(w: &mut W) -> Vec<u64> {
+            let mut positions = Vec::new();
+            w.write_all(b"header").unwrap();
+            positions.push(w.stream_position().unwrap());
+            w.write_all(&[7u8; 40_000]).unwrap();
+            positions.push(w.seek(SeekFrom::Current(0)).unwrap());
+            positions.push(w.seek(SeekFrom::Start(2)).unwrap());
+            w.write_all(b"XY").unwrap();
+            positions.push(w.stream_position().unwrap());
+            positions.push(w.seek(SeekFrom::End(0)).unwrap());
+            for i in 0..100u8 {
+                w.write_all(&[i; 33]).unwrap();
+                positions.push(w.stream_position().unwrap());
+            }
+            w.flush().unwrap();
+            positions
+        }
+        let mut tracked = TrackedWriter::new(File::create(&tracked_path).unwrap());
+        let tracked_positions = script(&mut tracked);
+        drop(tracked);
+        let mut plain = BufWriter::new(File::create(&plain_path).unwrap());
+        let plain_positions = script(&mut plain);
+        drop(plain);
+        assert_eq!(tracked_positions, plain_positions);
+        assert_eq!(
+            std::fs::read(&tracked_path).unwrap(),
+            std::fs::read(&plain_path).unwrap()
+        );
+        assert_eq!(
+            *tracked_positions.last().unwrap(),
+            std::fs::metadata(&tracked_path).unwrap().len()
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,7 +1,7 @@
 //! Forward kinematics: three slider positions → the pose, by Newton on all six pose unknowns
 //! with an analytic Jacobian (see the module docs of [`crate::psr`]).
 
-use nalgebra::{Rotation3, Vector3, Vector6};
+use nalgebra::{Matrix3, Rotation3, Vector3, Vector6};
 
 use super::{ACCEPT_TOL_M, FK_MAX_ITER, Leg, Mechanism, RESIDUAL_TOL_M};
 use crate::psr::{Pose, PsrError};
@@ -13,6 +13,18 @@ impl Mechanism {
     /// height and tilt. Pass the previous pose when there is one. Limits are not checked: the sliders are taken
     /// as measured.
     pub fn forward(&self, sliders_m: [f64; 3], guess: Option<&Pose>) -> Result<Pose, PsrError> {
+        self.forward_with_rotation(sliders_m, guess)
+            .map(|(pose, _)| pose)
+    }
+
+    /// [`Mechanism::forward`] with the pose's attitude, bit for bit [`Pose::rotation`] of the
+    /// returned pose: the solve has it from its last evaluation, which saves the caller the
+    /// three sines and cosines (the plant needs it at every sub-step).
+    pub fn forward_with_rotation(
+        &self,
+        sliders_m: [f64; 3],
+        guess: Option<&Pose>,
+    ) -> Result<(Pose, Rotation3<f64>), PsrError> {
         for value in sliders_m {
             if !value.is_finite() {
                 return Err(PsrError::NonFinite {
@@ -32,16 +44,19 @@ impl Mechanism {
             start.pitch_rad,
             start.yaw_rad,
         );
-        let (mut r, mut j) = self.fk_linearise(&sliders_m, &q);
+        let mut frame = FkFrame::at(&q);
+        let mut j = [[0.0; 6]; 6];
+        let mut r = self.fk_linearise(&sliders_m, &frame, &mut j);
         for iteration in 0..FK_MAX_ITER {
             let norm = r.amax();
             if norm <= RESIDUAL_TOL_M {
-                return Ok(pose_of(&q));
+                return Ok((pose_of(&q), frame.rot));
             }
             if iteration > 0 {
-                j = self.fk_linearise(&sliders_m, &q).1;
+                // The residual comes out as the accepted trial's, bit for bit.
+                r = self.fk_linearise(&sliders_m, &frame, &mut j);
             }
-            let Some(step) = solve6(j, -r) else {
+            let Some(step) = solve6(&mut j, -r) else {
                 break;
             };
             // Backtracking: halve the step until the residual decreases.
@@ -49,10 +64,12 @@ impl Mechanism {
             let mut accepted = false;
             for _ in 0..30 {
                 let trial = q + alpha * step;
-                let rt = self.fk_residual(&sliders_m, &trial);
+                let trial_frame = FkFrame::at(&trial);
+                let rt = self.fk_residual(&sliders_m, &trial_frame);
                 if rt.amax() < norm {
                     q = trial;
                     r = rt;
+                    frame = trial_frame;
                     accepted = true;
                     break;
                 }
@@ -60,14 +77,14 @@ impl Mechanism {
             }
             if !accepted {
                 if norm <= ACCEPT_TOL_M {
-                    return Ok(pose_of(&q));
+                    return Ok((pose_of(&q), frame.rot));
                 }
                 break;
             }
         }
         let residual = r.amax();
         if residual <= ACCEPT_TOL_M {
-            return Ok(pose_of(&q));
+            return Ok((pose_of(&q), frame.rot));
         }
         Err(PsrError::NoConvergence {
             what: "forward kinematics",
@@ -76,10 +93,10 @@ impl Mechanism {
         })
     }
 
-    /// The six constraints at pose `q` = (x, y, z, roll, pitch, yaw): per leg, the length error
-    /// (|d|² − L²)/(2L) and the plane residual d·u (both m), d = Sᵢ − Bᵢ the link vector.
-    fn fk_residual(&self, sliders_m: &[f64; 3], q: &Vector6<f64>) -> Vector6<f64> {
-        let frame = FkFrame::at(q);
+    /// The six constraints in `frame` (the pose q = (x, y, z, roll, pitch, yaw)): per leg, the
+    /// length error (|d|² − L²)/(2L) and the plane residual d·u (both m), d = Sᵢ − Bᵢ the link
+    /// vector.
+    fn fk_residual(&self, sliders_m: &[f64; 3], frame: &FkFrame) -> Vector6<f64> {
         let mut r = Vector6::zeros();
         for (i, leg) in self.legs.iter().enumerate() {
             let lv = frame.leg(leg, sliders_m[i]);
@@ -89,7 +106,8 @@ impl Mechanism {
         r
     }
 
-    /// The constraints and their analytic Jacobian at `q` (one rotation, no differencing).
+    /// The constraints in `frame`, returned, and their analytic Jacobian, into `j` (one
+    /// rotation, no differencing).
     ///
     /// With Rb = R·b and u = R·a, a small rotation by δθₖ about the world axis ωₖ moves them by
     /// ωₖ × Rb and ωₖ × u; the axes of roll, pitch and yaw in R = Rz(ψ)·Ry(θ)·Rx(φ) are
@@ -97,30 +115,29 @@ impl Mechanism {
     /// ∂d/∂p = −I, ∂d/∂θₖ = −ωₖ × Rb, and so for the length row ∂/∂p = −d/L,
     /// ∂/∂θₖ = −d·(ωₖ × Rb)/L, and for the plane row ∂/∂p = −u,
     /// ∂/∂θₖ = −u·(ωₖ × Rb) + d·(ωₖ × u).
-    fn fk_linearise(&self, sliders_m: &[f64; 3], q: &Vector6<f64>) -> (Vector6<f64>, Jacobian6) {
-        let frame = FkFrame::at(q);
+    fn fk_linearise(
+        &self,
+        sliders_m: &[f64; 3],
+        frame: &FkFrame,
+        j: &mut Jacobian6,
+    ) -> Vector6<f64> {
         let axes = frame.angle_axes();
         let mut r = Vector6::zeros();
-        let mut j = [[0.0; 6]; 6];
         for (i, leg) in self.legs.iter().enumerate() {
             let lv = frame.leg(leg, sliders_m[i]);
             let (row_len, row_plane) = (2 * i, 2 * i + 1);
             r[row_len] = (lv.d.norm_squared() - self.link_m * self.link_m) / (2.0 * self.link_m);
             r[row_plane] = lv.d.dot(&lv.u);
-            let mut len_row = [0.0; 6];
-            let mut plane_row = [0.0; 6];
             for c in 0..3 {
-                len_row[c] = -lv.d[c] / self.link_m;
-                plane_row[c] = -lv.u[c];
+                j[row_len][c] = -lv.d[c] / self.link_m;
+                j[row_plane][c] = -lv.u[c];
                 let w = &axes[c];
                 let moved_joint = w.cross(&lv.rb);
-                len_row[3 + c] = -lv.d.dot(&moved_joint) / self.link_m;
-                plane_row[3 + c] = -lv.u.dot(&moved_joint) + lv.d.dot(&w.cross(&lv.u));
+                j[row_len][3 + c] = -lv.d.dot(&moved_joint) / self.link_m;
+                j[row_plane][3 + c] = -lv.u.dot(&moved_joint) + lv.d.dot(&w.cross(&lv.u));
             }
-            j[row_len] = len_row;
-            j[row_plane] = plane_row;
         }
-        (r, j)
+        r
     }
 
     /// A starting pose for FK: the platform joints sit about the link's neutral rise below (or
@@ -162,12 +179,12 @@ impl Mechanism {
 type Jacobian6 = [[f64; 6]; 6];
 
 /// Solves J·x = b by Gaussian elimination with partial pivoting (row-major, on the stack: about
-/// a quarter of the time nalgebra's general LU takes for 6 × 6); `None` for a singular or
-/// non-finite J.
-fn solve6(mut a: Jacobian6, b: Vector6<f64>) -> Option<Vector6<f64>> {
+/// a quarter of the time nalgebra's general LU takes for 6 × 6), overwriting `a`; `None` for a
+/// singular or non-finite J.
+fn solve6(a: &mut Jacobian6, b: Vector6<f64>) -> Option<Vector6<f64>> {
     let mut b: [f64; 6] = b.into();
     for k in 0..6 {
-        let pivot = (k..6).max_by(|&r, &s| a[r][k].abs().total_cmp(&a[s][k].abs()))?;
+        let pivot = pivot_row(a, k);
         if !(a[pivot][k].is_finite() && a[pivot][k] != 0.0) {
             return None;
         }
@@ -191,6 +208,18 @@ fn solve6(mut a: Jacobian6, b: Vector6<f64>) -> Option<Vector6<f64>> {
     x.iter().all(|v| v.is_finite()).then(|| Vector6::from(x))
 }
 
+/// The row from `k` on with the largest |a[row][k]|, the last of equals (as `Iterator::max_by`
+/// picks it, which this replaces in the hot loop).
+fn pivot_row(a: &Jacobian6, k: usize) -> usize {
+    let mut pivot = k;
+    for row in k + 1..6 {
+        if a[pivot][k].abs().total_cmp(&a[row][k].abs()) != std::cmp::Ordering::Greater {
+            pivot = row;
+        }
+    }
+    pivot
+}
+
 /// The platform frame at a trial pose of the forward solve.
 struct FkFrame {
     rot: Rotation3<f64>,
@@ -210,12 +239,28 @@ struct FkLeg {
 }
 
 impl FkFrame {
-    /// The frame of `q` = (x, y, z, roll, pitch, yaw).
+    /// The frame of `q` = (x, y, z, roll, pitch, yaw). The rotation is
+    /// `Rotation3::from_euler_angles` term by term (so bit for bit [`Pose::rotation`]), with
+    /// the yaw's sine and cosine kept for the pitch axis instead of computed twice.
     fn at(q: &Vector6<f64>) -> FkFrame {
+        let (sr, cr) = q[3].sin_cos();
+        let (sp, cp) = q[4].sin_cos();
+        let (sy, cy) = q[5].sin_cos();
+        let rot = Rotation3::from_matrix_unchecked(Matrix3::new(
+            cy * cp,
+            cy * sp * sr - sy * cr,
+            cy * sp * cr + sy * sr,
+            sy * cp,
+            sy * sp * sr + cy * cr,
+            sy * sp * cr - cy * sr,
+            -sp,
+            cp * sr,
+            cp * cr,
+        ));
         FkFrame {
-            rot: Rotation3::from_euler_angles(q[3], q[4], q[5]),
+            rot,
             p: Vector3::new(q[0], q[1], q[2]),
-            yaw_sin_cos: q[5].sin_cos(),
+            yaw_sin_cos: (sy, cy),
         }
     }
 
@@ -269,8 +314,9 @@ mod fk_jacobian_tests {
             let (mut plus, mut minus) = (*q, *q);
             plus[c] += H;
             minus[c] -= H;
-            let col =
-                (m.fk_residual(sliders_m, &plus) - m.fk_residual(sliders_m, &minus)) / (2.0 * H);
+            let col = (m.fk_residual(sliders_m, &FkFrame::at(&plus))
+                - m.fk_residual(sliders_m, &FkFrame::at(&minus)))
+                / (2.0 * H);
             j.set_column(c, &col);
         }
         j
@@ -286,12 +332,14 @@ mod fk_jacobian_tests {
             let m = crate::psr::tests::default_mechanism();
             let q = Vector6::new(x, y, z, roll, pitch, yaw);
             let sliders = [s1, s2, s3];
-            let (r, j) = m.fk_linearise(&sliders, &q);
-            prop_assert_eq!(r, m.fk_residual(&sliders, &q));
+            let frame = FkFrame::at(&q);
+            let mut j = [[0.0; 6]; 6];
+            let r = m.fk_linearise(&sliders, &frame, &mut j);
+            prop_assert_eq!(r, m.fk_residual(&sliders, &frame));
             let fd = central_differences(&m, &sliders, &q);
             // The elimination solves the system it is given, backward stably: J·x − r is of the
             // order of rounding in J·x.
-            let x = solve6(j, r).unwrap();
+            let x = solve6(&mut j.clone(), r).unwrap();
             let jm = nalgebra::Matrix6::from_fn(|a, b| j[a][b]);
             let scale = jm.amax() * x.amax() + r.amax();
             prop_assert!((jm * x - r).amax() <= 1e-13 * scale, "J·x − r = {}", jm * x - r);
@@ -301,6 +349,57 @@ mod fk_jacobian_tests {
                     prop_assert!((j[row][col] - fd[(row, col)]).abs() < 1e-8,
                         "({row}, {col}): analytic {} differences {}", j[row][col], fd[(row, col)]);
                 }
+            }
+        }
+
+        /// The frame's rotation is nalgebra's Euler rotation bit for bit (it is returned as
+        /// the pose's attitude, and the plant's results must not move by a rounding).
+        #[test]
+        fn frame_rotation_is_the_euler_rotation_bit_for_bit(
+            roll in -3.2..3.2f64, pitch in -1.6..1.6f64, yaw in -3.2..3.2f64,
+        ) {
+            let frame = FkFrame::at(&Vector6::new(0.1, -0.2, 2.0, roll, pitch, yaw));
+            let euler = Rotation3::from_euler_angles(roll, pitch, yaw);
+            for (a, b) in frame.rot.matrix().iter().zip(euler.matrix().iter()) {
+                prop_assert_eq!(a.to_bits(), b.to_bits());
+            }
+            prop_assert_eq!(frame.yaw_sin_cos, yaw.sin_cos());
+        }
+
+        /// The pivot is the one `Iterator::max_by` on |a[row][k]| picks, the last of equal ones
+        /// included (entries drawn from a few values so that ties are common).
+        #[test]
+        fn pivot_row_is_the_max_by_pivot(
+            entries in proptest::collection::vec(-2i8..=2, 36), k in 0usize..6,
+        ) {
+            let mut a = [[0.0; 6]; 6];
+            for (i, e) in entries.iter().enumerate() {
+                a[i / 6][i % 6] = f64::from(*e) * 0.5;
+            }
+            let reference = (k..6)
+                .max_by(|&r, &s| a[r][k].abs().total_cmp(&a[s][k].abs()))
+                .unwrap();
+            prop_assert_eq!(pivot_row(&a, k), reference);
+        }
+    }
+
+    /// The returned attitude is `Pose::rotation` of the returned pose, bit for bit, from a
+    /// guess and cold.
+    #[test]
+    fn forward_returns_the_poses_rotation() {
+        let m = crate::psr::tests::default_mechanism();
+        let target = crate::psr::PlatformTarget {
+            heave_m: 0.4,
+            pitch_rad: 0.2,
+            roll_rad: -0.15,
+        };
+        let ik = m.inverse(&target).unwrap();
+        for guess in [Some(&ik.pose), None] {
+            let (pose, rotation) = m.forward_with_rotation(ik.sliders_m, guess).unwrap();
+            assert_eq!(pose, m.forward(ik.sliders_m, guess).unwrap());
+            let expected = pose.rotation();
+            for (a, b) in rotation.matrix().iter().zip(expected.matrix().iter()) {
+                assert_eq!(a.to_bits(), b.to_bits());
             }
         }
     }
