@@ -785,6 +785,8 @@ mod tests {
             w.write_all(b"header").unwrap();
             positions.push(w.stream_position().unwrap());
             w.write_all(&[7u8; 40_000]).unwrap();
+            // The spelling `stream_position` replaces by default: both must be answered.
+            #[allow(clippy::seek_from_current)]
             positions.push(w.seek(SeekFrom::Current(0)).unwrap());
             positions.push(w.seek(SeekFrom::Start(2)).unwrap());
             w.write_all(b"XY").unwrap();
