@@ -120,7 +120,7 @@ pub fn run(args: RunArgs, quiet: bool) -> anyhow::Result<ExitCode> {
     for p in &planned {
         let run = resolve(p, campaign_name.as_deref()).map_err(map_error)?;
         let parts = builder.prepare(&run).map_err(map_error)?;
-        check_fault_times(&run, parts.ramp_in_s).map_err(map_error)?;
+        check_fault_times(&run, parts.models.ramp_in_s).map_err(map_error)?;
         prepared.push((run, parts));
     }
     if shutdown.is_requested() {

@@ -10,6 +10,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::SystemTime;
 
+use super::assembly::Models;
 use super::campaign::PlannedRun;
 use super::logger::{EventDetail, EventKind, Logger};
 use super::results::{
@@ -17,9 +18,7 @@ use super::results::{
     utc_rfc3339,
 };
 use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
-use super::seams::{
-    AltitudeFilter, Backend, DgpsGateCheck, HoldEstimate, Kinematics, SpoolController, TheoryModel,
-};
+use super::seams::Backend;
 use super::spec::ExperimentFile;
 use crate::config::ConfigError;
 use crate::profile::{Profile, ProfileError};
@@ -166,29 +165,13 @@ pub fn check_fault_times(run: &ResolvedRun, ramp_in_s: f64) -> Result<(), Experi
     .into())
 }
 
-/// Everything a run drives, owned.
+/// Everything a run drives, owned: the backend and the shared models
+/// ([`super::assembly::assemble`]).
 pub struct PreparedRun {
     /// The rig.
     pub backend: Box<dyn Backend>,
-    /// Inverse kinematics.
-    pub kinematics: Box<dyn Kinematics>,
-    /// The reel controller.
-    pub controller: Box<dyn SpoolController>,
-    /// The Kalman filter.
-    pub filter: Box<dyn AltitudeFilter>,
-    /// The dGPS gate.
-    pub gate: Box<dyn DgpsGateCheck>,
-    /// The first-order hold.
-    pub hold: Box<dyn HoldEstimate>,
-    /// The theory columns (solved on the logger thread).
-    pub theory: Box<dyn TheoryModel + Send>,
-    /// The ramp from neutral to the profile's first pose (s).
-    pub ramp_in_s: f64,
-    /// Gravity (m/s²).
-    pub gravity_mps2: f64,
-    /// The resolved configuration beyond the experiment file (rig, plant, controller, filter,
-    /// gate with every default filled in), written into `config.toml`.
-    pub resolved: toml::Table,
+    /// The models the tick drives.
+    pub models: Models,
 }
 
 /// Builds the parts of a run.
@@ -253,7 +236,7 @@ pub fn execute_with(
 ) -> Result<RunRecord, ExperimentError> {
     let start = SystemTime::now();
     // Everything that can fail on the run's own values fails before the folder exists.
-    check_fault_times(run, prepared.ramp_in_s)?;
+    check_fault_times(run, prepared.models.ramp_in_s)?;
     let config = config_text(run, &prepared)?;
     let dir = match options.stamp {
         Some(stamp) => create_run_folder(options.out_dir, stamp, &run.run_name),
@@ -268,7 +251,8 @@ pub fn execute_with(
     provenance.replay_of = hooks.replay_of;
     provenance.write(&dir).map_err(io_error(&dir))?;
 
-    let mut logger = Logger::with_theory(&dir, 1024, prepared.theory).map_err(io_error(&dir))?;
+    let mut logger =
+        Logger::with_theory(&dir, 1024, prepared.models.theory).map_err(io_error(&dir))?;
     logger.event(
         0.0,
         EventKind::Start,
@@ -284,14 +268,14 @@ pub fn execute_with(
     let e = &run.experiment;
     let plan = LoopPlan {
         profile: &run.profile,
-        ramp_in_s: prepared.ramp_in_s,
+        ramp_in_s: prepared.models.ramp_in_s,
         profile_s: run.profile_s,
         rates: e.rates,
         safety: e.safety,
         faults: &e.faults,
         feedback: e.feedback,
         uses_relative_position: e.controller.uses_relative_position(),
-        gravity_mps2: prepared.gravity_mps2,
+        gravity_mps2: prepared.models.gravity_mps2,
     };
     // A real-time backend (its own clock: absolute deadlines) gets `[realtime]` applied to this
     // thread for the loop; the simulation runs in lock step.
@@ -309,11 +293,11 @@ pub fn execute_with(
     );
     let parts = LoopParts {
         backend: &mut backend,
-        kinematics: prepared.kinematics.as_mut(),
-        controller: prepared.controller.as_mut(),
-        filter: prepared.filter.as_mut(),
-        gate: prepared.gate.as_mut(),
-        hold: prepared.hold.as_mut(),
+        kinematics: prepared.models.kinematics.as_mut(),
+        controller: prepared.models.controller.as_mut(),
+        filter: prepared.models.filter.as_mut(),
+        gate: prepared.models.gate.as_mut(),
+        hold: prepared.models.hold.as_mut(),
     };
     let result = run_loop(parts, &plan, &mut logger, &tick_flag, progress);
     drop(backend);
@@ -454,7 +438,7 @@ fn config_text(run: &ResolvedRun, prepared: &PreparedRun) -> Result<String, Expe
         reason: format!("cannot write the resolved configuration: {err}"),
     })?;
     table.insert("experiment".into(), toml::Value::Table(experiment));
-    for (k, v) in &prepared.resolved {
+    for (k, v) in &prepared.models.resolved {
         table.insert(k.clone(), v.clone());
     }
     let header = format!(

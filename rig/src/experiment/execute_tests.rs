@@ -189,15 +189,17 @@ fn a_hw_run_records_its_timing_and_the_summary_shows_it() {
                 Some(stamp),
             )),
         }),
-        kinematics: Box::new(Ik),
-        controller: Box::new(Hold0),
-        filter: Box::new(NoFilter),
-        gate: Box::new(Accept),
-        hold: Box::new(NoHold),
-        theory: Box::new(NoTheory),
-        ramp_in_s: 0.0,
-        gravity_mps2: 9.81,
-        resolved: toml::Table::new(),
+        models: Models {
+            kinematics: Box::new(Ik),
+            controller: Box::new(Hold0),
+            filter: Box::new(NoFilter),
+            gate: Box::new(Accept),
+            hold: Box::new(NoHold),
+            theory: Box::new(NoTheory),
+            ramp_in_s: 0.0,
+            gravity_mps2: 9.81,
+            resolved: toml::Table::new(),
+        },
     };
     let stop = AtomicBool::new(false);
     let options = ExecOptions {

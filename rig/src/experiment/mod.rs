@@ -2,6 +2,7 @@
 //!
 //! | module | what |
 //! |---|---|
+//! | [`assembly`] | the models both backends share (IK, controller, filter, gate, hold, theory), built once |
 //! | [`spec`] | experiment files (TOML): controller, feedback, duration, seed, limits, faults, overrides |
 //! | [`campaign`] | campaign files: a list or a product of experiments, with repeats |
 //! | [`seams`] | the traits between the tick and what it drives (backend, kinematics, filter, controller) |
@@ -20,6 +21,7 @@
 //! up; Δ = UAV attachment − reel tether exit (Δz up, Δr horizontal ≥ 0). Positive spool
 //! voltage/torque pays out. See docs/experiments.md for the file formats and the CLI.
 
+pub mod assembly;
 pub mod campaign;
 pub mod execute;
 pub mod feedback;

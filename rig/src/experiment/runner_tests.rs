@@ -606,6 +606,7 @@ fn an_unreachable_pose_mid_run_stops() {
 /// The whole results folder from `execute` on the fake rig, read back by the report.
 #[test]
 fn execute_writes_a_results_folder_the_report_reads() {
+    use super::assembly::Models;
     use super::campaign::PlannedRun;
     use super::execute::{ExecOptions, PreparedRun, execute, resolve};
     use super::spec::ExperimentFile;
@@ -629,15 +630,17 @@ fn execute_writes_a_results_folder_the_report_reads() {
     let run = resolve(&planned, Some("camp")).unwrap();
     let prepared = PreparedRun {
         backend: Box::new(FakeRig::new()),
-        kinematics: Box::new(FakeIk),
-        controller: Box::new(FakeController),
-        filter: Box::new(FakeFilter::default()),
-        gate: Box::new(AcceptAll),
-        hold: Box::new(LastSample::default()),
-        theory: Box::new(StraightTheory),
-        ramp_in_s: 0.0,
-        gravity_mps2: G,
-        resolved: toml::Table::new(),
+        models: Models {
+            kinematics: Box::new(FakeIk),
+            controller: Box::new(FakeController),
+            filter: Box::new(FakeFilter::default()),
+            gate: Box::new(AcceptAll),
+            hold: Box::new(LastSample::default()),
+            theory: Box::new(StraightTheory),
+            ramp_in_s: 0.0,
+            gravity_mps2: G,
+            resolved: toml::Table::new(),
+        },
     };
     let stop = AtomicBool::new(false);
     let out = dir.join("results");

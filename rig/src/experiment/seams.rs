@@ -8,7 +8,7 @@
 //! and ground truth; only the hardware backend ([`super::hw`]) has the real-time clock
 //! ([`RunClock::real_time`]) and a [`RealTimeReport`]. The message types are
 //! [`crate::msg`]'s; the models both backends share are built once, by
-//! [`super::sim::assemble`].
+//! [`super::assembly::assemble`].
 //!
 //! Frames and units: world frame z up, metres, radians, seconds; Δ = UAV attachment − reel
 //! tether exit. Positive spool voltage/torque pays out.

@@ -153,7 +153,7 @@ pub fn replay(
     let flag = Arc::new(AtomicBool::new(false));
     prepared.backend = Box::new(ReplayBackend::new(recording.clone(), flag.clone()));
     if let Some(d) = devices {
-        prepared.resolved.insert("devices".into(), d);
+        prepared.models.resolved.insert("devices".into(), d);
     }
     let parent = match request.out {
         Some(out) => out.to_owned(),

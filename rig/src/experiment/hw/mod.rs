@@ -24,7 +24,7 @@
 //! setpoints and spool demand are recorded only (see [`HwBackend::commands_logged`]) and the run
 //! starts with the warning note "actuators log-only: the devices file has no [can]"; the reel then
 //! reports its initial length (the one the simulated plant would start with, from the shared
-//! model assembly [`super::sim::assemble`]: the hardware backend never builds the simulator) and
+//! model assembly [`super::assembly::assemble`]: the hardware backend never builds the simulator) and
 //! zero speed, and the sliders report the last setpoints sent (the initial pose's before the
 //! first). There is no ground truth. The guide-arm departure
 //! angle γ has no wire: the backend reports `None` (not measured; no report column reads it).
@@ -50,12 +50,12 @@ pub mod can;
 use std::path::PathBuf;
 
 use self::can::{AnyBus, CanActuators, CanPlan, TickStamp};
+use super::assembly::assemble;
 use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
 use super::seams::{
     Actuators, Backend, DeviceError, FaultInjection, Lifecycle, NoteKind, RealTimeReport, Sensors,
     SteppedPlant,
 };
-use super::sim::assemble;
 use super::spec::FeedbackKind;
 use crate::devices::capture::CapturingBus;
 use crate::devices::receive::{Input, Received, Receivers};
@@ -86,7 +86,7 @@ const RECEIVED: [Stream; 5] = [
 pub const LOG_ONLY_WARNING: &str = "actuators log-only: the devices file has no [can]";
 
 /// Builds a run's parts for the hardware backend: the models from the shared assembly
-/// ([`super::sim::assemble`]), the backend over the devices file's links, on the real-time
+/// ([`super::assembly::assemble`]), the backend over the devices file's links, on the real-time
 /// run clock ([`RunClock`], `[realtime]` applied).
 #[derive(Debug, Clone)]
 pub struct HwBuilder {
@@ -154,6 +154,7 @@ impl RigBuilder for HwBuilder {
         let mut prepared = models.into_prepared(Box::new(backend));
         if let Ok(table) = toml::Table::try_from(&self.devices) {
             prepared
+                .models
                 .resolved
                 .insert("devices".into(), toml::Value::Table(table));
         }
