@@ -10,10 +10,14 @@ pub const DEVICE_TYPE: Index = 0x1000;
 pub const ERROR_REGISTER: Index = 0x1001;
 /// 0x1008 manufacturer device name (visible string).
 pub const DEVICE_NAME: Index = 0x1008;
+/// 0x1009 manufacturer hardware version (visible string).
+pub const HARDWARE_VERSION: Index = 0x1009;
 /// 0x100A manufacturer software version (visible string).
 pub const SOFTWARE_VERSION: Index = 0x100A;
 /// 0x1017 producer heartbeat time (u16, ms).
 pub const PRODUCER_HEARTBEAT_TIME: Index = 0x1017;
+/// 0x1018 identity (record: sub 1 vendor id, 2 product code, 3 revision, 4 serial number; u32).
+pub const IDENTITY: Index = 0x1018;
 /// 0x1400 + n: RPDO n+1 communication parameters.
 pub const RPDO_COMMUNICATION: Index = 0x1400;
 /// 0x1600 + n: RPDO n+1 mapping.

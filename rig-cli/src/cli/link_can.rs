@@ -19,6 +19,7 @@ use anyhow::Context;
 use canopen::NodeId;
 use canopen::cia402::{Cia402State, mode_name, statusword};
 use canopen::master::{SdoError, SdoValue};
+use canopen::objects::{self, Index};
 use rig::link::can::driver::{FoundNode, scan, sdo_read_blocking};
 use rig::link::can::{CanBus, SlcanBus, SocketCanBus};
 
@@ -167,91 +168,127 @@ fn describe_found(f: &FoundNode) -> String {
 }
 
 fn status<B: CanBus>(bus: &mut B, node: NodeId, timeout: Duration) -> anyhow::Result<ExitCode> {
-    let mut read_sub = |index: u16, sub: u8| sdo_read_blocking(bus, node, index, sub, timeout);
-    let mut read = |index: u16| read_sub(index, 0);
+    let mut read_sub = |index: Index, sub: u8| sdo_read_blocking(bus, node, index, sub, timeout);
+    let mut read = |index: Index| read_sub(index, 0);
     let mut out = Out::new();
-    let sw = read(0x6041)?;
+    let sw = read(objects::STATUSWORD)?;
     if sw == Err(SdoError::Timeout) {
         writeln!(
             out,
-            "node {node} did not answer an SDO read of 0x6041 within {} ms",
+            "node {node} did not answer an SDO read of 0x{:04X} within {} ms",
+            objects::STATUSWORD,
             timeout.as_millis()
         )?;
         out.finish()?;
         return Ok(ExitCode::from(exit::CHECK_FAILED));
     }
     writeln!(out, "node {node}")?;
-    show(&mut out, "statusword 0x6041", &sw, &|v| {
-        let w = v.as_u32() as u16;
-        let mut flags = Vec::new();
-        for (bit, name) in [
-            (statusword::VOLTAGE_ENABLED, "voltage_enabled"),
-            (statusword::WARNING, "warning"),
-            (statusword::REMOTE, "remote"),
-            (statusword::TARGET_REACHED, "target_reached"),
-            (statusword::INTERNAL_LIMIT, "internal_limit"),
-        ] {
-            if w & bit != 0 {
-                flags.push(name);
+    show(
+        &mut out,
+        &label("statusword", objects::STATUSWORD),
+        &sw,
+        &|v| {
+            let w = v.as_u32() as u16;
+            let mut flags = Vec::new();
+            for (bit, name) in [
+                (statusword::VOLTAGE_ENABLED, "voltage_enabled"),
+                (statusword::WARNING, "warning"),
+                (statusword::REMOTE, "remote"),
+                (statusword::TARGET_REACHED, "target_reached"),
+                (statusword::INTERNAL_LIMIT, "internal_limit"),
+            ] {
+                if w & bit != 0 {
+                    flags.push(name);
+                }
             }
-        }
-        format!(
-            "0x{w:04X} {} [{}]",
-            Cia402State::from_statusword(w).name(),
-            flags.join(" ")
-        )
-    })?;
-    let mode = read(0x6061)?;
-    show(&mut out, "mode display 0x6061", &mode, &|v| {
+            format!(
+                "0x{w:04X} {} [{}]",
+                Cia402State::from_statusword(w).name(),
+                flags.join(" ")
+            )
+        },
+    )?;
+    let display = objects::MODES_OF_OPERATION_DISPLAY;
+    let mode = read(display)?;
+    show(&mut out, &label("mode display", display), &mode, &|v| {
         let m = v.as_i32() as i8;
         format!("{m} ({})", mode_name(m))
     })?;
-    show(&mut out, "supported modes 0x6502", &read(0x6502)?, &|v| {
-        let bits = v.as_u32();
-        let names: Vec<&str> = [
-            (0, 1),
-            (1, 2),
-            (2, 3),
-            (3, 4),
-            (5, 6),
-            (6, 7),
-            (7, 8),
-            (8, 9),
-            (9, 10),
-        ]
-        .iter()
-        .filter(|(bit, _)| bits & (1 << bit) != 0)
-        .map(|(_, code)| mode_name(*code))
-        .collect();
-        format!("0x{bits:08X} ({})", names.join(", "))
-    })?;
-    show(&mut out, "error code 0x603F", &read(0x603F)?, &|v| {
+    let supported = objects::SUPPORTED_DRIVE_MODES;
+    show(
+        &mut out,
+        &label("supported modes", supported),
+        &read(supported)?,
+        &|v| {
+            let bits = v.as_u32();
+            let names: Vec<&str> = [
+                (0, 1),
+                (1, 2),
+                (2, 3),
+                (3, 4),
+                (5, 6),
+                (6, 7),
+                (7, 8),
+                (8, 9),
+                (9, 10),
+            ]
+            .iter()
+            .filter(|(bit, _)| bits & (1 << bit) != 0)
+            .map(|(_, code)| mode_name(*code))
+            .collect();
+            format!("0x{bits:08X} ({})", names.join(", "))
+        },
+    )?;
+    let code = objects::ERROR_CODE;
+    show(&mut out, &label("error code", code), &read(code)?, &|v| {
         format!("0x{:04X}", v.as_u32())
     })?;
-    show(&mut out, "error register 0x1001", &read(0x1001)?, &|v| {
-        format!("0x{:02X}", v.as_u32())
-    })?;
-    show(&mut out, "device type 0x1000", &read(0x1000)?, &|v| {
-        format!("0x{:08X}", v.as_u32())
-    })?;
-    show(&mut out, "heartbeat time 0x1017", &read(0x1017)?, &|v| {
-        format!("{} ms", v.as_u32())
-    })?;
-    show(&mut out, "device name 0x1008", &read(0x1008)?, &text)?;
-    show(&mut out, "hw version 0x1009", &read(0x1009)?, &text)?;
-    show(&mut out, "sw version 0x100A", &read(0x100A)?, &text)?;
-    for (sub, name) in [
-        (1, "vendor 0x1018:01"),
-        (2, "product 0x1018:02"),
-        (3, "revision 0x1018:03"),
-        (4, "serial 0x1018:04"),
+    let register = objects::ERROR_REGISTER;
+    show(
+        &mut out,
+        &label("error register", register),
+        &read(register)?,
+        &|v| format!("0x{:02X}", v.as_u32()),
+    )?;
+    let device_type = objects::DEVICE_TYPE;
+    show(
+        &mut out,
+        &label("device type", device_type),
+        &read(device_type)?,
+        &|v| format!("0x{:08X}", v.as_u32()),
+    )?;
+    let heartbeat = objects::PRODUCER_HEARTBEAT_TIME;
+    show(
+        &mut out,
+        &label("heartbeat time", heartbeat),
+        &read(heartbeat)?,
+        &|v| format!("{} ms", v.as_u32()),
+    )?;
+    for (name, index) in [
+        ("device name", objects::DEVICE_NAME),
+        ("hw version", objects::HARDWARE_VERSION),
+        ("sw version", objects::SOFTWARE_VERSION),
     ] {
-        show(&mut out, name, &read_sub(0x1018, sub)?, &|v| {
+        show(&mut out, &label(name, index), &read(index)?, &text)?;
+    }
+    for (sub, name) in [
+        (1, "vendor"),
+        (2, "product"),
+        (3, "revision"),
+        (4, "serial"),
+    ] {
+        let name = format!("{}:{sub:02X}", label(name, objects::IDENTITY));
+        show(&mut out, &name, &read_sub(objects::IDENTITY, sub)?, &|v| {
             format!("0x{:08X}", v.as_u32())
         })?;
     }
     out.finish()?;
     Ok(ExitCode::from(exit::OK))
+}
+
+/// An object's name in `rig link can status`: `statusword 0x6041`.
+fn label(name: &str, index: Index) -> String {
+    format!("{name} 0x{index:04X}")
 }
 
 /// One line of `rig link can status`: the object's name and its value or the SDO error.
