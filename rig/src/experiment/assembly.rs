@@ -19,7 +19,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use super::execute::{ExperimentError, PreparedRun, ResolvedRun};
+use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RunFolder};
 use super::seams::{
     AltitudeFilter, AltitudeState, Backend, ControlReport, DgpsGateCheck, HoldEstimate, IkGeometry,
     Kinematics, SpoolController, TheoryModel,
@@ -159,11 +159,12 @@ pub struct Assembly {
 }
 
 impl Assembly {
-    /// The prepared run with `backend`.
-    pub fn into_prepared(self, backend: Box<dyn Backend>) -> PreparedRun {
+    /// The prepared run with `backend`, built with `folder` (the run folder it is told of).
+    pub fn into_prepared(self, backend: Box<dyn Backend>, folder: RunFolder) -> PreparedRun {
         PreparedRun {
             backend,
             models: self.models,
+            folder,
         }
     }
 }

@@ -6,8 +6,8 @@
 //! [`super::hw::HwBuilder`] for real devices (or `rig plant`) in real time.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, OnceLock};
 use std::time::SystemTime;
 
 use super::assembly::Models;
@@ -179,6 +179,28 @@ pub struct PreparedRun {
     pub backend: Box<dyn Backend>,
     /// The models the tick drives.
     pub models: Models,
+    /// The run's folder as the backend sees it: [`execute`] names it once it exists.
+    pub folder: RunFolder,
+}
+
+/// A run's results folder as the parts see it: unknown while the run is prepared (every run of
+/// a campaign is prepared before the first folder is made, so a refused run leaves none), then
+/// named by [`execute`] once the folder exists, before the backend starts. A backend that
+/// writes files of its own into the folder (the hardware backend's raw wire captures) is built
+/// with a clone and reads it when it starts ([`super::seams::Lifecycle::start`]).
+#[derive(Debug, Clone, Default)]
+pub struct RunFolder(Arc<OnceLock<PathBuf>>);
+
+impl RunFolder {
+    /// The folder, once [`execute`] created it.
+    pub fn get(&self) -> Option<&Path> {
+        self.0.get().map(PathBuf::as_path)
+    }
+
+    /// Names the folder; only the first call counts (one run, one folder).
+    pub fn set(&self, dir: &Path) {
+        let _ = self.0.set(dir.to_owned());
+    }
 }
 
 /// Builds the parts of a run.
@@ -251,6 +273,7 @@ pub fn execute_with(
             .and_then(|_| create_run_folder_plain(options.out_dir, &run.run_name)),
     }
     .map_err(io_error(options.out_dir))?;
+    prepared.folder.set(&dir);
     let config_path = dir.join("config.toml");
     std::fs::write(&config_path, config).map_err(io_error(&config_path))?;
     let mut provenance = provenance(run, options, start);
@@ -288,7 +311,6 @@ pub fn execute_with(
     // thread for the loop; the simulation runs in lock step.
     let real_time = prepared.backend.is_real_time();
     let realtime_guard = real_time.then(|| apply_realtime(&e.realtime, &mut logger));
-    prepared.backend.capture_wire(&dir);
     let mut recorder = crate::replay::start_recording(&dir, run, start, hooks.profile_bytes);
     let tick_flag = AtomicBool::new(false);
     let signal = hooks.stop_flag.as_deref().unwrap_or(options.stop_flag);

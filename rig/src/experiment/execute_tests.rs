@@ -200,6 +200,7 @@ fn a_hw_run_records_its_timing_and_the_summary_shows_it() {
             gravity_mps2: 9.81,
             resolved: toml::Table::new(),
         },
+        folder: Default::default(),
     };
     let stop = AtomicBool::new(false);
     let options = ExecOptions {
@@ -264,5 +265,128 @@ fn a_hw_run_records_its_timing_and_the_summary_shows_it() {
     );
     assert!(md.contains("tick lateness (run clock)"), "{md}");
     assert!(md.contains("phase lock"), "{md}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A backend that writes a file of its own into the run folder when it starts, from the
+/// [`RunFolder`] it was built with (as the hardware backend's wire captures do).
+struct WritesAtStart {
+    inner: FakeRealTime,
+    folder: RunFolder,
+}
+impl Sensors for WritesAtStart {
+    fn read(&mut self, out: &mut Readings) -> Result<(), DeviceError> {
+        self.inner.read(out)
+    }
+}
+impl Actuators for WritesAtStart {
+    fn actuate(&mut self, c: &Actuation) -> Result<(), DeviceError> {
+        self.inner.actuate(c)
+    }
+}
+impl Lifecycle for WritesAtStart {
+    fn start(&mut self) -> Result<(), DeviceError> {
+        let start = |reason: String| DeviceError::Start {
+            stream: "capture",
+            reason,
+        };
+        let dir = self
+            .folder
+            .get()
+            .ok_or_else(|| start("no run folder".into()))?;
+        std::fs::write(dir.join("wire.log"), "up\n").map_err(|e| start(e.to_string()))
+    }
+    fn stop(&mut self) {}
+}
+impl Backend for WritesAtStart {
+    fn clock(&mut self) -> &mut crate::rt::RunClock {
+        self.inner.clock()
+    }
+    fn is_real_time(&self) -> bool {
+        false
+    }
+    fn stepped(&mut self) -> Option<&mut dyn SteppedPlant> {
+        None
+    }
+    fn fault_injection(&mut self) -> Option<&mut dyn FaultInjection> {
+        None
+    }
+    fn truth(&self) -> Option<GroundTruth> {
+        None
+    }
+    fn drain_notes(&mut self, _sink: &mut dyn FnMut(NoteKind, &str)) {}
+    fn real_time_report(&self) -> Option<RealTimeReport> {
+        None
+    }
+}
+
+/// The run folder reaches the backend through the [`RunFolder`] it was built with (no seam
+/// method): it is named before the backend starts, and what the backend writes at its start
+/// lands in the run's folder.
+#[test]
+fn a_backend_finds_the_run_folder_it_was_built_with_when_it_starts() {
+    let dir = std::env::temp_dir().join(format!("rig-execute-folder-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let profile = crate::profile::Profile {
+        metadata: Default::default(),
+        samples: (0..=20)
+            .map(|i| ProfileSample {
+                t_s: f64::from(i) * 0.01,
+                heave_m: 0.0,
+                pitch_rad: 0.0,
+                roll_rad: 0.0,
+            })
+            .collect(),
+    };
+    std::fs::write(dir.join("wave.csv"), profile.to_csv()).unwrap();
+    let source = dir.join("e.toml");
+    let text = "name = \"folder\"\nprofile = \"wave.csv\"\ncontroller = \"taut\"\nfeedback = \"mocap\"\n\
+                duration_s = 0.2\n[safety]\nstopped_hold_s = 0.05\n";
+    std::fs::write(&source, text).unwrap();
+    let experiment: ExperimentFile = crate::config::load_validated(&source).unwrap();
+    let planned = PlannedRun {
+        run_name: "folder".into(),
+        source,
+        experiment,
+        repeat: 0,
+    };
+    let run = resolve(&planned, None).unwrap();
+    let folder = RunFolder::default();
+    assert_eq!(folder.get(), None, "no folder while the run is prepared");
+    let backend = WritesAtStart {
+        inner: FakeRealTime {
+            sliders_m: [0.0; 3],
+            clock: crate::rt::RunClock::lock_step(),
+        },
+        folder: folder.clone(),
+    };
+    let prepared = PreparedRun {
+        backend: Box::new(backend),
+        models: Models {
+            kinematics: Box::new(Ik),
+            controller: Box::new(Hold0),
+            filter: Box::new(NoFilter),
+            gate: Box::new(Accept),
+            hold: Box::new(NoHold),
+            theory: Box::new(NoTheory),
+            ramp_in_s: 0.0,
+            gravity_mps2: 9.81,
+            resolved: toml::Table::new(),
+        },
+        folder,
+    };
+    let stop = AtomicBool::new(false);
+    let options = ExecOptions {
+        out_dir: &dir.join("results"),
+        stamp: Some("20260101T000000Z"),
+        command_line: &[],
+        stop_flag: &stop,
+    };
+    let record = execute(&run, prepared, &options, &mut |_| {}).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(record.dir.join("wire.log")).unwrap(),
+        "up\n"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

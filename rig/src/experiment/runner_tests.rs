@@ -641,6 +641,7 @@ fn execute_writes_a_results_folder_the_report_reads() {
             gravity_mps2: G,
             resolved: toml::Table::new(),
         },
+        folder: Default::default(),
     };
     let stop = AtomicBool::new(false);
     let out = dir.join("results");

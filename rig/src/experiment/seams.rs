@@ -126,9 +126,6 @@ pub trait Backend: Sensors + Actuators + Lifecycle {
     fn drain_notes(&mut self, sink: &mut dyn FnMut(NoteKind, &str));
     /// Real time only: what the clock and the links measured over the run.
     fn real_time_report(&self) -> Option<RealTimeReport>;
-    /// Real time only: write the raw wire captures (dGPS bytes, NatNet datagrams, CAN frames)
-    /// into `dir` (the run folder) once the links open ([`crate::devices::capture`]).
-    fn capture_wire(&mut self, _dir: &std::path::Path) {}
 }
 
 /// What kind of note a backend raises (see [`Backend::drain_notes`]).

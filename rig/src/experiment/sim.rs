@@ -5,7 +5,7 @@
 use super::assembly::{
     Assembly, assemble, initial_length_for, initial_target, load_rig, plant_error,
 };
-use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
+use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunFolder};
 use super::seams::{
     Actuators, Backend, DeviceError, FaultInjection, Lifecycle, NoteKind, RealTimeReport, Sensors,
     SpoolCommand, SteppedPlant,
@@ -23,12 +23,14 @@ impl RigBuilder for SimBuilder {
     fn prepare(&self, run: &ResolvedRun) -> Result<PreparedRun, ExperimentError> {
         let models = assemble(run)?;
         let plant = build_plant(run, &models)?;
-        Ok(models.into_prepared(Box::new(SimBackend {
+        let backend = SimBackend {
             plant,
             batch: SensorBatch::default(),
             spool: Actuation::default().spool,
             clock: RunClock::lock_step(),
-        })))
+        };
+        // The simulated plant writes nothing into the run folder.
+        Ok(models.into_prepared(Box::new(backend), RunFolder::default()))
     }
 }
 

@@ -265,10 +265,6 @@ impl Backend for RecordingBackend<'_> {
     fn real_time_report(&self) -> Option<RealTimeReport> {
         self.inner.real_time_report()
     }
-
-    fn capture_wire(&mut self, dir: &std::path::Path) {
-        self.inner.capture_wire(dir);
-    }
 }
 
 impl Drop for RecordingBackend<'_> {

@@ -51,7 +51,7 @@ use std::path::PathBuf;
 
 use self::can::{AnyBus, CanActuators, CanPlan, TickStamp};
 use super::assembly::assemble;
-use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
+use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunFolder};
 use super::seams::{
     Actuators, Backend, DeviceError, FaultInjection, Lifecycle, NoteKind, RealTimeReport, Sensors,
     SteppedPlant,
@@ -148,10 +148,12 @@ impl RigBuilder for HwBuilder {
             streams,
             can,
         };
+        let folder = RunFolder::default();
         let backend = HwBackend::new(links, initial_reel)
             .with_realtime(&run.experiment.realtime)
-            .holding_sliders(initial_sliders);
-        let mut prepared = models.into_prepared(Box::new(backend));
+            .holding_sliders(initial_sliders)
+            .capturing_into(folder.clone());
+        let mut prepared = models.into_prepared(Box::new(backend), folder);
         if let Ok(table) = toml::Table::try_from(&self.devices) {
             prepared
                 .models
@@ -244,8 +246,9 @@ pub struct HwBackend {
     surrogate_arrivals: crate::rt::ArrivalStamp,
     /// The run clock (absolute deadlines, phase-locked to the surrogate where it is received).
     run_clock: RunClock,
-    /// Where the receivers write the raw wire captures ([`Backend::capture_wire`]).
-    capture_dir: Option<PathBuf>,
+    /// The run folder the links write their raw wire captures into when they open
+    /// ([`HwBackend::capturing_into`]).
+    run_folder: RunFolder,
 }
 
 impl HwBackend {
@@ -268,7 +271,7 @@ impl HwBackend {
             notes: Vec::with_capacity(8),
             surrogate_arrivals: crate::rt::ArrivalStamp::default(),
             run_clock: RunClock::real_time(RealTimeSetup::default()),
-            capture_dir: None,
+            run_folder: RunFolder::default(),
         }
         .with_realtime(&crate::rt::RealtimeOptions::default())
     }
@@ -295,6 +298,14 @@ impl HwBackend {
     /// the run so far (with CAN).
     pub fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
         self.can.as_ref().map(|c| c.latency().summary())
+    }
+
+    /// When the links open ([`Lifecycle::start`]), the receivers and the CAN bus write their raw
+    /// wire captures (`dgps.ubx`, `mocap.pcap`, `can.log`, [`crate::devices::capture`]) into
+    /// `folder`, the run folder once it exists; without one nothing is captured.
+    pub fn capturing_into(mut self, folder: RunFolder) -> Self {
+        self.run_folder = folder;
+        self
     }
 
     /// Uses `bus` for the drives instead of opening the `[can]` table's (tests).
@@ -343,11 +354,11 @@ impl HwBackend {
         Ok(())
     }
 
-    /// The bus, logging its frames to the run folder's `can.log` once [`Backend::capture_wire`]
-    /// named the folder.
+    /// The bus, logging its frames to the run folder's `can.log` when there is a run folder
+    /// ([`HwBackend::capturing_into`]).
     fn capturing(&self, bus: AnyBus, plan: &CanPlan) -> Result<CapturingBus<AnyBus>, DeviceError> {
         let interface = plan.config.socketcan.as_deref().unwrap_or("slcan0");
-        let capture = match &self.capture_dir {
+        let capture = match self.run_folder.get() {
             Some(dir) => {
                 let path = dir.join(crate::devices::capture::CAN_FILE);
                 let c = crate::devices::capture::Capture::create(&path).map_err(|e| {
@@ -372,7 +383,7 @@ impl HwBackend {
             &self.links.streams,
             CHANNEL_CAPACITY,
             self.surrogate_arrivals.clone(),
-            self.capture_dir.as_deref(),
+            self.run_folder.get(),
         )
         .map_err(|e| DeviceError::Start {
             stream: "receivers",
@@ -585,10 +596,6 @@ impl Backend for HwBackend {
             phase_lock: self.run_clock.phase_lock(),
             datagram_to_command: self.datagram_to_command(),
         })
-    }
-
-    fn capture_wire(&mut self, dir: &std::path::Path) {
-        self.capture_dir = Some(dir.to_owned());
     }
 }
 
