@@ -25,7 +25,7 @@ use super::seams::{
     Kinematics, SpoolController, TheoryModel,
 };
 use super::spec::{ControllerKind, FilterSection, deep_merge};
-use crate::config::{ConfigError, Validate};
+use crate::config::{ConfigError, Validate, load_toml};
 use crate::frame::{RelativePosition, Vector};
 use crate::msg::{ControlInput, GateDecision, PlatformTarget};
 use crate::plant::{Plant, PlantConfig, PlantError};
@@ -59,12 +59,11 @@ fn setup_error(run: &ResolvedRun, what: impl std::fmt::Display) -> ExperimentErr
         reason: what.to_string(),
     }
 }
-
-/// The run's rig table ([`ResolvedRun::rig`]) with the experiment's [plant] overrides, as TOML
-/// and as a validated RigConfig. An error names the file the bad value came from: the
-/// experiment file for a key its `[plant]` sets, else the rig table's file (and its key there).
+/// rig.toml with the experiment's [plant] overrides, as TOML and as a validated RigConfig. An
+/// error names the file the bad value came from: the experiment file for a key its `[plant]`
+/// sets, else the rig file.
 pub(super) fn load_rig(run: &ResolvedRun) -> Result<(toml::Table, RigConfig), ExperimentError> {
-    let mut table = run.rig.table.clone();
+    let mut table: toml::Table = load_toml(&run.rig_path)?;
     let overrides = &run.experiment.plant;
     if !overrides.is_empty() {
         // Unknown keys and wrong types in the overrides are the experiment file's.
@@ -80,19 +79,19 @@ pub(super) fn load_rig(run: &ResolvedRun) -> Result<(toml::Table, RigConfig), Ex
     }
     let rig = RigConfig::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
         ConfigError::Syntax {
-            path: run.rig.path.clone(),
-            message: run.rig.message(e),
+            path: run.rig_path.clone(),
+            message: e.to_string(),
         }
     })?;
     rig.validate().map_err(|e| {
-        let (path, key) = if sets_key(overrides, &e.key) {
-            (run.experiment_path.clone(), e.key)
+        let path = if sets_key(overrides, &e.key) {
+            run.experiment_path.clone()
         } else {
-            (run.rig.path.clone(), run.rig.key(&e.key))
+            run.rig_path.clone()
         };
         ConfigError::Invalid {
             path,
-            key,
+            key: e.key,
             reason: e.reason,
         }
     })?;
@@ -203,7 +202,7 @@ pub fn assemble(run: &ResolvedRun) -> Result<Assembly, ExperimentError> {
     RelativeAltitudeFilter::new(&sigmas, dt, 1.0)
         .map_err(|err| invalid(&run.experiment_path, "filter", err))?;
     let (rig_table, rig) = load_rig(run)?;
-    let mechanism = run.rig.mechanism(&rig)?;
+    let mechanism = rig.mechanism(&run.rig_path)?;
     let check = check_profile(&mechanism, &run.profile);
     if !check.is_feasible() {
         return Err(ExperimentError::Infeasible {
@@ -321,7 +320,7 @@ pub fn describe_check(check: &ProfileCheck) -> String {
 
 pub(super) fn plant_error(run: &ResolvedRun) -> impl Fn(PlantError) -> ExperimentError + '_ {
     move |err| ExperimentError::Setup {
-        path: run.rig.path.clone(),
+        path: run.rig_path.clone(),
         reason: format!(
             "{err} (with the [plant] overrides of {})",
             run.experiment_path.display()
