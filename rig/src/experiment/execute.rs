@@ -6,10 +6,11 @@
 //! [`super::hw::HwBuilder`] for real devices (or `rig plant`) in real time.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, OnceLock};
 use std::time::SystemTime;
 
+use super::assembly::Models;
 use super::campaign::PlannedRun;
 use super::logger::{EventDetail, EventKind, Logger};
 use super::results::{
@@ -17,9 +18,7 @@ use super::results::{
     utc_rfc3339,
 };
 use super::runner::{LoopParts, LoopPlan, LoopResult, run_loop};
-use super::seams::{
-    AltitudeFilter, Backend, DgpsGateCheck, HoldEstimate, Kinematics, SpoolController, TheoryModel,
-};
+use super::seams::Backend;
 use super::spec::ExperimentFile;
 use crate::config::ConfigError;
 use crate::profile::{Profile, ProfileError};
@@ -166,29 +165,35 @@ pub fn check_fault_times(run: &ResolvedRun, ramp_in_s: f64) -> Result<(), Experi
     .into())
 }
 
-/// Everything a run drives, owned.
+/// Everything a run drives, owned: the backend and the shared models
+/// ([`super::assembly::assemble`]).
 pub struct PreparedRun {
     /// The rig.
     pub backend: Box<dyn Backend>,
-    /// Inverse kinematics.
-    pub kinematics: Box<dyn Kinematics>,
-    /// The reel controller.
-    pub controller: Box<dyn SpoolController>,
-    /// The Kalman filter.
-    pub filter: Box<dyn AltitudeFilter>,
-    /// The dGPS gate.
-    pub gate: Box<dyn DgpsGateCheck>,
-    /// The first-order hold.
-    pub hold: Box<dyn HoldEstimate>,
-    /// The theory columns (solved on the logger thread).
-    pub theory: Box<dyn TheoryModel + Send>,
-    /// The ramp from neutral to the profile's first pose (s).
-    pub ramp_in_s: f64,
-    /// Gravity (m/s²).
-    pub gravity_mps2: f64,
-    /// The resolved configuration beyond the experiment file (rig, plant, controller, filter,
-    /// gate with every default filled in), written into `config.toml`.
-    pub resolved: toml::Table,
+    /// The models the tick drives.
+    pub models: Models,
+    /// The run's folder as the backend sees it: [`execute`] names it once it exists.
+    pub folder: RunFolder,
+}
+
+/// A run's results folder as the parts see it: unknown while the run is prepared (every run of
+/// a campaign is prepared before the first folder is made, so a refused run leaves none), then
+/// named by [`execute`] once the folder exists, before the backend starts. A backend that
+/// writes files of its own into the folder (the hardware backend's raw wire captures) is built
+/// with a clone and reads it when it starts ([`super::seams::Lifecycle::start`]).
+#[derive(Debug, Clone, Default)]
+pub struct RunFolder(Arc<OnceLock<PathBuf>>);
+
+impl RunFolder {
+    /// The folder, once [`execute`] created it.
+    pub fn get(&self) -> Option<&Path> {
+        self.0.get().map(PathBuf::as_path)
+    }
+
+    /// Names the folder; only the first call counts (one run, one folder).
+    pub fn set(&self, dir: &Path) {
+        let _ = self.0.set(dir.to_owned());
+    }
 }
 
 /// Builds the parts of a run.
@@ -253,7 +258,7 @@ pub fn execute_with(
 ) -> Result<RunRecord, ExperimentError> {
     let start = SystemTime::now();
     // Everything that can fail on the run's own values fails before the folder exists.
-    check_fault_times(run, prepared.ramp_in_s)?;
+    check_fault_times(run, prepared.models.ramp_in_s)?;
     let config = config_text(run, &prepared)?;
     let dir = match options.stamp {
         Some(stamp) => create_run_folder(options.out_dir, stamp, &run.run_name),
@@ -261,6 +266,7 @@ pub fn execute_with(
             .and_then(|_| create_run_folder_plain(options.out_dir, &run.run_name)),
     }
     .map_err(io_error(options.out_dir))?;
+    prepared.folder.set(&dir);
     let config_path = dir.join("config.toml");
     std::fs::write(&config_path, config).map_err(io_error(&config_path))?;
     let mut provenance = provenance(run, options, start);
@@ -268,7 +274,8 @@ pub fn execute_with(
     provenance.replay_of = hooks.replay_of;
     provenance.write(&dir).map_err(io_error(&dir))?;
 
-    let mut logger = Logger::with_theory(&dir, 1024, prepared.theory).map_err(io_error(&dir))?;
+    let mut logger =
+        Logger::with_theory(&dir, 1024, prepared.models.theory).map_err(io_error(&dir))?;
     logger.event(
         0.0,
         EventKind::Start,
@@ -284,20 +291,19 @@ pub fn execute_with(
     let e = &run.experiment;
     let plan = LoopPlan {
         profile: &run.profile,
-        ramp_in_s: prepared.ramp_in_s,
+        ramp_in_s: prepared.models.ramp_in_s,
         profile_s: run.profile_s,
         rates: e.rates,
         safety: e.safety,
         faults: &e.faults,
         feedback: e.feedback,
         uses_relative_position: e.controller.uses_relative_position(),
-        gravity_mps2: prepared.gravity_mps2,
+        gravity_mps2: prepared.models.gravity_mps2,
     };
     // A real-time backend (its own clock: absolute deadlines) gets `[realtime]` applied to this
     // thread for the loop; the simulation runs in lock step.
     let real_time = prepared.backend.is_real_time();
     let realtime_guard = real_time.then(|| apply_realtime(&e.realtime, &mut logger));
-    prepared.backend.capture_wire(&dir);
     let mut recorder = crate::replay::start_recording(&dir, run, start, hooks.profile_bytes);
     let tick_flag = AtomicBool::new(false);
     let signal = hooks.stop_flag.as_deref().unwrap_or(options.stop_flag);
@@ -309,11 +315,11 @@ pub fn execute_with(
     );
     let parts = LoopParts {
         backend: &mut backend,
-        kinematics: prepared.kinematics.as_mut(),
-        controller: prepared.controller.as_mut(),
-        filter: prepared.filter.as_mut(),
-        gate: prepared.gate.as_mut(),
-        hold: prepared.hold.as_mut(),
+        kinematics: prepared.models.kinematics.as_mut(),
+        controller: prepared.models.controller.as_mut(),
+        filter: prepared.models.filter.as_mut(),
+        gate: prepared.models.gate.as_mut(),
+        hold: prepared.models.hold.as_mut(),
     };
     let result = run_loop(parts, &plan, &mut logger, &tick_flag, progress);
     drop(backend);
@@ -454,7 +460,7 @@ fn config_text(run: &ResolvedRun, prepared: &PreparedRun) -> Result<String, Expe
         reason: format!("cannot write the resolved configuration: {err}"),
     })?;
     table.insert("experiment".into(), toml::Value::Table(experiment));
-    for (k, v) in &prepared.resolved {
+    for (k, v) in &prepared.models.resolved {
         table.insert(k.clone(), v.clone());
     }
     let header = format!(

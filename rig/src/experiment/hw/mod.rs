@@ -25,7 +25,7 @@
 //! setpoints and spool demand are recorded only (see [`HwBackend::commands_logged`]) and the run
 //! starts with the warning note "actuators log-only: the devices file has no [can]"; the reel then
 //! reports its initial length (the one the simulated plant would start with, from the shared
-//! model assembly [`super::sim::assemble`]: the hardware backend never builds the simulator) and
+//! model assembly [`super::assembly::assemble`]: the hardware backend never builds the simulator) and
 //! zero speed, and the sliders report the last setpoints sent (the initial pose's before the
 //! first). There is no ground truth. The guide-arm departure
 //! angle γ has no wire: the backend reports `None` (not measured; no report column reads it).
@@ -51,12 +51,12 @@ pub mod can;
 use std::path::PathBuf;
 
 use self::can::{AnyBus, CanActuators, CanPlan, TickStamp};
-use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder};
+use super::assembly::assemble;
+use super::execute::{ExperimentError, PreparedRun, ResolvedRun, RigBuilder, RunFolder};
 use super::seams::{
     Actuators, Backend, DeviceError, FaultInjection, Lifecycle, NoteKind, RealTimeReport, Sensors,
     SteppedPlant,
 };
-use super::sim::assemble;
 use super::spec::FeedbackKind;
 use crate::devices::capture::CapturingBus;
 use crate::devices::receive::{RECEIVED, Received, Receivers};
@@ -74,7 +74,7 @@ const CHANNEL_CAPACITY: usize = 1024;
 pub const LOG_ONLY_WARNING: &str = "actuators log-only: the devices file has no [can]";
 
 /// Builds a run's parts for the hardware backend: the models from the shared assembly
-/// ([`super::sim::assemble`]), the backend over the devices file's links, on the real-time
+/// ([`super::assembly::assemble`]), the backend over the devices file's links, on the real-time
 /// run clock ([`RunClock`], `[realtime]` applied).
 #[derive(Debug, Clone)]
 pub struct HwBuilder {
@@ -136,12 +136,15 @@ impl RigBuilder for HwBuilder {
             streams,
             can,
         };
+        let folder = RunFolder::default();
         let backend = HwBackend::new(links, initial_reel)
             .with_realtime(&run.experiment.realtime)
-            .holding_sliders(initial_sliders);
-        let mut prepared = models.into_prepared(Box::new(backend));
+            .holding_sliders(initial_sliders)
+            .capturing_into(folder.clone());
+        let mut prepared = models.into_prepared(Box::new(backend), folder);
         if let Ok(table) = toml::Table::try_from(&self.devices) {
             prepared
+                .models
                 .resolved
                 .insert("devices".into(), toml::Value::Table(table));
         }
@@ -231,8 +234,9 @@ pub struct HwBackend {
     surrogate_arrivals: crate::rt::ArrivalStamp,
     /// The run clock (absolute deadlines, phase-locked to the surrogate where it is received).
     run_clock: RunClock,
-    /// Where the receivers write the raw wire captures ([`Backend::capture_wire`]).
-    capture_dir: Option<PathBuf>,
+    /// The run folder the links write their raw wire captures into when they open
+    /// ([`HwBackend::capturing_into`]).
+    run_folder: RunFolder,
 }
 
 impl HwBackend {
@@ -255,7 +259,7 @@ impl HwBackend {
             notes: Vec::with_capacity(8),
             surrogate_arrivals: crate::rt::ArrivalStamp::default(),
             run_clock: RunClock::real_time(RealTimeSetup::default()),
-            capture_dir: None,
+            run_folder: RunFolder::default(),
         }
         .with_realtime(&crate::rt::RealtimeOptions::default())
     }
@@ -282,6 +286,14 @@ impl HwBackend {
     /// the run so far (with CAN).
     pub fn datagram_to_command(&self) -> Option<crate::rt::LatencySummary> {
         self.can.as_ref().map(|c| c.latency().summary())
+    }
+
+    /// When the links open ([`Lifecycle::start`]), the receivers and the CAN bus write their raw
+    /// wire captures (`dgps.ubx`, `mocap.pcap`, `can.log`, [`crate::devices::capture`]) into
+    /// `folder`, the run folder once it exists; without one nothing is captured.
+    pub fn capturing_into(mut self, folder: RunFolder) -> Self {
+        self.run_folder = folder;
+        self
     }
 
     /// Uses `bus` for the drives instead of opening the `[can]` table's (tests).
@@ -330,11 +342,11 @@ impl HwBackend {
         Ok(())
     }
 
-    /// The bus, logging its frames to the run folder's `can.log` once [`Backend::capture_wire`]
-    /// named the folder.
+    /// The bus, logging its frames to the run folder's `can.log` when there is a run folder
+    /// ([`HwBackend::capturing_into`]).
     fn capturing(&self, bus: AnyBus, plan: &CanPlan) -> Result<CapturingBus<AnyBus>, DeviceError> {
         let interface = plan.config.socketcan.as_deref().unwrap_or("slcan0");
-        let capture = match &self.capture_dir {
+        let capture = match self.run_folder.get() {
             Some(dir) => {
                 let path = dir.join(crate::devices::capture::CAN_FILE);
                 let c = crate::devices::capture::Capture::create(&path).map_err(|e| {
@@ -359,7 +371,7 @@ impl HwBackend {
             &self.links.streams,
             CHANNEL_CAPACITY,
             self.surrogate_arrivals.clone(),
-            self.capture_dir.as_deref(),
+            self.run_folder.get(),
         )
         .map_err(|e| DeviceError::Start {
             stream: "receivers",
@@ -532,10 +544,6 @@ impl Backend for HwBackend {
             phase_lock: self.run_clock.phase_lock(),
             datagram_to_command: self.datagram_to_command(),
         })
-    }
-
-    fn capture_wire(&mut self, dir: &std::path::Path) {
-        self.capture_dir = Some(dir.to_owned());
     }
 }
 
