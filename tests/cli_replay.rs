@@ -476,3 +476,42 @@ fn wire_captures_decode_again(run_dir: &Path) {
         common::stderr(&o)
     );
 }
+
+/// Regression: a replay built its models from a temporary copy of the run's `[rig]` table, so a
+/// bad value there was blamed on `/tmp/rig-replay-…-rig.toml`; the error now names the run's
+/// `config.toml` and the key as it reads there (`rig.plant.reel.drum_radius_m`).
+#[test]
+fn a_bad_rig_table_in_config_toml_is_blamed_on_config_toml() {
+    let dir = common::scratch("cli_replay_bad_rig");
+    let file = experiment(&dir, "short", "catenary", "mocap", "duration_s = 2.0\n");
+    let (code, run_dir) = run_sim(&file, &dir.join("run"));
+    assert_eq!(code, Some(0));
+    let config_path = run_dir.join("config.toml");
+    let text = std::fs::read_to_string(&config_path).unwrap();
+    let mut config: toml::Table = toml::from_str(&text).unwrap();
+    let reel = config["rig"]["plant"]["reel"].clone();
+    let mut reel = reel.as_table().cloned().unwrap();
+    reel.insert("drum_radius_m".into(), toml::Value::Float(-0.1));
+    let plant = config["rig"]
+        .as_table_mut()
+        .and_then(|r| r.get_mut("plant"))
+        .and_then(toml::Value::as_table_mut)
+        .unwrap();
+    plant.insert("reel".into(), toml::Value::Table(reel));
+    std::fs::write(&config_path, toml::to_string(&config).unwrap()).unwrap();
+    let out = dir.join("never");
+    expect_bad(
+        &[run_dir.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        &out,
+        &[
+            "config.toml: key `rig.plant.reel.drum_radius_m`",
+            "must be a finite number > 0",
+        ],
+    );
+    let o = replay(&[run_dir.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(
+        !common::stderr(&o).contains("rig-replay-"),
+        "no temporary file: {}",
+        common::stderr(&o)
+    );
+}

@@ -4,9 +4,9 @@
 //! Each top-level table belongs to one module: `[mechanism]` is [`crate::psr::MechanismConfig`].
 //! Unknown keys are errors, and every error names the file, the key and the reason.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use crate::config::{ConfigError, InvalidValue, Validate, load_validated};
+use crate::config::{ConfigError, InvalidValue, Validate, load_toml, load_validated};
 
 /// The whole of `profiles/rig.toml`.
 #[derive(Debug, Clone, serde::Deserialize)]
@@ -30,6 +30,66 @@ impl RigConfig {
         crate::psr::Mechanism::new(&self.mechanism).map_err(|e| ConfigError::Invalid {
             path: path.to_owned(),
             key: "mechanism".into(),
+            reason: e.to_string(),
+        })
+    }
+}
+
+/// A rig configuration as TOML, not yet typed, with where it came from: a rig file, or the
+/// `[rig]` table of a run's `config.toml` (a replay). Errors about it name that file and the key
+/// as it reads there ([`RigTable::key`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RigTable {
+    /// The configuration: a rig file's whole content.
+    pub table: toml::Table,
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The table of that file that holds it (`rig` in a `config.toml`), `None` for a rig file.
+    pub within: Option<String>,
+}
+
+impl RigTable {
+    /// Reads a rig file as TOML (a syntax error names the file and the line).
+    pub fn read(path: &Path) -> Result<RigTable, ConfigError> {
+        Ok(RigTable {
+            table: load_toml(path)?,
+            path: path.to_owned(),
+            within: None,
+        })
+    }
+
+    /// The table `within` of the file at `path`, already read.
+    pub fn within(table: toml::Table, path: &Path, within: &str) -> RigTable {
+        RigTable {
+            table,
+            path: path.to_owned(),
+            within: Some(within.to_owned()),
+        }
+    }
+
+    /// A dotted key of the configuration as it reads in its file: `plant.reel.drum_radius_m`
+    /// in a rig file, `rig.plant.reel.drum_radius_m` in a `config.toml`.
+    pub fn key(&self, key: &str) -> String {
+        match &self.within {
+            Some(table) => format!("{table}.{key}"),
+            None => key.to_owned(),
+        }
+    }
+
+    /// An error message about the whole table, prefixed with its name inside the file
+    /// (`[rig]: …`) where it is a table of a larger file.
+    pub fn message(&self, message: impl std::fmt::Display) -> String {
+        match &self.within {
+            Some(table) => format!("[{table}]: {message}"),
+            None => message.to_string(),
+        }
+    }
+
+    /// The mechanism of `config` (this table, typed): an error names the file and the key.
+    pub fn mechanism(&self, config: &RigConfig) -> Result<crate::psr::Mechanism, ConfigError> {
+        crate::psr::Mechanism::new(&config.mechanism).map_err(|e| ConfigError::Invalid {
+            path: self.path.clone(),
+            key: self.key("mechanism"),
             reason: e.to_string(),
         })
     }

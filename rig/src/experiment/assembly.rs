@@ -25,7 +25,7 @@ use super::seams::{
     Kinematics, SpoolController, TheoryModel,
 };
 use super::spec::{ControllerKind, FilterSection, deep_merge};
-use crate::config::{ConfigError, Validate, load_toml};
+use crate::config::{ConfigError, Validate};
 use crate::frame::{RelativePosition, Vector};
 use crate::msg::{ControlInput, GateDecision, PlatformTarget};
 use crate::plant::{Plant, PlantConfig, PlantError};
@@ -59,11 +59,12 @@ fn setup_error(run: &ResolvedRun, what: impl std::fmt::Display) -> ExperimentErr
         reason: what.to_string(),
     }
 }
-/// rig.toml with the experiment's [plant] overrides, as TOML and as a validated RigConfig. An
-/// error names the file the bad value came from: the experiment file for a key its `[plant]`
-/// sets, else the rig file.
+
+/// The run's rig table ([`ResolvedRun::rig`]) with the experiment's [plant] overrides, as TOML
+/// and as a validated RigConfig. An error names the file the bad value came from: the
+/// experiment file for a key its `[plant]` sets, else the rig table's file (and its key there).
 pub(super) fn load_rig(run: &ResolvedRun) -> Result<(toml::Table, RigConfig), ExperimentError> {
-    let mut table: toml::Table = load_toml(&run.rig_path)?;
+    let mut table = run.rig.table.clone();
     let overrides = &run.experiment.plant;
     if !overrides.is_empty() {
         // Unknown keys and wrong types in the overrides are the experiment file's.
@@ -79,19 +80,19 @@ pub(super) fn load_rig(run: &ResolvedRun) -> Result<(toml::Table, RigConfig), Ex
     }
     let rig = RigConfig::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
         ConfigError::Syntax {
-            path: run.rig_path.clone(),
-            message: e.to_string(),
+            path: run.rig.path.clone(),
+            message: run.rig.message(e),
         }
     })?;
     rig.validate().map_err(|e| {
-        let path = if sets_key(overrides, &e.key) {
-            run.experiment_path.clone()
+        let (path, key) = if sets_key(overrides, &e.key) {
+            (run.experiment_path.clone(), e.key)
         } else {
-            run.rig_path.clone()
+            (run.rig.path.clone(), run.rig.key(&e.key))
         };
         ConfigError::Invalid {
             path,
-            key: e.key,
+            key,
             reason: e.reason,
         }
     })?;
@@ -202,7 +203,7 @@ pub fn assemble(run: &ResolvedRun) -> Result<Assembly, ExperimentError> {
     RelativeAltitudeFilter::new(&sigmas, dt, 1.0)
         .map_err(|err| invalid(&run.experiment_path, "filter", err))?;
     let (rig_table, rig) = load_rig(run)?;
-    let mechanism = rig.mechanism(&run.rig_path)?;
+    let mechanism = run.rig.mechanism(&rig)?;
     let check = check_profile(&mechanism, &run.profile);
     if !check.is_feasible() {
         return Err(ExperimentError::Infeasible {
@@ -320,7 +321,7 @@ pub fn describe_check(check: &ProfileCheck) -> String {
 
 pub(super) fn plant_error(run: &ResolvedRun) -> impl Fn(PlantError) -> ExperimentError + '_ {
     move |err| ExperimentError::Setup {
-        path: run.rig_path.clone(),
+        path: run.rig.path.clone(),
         reason: format!(
             "{err} (with the [plant] overrides of {})",
             run.experiment_path.display()

@@ -22,6 +22,7 @@ use super::seams::Backend;
 use super::spec::ExperimentFile;
 use crate::config::ConfigError;
 use crate::profile::{Profile, ProfileError};
+use crate::rigfile::RigTable;
 use crate::rt::{PhaseLockState, ThreadRealtime};
 
 /// Why a run could not be done (a run that starts and then faults is not an error: see
@@ -92,15 +93,19 @@ pub struct ResolvedRun {
     pub experiment: ExperimentFile,
     /// The profile file.
     pub profile_path: PathBuf,
-    /// The rig file.
+    /// The rig file (provenance, `config.toml`).
     pub rig_path: PathBuf,
+    /// The rig configuration the models are built from, with where it came from: the rig
+    /// file's content, or in a replay the run's `config.toml` `[rig]` (errors name that file
+    /// and the key there).
+    pub rig: RigTable,
     /// The profile.
     pub profile: Profile,
     /// How much of the profile to play (s).
     pub profile_s: f64,
 }
 
-/// Reads the profile and resolves paths.
+/// Reads the profile and the rig file and resolves paths.
 pub fn resolve(
     planned: &PlannedRun,
     campaign: Option<&str>,
@@ -122,6 +127,7 @@ pub fn resolve(
         }
         .into());
     }
+    let rig = RigTable::read(&rig_path)?;
     Ok(ResolvedRun {
         run_name: planned.run_name.clone(),
         campaign: campaign.map(str::to_owned),
@@ -129,6 +135,7 @@ pub fn resolve(
         experiment: e.clone(),
         profile_path,
         rig_path,
+        rig,
         profile,
         profile_s,
     })

@@ -39,7 +39,7 @@ impl RigBuilder for SimBuilder {
 /// experiment's seed): `rig plant --config` serves this plant in real time.
 pub fn initial_plant(run: &ResolvedRun) -> Result<Plant, ExperimentError> {
     let (_, rig) = load_rig(run)?;
-    let mechanism = rig.mechanism(&run.rig_path)?;
+    let mechanism = run.rig.mechanism(&rig)?;
     let (initial_target, _) = initial_target(run, &mechanism)?;
     let initial_length_m = initial_length_for(run, &rig, &mechanism, initial_target)?;
     let setup = PlantSetup {

@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::SystemTime;
 
 use serde::Deserialize;
 
@@ -26,6 +26,7 @@ use crate::experiment::results::{ReplaySource, utc_stamp};
 use crate::experiment::sim::SimBuilder;
 use crate::profile::Profile;
 use crate::report::{Comparison, ReportError, Summary};
+use crate::rigfile::RigTable;
 
 /// What replay is, for provenance.
 pub const MODE: &str = "open loop: the recorded readings through this tick, new commands";
@@ -51,7 +52,7 @@ pub enum ReplayError {
     /// be written.
     #[error(transparent)]
     Experiment(#[from] ExperimentError),
-    /// Writing the temporary rig file or the comparison failed.
+    /// Writing the comparison failed.
     #[error("{path}: {source}")]
     Io {
         /// The file.
@@ -114,7 +115,6 @@ struct Rebuilt {
     run: ResolvedRun,
     devices: Option<toml::Value>,
     overrides: Vec<String>,
-    original_rig: PathBuf,
 }
 
 /// Replays `request.run_dir` (module docs).
@@ -140,16 +140,8 @@ pub fn replay(
         mut run,
         devices,
         overrides,
-        original_rig,
     } = rebuilt;
-    let rig_file = temporary_rig(dir)?;
-    let prepared = SimBuilder.prepare(&ResolvedRun {
-        rig_path: rig_file.path.clone(),
-        ..run.clone()
-    });
-    drop(rig_file);
-    let mut prepared = prepared?;
-    run.rig_path = original_rig;
+    let mut prepared = SimBuilder.prepare(&run)?;
     let flag = Arc::new(AtomicBool::new(false));
     prepared.backend = Box::new(ReplayBackend::new(recording.clone(), flag.clone()));
     if let Some(d) = devices {
@@ -211,7 +203,9 @@ fn rebuild(dir: &Path, recording: &Recording, given: &[Override]) -> Result<Rebu
             })
     };
     let mut experiment = table("experiment")?;
-    table("rig")?;
+    // The models are built from the run's own rig table (the plant overrides merged); errors
+    // name config.toml and the key `rig.…`.
+    let rig = RigTable::within(table("rig")?, &config_path, "rig");
     let overrides = overrides::apply(&mut experiment, &config, given)?;
     // The rig table has the experiment's [plant] overrides merged already.
     experiment.insert("plant".into(), toml::Value::Table(toml::Table::new()));
@@ -253,7 +247,8 @@ fn rebuild(dir: &Path, recording: &Recording, given: &[Override]) -> Result<Rebu
     let profile_path = e.profile.clone();
     let profile = Profile::parse(text, &profile_path).map_err(ExperimentError::from)?;
     let profile_s = e.duration_s.unwrap_or_else(|| profile.duration_s());
-    let original_rig = e.rig.clone().unwrap_or_default();
+    // The original run's rig file, for provenance (nothing is read from it).
+    let rig_path = e.rig.clone().unwrap_or_default();
     Ok(Rebuilt {
         run: ResolvedRun {
             run_name: String::new(),
@@ -261,47 +256,14 @@ fn rebuild(dir: &Path, recording: &Recording, given: &[Override]) -> Result<Rebu
             experiment_path: config_path,
             experiment: e,
             profile_path,
-            rig_path: PathBuf::new(),
+            rig_path,
+            rig,
             profile,
             profile_s,
         },
         devices: config.get("devices").cloned(),
         overrides,
-        original_rig,
     })
-}
-
-/// The run's `[rig]` table as a file for the model assembly, removed when dropped.
-struct TemporaryRig {
-    path: PathBuf,
-}
-
-impl Drop for TemporaryRig {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
-    }
-}
-
-fn temporary_rig(dir: &Path) -> Result<TemporaryRig, ReplayError> {
-    let config_path = dir.join("config.toml");
-    let config: toml::Table = load_toml(&config_path).map_err(ExperimentError::from)?;
-    let rig = config
-        .get("rig")
-        .cloned()
-        .unwrap_or(toml::Value::Table(toml::Table::new()));
-    let nanos = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.subsec_nanos());
-    let path = std::env::temp_dir().join(format!(
-        "rig-replay-{}-{nanos}-rig.toml",
-        std::process::id()
-    ));
-    let text = toml::to_string(&rig).map_err(|err| bad(&config_path, format!("[rig]: {err}")))?;
-    std::fs::write(&path, text).map_err(|source| ReplayError::Io {
-        path: path.clone(),
-        source,
-    })?;
-    Ok(TemporaryRig { path })
 }
 
 fn folder_name(dir: &Path) -> String {
