@@ -140,6 +140,9 @@ fn a_hw_run_records_its_timing_and_the_summary_shows_it() {
     let dir = std::env::temp_dir().join(format!("rig-execute-rt-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
+    // resolve() reads the rig file: the repository's.
+    let rig_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/rig.toml");
+    std::fs::copy(rig_file, dir.join("rig.toml")).unwrap();
     let profile = Profile {
         metadata: vec![],
         samples: (0..=20)
@@ -153,7 +156,7 @@ fn a_hw_run_records_its_timing_and_the_summary_shows_it() {
     };
     std::fs::write(dir.join("wave.csv"), profile.to_csv()).unwrap();
     let source = dir.join("e.toml");
-    let text = "name = \"rt\"\nprofile = \"wave.csv\"\ncontroller = \"taut\"\nfeedback = \"mocap\"\n\
+    let text = "rig = \"rig.toml\"\nname = \"rt\"\nprofile = \"wave.csv\"\ncontroller = \"taut\"\nfeedback = \"mocap\"\n\
                 backend = \"hw\"\nduration_s = 1.5\n\
                 [safety]\nstopped_hold_s = 0.1\n\
                 [realtime]\nspin_us = 100\nsched_fifo = true\npriority = 5\n";
@@ -328,6 +331,9 @@ fn a_backend_finds_the_run_folder_it_was_built_with_when_it_starts() {
     let dir = std::env::temp_dir().join(format!("rig-execute-folder-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
+    // resolve() reads the rig file: the repository's.
+    let rig_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/rig.toml");
+    std::fs::copy(rig_file, dir.join("rig.toml")).unwrap();
     let profile = crate::profile::Profile {
         metadata: Default::default(),
         samples: (0..=20)
@@ -341,7 +347,7 @@ fn a_backend_finds_the_run_folder_it_was_built_with_when_it_starts() {
     };
     std::fs::write(dir.join("wave.csv"), profile.to_csv()).unwrap();
     let source = dir.join("e.toml");
-    let text = "name = \"folder\"\nprofile = \"wave.csv\"\ncontroller = \"taut\"\nfeedback = \"mocap\"\n\
+    let text = "rig = \"rig.toml\"\nname = \"folder\"\nprofile = \"wave.csv\"\ncontroller = \"taut\"\nfeedback = \"mocap\"\n\
                 duration_s = 0.2\n[safety]\nstopped_hold_s = 0.05\n";
     std::fs::write(&source, text).unwrap();
     let experiment: ExperimentFile = crate::config::load_validated(&source).unwrap();

@@ -614,10 +614,13 @@ fn execute_writes_a_results_folder_the_report_reads() {
     let dir = std::env::temp_dir().join(format!("rig-execute-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
+    // resolve() reads the rig file: the repository's.
+    let rig_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/rig.toml");
+    std::fs::copy(rig_file, dir.join("rig.toml")).unwrap();
     let profile = heave_profile(0.3);
     std::fs::write(dir.join("wave.csv"), profile.to_csv()).unwrap();
     let source = dir.join("e.toml");
-    let text = "name = \"fake\"\nprofile = \"wave.csv\"\ncontroller = \"catenary\"\nfeedback = \"mocap\"\nseed = 3\n\
+    let text = "rig = \"rig.toml\"\nname = \"fake\"\nprofile = \"wave.csv\"\ncontroller = \"catenary\"\nfeedback = \"mocap\"\nseed = 3\n\
                 [[faults]]\nat_s = 6.0\nkind = \"spool-drive\"\n";
     std::fs::write(&source, text).unwrap();
     let experiment: ExperimentFile = crate::config::load_validated(&source).unwrap();
