@@ -89,7 +89,27 @@ fn solve_file(input: &Path, output: &Path) -> anyhow::Result<ExitCode> {
 
 /// Splits the file into rows; errors name `file:line`.
 fn parse(text: &str, path: &Path) -> Result<Vec<InputRow>, String> {
-    let at = |line: usize, reason: String| format!("{}:{line}: {reason}", path.display());
+    read_rows(text, path, INPUT_COLUMNS)?
+        .map(|row| {
+            row.map(|(_, fields)| InputRow {
+                fields: fields.map(str::to_owned),
+            })
+        })
+        .collect()
+}
+
+/// The data rows of a CSV file with named columns, each with its 1-based line number and its
+/// fields (trimmed) in the order of `columns`: comment (`#`) and blank lines are skipped, a
+/// byte-order mark is accepted, a missing column (at once) or a row of the wrong width (when
+/// the iterator reaches it) is an error that names `file:line`. Used by `rig tether solve` and
+/// `rig tether simulate`.
+pub(super) fn read_rows<'a, const N: usize>(
+    text: &'a str,
+    path: &Path,
+    columns: [&str; N],
+) -> Result<impl Iterator<Item = Result<(usize, [&'a str; N]), String>> + 'a, String> {
+    let file = path.display().to_string();
+    let at = move |line: usize, reason: String| format!("{file}:{line}: {reason}");
     let mut lines = rig::csv_columns::strip_bom(text)
         .lines()
         .enumerate()
@@ -100,30 +120,21 @@ fn parse(text: &str, path: &Path) -> Result<Vec<InputRow>, String> {
     };
     let names = rig::csv_columns::Columns::from_line(header)
         .map_err(|e| at(header_line, format!("{e} (header: `{header}`)")))?;
-    let mut index = [0usize; 5];
-    for (slot, column) in index.iter_mut().zip(INPUT_COLUMNS) {
+    let mut index = [0usize; N];
+    for (slot, column) in index.iter_mut().zip(columns) {
         *slot = names
             .require(column)
             .map_err(|e| at(header_line, format!("{e} (header: `{header}`)")))?;
     }
-    lines
-        .map(|(line_no, line)| {
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            if fields.len() != names.names().len() {
-                return Err(at(
-                    line_no,
-                    format!(
-                        "{} fields, the header has {}",
-                        fields.len(),
-                        names.names().len()
-                    ),
-                ));
-            }
-            Ok(InputRow {
-                fields: index.map(|i| fields[i].to_owned()),
-            })
-        })
-        .collect()
+    let width = names.names().len();
+    Ok(lines.map(move |(line_no, line)| {
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != width {
+            let reason = format!("{} fields, the header has {width}", fields.len());
+            return Err(at(line_no, reason));
+        }
+        Ok((line_no, index.map(|i| fields[i])))
+    }))
 }
 
 fn solve_row(row: &InputRow) -> Result<CatenarySolution, String> {

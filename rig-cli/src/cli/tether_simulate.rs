@@ -188,34 +188,11 @@ fn read_line(path: &Path) -> Result<(LineProperties, usize), String> {
 /// Parses MOTION.csv into rows and the fixed step; errors name `file:line`.
 fn parse_motion(text: &str, path: &Path) -> Result<(Vec<MotionRow>, f64), String> {
     let at = |line: usize, reason: String| format!("{}:{line}: {reason}", path.display());
-    let mut lines = rig::csv_columns::strip_bom(text)
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
-        .filter(|(_, l)| !l.trim_start().starts_with('#') && !l.trim().is_empty());
-    let Some((header_line, header)) = lines.next() else {
-        return Err(at(text.lines().count().max(1), "no header line".into()));
-    };
-    let names = rig::csv_columns::Columns::from_line(header)
-        .map_err(|e| at(header_line, format!("{e} (header: `{header}`)")))?;
-    let mut index = [0usize; 8];
-    for (slot, column) in index.iter_mut().zip(MOTION_COLUMNS) {
-        *slot = names
-            .require(column)
-            .map_err(|e| at(header_line, format!("{e} (header: `{header}`)")))?;
-    }
     let mut rows: Vec<MotionRow> = Vec::new();
     let mut dt_s = None;
-    for (line_no, line) in lines {
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != names.names().len() {
-            let expected = names.names().len();
-            return Err(at(
-                line_no,
-                format!("{} fields, the header has {expected}", fields.len()),
-            ));
-        }
-        let row = motion_row(&fields, &index).map_err(|e| at(line_no, e))?;
+    for row in super::tether::read_rows(text, path, MOTION_COLUMNS)? {
+        let (line_no, fields) = row?;
+        let row = motion_row(&fields).map_err(|e| at(line_no, e))?;
         if let Some(last) = rows.last() {
             let step = row.t_s - last.t_s;
             let first = *dt_s.get_or_insert(step);
@@ -241,10 +218,9 @@ fn check_step(step: f64, first: f64, t_s: f64) -> Result<(), String> {
     Ok(())
 }
 
-fn motion_row(fields: &[&str], index: &[usize; 8]) -> Result<MotionRow, String> {
+fn motion_row(fields: &[&str; 8]) -> Result<MotionRow, String> {
     let mut v = [0.0_f64; 8];
-    for ((value, &i), name) in v.iter_mut().zip(index).zip(MOTION_COLUMNS) {
-        let field = fields[i];
+    for ((value, &field), name) in v.iter_mut().zip(fields).zip(MOTION_COLUMNS) {
         *value = field
             .parse()
             .map_err(|_| format!("{name} is not a number: `{field}`"))?;
