@@ -137,38 +137,14 @@ impl TheoryModel for NoTheory {
 
 #[test]
 fn a_hw_run_records_its_timing_and_the_summary_shows_it() {
-    let dir = std::env::temp_dir().join(format!("rig-execute-rt-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    // resolve() reads the rig file: the repository's.
-    let rig_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/rig.toml");
-    std::fs::copy(rig_file, dir.join("rig.toml")).unwrap();
-    let profile = Profile {
-        metadata: vec![],
-        samples: (0..=20)
-            .map(|i| ProfileSample {
-                t_s: f64::from(i) * 0.1,
-                heave_m: 0.0,
-                pitch_rad: 0.0,
-                roll_rad: 0.0,
-            })
-            .collect(),
-    };
-    std::fs::write(dir.join("wave.csv"), profile.to_csv()).unwrap();
-    let source = dir.join("e.toml");
-    let text = "rig = \"rig.toml\"\nname = \"rt\"\nprofile = \"wave.csv\"\ncontroller = \"taut\"\nfeedback = \"mocap\"\n\
-                backend = \"hw\"\nduration_s = 1.5\n\
-                [safety]\nstopped_hold_s = 0.1\n\
-                [realtime]\nspin_us = 100\nsched_fifo = true\npriority = 5\n";
-    std::fs::write(&source, text).unwrap();
-    let experiment: ExperimentFile = crate::config::load_validated(&source).unwrap();
-    let planned = PlannedRun {
-        run_name: "rt".into(),
-        source,
-        experiment,
-        repeat: 0,
-    };
-    let run = resolve(&planned, None).unwrap();
+    let (dir, run) = resolved_flat_run(
+        "rig-execute-rt",
+        "rt",
+        0.1,
+        "controller = \"taut\"\nfeedback = \"mocap\"\nbackend = \"hw\"\nduration_s = 1.5\n\
+         [safety]\nstopped_hold_s = 0.1\n\
+         [realtime]\nspin_us = 100\nsched_fifo = true\npriority = 5\n",
+    );
     // The "surrogate": 100 Hz arrivals from a thread, on the monotonic clock.
     let stamp = ArrivalStamp::new();
     let done = Arc::new(AtomicBool::new(false));
@@ -328,36 +304,13 @@ impl Backend for WritesAtStart {
 /// lands in the run's folder.
 #[test]
 fn a_backend_finds_the_run_folder_it_was_built_with_when_it_starts() {
-    let dir = std::env::temp_dir().join(format!("rig-execute-folder-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    // resolve() reads the rig file: the repository's.
-    let rig_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/rig.toml");
-    std::fs::copy(rig_file, dir.join("rig.toml")).unwrap();
-    let profile = crate::profile::Profile {
-        metadata: Default::default(),
-        samples: (0..=20)
-            .map(|i| ProfileSample {
-                t_s: f64::from(i) * 0.01,
-                heave_m: 0.0,
-                pitch_rad: 0.0,
-                roll_rad: 0.0,
-            })
-            .collect(),
-    };
-    std::fs::write(dir.join("wave.csv"), profile.to_csv()).unwrap();
-    let source = dir.join("e.toml");
-    let text = "rig = \"rig.toml\"\nname = \"folder\"\nprofile = \"wave.csv\"\ncontroller = \"taut\"\nfeedback = \"mocap\"\n\
-                duration_s = 0.2\n[safety]\nstopped_hold_s = 0.05\n";
-    std::fs::write(&source, text).unwrap();
-    let experiment: ExperimentFile = crate::config::load_validated(&source).unwrap();
-    let planned = PlannedRun {
-        run_name: "folder".into(),
-        source,
-        experiment,
-        repeat: 0,
-    };
-    let run = resolve(&planned, None).unwrap();
+    let (dir, run) = resolved_flat_run(
+        "rig-execute-folder",
+        "folder",
+        0.01,
+        "controller = \"taut\"\nfeedback = \"mocap\"\nduration_s = 0.2\n\
+         [safety]\nstopped_hold_s = 0.05\n",
+    );
     let folder = RunFolder::default();
     assert_eq!(folder.get(), None, "no folder while the run is prepared");
     let backend = WritesAtStart {
@@ -395,4 +348,44 @@ fn a_backend_finds_the_run_folder_it_was_built_with_when_it_starts() {
         "up\n"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A run resolved in a fresh temporary folder `<folder>-<pid>`: a flat profile of 21 samples
+/// `period_s` apart (`wave.csv`), the repository's rig file beside it (`resolve` reads it) and
+/// the experiment file `e.toml` (`name`, the profile and the rig, then `body`).
+fn resolved_flat_run(
+    folder: &str,
+    name: &str,
+    period_s: f64,
+    body: &str,
+) -> (std::path::PathBuf, ResolvedRun) {
+    let dir = std::env::temp_dir().join(format!("{folder}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let rig_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../profiles/rig.toml");
+    std::fs::copy(rig_file, dir.join("rig.toml")).unwrap();
+    let profile = Profile {
+        metadata: vec![],
+        samples: (0..=20)
+            .map(|i| ProfileSample {
+                t_s: f64::from(i) * period_s,
+                heave_m: 0.0,
+                pitch_rad: 0.0,
+                roll_rad: 0.0,
+            })
+            .collect(),
+    };
+    std::fs::write(dir.join("wave.csv"), profile.to_csv()).unwrap();
+    let source = dir.join("e.toml");
+    let text = format!("rig = \"rig.toml\"\nname = \"{name}\"\nprofile = \"wave.csv\"\n{body}");
+    std::fs::write(&source, text).unwrap();
+    let experiment: ExperimentFile = crate::config::load_validated(&source).unwrap();
+    let planned = PlannedRun {
+        run_name: name.into(),
+        source,
+        experiment,
+        repeat: 0,
+    };
+    let run = resolve(&planned, None).unwrap();
+    (dir, run)
 }
